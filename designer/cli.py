@@ -1,0 +1,115 @@
+"""The ``rftc`` command line: parse arguments, run a command, map errors to exit codes.
+
+Exit codes: 0 ok, 1 a check failed, 2 bad input (spec or arguments), 3 internal error.
+Errors are one line on stderr; set RFTC_DEBUG=1 to see the traceback of an internal one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from designer.design import derive
+from designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
+from designer.fileio import refuse_existing, write_atomic
+from designer.serialize import design_to_dict
+from designer.spec import load_spec, parse_spec_text
+from designer.summary import format_summary
+from designer.templating import render
+
+Command = Callable[[argparse.Namespace], int]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error as one line and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    design = derive(load_spec(args.spec))
+    if args.json:
+        print(json.dumps(design_to_dict(design), indent=2, ensure_ascii=False))
+    else:
+        print(format_summary(design))
+    return EXIT_OK if design.certified else EXIT_CHECK_FAILED
+
+
+def cmd_new(args: argparse.Namespace) -> int:
+    path = Path(args.path)
+    refuse_existing(path, "PATH", args.force)
+    name = args.name or re.sub(r"\W", "_", path.stem).strip("_") or "design"
+    if not name[0].isalpha():
+        name = f"d_{name}"
+    text = render("starter.toml.jinja", name=name, path=str(path))
+    parse_spec_text(text, "starter")  # the starter must always be a valid spec
+    write_atomic(path, text)
+    print(f"wrote {path}; check it with: rftc design {path}")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="rftc",
+        description=(
+            "Exact design, C code generation and verification of robust finite-time output "
+            "feedback (FTSO observer eq. 11, finite-time law eq. 12) and its linear GPIO/GPI "
+            "baseline (eq. 21)."
+        ),
+        epilog="Exit codes: 0 ok, 1 a check failed, 2 bad input, 3 internal error.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+    design = sub.add_parser(
+        "design",
+        help="derive gains, powers and Hurwitz certificates from a spec and print them",
+        description="Derive the design exactly and print gains, powers, Routh certificates and warnings. "
+        "Exit 1 when a characteristic polynomial is not Hurwitz.",
+    )
+    design.add_argument("spec", metavar="SPEC", help="path of the TOML design spec")
+    design.add_argument("--json", action="store_true", help="print the design as one JSON object")
+    design.set_defaults(func=cmd_design)
+    new = sub.add_parser(
+        "new",
+        help="write a commented starter spec",
+        description="Write a commented starter spec to PATH (never overwrites without --force).",
+    )
+    new.add_argument("path", metavar="PATH", help="where to write the spec (e.g. my-design.toml)")
+    new.add_argument("--name", help="design name, a C identifier (default: from the file name)")
+    new.add_argument("--force", action="store_true", help="overwrite PATH if it exists")
+    new.set_defaults(func=cmd_new)
+    for register in _EXTRA_COMMANDS:
+        register(sub)
+    return parser
+
+
+_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Command = args.func
+    try:
+        return func(args)
+    except RftcError as exc:
+        print(f"rftc {args.command}: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"rftc {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERNAL
+    except Exception as exc:  # noqa: BLE001 - the last line of defence: one line, exit 3
+        if os.environ.get("RFTC_DEBUG"):
+            traceback.print_exc()
+        print(f"rftc {args.command}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+def run() -> None:
+    sys.exit(main())

@@ -1,0 +1,131 @@
+"""derive(spec) -> Design: gains, powers, conditions and Hurwitz certificates, all exact."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+from designer.hurwitz import Certificate, routh
+from designer.numbers import format_fraction as ff
+from designer.polynomials import Characteristic, coefficients, roots_match
+from designer.powers import (
+    Condition,
+    controller_powers,
+    iota_conditions,
+    observer_powers,
+    recursion_conditions,
+    rho_conditions,
+)
+from designer.spec import Spec
+
+
+@dataclass(frozen=True)
+class Design:
+    """Everything derived from a Spec. Gains and powers are exact Fractions.
+
+    ``c[i]`` is c_{i+1}, the gain on x̂_i − r^(i); p_c = s^n + c_n s^(n−1) + … + c_1.
+    ``ell[k-1]`` is ℓ_k, the gain of observer equation k; p_o = s^N + ℓ_1 s^(N−1) + … + ℓ_N.
+    ``rho[i]`` is ρ_{i+1}; ``varrho[k-1]`` is the power k·ι+1 of observer equation k.
+    ``roots_confirmed_*`` is None when no poles were stated (bandwidth or gains form).
+    """
+
+    spec: Spec
+    c: tuple[Fraction, ...]
+    rho: tuple[Fraction, ...]
+    ell: tuple[Fraction, ...]
+    varrho: tuple[Fraction, ...]
+    hurwitz_controller: Certificate
+    hurwitz_observer: Certificate
+    roots_confirmed_controller: bool | None
+    roots_confirmed_observer: bool | None
+    conditions: tuple[Condition, ...]
+    warnings: tuple[str, ...]
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def n(self) -> int:
+        return self.spec.n
+
+    @property
+    def m(self) -> int:
+        return self.spec.m
+
+    @property
+    def N(self) -> int:  # noqa: N802 - the paper's name
+        return self.spec.N
+
+    @property
+    def is_linear(self) -> bool:
+        """ι = 0 and ρ = 1: the GPIO observer with the GPI law (eq. 21)."""
+        return self.spec.observer.iota == 0 and self.spec.controller.rho == 1
+
+    @property
+    def certified(self) -> bool:
+        """Both characteristic polynomials proved Hurwitz, and stated poles confirmed."""
+        confirmed = (self.roots_confirmed_controller, self.roots_confirmed_observer)
+        return self.hurwitz_controller.hurwitz and self.hurwitz_observer.hurwitz and False not in confirmed
+
+    def baseline(self) -> Design:
+        """The linear GPIO/GPI design with the same poles."""
+        return derive(self.spec.linear_baseline())
+
+
+def _confirm(char: Characteristic, coeffs: tuple[Fraction, ...]) -> bool | None:
+    return roots_match(coeffs, char.poles) if char.form == "poles" else None
+
+
+def _paper_l0_note(char: Characteristic, ell: tuple[Fraction, ...]) -> str | None:
+    """The paper prints l_0 = κ_o + 5ζ_oω_o for (s+κ_o)(s²+2ζ_oω_o s+ω_o²)²; it is κ_o + 4ζ_oω_o."""
+    if char.form != "bandwidth" or char.degree != 5:
+        return None
+    assert char.kappa is not None and char.damping is not None and char.bandwidth is not None
+    printed = char.kappa + 5 * char.damping * char.bandwidth
+    return (
+        f"observer: ℓ_1 = {ff(ell[0])} = κ_o + 4ζ_oω_o; the paper prints l_0 = κ_o + 5ζ_oω_o "
+        f"(= {ff(printed)} here), a misprint: expanding (s+κ_o)(s²+2ζ_oω_o s+ω_o²)² gives 4ζ_oω_o"
+    )
+
+
+def _warnings(spec: Spec, rho: Fraction, ell: tuple[Fraction, ...]) -> list[str]:
+    out = []
+    if rho < 1:
+        out.append(
+            f"controller: Lemma 2 guarantees finite-time stability only for ρ in some (1−δ, 1) "
+            f"that the theorem does not compute; ρ = {ff(rho)} is not certified by it, only by simulation"
+        )
+    if (spec.observer.iota == 0) != (rho == 1):
+        out.append("mixed design: one of observer and law is linear, the other finite-time; the paper treats neither mix")
+    note = _paper_l0_note(spec.observer.poles, ell)
+    if note:
+        out.append(note)
+    if spec.observer.relax_parity:
+        out.append("observer.relax_parity: ι need not be −(even)/(odd); Lemma 1 as stated does not cover this ι")
+    return out
+
+
+def derive(spec: Spec) -> Design:
+    """Derive gains, powers and certificates; every quantity is an exact Fraction."""
+    pc = coefficients(spec.controller.poles)
+    po = coefficients(spec.observer.poles)
+    rho = controller_powers(spec.controller.rho, spec.n)
+    conditions = [
+        *rho_conditions(spec.controller.rho),
+        *recursion_conditions(rho),
+        *iota_conditions(spec.observer.iota, spec.N, spec.observer.relax_parity),
+    ]
+    return Design(
+        spec=spec,
+        c=tuple(reversed(pc)),
+        rho=rho,
+        ell=po,
+        varrho=observer_powers(spec.observer.iota, spec.N),
+        hurwitz_controller=routh(pc),
+        hurwitz_observer=routh(po),
+        roots_confirmed_controller=_confirm(spec.controller.poles, pc),
+        roots_confirmed_observer=_confirm(spec.observer.poles, po),
+        conditions=tuple(conditions),
+        warnings=tuple(_warnings(spec, spec.controller.rho, po)),
+    )

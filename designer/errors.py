@@ -1,0 +1,43 @@
+"""The exception tree of rftc and the exit code each kind maps to.
+
+Every error a user can cause derives from :class:`RftcError`; the CLI turns it into one
+line on stderr and the exit code below, never a traceback.
+"""
+
+from __future__ import annotations
+
+EXIT_OK = 0
+EXIT_CHECK_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 3
+
+
+class RftcError(Exception):
+    """Base of every error rftc reports to a user."""
+
+    exit_code = EXIT_INTERNAL
+
+
+class SpecError(RftcError, ValueError):
+    """The spec (or a command-line argument) breaks a rule; the message names the field."""
+
+    exit_code = EXIT_BAD_INPUT
+
+    def __init__(self, field: str, rule: str, value: object = None) -> None:
+        self.field = field
+        self.rule = rule
+        self.value = value
+        shown = "" if value is None else f", got {_show(value)}"
+        super().__init__(f"{field}: {rule}{shown}")
+
+
+class CheckFailed(RftcError):
+    """A check rftc makes on a well-formed input failed (not Hurwitz, C disagrees)."""
+
+    exit_code = EXIT_CHECK_FAILED
+
+
+def _show(value: object) -> str:
+    text = value if isinstance(value, str) else repr(value)
+    text = " ".join(str(text).split())
+    return text if len(text) <= 80 else text[:77] + "..."

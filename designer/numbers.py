@@ -1,0 +1,79 @@
+"""Strict parsing of the numbers a spec may hold, into exact ``Fraction``s.
+
+Accepted: TOML integers; TOML floats (read by their shortest decimal repr, which is the
+decimal the user typed); strings holding a decimal (``"4.15e-6"``) or a fraction of two
+decimals (``"7/10"``, ``"1/4.15e-6"``). Complex poles are strings such as ``"-3+4j"``.
+Nothing is ever evaluated: the grammar is a regular expression.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from fractions import Fraction
+
+from designer.errors import SpecError
+
+_UNSIGNED = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
+_DECIMAL = re.compile(rf"[+-]?{_UNSIGNED}")
+_RATIO = re.compile(rf"(?P<num>[+-]?{_UNSIGNED})/(?P<den>[+-]?{_UNSIGNED})")
+_COMPLEX = re.compile(rf"(?P<re>[+-]?{_UNSIGNED})?(?P<im>[+-](?:{_UNSIGNED})?|{_UNSIGNED})[jJ]")
+_MAX_EXPONENT = 400  # keeps "1e999999999" from building a huge integer
+
+
+def _decimal(text: str, field: str) -> Fraction:
+    mantissa, _, exponent = text.lower().partition("e")
+    if exponent and abs(int(exponent)) > _MAX_EXPONENT:
+        raise SpecError(field, f"exponent must be within ±{_MAX_EXPONENT}", text)
+    return Fraction(text)
+
+
+def parse_number(value: object, field: str) -> Fraction:
+    """Return ``value`` as an exact Fraction or raise SpecError naming ``field``."""
+    if isinstance(value, bool):
+        raise SpecError(field, "must be a number, not a boolean", value)
+    if isinstance(value, int):
+        return Fraction(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise SpecError(field, "must be a finite number", value)
+        return Fraction(repr(value))
+    if not isinstance(value, str):
+        raise SpecError(field, "must be a number or a string such as \"7/10\"", value)
+    text = value.strip()
+    if _DECIMAL.fullmatch(text):
+        return _decimal(text, field)
+    ratio = _RATIO.fullmatch(text)
+    if ratio:
+        den = _decimal(ratio["den"], field)
+        if den == 0:
+            raise SpecError(field, "denominator must not be zero", value)
+        return _decimal(ratio["num"], field) / den
+    raise SpecError(field, "must be a decimal or a fraction p/q such as \"7/10\"", value)
+
+
+def parse_pole(value: object, field: str) -> tuple[Fraction, Fraction]:
+    """Return a pole as (real part, imaginary part), both exact."""
+    if isinstance(value, str) and value.strip().lower().endswith("j"):
+        text = "".join(value.split())
+        match = _COMPLEX.fullmatch(text)
+        if not match:
+            raise SpecError(field, "must be a real number or a complex string such as \"-3+4j\"", value)
+        re_part = _decimal(match["re"], field) if match["re"] else Fraction(0)
+        im_text = match["im"]
+        im_part = Fraction(f"{im_text}1") if im_text in "+-" else _decimal(im_text, field)
+        return re_part, im_part
+    return parse_number(value, field), Fraction(0)
+
+
+def format_fraction(value: Fraction) -> str:
+    """Exact text of a Fraction: ``"7/13"``, ``"600"``."""
+    return str(value.numerator) if value.denominator == 1 else f"{value.numerator}/{value.denominator}"
+
+
+def format_pole(pole: tuple[Fraction, Fraction]) -> str:
+    re_part, im_part = pole
+    if im_part == 0:
+        return format_fraction(re_part)
+    sign = "+" if im_part > 0 else "-"
+    return f"{format_fraction(re_part)}{sign}{format_fraction(abs(im_part))}j"

@@ -1,0 +1,207 @@
+"""The design spec: a TOML file parsed strictly into a frozen, validated :class:`Spec`.
+
+A Spec that exists satisfies every rule of the paper that can be checked before the
+derivation (counts, stability and pairing of stated poles, ranges of ρ and ι); the
+Hurwitz certificate of the resulting polynomials is computed in ``design``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import keyword
+import re
+import tomllib
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+
+from designer.errors import SpecError
+from designer.numbers import format_fraction, parse_number, parse_pole
+from designer.polynomials import Characteristic, validate_poles
+from designer.powers import iota_conditions, require, rho_conditions
+from designer.rig import RigSpec, parse_rig
+from designer.table import Table
+
+C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if "
+    "inline int long register restrict return short signed sizeof static struct switch typedef "
+    "union unsigned void volatile while _Bool _Complex _Imaginary bool true false asm "
+    "main errno".split()
+)
+_IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,39}")
+MAX_ORDER = 32  # N = n + m; far beyond practice, it bounds the work of a malformed spec
+SCALARS = ("double", "float")
+SCHEMES = ("euler", "rk4")
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    rho: Fraction
+    poles: Characteristic
+    u_min: Fraction | None = None
+    u_max: Fraction | None = None
+
+
+@dataclass(frozen=True)
+class ObserverSpec:
+    iota: Fraction
+    poles: Characteristic
+    relax_parity: bool = False
+
+
+@dataclass(frozen=True)
+class CodegenSpec:
+    scalar: str = "double"
+    scheme: str = "euler"
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A validated design statement. ``N`` = n + m is the observer's order."""
+
+    name: str
+    n: int
+    m: int
+    psi0: Fraction
+    controller: ControllerSpec
+    observer: ObserverSpec
+    ts: Fraction
+    codegen: CodegenSpec
+    rig: RigSpec | None
+    source_sha256: str
+
+    @property
+    def N(self) -> int:  # noqa: N802 - the paper's name
+        return self.n + self.m
+
+    def linear_baseline(self) -> Spec:
+        """The same poles with ι = 0 and ρ = 1: the GPIO observer and GPI law (eq. 21)."""
+        return dataclasses.replace(
+            self,
+            name=self.name if self.name.endswith("_gpic") else f"{self.name}_gpic",
+            controller=dataclasses.replace(self.controller, rho=Fraction(1)),
+            observer=dataclasses.replace(self.observer, iota=Fraction(0)),
+        )
+
+
+def _name(value: object) -> str:
+    if not isinstance(value, str) or not _IDENTIFIER.fullmatch(value):
+        raise SpecError("name", "must be a C identifier: a letter, then up to 39 letters, digits or _", value)
+    if value in C_KEYWORDS or keyword.iskeyword(value):
+        raise SpecError("name", "must not be a C keyword or reserved name", value)
+    return value
+
+
+def _characteristic(table: Table, degree: int) -> Characteristic:
+    if table.has("poles") == table.has("gains"):
+        raise SpecError(table.field("poles"), "give exactly one of poles (list or bandwidth table) and gains")
+    if table.has("gains"):
+        raw = table.array("gains") or []
+        if len(raw) != degree:
+            raise SpecError(table.field("gains"), f"must list exactly {degree} gains", len(raw))
+        gains = tuple(parse_number(v, f"{table.field('gains')}[{i}]") for i, v in enumerate(raw))
+        return Characteristic(degree, gains=gains)
+    raw_poles = table.raw("poles")
+    field = table.field("poles")
+    if isinstance(raw_poles, dict):
+        band = Table(raw_poles, field)
+        omega = band.number("bandwidth")
+        zeta = band.number("damping", Fraction(1))
+        kappa = band.number("kappa", omega)
+        band.finish()
+        for key, value in (("bandwidth", omega), ("damping", zeta), ("kappa", kappa)):
+            if value is None or value <= 0:
+                raise SpecError(band.field(key), "must be > 0 for a stable polynomial", format_fraction(value or Fraction(0)))
+        return Characteristic(degree, bandwidth=omega, damping=zeta, kappa=kappa)
+    if not isinstance(raw_poles, list):
+        raise SpecError(field, "must be a list of poles or a table {bandwidth, damping, kappa}", raw_poles)
+    poles = tuple(parse_pole(v, f"{field}[{i}]") for i, v in enumerate(raw_poles))
+    validate_poles(poles, degree, field)
+    return Characteristic(degree, poles=poles)
+
+
+def _saturation(table: Table) -> tuple[Fraction | None, Fraction | None]:
+    u_min = table.number("u_min", required=False)
+    u_max = table.number("u_max", required=False)
+    if u_min is not None and u_max is not None and not u_min < u_max:
+        raise SpecError(table.field("u_max"), "must be greater than controller.u_min", format_fraction(u_max))
+    return u_min, u_max
+
+
+def parse_spec(data: dict, source_sha256: str = "") -> Spec:
+    """Validate a parsed TOML document; raise SpecError on the first broken rule."""
+    top = Table(data, "")
+    name = _name(top.raw("name"))
+    plant = top.table("plant")
+    n = plant.integer("order", minimum=1, maximum=MAX_ORDER)
+    psi0 = plant.number("input_gain")
+    if psi0 == 0:
+        raise SpecError("plant.input_gain", "must not be zero", "0")
+    plant.finish()
+    dist = top.table("disturbance")
+    m = dist.integer("order", minimum=1, maximum=MAX_ORDER)
+    if n + m > MAX_ORDER:
+        raise SpecError("disturbance.order", f"plant.order + disturbance.order must be at most {MAX_ORDER}", n + m)
+    dist.finish()
+    ctrl = top.table("controller")
+    rho = ctrl.number("rho")
+    require(rho_conditions(rho))
+    ctrl_poles = _characteristic(ctrl, n)
+    u_min, u_max = _saturation(ctrl)
+    ctrl.finish()
+    obs = top.table("observer")
+    iota = obs.number("iota")
+    relax = obs.boolean("relax_parity", False)
+    require(iota_conditions(iota, n + m, relax))
+    obs_poles = _characteristic(obs, n + m)
+    obs.finish()
+    sampling = top.table("sampling")
+    ts = sampling.number("period")
+    if ts <= 0:
+        raise SpecError("sampling.period", "must be > 0", format_fraction(ts))
+    sampling.finish()
+    gen = top.table("codegen", required=False)
+    codegen = CodegenSpec()
+    if gen is not None:
+        codegen = CodegenSpec(gen.string("scalar", "double", choices=SCALARS), gen.string("scheme", "euler", choices=SCHEMES))
+        gen.finish()
+    rig_table = top.table("rig", required=False)
+    rig = parse_rig(rig_table) if rig_table is not None else None
+    top.finish()
+    return Spec(
+        name=name,
+        n=n,
+        m=m,
+        psi0=psi0,
+        controller=ControllerSpec(rho, ctrl_poles, u_min, u_max),
+        observer=ObserverSpec(iota, obs_poles, relax),
+        ts=ts,
+        codegen=codegen,
+        rig=rig,
+        source_sha256=source_sha256,
+    )
+
+
+def parse_spec_text(text: str, where: str = "spec") -> Spec:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(where, "is not valid TOML", str(exc)) from None
+    return parse_spec(data, hashlib.sha256(text.encode()).hexdigest())
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate a spec file; a missing or unreadable file is a SpecError too."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise SpecError("SPEC", "file does not exist", str(p)) from None
+    except OSError as exc:
+        raise SpecError("SPEC", "cannot be read", f"{p}: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SpecError("SPEC", "must be UTF-8 text", str(p)) from None
+    return parse_spec_text(text, str(p))
