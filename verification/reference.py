@@ -1,0 +1,151 @@
+"""An independent reference of the FTSO (eq. 11) and the law (eq. 12) in CasADi SX.
+
+Written from the paper's equations as corrected in DESIGN.md §2-§3, never from the
+templates or the generated C, so that agreement between the two means something.
+
+Observer, equation k = 1..N from the top (state ŝ = x̂_0..x̂_{n−1}, ξ̂_0..ξ̂_{m−1})::
+
+    d/dt ŝ_k = ŝ_{k+1} + ℓ_k·sig(y − x̂_0)^(k·ι+1)   (+ ψ0·u when k = n; no ŝ_{N+1})
+
+Law: u = ψ0⁻¹·(r^(n) − Σ_{i<n} c_{i+1}·sig(x̂_i − r^(i))^ρ_{i+1} − ξ̂_0), saturated.
+Sample order (DESIGN.md §3): u_k = law(x̂_k, r_k), then x̂_{k+1} = Φ(x̂_k, y_k, u_k)
+with y_k and u_k held over Ts, Φ forward Euler or classic RK4.
+
+Gains and powers enter as a parameter vector, so one CasADi function serves every
+design of the same structure (orders, scheme, which powers are exactly 1, saturation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+
+from designer.design import Design
+
+
+def sig(z: ca.SX, power: ca.SX, linear: bool) -> ca.SX:
+    """sig(z)^a = sign(z)·|z|^a (Definition 1); a power of exactly 1 gives z itself."""
+    return z if linear else ca.sign(z) * ca.fabs(z) ** power
+
+
+@dataclass(frozen=True)
+class ControllerStructure:
+    """What the CasADi graph depends on; every number else is a parameter."""
+
+    n: int
+    m: int
+    scheme: str  # "euler" | "rk4"
+    law_linear: tuple[bool, ...]  # ρ_{i+1} == 1, i = 0..n−1
+    observer_linear: tuple[bool, ...]  # k·ι+1 == 1, k = 1..N
+    has_u_min: bool
+    has_u_max: bool
+
+    @property
+    def N(self) -> int:  # noqa: N802 - the paper's name
+        return self.n + self.m
+
+    @property
+    def n_params(self) -> int:
+        return 2 * self.n + 2 * self.N + 4
+
+
+class _Params:
+    """Named views into the parameter vector [c, ρ, ℓ, ϱ, ψ0, Ts, u_min, u_max]."""
+
+    def __init__(self, s: ControllerStructure, p: ca.SX) -> None:
+        n, big_n = s.n, s.N
+        self.c, self.rho = p[0:n], p[n : 2 * n]
+        self.ell, self.varrho = p[2 * n : 2 * n + big_n], p[2 * n + big_n : 2 * n + 2 * big_n]
+        self.psi0, self.ts, self.u_min, self.u_max = (p[2 * n + 2 * big_n + i] for i in range(4))
+
+
+def observer_rhs(s: ControllerStructure, xhat: ca.SX, y: ca.SX, u: ca.SX, p: ca.SX) -> ca.SX:
+    """Right-hand side of eq. (11), equations k = 1..N from the top."""
+    q = _Params(s, p)
+    e = y - xhat[0]
+    rows = []
+    for k in range(1, s.N + 1):
+        row = q.ell[k - 1] * sig(e, q.varrho[k - 1], s.observer_linear[k - 1])
+        if k < s.N:
+            row = xhat[k] + row  # ŝ_{k+1}: xhat is 0-based, so ŝ_{k+1} is xhat[k]
+        if k == s.n:
+            row = row + q.psi0 * u
+        rows.append(row)
+    return ca.vertcat(*rows)
+
+
+def control_law(s: ControllerStructure, xhat: ca.SX, r: ca.SX, p: ca.SX) -> ca.SX:
+    """Eq. (12), then the saturation to [u_min, u_max] when the spec sets limits."""
+    q = _Params(s, p)
+    v = r[s.n] - xhat[s.n]  # r^(n) − ξ̂_0
+    for i in range(s.n):
+        v = v - q.c[i] * sig(xhat[i] - r[i], q.rho[i], s.law_linear[i])
+    u = v / q.psi0
+    if s.has_u_min:
+        u = ca.fmax(u, q.u_min)
+    if s.has_u_max:
+        u = ca.fmin(u, q.u_max)
+    return u
+
+
+def observer_update(s: ControllerStructure, xhat: ca.SX, y: ca.SX, u: ca.SX, p: ca.SX) -> ca.SX:
+    """Φ(x̂, y, u): eq. (11) integrated over Ts with y and u held."""
+    ts = _Params(s, p).ts
+
+    def f(z: ca.SX) -> ca.SX:
+        return observer_rhs(s, z, y, u, p)
+
+    if s.scheme == "euler":
+        return xhat + ts * f(xhat)
+    if s.scheme == "rk4":
+        k1 = f(xhat)
+        k2 = f(xhat + ts / 2 * k1)
+        k3 = f(xhat + ts / 2 * k2)
+        k4 = f(xhat + ts * k3)
+        return xhat + ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    raise ValueError(f"unknown scheme {s.scheme!r}")
+
+
+@lru_cache(maxsize=32)
+def controller_functions(s: ControllerStructure) -> dict[str, ca.Function]:
+    """law(x̂, r, p) -> u, observe(x̂, y, u, p) -> x̂⁺ and step(x̂, y, r, p) -> (u, x̂⁺)."""
+    xhat, y, u = ca.SX.sym("xhat", s.N), ca.SX.sym("y"), ca.SX.sym("u")
+    r, p = ca.SX.sym("r", s.n + 1), ca.SX.sym("p", s.n_params)
+    law = control_law(s, xhat, r, p)
+    return {
+        "law": ca.Function("ref_law", [xhat, r, p], [law]),
+        "observe": ca.Function("ref_observe", [xhat, y, u, p], [observer_update(s, xhat, y, u, p)]),
+        "step": ca.Function("ref_step", [xhat, y, r, p], [law, observer_update(s, xhat, y, law, p)]),
+    }
+
+
+@dataclass(frozen=True)
+class ReferenceController:
+    """A design as (structure, parameter values) for the CasADi reference."""
+
+    structure: ControllerStructure
+    params: tuple[float, ...]
+    name: str
+
+    @classmethod
+    def from_design(cls, design: Design) -> ReferenceController:
+        spec = design.spec
+        ctrl = spec.controller
+        structure = ControllerStructure(
+            n=design.n,
+            m=design.m,
+            scheme=spec.codegen.scheme,
+            law_linear=tuple(r == 1 for r in design.rho),
+            observer_linear=tuple(v == 1 for v in design.varrho),
+            has_u_min=ctrl.u_min is not None,
+            has_u_max=ctrl.u_max is not None,
+        )
+        values = [*design.c, *design.rho, *design.ell, *design.varrho, spec.psi0, spec.ts]
+        values += [ctrl.u_min or 0, ctrl.u_max or 0]  # unused when the limit is absent
+        return cls(structure, tuple(float(v) for v in values), design.name)
+
+    def initial_state(self, y0: float) -> list[float]:
+        """x̂_0 = y_0, every other estimate 0 (DESIGN.md §3)."""
+        return [float(y0)] + [0.0] * (self.structure.N - 1)
