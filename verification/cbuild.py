@@ -1,0 +1,121 @@
+"""Compile a generated C folder with ``cc -O2 -std=c99 -shared -fPIC`` and load it (ctypes).
+
+The C API (DESIGN.md §5, design ``paper``): ``paper_real``, ``PAPER_N/M/NX``,
+``paper_state {xhat[NX]; u; unsigned long faults; int fault}``, ``paper_init``,
+``paper_step``, ``paper_law``, ``paper_observe``. The struct is mirrored by a ctypes
+Structure built from N at run time and checked against ``sizeof`` from the compiler.
+Everything compiled goes into a temporary folder, never beside the sources.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from designer.errors import CheckFailed, SpecError
+from verification.cdriver import write_driver
+from verification.plants import PlantModel
+
+CC_FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC")
+
+
+def c_sources(c_dir: Path, prefix: str) -> Path:
+    """The controller's ``<prefix>.c`` in ``c_dir``, or a SpecError naming what is missing."""
+    for name in (f"{prefix}.h", f"{prefix}.c"):
+        if not (c_dir / name).is_file():
+            raise SpecError("--c-dir", f"must contain {prefix}.h and {prefix}.c", f"{c_dir} has no {name}")
+    return c_dir / f"{prefix}.c"
+
+
+def compile_shared(sources: list[Path], include: list[Path], out: Path, defines: tuple[str, ...] = ()) -> Path:
+    """Run the C compiler; a failed compile is a CheckFailed with the first error line."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        raise CheckFailed("no C compiler (cc) found on PATH")
+    cmd = [cc, *CC_FLAGS, *(f"-D{d}" for d in defines), *(f"-I{p}" for p in include), "-o", str(out), *map(str, sources), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        errors = [ln for ln in proc.stderr.splitlines() if "error" in ln] or proc.stderr.splitlines() or ["(no output)"]
+        raise CheckFailed(f"C does not compile: {errors[0].strip()}")
+    return out
+
+
+def state_type(nx: int, real: type[ctypes._SimpleCData]) -> type[ctypes.Structure]:
+    """ctypes mirror of ``{real xhat[NX]; real u; unsigned long faults; int fault;}``."""
+    return type("State", (ctypes.Structure,), {"_fields_": [("xhat", real * nx), ("u", real), ("faults", ctypes.c_ulong), ("fault", ctypes.c_int)]})
+
+
+class CLibrary:
+    """A compiled controller (plus the driver, and the plant when asked for)."""
+
+    def __init__(self, path: Path, prefix: str, plant: PlantModel | None) -> None:
+        self.path, self.prefix, self.plant = path, prefix, plant
+        self.lib = ctypes.CDLL(str(path))
+        self.n, self.m, self.nx = (getattr(self.lib, f"rftc_{k}")() for k in ("n", "m", "nx"))
+        real_size = self.lib.rftc_real_size()
+        self.real: type[ctypes._SimpleCData] = {8: ctypes.c_double, 4: ctypes.c_float}.get(real_size)  # type: ignore[assignment]
+        if self.real is None:
+            raise CheckFailed(f"{prefix}_real has an unsupported size of {real_size} bytes")
+        self.State = state_type(self.nx, self.real)
+        self.layout_ok = ctypes.sizeof(self.State) == self.lib.rftc_state_size()
+        self._bind()
+
+    def _bind(self) -> None:
+        real, state_p = self.real, ctypes.POINTER(self.State)
+        rvec = ctypes.POINTER(real)
+        self._init = self._fn("init", None, [state_p, real])
+        self._step = self._fn("step", real, [state_p, real, rvec])
+        self._law = self._fn("law", real, [state_p, rvec])
+        self._observe = self._fn("observe", None, [state_p, real, real])
+
+    def _fn(self, name: str, restype: object, argtypes: list[object]) -> ctypes._CFuncPtr | None:
+        fn = getattr(self.lib, f"{self.prefix}_{name}", None)
+        if fn is not None:
+            fn.restype, fn.argtypes = restype, argtypes
+        return fn
+
+    def _need(self, fn: object, name: str) -> None:
+        if fn is None:
+            raise CheckFailed(f"{self.prefix}_{name} is missing from the C")
+        if not self.layout_ok:
+            raise CheckFailed(f"{self.prefix}_state does not have the documented layout (sizeof differs)")
+
+    def _r(self, r: list[float]) -> ctypes.Array:
+        return (self.real * (self.n + 1))(*r)
+
+    def init(self, y0: float) -> ctypes.Structure:
+        """A fresh state from ``<prefix>_init``."""
+        self._need(self._init, "init")
+        state = self.State()
+        self._init(ctypes.byref(state), y0)
+        return state
+
+    def step(self, state: ctypes.Structure, y: float, r: list[float]) -> float:
+        self._need(self._step, "step")
+        return float(self._step(ctypes.byref(state), y, self._r(r)))
+
+    def law(self, state: ctypes.Structure, r: list[float]) -> float:
+        self._need(self._law, "law")
+        return float(self._law(ctypes.byref(state), self._r(r)))
+
+    def observe(self, state: ctypes.Structure, y: float, u: float) -> None:
+        self._need(self._observe, "observe")
+        self._observe(ctypes.byref(state), y, u)
+
+
+def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = ()) -> CLibrary:
+    """Compile ``c_dir/<prefix>.c`` with the driver (and ``plant``) and load it.
+
+    The shared object is written to a fresh temporary folder that is removed once the
+    library is loaded (Linux keeps the mapping alive).
+    """
+    source = c_sources(c_dir, prefix)
+    with tempfile.TemporaryDirectory(prefix="rftc-c-") as tmp:
+        work = Path(tmp)
+        extra = write_driver(prefix, plant, work)
+        defs = (*defines, "RFTC_WITH_PLANT") if plant is not None else defines
+        out = compile_shared([source, *extra], [c_dir, work], work / f"lib{prefix}.so", defs)
+        return CLibrary(out, prefix, plant)
