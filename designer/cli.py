@@ -7,6 +7,7 @@ Errors are one line on stderr; set RFTC_DEBUG=1 to see the traceback of an inter
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import re
@@ -15,11 +16,13 @@ import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from designer.design import derive
-from designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
+from designer.codegen import generate_files
+from designer.design import Design, derive
+from designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, CheckFailed, RftcError
 from designer.fileio import refuse_existing, write_atomic
 from designer.serialize import design_to_dict
-from designer.spec import load_spec, parse_spec_text
+from designer.output import write_files
+from designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
 from designer.summary import format_summary
 from designer.templating import render
 
@@ -55,6 +58,27 @@ def cmd_new(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _design_for_generation(args: argparse.Namespace) -> Design:
+    spec = load_spec(args.spec)
+    overrides = {k: v for k, v in (("scalar", args.scalar), ("scheme", args.scheme)) if v}
+    if overrides:
+        spec = dataclasses.replace(spec, codegen=dataclasses.replace(spec.codegen, **overrides))
+    if args.linear:
+        spec = spec.linear_baseline()
+    design = derive(spec)
+    if not design.certified:
+        raise CheckFailed(f"{design.name}: the design is not certified Hurwitz; run rftc design {args.spec}")
+    return design
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    design = _design_for_generation(args)
+    files = generate_files(design)
+    written = write_files(Path(args.output), files, force=args.force)
+    print(f"wrote {len(written)} files for {design.name} to {args.output}: {', '.join(p.name for p in written)}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="rftc",
@@ -84,12 +108,21 @@ def build_parser() -> argparse.ArgumentParser:
     new.add_argument("--name", help="design name, a C identifier (default: from the file name)")
     new.add_argument("--force", action="store_true", help="overwrite PATH if it exists")
     new.set_defaults(func=cmd_new)
-    for register in _EXTRA_COMMANDS:
-        register(sub)
+    gen = sub.add_parser(
+        "generate",
+        help="write the standalone C99 controller (NAME.h, NAME.c), an example, a Makefile and a CMakeLists.txt",
+        description="Generate the C of the design (or of its linear baseline with --linear) into DIR. "
+        "Everything is rendered first, then moved into place; files rftc did not generate are never "
+        "overwritten without --force.",
+    )
+    gen.add_argument("spec", metavar="SPEC", help="path of the TOML design spec")
+    gen.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
+    gen.add_argument("--linear", action="store_true", help="generate the linear GPIO/GPI baseline (iota = 0, rho = 1)")
+    gen.add_argument("--scalar", choices=SCALARS, help="override codegen.scalar of the spec")
+    gen.add_argument("--scheme", choices=SCHEMES, help="override codegen.scheme of the spec")
+    gen.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not generate")
+    gen.set_defaults(func=cmd_generate)
     return parser
-
-
-_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -26,5 +26,5 @@ def environment() -> jinja2.Environment:
     )
 
 
-def render(template: str, **context: object) -> str:
-    return environment().get_template(template).render(**context)
+def render(template_name: str, **context: object) -> str:
+    return environment().get_template(template_name).render(**context)
