@@ -48,6 +48,27 @@ void rftc_replay(long samples, const double *y, const double *r,
     }
 }
 
+/* Replay one sample at a time from the reference's own state: before sample k the state
+   is set to (xhat_ref[k], u_prev[k]), then step(y[k], r[k]); xnext_out[k] is the state
+   after it. Errors cannot accumulate, so this isolates the arithmetic of one sample. */
+void rftc_replay_sync(long samples, const double *y, const double *r, const double *xhat_ref,
+                      const double *u_prev, double *u_out, double *xnext_out)
+{
+    @P@_state s;
+    @P@_real rk[@U@_N + 1];
+    long k;
+    int j;
+    @P@_init(&s, (@P@_real)y[0]);
+    for (k = 0; k < samples; ++k) {
+        for (j = 0; j < @U@_NX; ++j) s.xhat[j] = (@P@_real)xhat_ref[k * @U@_NX + j];
+        s.u = (@P@_real)u_prev[k];
+        s.fault = 0;
+        for (j = 0; j <= @U@_N; ++j) rk[j] = (@P@_real)r[k * (@U@_N + 1) + j];
+        u_out[k] = (double)@P@_step(&s, (@P@_real)y[k], rk);
+        for (j = 0; j < @U@_NX; ++j) xnext_out[k * @U@_NX + j] = (double)s.xhat[j];
+    }
+}
+
 #ifdef RFTC_WITH_PLANT
 #include "rftc_plant.h"
 #define PNX @PNX@

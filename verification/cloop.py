@@ -53,6 +53,29 @@ def replay(lib: CLibrary, y: np.ndarray, r: np.ndarray) -> Replay:
     return Replay(u, xhat, fault, time.perf_counter() - start)
 
 
+def replay_sync(lib: CLibrary, y: np.ndarray, r: np.ndarray, xhat: np.ndarray, u: np.ndarray) -> Replay:
+    """One-sample replay: before each sample the C state is set to the reference's.
+
+    Args:
+        y, r: the reference run's measurements and reference derivatives.
+        xhat: the reference's x̂_k (K, NX); u: its applied u_k (K,).
+
+    Returns:
+        u_k from the C, and in ``xhat`` the C's x̂_{k+1} (to compare with row k+1).
+    """
+    samples = y.shape[0]
+    if r.shape != (samples, lib.n + 1) or xhat.shape != (samples, lib.nx) or u.shape != (samples,):
+        raise ValueError("replay_sync: y, r, xhat and u must cover the same samples")
+    u_prev = np.concatenate([[0.0], u[:-1]])  # the last applied input before sample k
+    y, r, xhat, u_prev = _c_array(y), _c_array(r), _c_array(xhat), _c_array(u_prev)
+    u_out, x_next = np.empty(samples), np.empty((samples, lib.nx))
+    fn = lib.lib.rftc_replay_sync
+    fn.restype = None
+    start = time.perf_counter()
+    fn(ctypes.c_long(samples), _ptr(y), _ptr(r), _ptr(xhat), _ptr(u_prev), _ptr(u_out), _ptr(x_next))
+    return Replay(u_out, x_next, np.zeros(samples, dtype=np.intc), time.perf_counter() - start)
+
+
 def c_closed_loop(lib: CLibrary, plant: Plant, signals: Signals) -> Trajectory:
     """The closed loop with the compiled controller and the CasADi-generated plant."""
     if lib.plant != plant.model:
