@@ -1,0 +1,108 @@
+"""Observer convergence on the chain of integrators, where Assumption 1 holds exactly.
+
+The plant is x^(n) = ψ0·u + ξ(t) with ξ a polynomial of degree m−1, sampled exactly
+(``ChainModel``), so the continuous-time observer would converge to zero error; what
+remains is the observer's own discretisation floor. A run reports, per component
+(x̂_i − x^(i), ξ̂_j − ξ^(j)), the estimation error relative to max|truth| of that
+component, its floor (the largest such error over the last ``FLOOR_WINDOW`` s) and one
+settling time: the first sample after which no component again exceeds
+``SETTLE_FACTOR`` × its own floor.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+
+from designer.design import Design, derive
+from designer.spec import Spec
+from verification.closedloop import Signals, Trajectory, simulate
+from verification.experiments import sinusoid_reference
+from verification.plants import chain_plant, xi_derivative
+from verification.reference import ReferenceController
+
+FLOOR_WINDOW = 1.0  # s: one full period of the 1 Hz reference
+SETTLE_FACTOR = 2.0
+XI_COEFFS = (1.0, -0.8, 0.3)  # ξ(t) = 1 − 0.8 t + 0.3 t², truncated to degree m−1
+X0 = (0.2, -0.5, 0.4)  # initial x, ẋ, ẍ: the observer starts wrong in all but x̂_0
+
+
+def chain_spec(n: int, m: int, ts: Fraction, linear: bool = False, observer_bandwidth: int = 40) -> Spec:
+    """A chain design with every pole at −10 (law) and −``observer_bandwidth`` (observer)."""
+    from designer.spec import parse_spec
+
+    big_n = n + m
+    doc = {
+        "name": "chain",
+        "plant": {"order": n, "input_gain": 1},
+        "disturbance": {"order": m},
+        "controller": {"rho": "1" if linear else "9/10", "poles": {"bandwidth": 10}},
+        "observer": {"iota": "0" if linear else f"-2/{2 * big_n + 1}", "poles": {"bandwidth": observer_bandwidth}},
+        "sampling": {"period": str(ts)},
+    }
+    return parse_spec(doc)
+
+
+@dataclass(frozen=True)
+class ObserverRun:
+    """Normalised estimation error of one chain run and what it says."""
+
+    t: np.ndarray
+    error: np.ndarray  # (K, N): |estimate − truth| / max|truth| of that component
+    floor: np.ndarray  # (N,) worst normalised error over the last FLOOR_WINDOW s
+    settle_time: float
+    scale: np.ndarray  # (N,) max |truth| of each component, the normaliser
+    trajectory: Trajectory
+
+
+def true_extended_state(traj: Trajectory, coeffs: np.ndarray, m: int) -> np.ndarray:
+    """(K, N): x, ẋ, …, x^(n−1) from the plant, then ξ, ξ', …, ξ^(m−1) analytically."""
+    xi = [xi_derivative(coeffs, j, traj.t) for j in range(m)]
+    return np.column_stack([traj.x, *xi])
+
+
+def floors(t: np.ndarray, error: np.ndarray, window: float = FLOOR_WINDOW) -> np.ndarray:
+    """(N,) the largest error of each component over the last ``window`` seconds."""
+    return error[t >= t[-1] - window].max(axis=0)
+
+
+def time_below(t: np.ndarray, error: np.ndarray, level: np.ndarray) -> float:
+    """First t_k after which every component j stays ≤ level_j (inf if it never does)."""
+    above = np.nonzero((error > level).any(axis=1))[0]
+    if not above.size:
+        return float(t[0])
+    return float(t[above[-1] + 1]) if above[-1] + 1 < t.size else float("inf")
+
+
+def chain_run(design: Design, duration: float = 4.0, amplitude: float = 0.5, frequency: float = 1.0) -> ObserverRun:
+    """Closed loop of ``design`` on the exact chain, tracking A·sin(2πft)."""
+    spec = design.spec
+    coeffs = np.array(XI_COEFFS[: design.m])
+    plant = chain_plant(design.n, spec.ts, spec.psi0, tuple(coeffs), X0[: design.n])
+    samples = int(round(duration / float(spec.ts)))
+    t = np.arange(samples) * float(spec.ts)
+    signals = Signals(t, sinusoid_reference(design.n, amplitude, frequency, t), np.zeros(samples))
+    traj = simulate(ReferenceController.from_design(design), plant, signals)
+    truth = true_extended_state(traj, coeffs, design.m)
+    abs_err = np.abs(traj.xhat - truth)
+    abs_err = np.where(np.isfinite(abs_err), abs_err, np.inf)
+    scale = np.abs(truth).max(axis=0)
+    error = abs_err / np.where(scale > 0, scale, 1.0)
+    floor = floors(t, error)
+    return ObserverRun(t, error, floor, time_below(t, error, SETTLE_FACTOR * floor), scale, traj)
+
+
+def common_settling(a: ObserverRun, b: ObserverRun) -> tuple[float, float]:
+    """Times for ``a`` and ``b`` to settle to the same level: SETTLE_FACTOR × the larger floor."""
+    level = SETTLE_FACTOR * np.maximum(a.floor, b.floor)
+    return time_below(a.t, a.error, level), time_below(b.t, b.error, level)
+
+
+def finite_time_and_linear(n: int, m: int, ts: Fraction, **kw: float) -> tuple[ObserverRun, ObserverRun]:
+    """The finite-time design and its linear baseline (same poles) on the same run."""
+    design = derive(chain_spec(n, m, ts))
+    linear = derive(dataclasses.replace(design.spec.linear_baseline(), name="chain_gpic"))
+    return chain_run(design, **kw), chain_run(linear, **kw)
