@@ -81,7 +81,7 @@ def format_reports(reports: list[DesignReport], exp: Experiment, samples: int) -
         lines.append(f"{rep.name}: " + "; ".join(parts))
     lines.append(f"\nerror band q - q_r over t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s, deg:")
     for rep in reports:
-        lines.append(f"  {rep.name:<14} reference [{rep.band_ref[0]:+.5f}, {rep.band_ref[1]:+.5f}]   C [{rep.band_c[0]:+.5f}, {rep.band_c[1]:+.5f}]")
+        lines.append(f"  {rep.name:<14} reference [{rep.band_ref[0]:+.5g}, {rep.band_ref[1]:+.5g}]   C [{rep.band_c[0]:+.5g}, {rep.band_c[1]:+.5g}]")
     if exp.number == 1:
         lines.append("  paper (hardware, Fig. 3-4): " + ", ".join(f"{k} [{lo:+.4f}, {hi:+.4f}]" for k, (lo, hi) in PAPER_BANDS.items()))
     checks = [c for rep in reports for c in rep.checks]

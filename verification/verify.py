@@ -35,8 +35,12 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     report = DesignReport(name, source)
     ref = run_experiment(design, exp, substeps)
     report.timings["reference"] = ref.seconds
+    # A loop that does not track at all makes every later comparison meaningless.
+    window = (ref.t >= exp.band_window[0]) & (ref.t <= exp.band_window[1])
+    amplitude = float(np.radians(float(exp.amplitude_deg)))
     finite = bool(np.isfinite(ref.x).all() and np.isfinite(ref.u).all())
-    report.checks.append(Check(name, "reference closed loop stays finite", None, None, finite, f"{ref.t.size} samples"))
+    tracks = finite and float(np.abs(ref.error[window]).max()) < amplitude
+    report.checks.append(Check(name, "reference closed loop tracks q_r", None, None, tracks, "finite, |q - q_r| < A in the band window"))
     plant = rig_plant(design.spec, substeps)
     start = time.perf_counter()
     lib = build_library(c_dir, name, plant.model)

@@ -1,0 +1,67 @@
+"""Known faults planted in a copy of the generated C (``designer.codegen`` output).
+
+Each mutation must change the text; a pattern that no longer matches the generated C
+raises, so a change of the templates cannot turn the fault tests vacuous.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from designer.codegen import generate_files
+from designer.design import Design
+
+
+def _sub_once(pattern: str, repl, text: str) -> str:
+    new, count = re.subn(pattern, repl, text, count=1)
+    if count != 1:
+        raise AssertionError(f"mutation pattern not found in the generated C: {pattern}")
+    return new
+
+
+def scale_constant(text: str, macro: str, factor: float) -> str:
+    """``#define MACRO ((x_real)V)`` → V·factor."""
+    pattern = rf"(#define {macro} \(\(\w+_real\))([^)]+)\)"
+    return _sub_once(pattern, lambda m: f"{m.group(1)}{float(m.group(2)) * factor!r})", text)
+
+
+def flip_observer_sign(text: str, prefix: str, k: int) -> str:
+    """Equation k (1-based): ``+ L_k * g`` → ``- L_k * g``."""
+    macro = f"{prefix.upper()}_L{k}_"
+    return _sub_once(rf"(dx\[{k - 1}\] = .*?)(\+ )?({macro} \* [eg];)", lambda m: f"{m.group(1)}{'- ' if m.group(2) else '-'}{m.group(3)}", text)
+
+
+def observe_before_law(text: str, prefix: str) -> str:
+    """In the step: advance the observer (with the last u) before computing u_k."""
+    pattern = rf"u = {prefix}_law\(s, r\);\n(\s*){prefix}_observe\(s, y, u\);"
+    return _sub_once(pattern, lambda m: f"{prefix}_observe(s, y, s->u);\n{m.group(1)}u = {prefix}_law(s, r);", text)
+
+
+def drop_power_factor(text: str) -> str:
+    """Remove one ``g *= t``: the next observer equation gets the previous power."""
+    return _sub_once(r"\n\s*g \*= t;[^\n]*", "", text)
+
+
+MUTATIONS = {
+    "gain_l1_1e-6": lambda t, p: scale_constant(t, f"{p.upper()}_L1_", 1 + 1e-6),
+    "gain_c1_1e-6": lambda t, p: scale_constant(t, f"{p.upper()}_C1_", 1 + 1e-6),
+    "sign_eq3": lambda t, p: flip_observer_sign(t, p, 3),
+    "observe_before_law": observe_before_law,
+    "power_rho1": lambda t, p: scale_constant(t, f"{p.upper()}_RHO1_", 13 / 12),
+    "power_missing_factor": lambda t, p: drop_power_factor(t),
+}
+
+
+def write_mutant(design: Design, out_dir: Path, mutation: str | None) -> Path:
+    """The generated files of ``design`` in ``out_dir``, with ``mutation`` applied to NAME.c."""
+    files = generate_files(design)
+    source = f"{design.name}.c"
+    if mutation is not None:
+        mutated = MUTATIONS[mutation](files[source], design.name)
+        assert mutated != files[source]
+        files[source] = mutated
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (out_dir / name).write_text(text)
+    return out_dir

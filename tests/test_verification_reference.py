@@ -1,0 +1,101 @@
+"""The CasADi reference against eq. (11)/(12) written out by hand for small cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from designer.design import derive
+from designer.spec import parse_spec
+from spec_docs import minimal_doc
+from verification.closedloop import Signals, simulate
+from verification.plants import chain_plant
+from verification.reference import ReferenceController, controller_functions
+
+
+def _design(n: int, m: int, **changes):
+    doc = minimal_doc(n, m)
+    for section, values in changes.items():
+        doc.setdefault(section, {}).update(values)
+    return derive(parse_spec(doc))
+
+
+def _sig(z: float, a: float) -> float:
+    return math.copysign(abs(z) ** a, z)
+
+
+def _call(ref: ReferenceController, which: str, *args):
+    out = controller_functions(ref.structure)[which](*args, np.asarray(ref.params))
+    return [np.asarray(o).ravel() for o in out] if isinstance(out, tuple) else np.asarray(out).ravel()
+
+
+def test_observer_and_law_match_the_equations_for_n2_m1():
+    d = _design(2, 1, controller={"u_min": -50, "u_max": 50})
+    ref = ReferenceController.from_design(d)
+    ell, pw, c, rho = (list(map(float, v)) for v in (d.ell, d.varrho, d.c, d.rho))
+    psi0, ts = float(d.spec.psi0), float(d.spec.ts)
+    xh, y, r = np.array([0.3, -1.2, 0.8]), 0.25, np.array([0.1, 0.4, -2.0])
+    u = psi0**-1 * (r[2] - c[0] * _sig(xh[0] - r[0], rho[0]) - c[1] * _sig(xh[1] - r[1], rho[1]) - xh[2])
+    e = y - xh[0]
+    f = np.array([xh[1] + ell[0] * _sig(e, pw[0]), xh[2] + psi0 * u + ell[1] * _sig(e, pw[1]), ell[2] * _sig(e, pw[2])])
+    u_ref, x_next = _call(ref, "step", xh, y, r)
+    assert u_ref[0] == pytest.approx(u, rel=1e-14)
+    assert x_next == pytest.approx(xh + ts * f, rel=1e-14)  # forward Euler, u_k applied
+    assert _call(ref, "law", xh, r)[0] == pytest.approx(u, rel=1e-14)
+
+
+def test_saturation_and_the_sign_of_sig():
+    d = _design(1, 1, controller={"u_min": -2, "u_max": 3})
+    ref = ReferenceController.from_design(d)
+    assert _call(ref, "law", np.array([-100.0, 0.0]), np.array([0.0, 0.0]))[0] == 3.0
+    assert _call(ref, "law", np.array([100.0, 0.0]), np.array([0.0, 0.0]))[0] == -2.0
+    # Negative error under a fractional power: sig(−8)^(1/3) is −2, not NaN.
+    d = _design(1, 1, controller={"rho": "1/3", "poles": [-1]})
+    ref = ReferenceController.from_design(d)
+    assert _call(ref, "law", np.array([8.0, 0.0]), np.array([0.0, 0.0]))[0] == pytest.approx(-2.0)
+    assert _call(ref, "law", np.array([0.0, 0.0]), np.array([0.0, 0.0]))[0] == 0.0
+
+
+def test_rk4_of_the_linear_observer_is_the_fourth_order_taylor_map():
+    # With ι = 0 and y, u held, the observer is ż = A z + b; RK4 is exactly
+    # z + (Σ_{j=1..4} (hA)^j/j!) (z + A⁻¹b), which we compare against expm's Taylor series.
+    d = _design(2, 2, observer={"iota": 0}, controller={"rho": 1}, codegen={"scheme": "rk4"})
+    ref = ReferenceController.from_design(d)
+    ell, psi0, h = [float(v) for v in d.ell], float(d.spec.psi0), float(d.spec.ts)
+    big_n = 4
+    a = np.diag(np.ones(big_n - 1), 1)
+    a[:, 0] -= ell
+    y, u = 0.4, 0.9
+    b = np.array(ell) * y
+    b[1] += psi0 * u
+    z = np.array([0.1, -0.3, 2.0, 0.5])
+    series = sum(np.linalg.matrix_power(h * a, j) / math.factorial(j) for j in range(1, 5))
+    expected = z + series @ (z + np.linalg.solve(a, b))
+    assert _call(ref, "observe", z, y, u) == pytest.approx(expected, rel=1e-12, abs=1e-14)
+    exact = expm(h * a) @ (z + np.linalg.solve(a, b)) - np.linalg.solve(a, b)
+    assert _call(ref, "observe", z, y, u) == pytest.approx(exact, rel=1e-6)  # RK4 ≈ exact at this h
+
+
+def test_closed_loop_sample_order():
+    # Sample 0: x̂_0 = (y_0, 0, …), u_0 = law(x̂_0, r_0); x̂_1 uses y_0 and the applied u_0.
+    d = _design(2, 1, controller={"u_max": "0.5"})
+    ref = ReferenceController.from_design(d)
+    plant = chain_plant(2, d.spec.ts, d.spec.psi0, (0.3,), (0.2, 0.1))
+    t = np.arange(5) * float(d.spec.ts)
+    r = np.column_stack([np.full(5, 1.0), np.zeros(5), np.zeros(5)])
+    traj = simulate(ref, plant, Signals(t, r, np.zeros(5)))
+    assert list(traj.xhat[0]) == [0.2, 0.0, 0.0]
+    u0, x1 = _call(ref, "step", traj.xhat[0], 0.2, r[0])
+    assert traj.u[0] == u0[0] == 0.5  # saturated: the law asks for more than u_max
+    assert traj.xhat[1] == pytest.approx(x1, rel=1e-15)
+    assert traj.y[1] == traj.x[1, 0]
+
+
+def test_structure_cache_serves_both_designs():
+    a = ReferenceController.from_design(_design(2, 3))
+    b = ReferenceController.from_design(_design(2, 3, controller={"poles": {"bandwidth": 12}}))
+    assert a.structure == b.structure and a.params != b.params
+    assert controller_functions(a.structure) is controller_functions(b.structure)
