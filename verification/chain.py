@@ -77,11 +77,15 @@ def time_below(t: np.ndarray, error: np.ndarray, level: np.ndarray) -> float:
     return float(t[above[-1] + 1]) if above[-1] + 1 < t.size else float("inf")
 
 
-def chain_run(design: Design, duration: float = 4.0, amplitude: float = 0.5, frequency: float = 1.0) -> ObserverRun:
-    """Closed loop of ``design`` on the exact chain, tracking A·sin(2πft)."""
+def chain_run(design: Design, duration: float = 4.0, amplitude: float = 0.5, frequency: float = 1.0, psi_factor: float = 1.0) -> ObserverRun:
+    """Closed loop of ``design`` on the exact chain, tracking A·sin(2πft).
+
+    ``psi_factor`` ≠ 1 makes the plant's input gain differ from ψ0, which breaks
+    Assumption 1 (ξ then contains Δψ·u); used to show the floor test can fail.
+    """
     spec = design.spec
     coeffs = np.array(XI_COEFFS[: design.m])
-    plant = chain_plant(design.n, spec.ts, spec.psi0, tuple(coeffs), X0[: design.n])
+    plant = chain_plant(design.n, spec.ts, float(spec.psi0) * psi_factor, tuple(coeffs), X0[: design.n])
     samples = int(round(duration / float(spec.ts)))
     t = np.arange(samples) * float(spec.ts)
     signals = Signals(t, sinusoid_reference(design.n, amplitude, frequency, t), np.zeros(samples))
@@ -106,3 +110,37 @@ def finite_time_and_linear(n: int, m: int, ts: Fraction, **kw: float) -> tuple[O
     design = derive(chain_spec(n, m, ts))
     linear = derive(dataclasses.replace(design.spec.linear_baseline(), name="chain_gpic"))
     return chain_run(design, **kw), chain_run(linear, **kw)
+
+
+def settling_rows(ts: Fraction, orders: tuple[int, ...] = (1, 2, 3)) -> list[dict[str, object]]:
+    """One row per (n, m): settling times and worst floors, finite-time vs linear."""
+    rows = []
+    for n in orders:
+        for m in orders:
+            ft, lin = finite_time_and_linear(n, m, ts)
+            common_ft, common_lin = common_settling(ft, lin)
+            rows.append({
+                "n": n, "m": m,
+                "ft_settle": ft.settle_time, "lin_settle": lin.settle_time,
+                "ft_floor": ft.floor, "lin_floor": lin.floor,
+                "common_ft": common_ft, "common_lin": common_lin,
+            })
+    return rows
+
+
+def format_settling(rows: list[dict[str, object]], ts: Fraction) -> str:
+    """The settling table as text (times in s; floors relative to max|truth|, worst component)."""
+    lines = [
+        f"observer on the exact chain, Ts = {float(ts):g} s, poles -40 (observer) / -10 (law), 1 Hz reference",
+        "settle [s]: every component within 2x its own floor for good; floors: error / max|truth| over the last 1 s",
+        f"{'n':>2}{'m':>3}  {'settle FT':>9}{'GPIO':>7}  {'common FT':>9}{'GPIO':>7}  {'x^_0 floor FT':>13}{'GPIO':>9}"
+        f"  {'xi^_0 floor FT':>14}{'GPIO':>9}  {'worst floor FT':>14}{'GPIO':>9}",
+    ]
+    for r in rows:
+        ft, lin, n = r["ft_floor"], r["lin_floor"], r["n"]
+        lines.append(
+            f"{n:>2}{r['m']:>3}  {r['ft_settle']:>9.3f}{r['lin_settle']:>7.3f}  {r['common_ft']:>9.3f}{r['common_lin']:>7.3f}"
+            f"  {ft[0]:>13.1e}{lin[0]:>9.1e}  {ft[n]:>14.1e}{lin[n]:>9.1e}  {np.max(ft):>14.1e}{np.max(lin):>9.1e}"
+        )
+    lines.append("common: both settle to the same level, 2x the larger of the two floors, component by component")
+    return "\n".join(lines)
