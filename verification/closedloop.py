@@ -1,9 +1,10 @@
 """The sampled-data closed loop of DESIGN.md §3, the whole horizon as one CasADi function.
 
 One sample k: y_k = h(x_k); u_k = law(x̂_k, r_k) (saturated); x̂_{k+1} = Φ(x̂_k, y_k, u_k);
-x_{k+1} = plant step from x_k with u_k and load_k held over Ts. The per-sample function
-is wrapped by ``mapaccum`` over K samples; both are cached by structure (plant model,
-controller structure, K), so repeated runs only pay for the numeric evaluation.
+x_{k+1} = plant step from x_k with u_k and load_k held over Ts. CHUNK samples are
+unrolled into one SX block and ``mapaccum`` chains the blocks over the horizon; both
+are cached by structure (plant model, controller structure, number of blocks), so
+repeated runs only pay for the numeric evaluation.
 """
 
 from __future__ import annotations
@@ -74,6 +75,10 @@ class Trajectory:
         return self.xhat[:, self.n :]
 
 
+CHUNK = 100  # samples unrolled into one SX block; see loop_horizon for why
+MAPACCUM_BASE = 4
+
+
 @lru_cache(maxsize=16)
 def loop_step(model: PlantModel, s: ControllerStructure) -> ca.Function:
     """One sample of the loop: (z_k, sig_k, p_plant, p_ctrl) -> (z_{k+1}, out_k).
@@ -95,9 +100,35 @@ def loop_step(model: PlantModel, s: ControllerStructure) -> ca.Function:
 
 
 @lru_cache(maxsize=16)
-def loop_horizon(model: PlantModel, s: ControllerStructure, samples: int) -> ca.Function:
-    """``loop_step`` accumulated over ``samples`` samples (one CasADi function)."""
-    return loop_step(model, s).mapaccum("loop", samples)
+def loop_chunk(model: PlantModel, s: ControllerStructure) -> ca.Function:
+    """CHUNK samples unrolled: (w, S) -> (w⁺, O), w = [z; p_plant; p_ctrl].
+
+    The parameters ride in the accumulator (passed through unchanged) so that mapaccum
+    does not replicate them per column; S and O hold CHUNK samples each, sample-major.
+    """
+    step = loop_step(model, s)
+    nz, ns, no = model.nx + s.N, s.n + 3, model.nx + s.N + 2
+    w = ca.SX.sym("w", nz + model.n_params + s.n_params)
+    sig = ca.SX.sym("S", ns * CHUNK)
+    z, pp, pc = w[:nz], w[nz : nz + model.n_params], w[nz + model.n_params :]
+    outs = []
+    for i in range(CHUNK):
+        z, out = step(z, sig[i * ns : (i + 1) * ns], pp, pc)
+        outs.append(out)
+    assert outs[0].shape[0] == no
+    return ca.Function("loop_chunk", [w, sig], [ca.vertcat(z, pp, pc), ca.vertcat(*outs)])
+
+
+@lru_cache(maxsize=16)
+def loop_horizon(model: PlantModel, s: ControllerStructure, chunks: int) -> ca.Function:
+    """``loop_chunk`` accumulated over ``chunks`` columns: the whole horizon, one function.
+
+    Construction, not evaluation, is what limits a long horizon: mapaccum nests calls
+    in base ``MAPACCUM_BASE`` and its cost grows with the data per column and the base.
+    Unrolling CHUNK samples per column and base 4 build 60 000 samples in ~0.1 s and
+    1e6 in ~4 s (one sample per column and base 10: ~0.5 s and ~60 s).
+    """
+    return loop_chunk(model, s).mapaccum("loop", chunks, 1, {"base": MAPACCUM_BASE})
 
 
 def simulate(controller: ReferenceController, plant: Plant, signals: Signals) -> Trajectory:
@@ -106,14 +137,19 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals) ->
     if signals.r.shape[1] != s.n + 1:
         raise ValueError(f"reference needs r..r^({s.n}), got {signals.r.shape[1]} columns")
     y0 = plant.output(np.asarray(plant.x0))
-    z0 = np.array([*plant.x0, *controller.initial_state(y0)])
-    horizon = loop_horizon(plant.model, s, signals.samples)
-    columns = np.vstack([signals.r.T, signals.t[None, :], signals.load[None, :]])
+    w0 = np.array([*plant.x0, *controller.initial_state(y0), *plant.params, *controller.params])
+    samples = signals.samples
+    chunks = -(-samples // CHUNK)
+    rows = np.column_stack([signals.r, signals.t, signals.load])
+    # Pad to whole chunks by repeating the last sample; the padded outputs are dropped.
+    rows = np.vstack([rows, np.repeat(rows[-1:], chunks * CHUNK - samples, axis=0)])
+    columns = rows.reshape(chunks, CHUNK * rows.shape[1]).T
+    horizon = loop_horizon(plant.model, s, chunks)
     start = time.perf_counter()
-    _, out = horizon(z0, columns, np.asarray(plant.params), np.asarray(controller.params))
+    _, out = horizon(w0, columns)
     seconds = time.perf_counter() - start
-    out = np.asarray(out).T
     nx = plant.model.nx
+    out = np.asarray(out).T.reshape(chunks * CHUNK, nx + s.N + 2)[:samples]
     return Trajectory(
         t=signals.t,
         r=signals.r,

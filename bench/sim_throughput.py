@@ -1,0 +1,74 @@
+"""Closed-loop simulation throughput: the CasADi reference and C in the loop.
+
+Run: python bench/sim_throughput.py [--spec SPEC] [--repeat R]
+For 1e4, 1e5 and 1e6 samples of experiment 1's loop (the paper's design and its linear
+baseline on the simulated manipulator, the horizon stretched to K samples), prints
+samples/s of the reference (one CasADi ``mapaccum`` call) and of the generated C with
+the CasADi-generated plant in one C loop. Timings are the median of R runs of the
+simulation proper; building the CasADi function and compiling the C are timed once,
+separately. Not a test: numbers depend on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from fractions import Fraction
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from designer.codegen import generate_files  # noqa: E402
+from designer.design import derive  # noqa: E402
+from designer.spec import load_spec  # noqa: E402
+from verification.cbuild import build_library  # noqa: E402
+from verification.closedloop import loop_horizon, simulate  # noqa: E402
+from verification.cloop import c_closed_loop  # noqa: E402
+from verification.experiments import experiment_signals, paper_experiment, rig_plant  # noqa: E402
+from verification.reference import ReferenceController  # noqa: E402
+
+SIZES = (10_000, 100_000, 1_000_000)
+
+
+def _median_rate(fn, samples: int, repeat: int) -> float:
+    return samples / statistics.median(fn().seconds for _ in range(repeat))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--spec", default=str(ROOT / "examples" / "paper-manipulator.toml"))
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    base = derive(load_spec(args.spec))
+    print(f"python {platform.python_version()}, {platform.machine()}, {platform.processor() or 'cpu ?'}")
+    print(f"{'design':<12}{'samples':>10}{'build s':>9}{'reference/s':>13}{'compile s':>11}{'C loop/s':>12}")
+    with tempfile.TemporaryDirectory(prefix="rftc-bench-") as tmp:
+        for design in (base, base.baseline()):
+            c_dir = Path(tmp) / design.name
+            c_dir.mkdir()
+            for name, text in generate_files(design).items():
+                (c_dir / name).write_text(text)
+            plant = rig_plant(design.spec)
+            start = time.perf_counter()
+            lib = build_library(c_dir, design.name, plant.model)
+            compile_s = time.perf_counter() - start
+            controller = ReferenceController.from_design(design)
+            for samples in SIZES:
+                exp = dataclasses.replace(paper_experiment(design.spec, 1), duration=Fraction(samples) * design.spec.ts)
+                signals = experiment_signals(design.spec, exp)
+                start = time.perf_counter()
+                loop_horizon(plant.model, controller.structure, samples)
+                build_s = time.perf_counter() - start
+                ref_rate = _median_rate(lambda: simulate(controller, plant, signals), samples, args.repeat)
+                c_rate = _median_rate(lambda: c_closed_loop(lib, plant, signals), samples, args.repeat)
+                print(f"{design.name:<12}{samples:>10}{build_s:>9.3f}{ref_rate:>13.3g}{compile_s:>11.3f}{c_rate:>12.3g}")
+
+
+if __name__ == "__main__":
+    main()
