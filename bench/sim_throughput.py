@@ -5,8 +5,8 @@ For 1e4, 1e5 and 1e6 samples of experiment 1's loop (the paper's design and its 
 baseline on the simulated manipulator, the horizon stretched to K samples), prints
 samples/s of the reference (one CasADi ``mapaccum`` call) and of the generated C with
 the CasADi-generated plant in one C loop. Timings are the median of R runs of the
-simulation proper; building the CasADi function and compiling the C are timed once,
-separately. Not a test: numbers depend on the machine.
+simulation proper; building the CasADi horizon function (first call minus its
+evaluation) and compiling the C are timed once, separately. Not a test: numbers depend on the machine.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from designer.codegen import generate_files  # noqa: E402
 from designer.design import derive  # noqa: E402
 from designer.spec import load_spec  # noqa: E402
 from verification.cbuild import build_library  # noqa: E402
-from verification.closedloop import loop_horizon, simulate  # noqa: E402
+from verification.closedloop import simulate  # noqa: E402
 from verification.cloop import c_closed_loop  # noqa: E402
 from verification.experiments import experiment_signals, paper_experiment, rig_plant  # noqa: E402
 from verification.reference import ReferenceController  # noqa: E402
@@ -63,8 +63,8 @@ def main() -> None:
                 exp = dataclasses.replace(paper_experiment(design.spec, 1), duration=Fraction(samples) * design.spec.ts)
                 signals = experiment_signals(design.spec, exp)
                 start = time.perf_counter()
-                loop_horizon(plant.model, controller.structure, samples)
-                build_s = time.perf_counter() - start
+                first = simulate(controller, plant, signals)  # builds and caches the horizon function
+                build_s = time.perf_counter() - start - first.seconds
                 ref_rate = _median_rate(lambda: simulate(controller, plant, signals), samples, args.repeat)
                 c_rate = _median_rate(lambda: c_closed_loop(lib, plant, signals), samples, args.repeat)
                 print(f"{design.name:<12}{samples:>10}{build_s:>9.3f}{ref_rate:>13.3g}{compile_s:>11.3f}{c_rate:>12.3g}")
