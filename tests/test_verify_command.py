@@ -67,3 +67,25 @@ def test_an_unstable_design_fails_verify_rather_than_crashing(tmp_path, capsys):
     rc = main(["verify", str(write(doc, tmp_path / "bad.toml"))])
     out = capsys.readouterr().out
     assert rc == 1 and "FAIL" in out
+
+
+VARIANTS = {
+    "rk4": lambda d: d["codegen"].update(scheme="rk4"),
+    "float": lambda d: d["codegen"].update(scalar="float"),
+    "saturated": lambda d: d["controller"].update(u_min="-2e-4", u_max="2e-4"),
+    "encoder": lambda d: d["rig"].update(sensor={"kind": "encoder", "bits": 16}),
+}
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_spec_variants_pass_and_rk4_faults_still_fail(variant, tmp_path, capsys):
+    doc = example_doc()
+    VARIANTS[variant](doc)
+    spec_path = write(doc, tmp_path / f"{variant}.toml")
+    assert main(["verify", str(spec_path)]) == 0
+    out = capsys.readouterr().out
+    if variant in ("float", "encoder", "saturated"):
+        assert " info " in out  # what cannot be compared is shown, not silently dropped
+    if variant == "rk4":
+        copy = write_mutant(derive(load_spec(spec_path)), tmp_path / "c", "sign_eq3")
+        assert main(["verify", str(spec_path), "--c-dir", str(copy)]) == 1

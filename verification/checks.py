@@ -2,41 +2,58 @@
 
 Tolerances and what they mean (README, "rftc verify"):
 
-- One-sample replay (REPLAY_RTOL = 1e-9). Before each sample the C state is set to the
-  reference's x̂_k; u_k is compared relative to max|u_ref| and the step x̂_{k+1} − x̂_k of
-  each component relative to that component's largest step. Nothing can accumulate, so a
-  correct C differs by round-off only (~1e-14); a gain off by 1e-6 shows as ~1e-6.
-- Free-running replay (FREE_RTOL = 1e-6). The C runs its own x̂ from init on the
-  recorded y_k, r_k. With y recorded, a shift of ξ̂_0 is cancelled by u in the x̂_{n−1}
-  equation, so nothing corrects it: round-off in ξ̂ is integrated up to m−1 times and
-  grows with time (~3e-9 for the paper's design over 60 000 samples). A gross check.
-- Closed loop (TRAJ_ATOL = 1e-6 rad, BAND_RTOL = 1 %). The finite-time loop is not
-  Lipschitz at zero error, so round-off differences of 1e-16 grow to ~1e-8 rad (also
-  seen between plant substep counts); 1e-6 rad leaves a margin of ~50.
+- One-sample replay (1e-9). Before each sample the C state is set to the reference's
+  x̂_k; u_k is compared relative to max|u_ref| and the step x̂_{k+1} − x̂_k of each
+  component relative to that component's largest step. Nothing can accumulate, so a
+  correct double C differs by round-off only (~1e-14); a gain off by 1e-6 shows as ≥1e-8.
+- Free-running replay (1e-6). The C runs its own x̂ from init on the recorded y_k, r_k.
+  With y recorded, a shift of ξ̂_0 is cancelled by u in the x̂_{n−1} equation, so nothing
+  corrects it: round-off in ξ̂ is integrated up to m−1 times and grows with time (~3e-9
+  for the paper's design over 60 000 samples). A gross check; information only when u
+  saturates (a C whose u leaves the limit one sample apart from the reference's feeds a
+  different u to its observer from then on).
+- Closed loop (1e-6 rad, error band 1 %), ideal sensor. The finite-time loop is not
+  Lipschitz at zero error, so round-off differences of 1e-16 grow to ~2e-8 rad (the same
+  spread appears between plant substep counts); 1e-6 rad leaves a margin of ~50.
+- A float build cannot resolve y − x̂_0 at the observer's floor (~1e-12 rad against a
+  float ulp of 7e-9 rad at 5°), so its replay is information only and its closed loop is
+  held to 1e-5 rad and a 5 % band (measured: 3e-7 rad, 0.4 %).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from verification.cbuild import CLibrary
+from designer.design import Design
+from designer.errors import SpecError
+from verification.cbuild import CLibrary, build_library
 from verification.closedloop import Trajectory
 from verification.cloop import c_closed_loop, replay, replay_sync
-from verification.experiments import error_band
-from verification.plants import Plant
-from verification.closedloop import Signals
+from verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, run_experiment
+from verification.plants import manipulator_plant
 
-REPLAY_RTOL = 1e-9
-FREE_RTOL = 1e-6
-TRAJ_ATOL = 1e-6  # rad
-BAND_RTOL = 1e-2
+
+@dataclass(frozen=True)
+class Tolerances:
+    replay: float | None  # None: reported, not checked
+    free: float | None
+    trajectory: float  # rad
+    band: float
+
+
+DOUBLE = Tolerances(replay=1e-9, free=1e-6, trajectory=1e-6, band=1e-2)
+FLOAT = Tolerances(replay=None, free=None, trajectory=1e-5, band=5e-2)
 
 
 @dataclass(frozen=True)
 class Check:
-    """One row of the verify table; ``value`` None for a yes/no check."""
+    """One row of the verify table; ``value`` None for a yes/no check, ``tolerance`` None
+    with a value for information that is not checked."""
 
     design: str
     name: str
@@ -44,6 +61,10 @@ class Check:
     tolerance: float | None
     passed: bool
     note: str = ""
+
+    @property
+    def info(self) -> bool:
+        return self.value is not None and self.tolerance is None
 
 
 @dataclass
@@ -54,8 +75,7 @@ class DesignReport:
     source: str
     checks: list[Check] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
-    band_ref: tuple[float, float] = (float("nan"), float("nan"))
-    band_c: tuple[float, float] = (float("nan"), float("nan"))
+    bands: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
@@ -70,8 +90,8 @@ def max_rel(a: np.ndarray, b: np.ndarray, scale: np.ndarray | float) -> np.ndarr
     return d.max(axis=0) / scale
 
 
-def _within(name: str, label: str, value: float, tol: float, note: str = "") -> Check:
-    return Check(name, label, float(value), tol, bool(value <= tol), note)
+def _row(name: str, label: str, value: float, tol: float | None, note: str = "") -> Check:
+    return Check(name, label, float(value), tol, tol is None or bool(value <= tol), note)
 
 
 def _worst(values: np.ndarray, n: int) -> tuple[float, str]:
@@ -80,47 +100,43 @@ def _worst(values: np.ndarray, n: int) -> tuple[float, str]:
     return float(values[i]), f"worst {labels[i]}"
 
 
-def replay_checks(name: str, lib: CLibrary, ref: Trajectory, report: DesignReport) -> list[Check]:
+def _saturates(design: Design, u: np.ndarray) -> bool:
+    limits = [v for v in (design.spec.controller.u_min, design.spec.controller.u_max) if v is not None]
+    return any(np.any(u == float(v)) for v in limits)
+
+
+def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerances, report: DesignReport) -> list[Check]:
     """One-sample and free-running replay of the reference's (y_k, r_k)."""
+    name = design.name
     sync = replay_sync(lib, ref.y, ref.r, ref.xhat, ref.u)
     free = replay(lib, ref.y, ref.r)
-    report.timings["C replay"] = free.seconds
+    report.timings["C replay"] = sync.seconds + free.seconds
     steps_ref = np.diff(ref.xhat, axis=0)
-    steps_c = sync.xhat[:-1] - ref.xhat[:-1]
     u_max = float(np.abs(ref.u).max())
-    step_dev, step_note = _worst(max_rel(steps_c, steps_ref, np.abs(steps_ref).max(axis=0)), ref.n)
+    step_dev, step_note = _worst(max_rel(sync.xhat[:-1] - ref.xhat[:-1], steps_ref, np.abs(steps_ref).max(axis=0)), ref.n)
     free_x, free_note = _worst(max_rel(free.xhat, ref.xhat, np.abs(ref.xhat).max(axis=0)), ref.n)
-    free_dev = max(free_x, float(max_rel(free.u, ref.u, u_max)))
+    free_tol, free_why = tol.free, f"rel. to max; {free_note}"
+    if _saturates(design, ref.u):
+        free_tol, free_why = None, f"not checked: u saturates; {free_note}"
     return [
-        _within(name, "replay u, one sample", float(max_rel(sync.u, ref.u, u_max)), REPLAY_RTOL, "rel. to max|u|"),
-        _within(name, "replay x^ step, one sample", step_dev, REPLAY_RTOL, f"rel. to max step; {step_note}"),
-        _within(name, "replay free-running u, x^", free_dev, FREE_RTOL, f"rel. to max; {free_note}"),
+        _row(name, "replay u, one sample", float(max_rel(sync.u, ref.u, u_max)), tol.replay, "rel. to max|u|"),
+        _row(name, "replay x^ step, one sample", step_dev, tol.replay, f"rel. to max step; {step_note}"),
+        _row(name, "replay free-running u, x^", max(free_x, float(max_rel(free.u, ref.u, u_max))), free_tol, free_why),
     ]
 
 
-def closed_loop_checks(name: str, lib: CLibrary, plant: Plant, signals: Signals, ref: Trajectory, window: tuple[float, float], report: DesignReport) -> list[Check]:
-    """C in the loop against the same plant: trajectory and error band."""
-    run = c_closed_loop(lib, plant, signals)
-    report.timings["C closed loop"] = run.seconds
-    dq = float(max_rel(run.q, ref.q, 1.0))
-    report.band_ref, report.band_c = error_band(ref, window), error_band(run, window)
-    lo_r, hi_r = report.band_ref
-    lo_c, hi_c = report.band_c
-    width = max(abs(lo_r), abs(hi_r))
-    band_dev = max(abs(lo_c - lo_r), abs(hi_c - hi_r)) / width if width > 0 else float("inf")
-    if not np.isfinite(band_dev):
-        band_dev = float("inf")
-    return [
-        _within(name, "closed loop max|q_C - q_ref|", dq, TRAJ_ATOL, "rad"),
-        _within(name, "closed loop error band", band_dev, BAND_RTOL, f"rel.; over t in [{window[0]:g}, {window[1]:g}] s"),
-    ]
+def _band_dev(ref: tuple[float, float], got: tuple[float, float]) -> float:
+    width = max(abs(ref[0]), abs(ref[1]))
+    dev = max(abs(got[0] - ref[0]), abs(got[1] - ref[1])) / width if width > 0 else float("inf")
+    return dev if np.isfinite(dev) else float("inf")
 
 
 def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) -> list[Check]:
-    """law + observe reproduce step; a non-finite y or r holds x̂, returns the last u, flags it."""
+    """init, law + observe = step, and a non-finite y or r: hold x̂, return the last u, flag."""
     if not lib.layout_ok:
         return [Check(name, "C API (state layout)", None, None, False, f"sizeof({lib.prefix}_state) differs from the documented struct")]
     a, b = lib.init(ref.y[0]), lib.init(ref.y[0])
+    init_ok = list(a.xhat) == [ref.y[0]] + [0.0] * (lib.nx - 1) and a.u == 0 and a.faults == 0 and a.fault == 0
     worst = 0.0
     u_max = max(float(np.abs(ref.u).max()), np.finfo(float).tiny)
     for k in range(min(samples, ref.y.size)):
@@ -136,6 +152,55 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
     lib.step(b, ref.y[k], list(ref.r[k]))
     ok = ok and b.fault == 0 and b.faults == 2
     return [
-        _within(name, "law + observe = step", worst, REPLAY_RTOL, f"first {samples} samples"),
+        Check(name, "init: x^ = (y0, 0, ...), u = 0", None, None, bool(init_ok), "no faults"),
+        _row(name, "law + observe = step", worst, DOUBLE.replay, f"first {samples} samples"),
         Check(name, "non-finite y or r: hold, last u, flag", None, None, bool(ok), "fault = 1, faults counted"),
     ]
+
+
+def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, substeps: int = SUBSTEPS) -> DesignReport:
+    """All checks of ``design`` against the C in ``c_dir`` on experiment ``exp``.
+
+    The comparisons use the ideal sensor: with an encoder a 1e-8 rad difference moves a
+    reading by a whole count now and then, and the loops part ways. With the rig's
+    encoder, both bands are reported as information.
+    """
+    if exp.gain_factor != 1:
+        raise SpecError("experiment", "verify compares the C of the spec itself; the gain factor must be 1", str(exp.gain_factor))
+    spec, name = design.spec, design.name
+    tol = FLOAT if spec.codegen.scalar == "float" else DOUBLE
+    report = DesignReport(name, source)
+    ideal = dataclasses.replace(spec, rig=dataclasses.replace(spec.rig, encoder_bits=0)) if spec.rig else spec
+    ref = run_experiment(dataclasses.replace(design, spec=ideal), exp, substeps)
+    report.timings["reference"] = ref.seconds
+    # A loop that does not track at all makes every later comparison meaningless.
+    window = (ref.t >= exp.band_window[0]) & (ref.t <= exp.band_window[1])
+    tracks = bool(np.isfinite(ref.x).all() and np.isfinite(ref.u).all()) and float(np.abs(ref.error[window]).max()) < np.radians(float(exp.amplitude_deg))
+    report.checks.append(Check(name, "reference closed loop tracks q_r", None, None, tracks, "finite, |q - q_r| < A in the band window"))
+    plant = manipulator_plant(ideal.rig, 1 / spec.psi0, spec.ts, substeps)
+    start = time.perf_counter()
+    lib = build_library(c_dir, name, plant.model)
+    report.timings["C build"] = time.perf_counter() - start
+    orders = (lib.n, lib.m) == (design.n, design.m)
+    report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
+    if not orders:
+        return report  # the buffers below are sized from the design; stop before misusing them
+    report.checks += replay_checks(design, lib, ref, tol, report)
+    signals = experiment_signals(spec, exp)
+    run = c_closed_loop(lib, plant, signals)
+    report.timings["C closed loop"] = run.seconds
+    report.bands["reference"], report.bands["C"] = error_band(ref, exp.band_window), error_band(run, exp.band_window)
+    report.checks += [
+        _row(name, "closed loop max|q_C - q_ref|", float(max_rel(run.q, ref.q, 1.0)), tol.trajectory, "rad; ideal sensor"),
+        _row(name, "closed loop error band", _band_dev(report.bands["reference"], report.bands["C"]), tol.band, f"rel.; t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s"),
+    ]
+    if spec.rig is not None and spec.rig.encoder_bits:
+        encoder_ref = run_experiment(design, exp, substeps)
+        encoder_plant = manipulator_plant(spec.rig, 1 / spec.psi0, spec.ts, substeps)
+        encoder_lib = build_library(c_dir, name, encoder_plant.model)
+        report.bands["reference, encoder"] = error_band(encoder_ref, exp.band_window)
+        report.bands["C, encoder"] = error_band(c_closed_loop(encoder_lib, encoder_plant, signals), exp.band_window)
+        dev = _band_dev(report.bands["reference, encoder"], report.bands["C, encoder"])
+        report.checks.append(_row(name, f"band with the {spec.rig.encoder_bits}-bit encoder", dev, None, "not checked: quantisation; see the bands"))
+    report.checks += api_checks(name, lib, ref)
+    return report

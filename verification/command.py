@@ -68,7 +68,7 @@ def format_reports(reports: list[DesignReport], exp: Experiment, samples: int) -
     ]
     for rep in reports:
         for c in rep.checks:
-            mark = "pass" if c.passed else "FAIL"
+            mark = "info" if c.info else "pass" if c.passed else "FAIL"
             lines.append(f"{c.design:<14}{c.name:<40}{_fmt(c.value):>10}{_fmt(c.tolerance):>11}  {mark:<6}  {c.note}")
     lines.append("")
     for rep in reports:
@@ -81,10 +81,11 @@ def format_reports(reports: list[DesignReport], exp: Experiment, samples: int) -
         lines.append(f"{rep.name}: " + "; ".join(parts))
     lines.append(f"\nerror band q - q_r over t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s, deg:")
     for rep in reports:
-        lines.append(f"  {rep.name:<14} reference [{rep.band_ref[0]:+.5g}, {rep.band_ref[1]:+.5g}]   C [{rep.band_c[0]:+.5g}, {rep.band_c[1]:+.5g}]")
+        for label, (lo, hi) in rep.bands.items():
+            lines.append(f"  {rep.name:<14}{label:<20}[{lo:+.5g}, {hi:+.5g}]")
     if exp.number == 1:
         lines.append("  paper (hardware, Fig. 3-4): " + ", ".join(f"{k} [{lo:+.4f}, {hi:+.4f}]" for k, (lo, hi) in PAPER_BANDS.items()))
-    checks = [c for rep in reports for c in rep.checks]
+    checks = [c for rep in reports for c in rep.checks if not c.info]
     failed = [c for c in checks if not c.passed]
     lines.append(f"\nverify: {len(checks) - len(failed)} of {len(checks)} checks passed" + (f"; FAILED: {', '.join(f'{c.design}: {c.name}' for c in failed)}" if failed else ""))
     return "\n".join(lines)
@@ -93,7 +94,7 @@ def format_reports(reports: list[DesignReport], exp: Experiment, samples: int) -
 def cmd_verify(args: argparse.Namespace) -> int:
     """Handler of ``rftc verify``; returns the exit code."""
     from verification.experiments import paper_experiment, sample_count
-    from verification.verify import verify_design
+    from verification.checks import verify_design
 
     design = derive(load_spec(args.spec))
     if not design.certified:
