@@ -1,0 +1,51 @@
+"""Verification of rftc designs: CasADi plants, an independent reference, C in the loop.
+
+Importing this package is cheap (the CLI imports ``verification.command``); the names
+below load their modules, and CasADi, on first use.
+
+- ``run_experiment(design, exp) -> Trajectory``: the reference closed loop of a paper
+  experiment (``paper_experiment(spec, 1 | 2 | 3, gain_factor)``) on the spec's rig;
+  ``Trajectory`` has ``t, q, q_r, error, u, y, x, xhat, xi_hat`` (one row per sample).
+- ``simulate(ReferenceController.from_design(d), plant, Signals(t, r, load))``: any loop.
+- ``chain_plant(...)``, ``manipulator_plant(rig, m0, ts)``: the plants.
+- ``build_library(c_dir, name, plant.model)``, ``c_closed_loop(lib, plant, signals)``,
+  ``replay(lib, y, r)``, ``replay_sync(...)``, ``run_c_experiment(design, c_dir, exp)``.
+- ``verify_design(design, c_dir, source, exp) -> DesignReport`` and
+  ``format_reports(reports, exp, samples)``: the checks and the table of ``rftc verify``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "Experiment": "experiments",
+    "paper_experiment": "experiments",
+    "run_experiment": "experiments",
+    "error_band": "experiments",
+    "experiment_signals": "experiments",
+    "rig_plant": "experiments",
+    "Signals": "closedloop",
+    "Trajectory": "closedloop",
+    "simulate": "closedloop",
+    "ReferenceController": "reference",
+    "chain_plant": "plants",
+    "manipulator_plant": "plants",
+    "build_library": "cbuild",
+    "c_closed_loop": "cloop",
+    "replay": "cloop",
+    "replay_sync": "cloop",
+    "run_c_experiment": "cloop",
+    "verify_design": "checks",
+    "DesignReport": "checks",
+    "format_reports": "command",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'verification' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"verification.{_EXPORTS[name]}"), name)

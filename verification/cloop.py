@@ -9,12 +9,15 @@ from __future__ import annotations
 import ctypes
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from designer.design import Design
 from designer.errors import CheckFailed
-from verification.cbuild import CLibrary
+from verification.cbuild import CLibrary, build_library
 from verification.closedloop import Signals, Trajectory
+from verification.experiments import SUBSTEPS, Experiment, experiment_signals, rig_plant
 from verification.plants import Plant
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
@@ -95,3 +98,16 @@ def c_closed_loop(lib: CLibrary, plant: Plant, signals: Signals) -> Trajectory:
     if status != 0:
         raise CheckFailed("C closed loop: the plant step failed or memory ran out")
     return Trajectory(t=signals.t, r=signals.r, x=x, xhat=xhat, y=y, u=u, n=lib.n, seconds=seconds)
+
+
+def run_c_experiment(design: Design, c_dir: Path, exp: Experiment, substeps: int = SUBSTEPS) -> Trajectory:
+    """Compile ``c_dir/<name>.c`` and run it in the loop of experiment ``exp``.
+
+    The C carries the spec's ψ0, so experiment 3's gain factor must be baked into the
+    C itself (generate it from the detuned spec) and ``exp.gain_factor`` must be 1.
+    """
+    if exp.gain_factor != 1:
+        raise ValueError("run_c_experiment: generate the C from the detuned spec and pass gain_factor 1")
+    plant = rig_plant(design.spec, substeps)
+    lib = build_library(c_dir, design.name, plant.model)
+    return c_closed_loop(lib, plant, experiment_signals(design.spec, exp))
