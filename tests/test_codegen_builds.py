@@ -1,0 +1,127 @@
+"""Every order n, m in 1..4, finite-time and linear, double and float, Euler and RK4:
+strict C99 with gcc (and clang where installed), the header as C++, the example built
+by the Makefile and by CMake and run."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import re
+import shutil
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from c_harness import STRICT, run, write
+from designer.codegen import pow_calls_per_step
+from designer.design import derive
+from designer.spec import parse_spec
+from spec_docs import minimal_doc
+
+VARIANTS = list(itertools.product(range(1, 5), range(1, 5), ("ft", "lin"), ("double", "float"), ("euler", "rk4")))
+
+
+def variant_design(n: int, m: int, kind: str, scalar: str, scheme: str):
+    doc = minimal_doc(n, m)
+    doc["name"] = f"t{n}{m}_{kind}_{scalar}_{scheme}"
+    doc["codegen"] = {"scalar": scalar, "scheme": scheme}
+    if kind == "lin":
+        doc["controller"]["rho"] = 1
+        doc["observer"]["iota"] = 0
+    return derive(parse_spec(doc))
+
+
+@pytest.fixture(scope="module")
+def tree(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("matrix")
+    out = {}
+    for v in VARIANTS:
+        design = variant_design(*v)
+        out[design.name] = write(design, root / design.name)
+    return out
+
+
+def _compile_all(tree: dict[str, Path], compiler: str) -> None:
+    def one(item):
+        name, folder = item
+        run([compiler, *STRICT, "-c", f"{name}.c", "-o", f"{name}.{compiler}.o"], cwd=folder)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(one, sorted(tree.items())))
+
+
+def test_gcc_strict_c99(tree):
+    _compile_all(tree, "gcc")
+
+
+def test_clang_strict_c99(tree):
+    if shutil.which("clang") is None:
+        if os.environ.get("RFTC_REQUIRE_CLANG"):
+            pytest.fail("RFTC_REQUIRE_CLANG is set but clang is not installed")
+        pytest.skip("clang not installed (CI installs it and sets RFTC_REQUIRE_CLANG)")
+    _compile_all(tree, "clang")
+
+
+def test_header_compiles_as_cxx(tree):
+    def one(item):
+        name, folder = item
+        probe = folder / "probe.cpp"
+        probe.write_text(f'#include "{name}.h"\nint main() {{ {name}_state s; (void)s; return {name.upper()}_NX > 0 ? 0 : 1; }}\n')
+        run(["g++", "-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-x", "c++", "-fsyntax-only", "probe.cpp"], cwd=folder)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(one, sorted(tree.items())))
+
+
+def test_makefile_builds_and_the_example_tracks(tree):
+    def one(item):
+        name, folder = item
+        run(["make", "-s", "CFLAGS=" + " ".join(STRICT)], cwd=folder)
+        out = run(["./example"], cwd=folder)
+        match = re.search(r"final \|y - r\| = (\S+), disturbance estimate (\S+) \(true 1.0\), faults (\d+)", out)
+        assert match, out
+        error = float(match[1])
+        assert match[3] == "0" and error == error, f"{name}: {out}"
+        # The example tracks 0.1·sin(2πt) with loops at 10 and 40 rad/s and Ts = 1 ms. In
+        # double with Euler every order ends within 1e-2 of r (3.3e-3 at worst when this
+        # was written); RK4 with y held and float at n = 4 do worse and are only run here.
+        if name.endswith("_double_euler"):
+            assert error < 1e-2, f"{name}: {out}"
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(one, sorted(tree.items())))
+
+
+def test_cmake_builds_every_variant(tree, tmp_path):
+    if shutil.which("cmake") is None:
+        pytest.fail("cmake is required to test the generated CMakeLists.txt")
+    top = tmp_path / "super"
+    top.mkdir()
+    lines = ["cmake_minimum_required(VERSION 3.10)", "project(all_variants C)"]
+    lines += [f'add_subdirectory("{folder}" "{name}")' for name, folder in sorted(tree.items())]
+    (top / "CMakeLists.txt").write_text("\n".join(lines) + "\n")
+    build = tmp_path / "build"
+    flags = " ".join(f for f in STRICT if f != "-std=c99")
+    run(["cmake", "-S", str(top), "-B", str(build), f"-DCMAKE_C_FLAGS={flags}", "-DCMAKE_BUILD_TYPE=Release"])
+    run(["cmake", "--build", str(build), "-j", "2"])
+    for name in tree:
+        assert (build / name / f"{name}_example").exists()
+
+
+def test_pow_calls_are_one_plus_n_or_fewer(tree):
+    for name, folder in tree.items():
+        n, m, kind, scalar, scheme = re.fullmatch(r"t(\d)(\d)_(\w+?)_(\w+?)_(\w+)", name).groups()
+        design = variant_design(int(n), int(m), kind, scalar, scheme)
+        text = (folder / f"{name}.c").read_text()
+        calls = len(re.findall(r"\bpowf?\(", text))
+        evaluations = 4 if scheme == "rk4" else 1
+        # pow appears once in the observer's right-hand side (evaluated 1 or 4 times) and
+        # once per controller power; the linear design calls none.
+        expected_text = 0 if kind == "lin" else 1 + int(n)
+        assert calls == expected_text, name
+        assert pow_calls_per_step(design) == (0 if kind == "lin" else evaluations + int(n))
+        fn = "powf(" if scalar == "float" else "pow("
+        assert kind == "lin" or fn in text
+        if scalar == "float":
+            assert not re.search(r"\b(pow|fabs|copysign)\(", text), name
