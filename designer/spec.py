@@ -23,11 +23,17 @@ from designer.powers import iota_conditions, require, rho_conditions
 from designer.rig import RigSpec, parse_rig
 from designer.table import Table
 
+# C99 keywords and macros of <math.h>/<stdbool.h> a header must not collide with, plus
+# C++ keywords: the generated header is also compiled as C++.
 C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if "
     "inline int long register restrict return short signed sizeof static struct switch typedef "
-    "union unsigned void volatile while _Bool _Complex _Imaginary bool true false asm "
-    "main errno".split()
+    "union unsigned void volatile while _Bool _Complex _Imaginary bool true false asm main errno "
+    "alignas alignof and and_eq bitand bitor catch char16_t char32_t class compl constexpr "
+    "const_cast decltype delete dynamic_cast explicit export friend mutable namespace new noexcept "
+    "not not_eq nullptr operator or or_eq private protected public reinterpret_cast static_assert "
+    "static_cast template this thread_local throw try typeid typename using virtual wchar_t xor xor_eq "
+    "isfinite isnan isinf signbit fpclassify".split()
 )
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,39}")
 MAX_ORDER = 32  # N = n + m; far beyond practice, it bounds the work of a malformed spec

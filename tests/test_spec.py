@@ -27,6 +27,7 @@ _DELETE = object()
 BAD = [
     ("name", "2fast", "name: must be a C identifier"),
     ("name", "static", "name: must not be a C keyword"),
+    ("name", "class", "name: must not be a C keyword"),
     ("name", _DELETE, "name: is required"),
     ("plant.order", 0, "plant.order: must be an integer in 1..32"),
     ("plant.order", 2.0, "plant.order: must be an integer"),
