@@ -1,0 +1,96 @@
+"""Figures of the report (matplotlib, PNG), laid out like the paper's Figs. 3–7.
+
+Every function takes finished trajectories (``verification.closedloop.Trajectory``:
+t, r, x, xhat, u, n) and writes one PNG; nothing here simulates.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only: never open a window, work without a display
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+DEG = 180.0 / math.pi
+_DPI = 110
+_MAX_POINTS = 4000  # decimate long runs for plotting only; metrics use every sample
+
+
+def _every(t: np.ndarray) -> slice:
+    return slice(None, None, max(1, t.size // _MAX_POINTS))
+
+
+def _panels(ax_col, traj, title: str) -> None:
+    k = _every(traj.t)
+    t = traj.t[k]
+    q, q_r = traj.x[k, 0] * DEG, traj.r[k, 0] * DEG
+    ax_col[0].plot(t, q_r, "k--", lw=1, label="reference")
+    ax_col[0].plot(t, q, lw=1, label="q")
+    ax_col[0].set_ylabel("angle [deg]")
+    ax_col[0].set_title(title)
+    ax_col[0].legend(loc="upper right", fontsize=7)
+    ax_col[1].plot(t, q - q_r, lw=0.8)
+    ax_col[1].set_ylabel("error [deg]")
+    ax_col[2].plot(t, traj.u[k], lw=0.6)
+    ax_col[2].set_ylabel("torque [N m]")
+    ax_col[3].plot(t, q, lw=1, label="q")
+    ax_col[3].plot(t, traj.xhat[k, 0] * DEG, "--", lw=1, label="q̂")
+    ax_col[3].set_ylabel("q, q̂ [deg]")
+    ax_col[3].legend(loc="upper right", fontsize=7)
+    ax_col[4].plot(t, traj.xhat[k, traj.n], lw=0.6, label="ξ̂₀")
+    if getattr(traj, "xi_true", None) is not None:
+        ax_col[4].plot(t, traj.xi_true[k], "k--", lw=0.6, label="ξ")
+        ax_col[4].legend(loc="upper right", fontsize=7)
+    ax_col[4].set_ylabel("ξ̂₀ [rad/s²]")
+    ax_col[4].set_xlabel("t [s]")
+
+
+def experiment_figure(path: Path, design_traj, baseline_traj, title: str, names: tuple[str, str]) -> Path:
+    """Five panels (reference and q, error, torque, q and q̂, ξ̂_0), design | baseline."""
+    fig, axes = plt.subplots(5, 2, figsize=(11, 11), sharex=True)
+    _panels(axes[:, 0], design_traj, names[0])
+    _panels(axes[:, 1], baseline_traj, names[1])
+    for row in axes:  # same scale left and right, so the two controllers compare by eye
+        lo = min(a.get_ylim()[0] for a in row)
+        hi = max(a.get_ylim()[1] for a in row)
+        for a in row:
+            a.set_ylim(lo, hi)
+            a.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
+
+
+def sweep_figure(path: Path, runs: Sequence[tuple[float, object | None]], title: str) -> Path:
+    """Fig. 7: one row per gain factor f, panels reference and q, error, torque."""
+    fig, axes = plt.subplots(len(runs), 3, figsize=(12, 2.6 * len(runs)), squeeze=False)
+    for row, (f, traj) in zip(axes, runs):
+        if traj is None or not np.all(np.isfinite(traj.x[:, 0])):
+            for a in row:
+                a.text(0.5, 0.5, f"f = {f:g}: unstable (diverged)", ha="center", va="center", transform=a.transAxes)
+            continue
+        k = _every(traj.t)
+        t = traj.t[k]
+        row[0].plot(t, traj.r[k, 0] * DEG, "k--", lw=1)
+        row[0].plot(t, traj.x[k, 0] * DEG, lw=1)
+        row[0].set_ylabel(f"f = {f:g}\nangle [deg]")
+        row[1].plot(t, (traj.x[k, 0] - traj.r[k, 0]) * DEG, lw=0.8)
+        row[1].set_ylabel("error [deg]")
+        row[2].plot(t, traj.u[k], lw=0.6)
+        row[2].set_ylabel("torque [N m]")
+        for a in row:
+            a.grid(alpha=0.3)
+    for a in axes[-1]:
+        a.set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
