@@ -104,14 +104,20 @@ static void make_inputs(void)
     }}
 }}
 
-/* Each runner does K steps from a fresh state and returns a checksum of u and x^. */
+/* Each runner does K steps and returns a checksum of u and x^. The state restarts
+ * (init with y) at the start of every period of the inputs: y does not respond to u
+ * here, so the xi^ integrators would otherwise drift without bound (u cancels xi^_0
+ * in the observer, leaving the xi^ chain to integrate the mean of the error terms). */
 static double run_rftc(long K)
 {{
     {name}_state s;
     double acc = 0;
     long k;
-    {name}_init(&s, Y[0]);
-    for (k = 0; k < K; ++k) acc += fabs((double){name}_step(&s, Y[k & (P - 1)], R[k & (P - 1)]));
+    for (k = 0; k < K; ++k) {{
+        const int j = (int)(k & (P - 1));
+        if (j == 0) {name}_init(&s, Y[0]);
+        acc += fabs((double){name}_step(&s, Y[j], R[j]));
+    }}
     return acc + s.xhat[0];
 }}
 
@@ -121,16 +127,17 @@ static double run_casadi(long K)
     casadi_real *res[cas_step_SZ_RES + 1];
     casadi_int iw[cas_step_SZ_IW + 1];
     casadi_real w[cas_step_SZ_W + 1];
-    real xa[NX] = {{0}}, xb[NX], *cur = xa, *next = xb, *tmp, u, y;
+    real xa[NX], xb[NX], *cur = xa, *next = xb, *tmp, u, y;
     double acc = 0;
     long k;
-    xa[0] = Y[0];
     arg[1] = &y;
     res[0] = &u;
     for (k = 0; k < K; ++k) {{
-        y = Y[k & (P - 1)];
+        const int j = (int)(k & (P - 1));
+        if (j == 0) {{ memset(cur, 0, sizeof xa); cur[0] = Y[0]; }}
+        y = Y[j];
         arg[0] = cur;
-        arg[2] = R[k & (P - 1)];
+        arg[2] = R[j];
         res[1] = next;
         cas_step(arg, res, iw, w, 0);
         tmp = cur; cur = next; next = tmp;  /* CasADi may not alias inputs and outputs */
@@ -141,11 +148,14 @@ static double run_casadi(long K)
 
 static double run_naive(long K)
 {{
-    real x[NX] = {{0}};
+    real x[NX];
     double acc = 0;
     long k;
-    x[0] = Y[0];
-    for (k = 0; k < K; ++k) acc += fabs((double){naive}(x, Y[k & (P - 1)], R[k & (P - 1)]));
+    for (k = 0; k < K; ++k) {{
+        const int j = (int)(k & (P - 1));
+        if (j == 0) {{ memset(x, 0, sizeof x); x[0] = Y[0]; }}
+        acc += fabs((double){naive}(x, Y[j], R[j]));
+    }}
     return acc + x[0];
 }}
 
