@@ -18,7 +18,8 @@ from designer.cprint import SCALARS, Scalar
 from designer.design import Design
 
 NAIVE_FUNCTION = "naive_step"
-#: inputs are tabulated once; P samples cover exactly one period of the reference
+#: inputs are tabulated once: P samples are one period of the reference, and the
+#: state restarts at the start of each period (see the runners in the driver)
 PERIOD_SAMPLES = 1024
 
 _NAIVE = """\
