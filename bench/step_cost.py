@@ -116,6 +116,7 @@ class Result:
 
 
 def measure(all_cases: list[Case], sizes: Sizes, root: Path, jobs: int) -> list[Result]:
+    """Write (serially: CasADi), compile and callgrind (in parallel), then time (serially)."""
     folders = [root / f"case{i}" for i in range(len(all_cases))]
     for case, folder in zip(all_cases, folders):
         runner.write_sources(case.design, folder)
