@@ -123,25 +123,21 @@ def _law_lines(design: Design, sc: Scalar) -> list[str]:
 
 
 def _update_lines(design: Design) -> list[str]:
-    name, ts = design.name, f"{design.name.upper()}_TS"
+    """The observer update, unrolled: gcc -O2 leaves these short loops rolled, and the
+    rolled loop cost ~25 instructions per step of the paper's design (bench/step_cost.py)."""
+    name, nx = design.name, f"{design.name.upper()}_NX"
+    ts, half, sixth = f"{name.upper()}_TS", _const(name, "HALF_TS"), _const(name, "SIXTH_TS")
+    states = range(design.N)
     if design.spec.codegen.scheme == "euler":
-        return [
-            f"{name}_real dx[{name.upper()}_NX];",
-            f"{name}_rhs_(s->xhat, y, u, dx);",
-            f"for (j = 0; j < {name.upper()}_NX; ++j) s->xhat[j] += {ts} * dx[j];",
+        return [f"{name}_real dx[{nx}];", f"{name}_rhs_(s->xhat, y, u, dx);"] + [
+            f"s->xhat[{j}] += {ts} * dx[{j}];" for j in states
         ]
-    nx = f"{name.upper()}_NX"
-    return [
-        f"{name}_real k1[{nx}], k2[{nx}], k3[{nx}], k4[{nx}], z[{nx}];",
-        f"{name}_rhs_(s->xhat, y, u, k1);",
-        f"for (j = 0; j < {nx}; ++j) z[j] = s->xhat[j] + {_const(name, 'HALF_TS')} * k1[j];",
-        f"{name}_rhs_(z, y, u, k2);",
-        f"for (j = 0; j < {nx}; ++j) z[j] = s->xhat[j] + {_const(name, 'HALF_TS')} * k2[j];",
-        f"{name}_rhs_(z, y, u, k3);",
-        f"for (j = 0; j < {nx}; ++j) z[j] = s->xhat[j] + {ts} * k3[j];",
-        f"{name}_rhs_(z, y, u, k4);",
-        f"for (j = 0; j < {nx}; ++j) s->xhat[j] += {_const(name, 'SIXTH_TS')} * (k1[j] + 2 * (k2[j] + k3[j]) + k4[j]);",
-    ]
+    lines = [f"{name}_real k1[{nx}], k2[{nx}], k3[{nx}], k4[{nx}], z[{nx}];", f"{name}_rhs_(s->xhat, y, u, k1);"]
+    for step, k_in, k_out in ((half, "k1", "k2"), (half, "k2", "k3"), (ts, "k3", "k4")):
+        lines += [f"z[{j}] = s->xhat[{j}] + {step} * {k_in}[{j}];" for j in states]
+        lines.append(f"{name}_rhs_(z, y, u, {k_out});")
+    lines += [f"s->xhat[{j}] += {sixth} * (k1[{j}] + 2 * (k2[{j}] + k3[{j}]) + k4[{j}]);" for j in states]
+    return lines
 
 
 def _constants(design: Design, sc: Scalar) -> list[tuple[str, str]]:
@@ -206,7 +202,7 @@ def render_context(design: Design) -> RenderContext:
     spec = design.spec
     sc = SCALARS[spec.codegen.scalar]
     name = design.name
-    finite = " && ".join(["isfinite(y)"] + [f"isfinite(r[{i}])" for i in range(design.n + 1)])
+    finite = " + ".join(["y * 0"] + [f"r[{i}] * 0" for i in range(design.n + 1)])
     ctrl = spec.controller
     saturation = "none"
     if ctrl.u_min is not None or ctrl.u_max is not None:

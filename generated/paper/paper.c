@@ -55,9 +55,10 @@ void paper_init(paper_state *s, paper_real y0)
     }
 }
 
-paper_real paper_law(const paper_state *s, const paper_real r[PAPER_N + 1])
+/* The law and the observer step as static inline functions, so that the step below
+ * inlines them; the exported names are thin wrappers for callers that need them apart. */
+static inline paper_real paper_law_(const paper_real x[PAPER_NX], const paper_real r[PAPER_N + 1])
 {
-    const paper_real *x = s->xhat;
     paper_real v = r[2] - x[2];
     paper_real d;
     d = x[0] - r[0];
@@ -68,25 +69,40 @@ paper_real paper_law(const paper_state *s, const paper_real r[PAPER_N + 1])
     return v;
 }
 
-void paper_observe(paper_state *s, paper_real y, paper_real u)
+static inline void paper_observe_(paper_state *s, paper_real y, paper_real u)
 {
-    int j;
     paper_real dx[PAPER_NX];
     paper_rhs_(s->xhat, y, u, dx);
-    for (j = 0; j < PAPER_NX; ++j) s->xhat[j] += PAPER_TS * dx[j];
+    s->xhat[0] += PAPER_TS * dx[0];
+    s->xhat[1] += PAPER_TS * dx[1];
+    s->xhat[2] += PAPER_TS * dx[2];
+    s->xhat[3] += PAPER_TS * dx[3];
+    s->xhat[4] += PAPER_TS * dx[4];
+}
+
+paper_real paper_law(const paper_state *s, const paper_real r[PAPER_N + 1])
+{
+    return paper_law_(s->xhat, r);
+}
+
+void paper_observe(paper_state *s, paper_real y, paper_real u)
+{
+    paper_observe_(s, y, u);
 }
 
 paper_real paper_step(paper_state *s, paper_real y, const paper_real r[PAPER_N + 1])
 {
     paper_real u;
-    if (!(isfinite(y) && isfinite(r[0]) && isfinite(r[1]) && isfinite(r[2]))) {
+    /* z*0 is NaN exactly when z is NaN or infinite (and never overflows, unlike a sum of
+     * the inputs), so one isfinite() classifies y and every r[i] at once. */
+    if (!isfinite(y * 0 + r[0] * 0 + r[1] * 0 + r[2] * 0)) {
         /* Hold the estimate rather than let NaN or inf into the state. */
         s->fault = 1;
         s->faults += 1;
         return s->u;
     }
-    u = paper_law(s, r);
-    paper_observe(s, y, u);
+    u = paper_law_(s->xhat, r);
+    paper_observe_(s, y, u);
     s->u = u;
     s->fault = 0;
     return u;

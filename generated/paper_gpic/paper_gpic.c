@@ -45,9 +45,10 @@ void paper_gpic_init(paper_gpic_state *s, paper_gpic_real y0)
     }
 }
 
-paper_gpic_real paper_gpic_law(const paper_gpic_state *s, const paper_gpic_real r[PAPER_GPIC_N + 1])
+/* The law and the observer step as static inline functions, so that the step below
+ * inlines them; the exported names are thin wrappers for callers that need them apart. */
+static inline paper_gpic_real paper_gpic_law_(const paper_gpic_real x[PAPER_GPIC_NX], const paper_gpic_real r[PAPER_GPIC_N + 1])
 {
-    const paper_gpic_real *x = s->xhat;
     paper_gpic_real v = r[2] - x[2];
     paper_gpic_real d;
     d = x[0] - r[0];
@@ -58,25 +59,40 @@ paper_gpic_real paper_gpic_law(const paper_gpic_state *s, const paper_gpic_real 
     return v;
 }
 
-void paper_gpic_observe(paper_gpic_state *s, paper_gpic_real y, paper_gpic_real u)
+static inline void paper_gpic_observe_(paper_gpic_state *s, paper_gpic_real y, paper_gpic_real u)
 {
-    int j;
     paper_gpic_real dx[PAPER_GPIC_NX];
     paper_gpic_rhs_(s->xhat, y, u, dx);
-    for (j = 0; j < PAPER_GPIC_NX; ++j) s->xhat[j] += PAPER_GPIC_TS * dx[j];
+    s->xhat[0] += PAPER_GPIC_TS * dx[0];
+    s->xhat[1] += PAPER_GPIC_TS * dx[1];
+    s->xhat[2] += PAPER_GPIC_TS * dx[2];
+    s->xhat[3] += PAPER_GPIC_TS * dx[3];
+    s->xhat[4] += PAPER_GPIC_TS * dx[4];
+}
+
+paper_gpic_real paper_gpic_law(const paper_gpic_state *s, const paper_gpic_real r[PAPER_GPIC_N + 1])
+{
+    return paper_gpic_law_(s->xhat, r);
+}
+
+void paper_gpic_observe(paper_gpic_state *s, paper_gpic_real y, paper_gpic_real u)
+{
+    paper_gpic_observe_(s, y, u);
 }
 
 paper_gpic_real paper_gpic_step(paper_gpic_state *s, paper_gpic_real y, const paper_gpic_real r[PAPER_GPIC_N + 1])
 {
     paper_gpic_real u;
-    if (!(isfinite(y) && isfinite(r[0]) && isfinite(r[1]) && isfinite(r[2]))) {
+    /* z*0 is NaN exactly when z is NaN or infinite (and never overflows, unlike a sum of
+     * the inputs), so one isfinite() classifies y and every r[i] at once. */
+    if (!isfinite(y * 0 + r[0] * 0 + r[1] * 0 + r[2] * 0)) {
         /* Hold the estimate rather than let NaN or inf into the state. */
         s->fault = 1;
         s->faults += 1;
         return s->u;
     }
-    u = paper_gpic_law(s, r);
-    paper_gpic_observe(s, y, u);
+    u = paper_gpic_law_(s->xhat, r);
+    paper_gpic_observe_(s, y, u);
     s->u = u;
     s->fault = 0;
     return u;
