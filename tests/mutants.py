@@ -34,8 +34,8 @@ def flip_observer_sign(text: str, prefix: str, k: int) -> str:
 
 def observe_before_law(text: str, prefix: str) -> str:
     """In the step: advance the observer (with the last u) before computing u_k."""
-    pattern = rf"u = {prefix}_law\(s, r\);\n(\s*){prefix}_observe\(s, y, u\);"
-    return _sub_once(pattern, lambda m: f"{prefix}_observe(s, y, s->u);\n{m.group(1)}u = {prefix}_law(s, r);", text)
+    pattern = rf"u = ({prefix}_law_?\([^;]*\));\n(\s*)({prefix}_observe_?)\(s, y, u\);"
+    return _sub_once(pattern, lambda m: f"{m.group(3)}(s, y, s->u);\n{m.group(2)}u = {m.group(1)};", text)
 
 
 def drop_power_factor(text: str) -> str:
