@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -114,4 +115,9 @@ def cmd_verify(args: argparse.Namespace) -> int:
             c_dir, source = _c_dir(d, given, Path(tmp))
             reports.append(verify_design(d, c_dir, source, exp))
     print(format_reports(reports, exp, sample_count(exp.duration, design.spec.ts)))
-    return EXIT_OK if all(r.passed for r in reports) else EXIT_CHECK_FAILED
+    failed = [c for r in reports for c in r.checks if not c.passed]
+    if failed:
+        names = ", ".join(f"{c.design}: {c.name}" for c in failed)
+        print(f"rftc verify: {len(failed)} check{'s' if len(failed) > 1 else ''} failed ({names})", file=sys.stderr)
+        return EXIT_CHECK_FAILED
+    return EXIT_OK
