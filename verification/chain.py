@@ -18,7 +18,7 @@ from fractions import Fraction
 import numpy as np
 
 from designer.design import Design, derive
-from designer.spec import Spec
+from designer.spec import Spec, parse_spec
 from verification.closedloop import Signals, Trajectory, simulate
 from verification.experiments import sinusoid_reference
 from verification.plants import chain_plant, xi_derivative
@@ -32,8 +32,6 @@ X0 = (0.2, -0.5, 0.4)  # initial x, ẋ, ẍ: the observer starts wrong in all b
 
 def chain_spec(n: int, m: int, ts: Fraction, linear: bool = False, observer_bandwidth: int = 40) -> Spec:
     """A chain design with every pole at −10 (law) and −``observer_bandwidth`` (observer)."""
-    from designer.spec import parse_spec
-
     big_n = n + m
     doc = {
         "name": "chain",
