@@ -10,13 +10,9 @@ the worst component. The same runs back tests/test_chain_observer.py.
 from __future__ import annotations
 
 import argparse
-import sys
 from fractions import Fraction
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from verification.chain import format_settling, settling_rows  # noqa: E402
+from verification.chain import format_settling, settling_rows
 
 
 def main() -> None:

@@ -15,23 +15,20 @@ import argparse
 import dataclasses
 import platform
 import statistics
-import sys
 import tempfile
 import time
 from fractions import Fraction
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from designer.codegen import generate_files  # noqa: E402
-from designer.design import derive  # noqa: E402
-from designer.spec import load_spec  # noqa: E402
-from verification.cbuild import build_library  # noqa: E402
-from verification.closedloop import simulate  # noqa: E402
-from verification.cloop import c_closed_loop  # noqa: E402
-from verification.experiments import experiment_signals, paper_experiment, rig_plant  # noqa: E402
-from verification.reference import ReferenceController  # noqa: E402
+from designer.codegen import generate_files
+from designer.design import derive
+from designer.spec import load_spec
+from verification.cbuild import build_library
+from verification.closedloop import simulate
+from verification.cloop import c_closed_loop
+from verification.experiments import experiment_signals, paper_experiment, rig_plant
+from verification.reference import ReferenceController
 
 SIZES = (10_000, 100_000, 1_000_000)
 
