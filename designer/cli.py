@@ -25,6 +25,7 @@ from designer.output import write_files
 from designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
 from designer.summary import format_summary
 from designer.templating import render
+from verification.build import add_parsers as add_report_parsers
 from verification.command import add_parser as add_verify_parser
 
 Command = Callable[[argparse.Namespace], int]
@@ -124,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not generate")
     gen.set_defaults(func=cmd_generate)
     add_verify_parser(sub)
+    add_report_parsers(sub)
     return parser
 
 

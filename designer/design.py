@@ -7,6 +7,7 @@ from fractions import Fraction
 
 from designer.hurwitz import Certificate, routh
 from designer.numbers import format_fraction as ff
+from designer.paper_values import printed_observer_gains
 from designer.polynomials import Characteristic, coefficients, roots_match
 from designer.powers import (
     Condition,
@@ -82,7 +83,7 @@ def _paper_l0_note(char: Characteristic, ell: tuple[Fraction, ...]) -> str | Non
     if char.form != "bandwidth" or char.degree != 5:
         return None
     assert char.kappa is not None and char.damping is not None and char.bandwidth is not None
-    printed = char.kappa + 5 * char.damping * char.bandwidth
+    printed = printed_observer_gains(char.kappa, char.damping, char.bandwidth)[0]
     return (
         f"observer: ℓ_1 = {ff(ell[0])} = κ_o + 4ζ_oω_o; the paper prints l_0 = κ_o + 5ζ_oω_o "
         f"(= {ff(printed)} here), a misprint: expanding (s+κ_o)(s²+2ζ_oω_o s+ω_o²)² gives 4ζ_oω_o"

@@ -39,20 +39,26 @@ def check_target(out_dir: Path, names: list[str], force: bool, field: str = "--o
             raise SpecError(field, "holds a file rftc did not generate; pass --force to overwrite it", str(target))
 
 
-def write_files(out_dir: Path, files: dict[str, str], force: bool = False) -> list[Path]:
-    """Write ``files`` into ``out_dir`` (created if missing); return the paths written."""
+def write_files(out_dir: Path, files: dict[str, str | bytes], force: bool = False) -> list[Path]:
+    """Write ``files`` (relative paths, text or bytes) into ``out_dir``; return the paths.
+
+    ``out_dir`` is created if missing; subfolders named in the keys are created too.
+    """
     check_target(out_dir, sorted(files), force)
     parent = out_dir.resolve().parent
     parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=parent))
     try:
         for name in sorted(files):
-            with open(staging / name, "w", encoding="utf-8", newline="\n") as handle:
-                handle.write(files[name])
+            target = staging / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            content = files[name]
+            target.write_bytes(content if isinstance(content, bytes) else content.encode("utf-8"))
         if not out_dir.exists():
             os.replace(staging, out_dir)
         else:
             for name in sorted(files):
+                (out_dir / name).parent.mkdir(parents=True, exist_ok=True)
                 os.replace(staging / name, out_dir / name)
     finally:
         shutil.rmtree(staging, ignore_errors=True)

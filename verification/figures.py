@@ -6,9 +6,9 @@ t, r, x, xhat, u, n) and writes one PNG; nothing here simulates.
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Sequence
-from pathlib import Path
 
 import matplotlib
 
@@ -16,7 +16,10 @@ matplotlib.use("Agg")  # files only: never open a window, work without a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from designer.codegen import BANNER_MARK  # noqa: E402
+
 DEG = 180.0 / math.pi
+SOFTWARE_TAG = BANNER_MARK
 _DPI = 110
 _MAX_POINTS = 4000  # decimate long runs for plotting only; metrics use every sample
 
@@ -25,7 +28,7 @@ def _every(t: np.ndarray) -> slice:
     return slice(None, None, max(1, t.size // _MAX_POINTS))
 
 
-def _panels(ax_col, traj, title: str) -> None:
+def _panels(ax_col, traj, xi, title: str) -> None:
     k = _every(traj.t)
     t = traj.t[k]
     q, q_r = traj.x[k, 0] * DEG, traj.r[k, 0] * DEG
@@ -43,32 +46,42 @@ def _panels(ax_col, traj, title: str) -> None:
     ax_col[3].set_ylabel("q, q̂ [deg]")
     ax_col[3].legend(loc="upper right", fontsize=7)
     ax_col[4].plot(t, traj.xhat[k, traj.n], lw=0.6, label="ξ̂₀")
-    if getattr(traj, "xi_true", None) is not None:
-        ax_col[4].plot(t, traj.xi_true[k], "k--", lw=0.6, label="ξ")
+    if xi is not None:
+        ax_col[4].plot(t, xi[k], "k--", lw=0.6, label="ξ")
         ax_col[4].legend(loc="upper right", fontsize=7)
     ax_col[4].set_ylabel("ξ̂₀ [rad/s²]")
     ax_col[4].set_xlabel("t [s]")
 
 
-def experiment_figure(path: Path, design_traj, baseline_traj, title: str, names: tuple[str, str]) -> Path:
-    """Five panels (reference and q, error, torque, q and q̂, ξ̂_0), design | baseline."""
+def _png(fig) -> bytes:
+    """The figure as PNG bytes, tagged so rftc recognises its own files when rewriting."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=_DPI, metadata={"Software": SOFTWARE_TAG})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def experiment_figure(design_run, baseline_run, title: str, names: tuple[str, str]) -> bytes:
+    """Five panels (reference and q, error, torque, q and q̂, ξ̂_0 with ξ), design | baseline.
+
+    ``*_run`` are (trajectory, true ξ or None)."""
     fig, axes = plt.subplots(5, 2, figsize=(11, 11), sharex=True)
-    _panels(axes[:, 0], design_traj, names[0])
-    _panels(axes[:, 1], baseline_traj, names[1])
-    for row in axes:  # same scale left and right, so the two controllers compare by eye
-        lo = min(a.get_ylim()[0] for a in row)
-        hi = max(a.get_ylim()[1] for a in row)
+    _panels(axes[:, 0], *design_run, names[0])
+    _panels(axes[:, 1], *baseline_run, names[1])
+    for i, row in enumerate(axes):
+        if i in (0, 3):  # angles share a scale; errors and torques differ by orders of magnitude
+            lo = min(a.get_ylim()[0] for a in row)
+            hi = max(a.get_ylim()[1] for a in row)
+            for a in row:
+                a.set_ylim(lo, hi)
         for a in row:
-            a.set_ylim(lo, hi)
             a.grid(alpha=0.3)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
-    plt.close(fig)
-    return path
+    return _png(fig)
 
 
-def sweep_figure(path: Path, runs: Sequence[tuple[float, object | None]], title: str) -> Path:
+def sweep_figure(runs: Sequence[tuple[float, object | None]], title: str) -> bytes:
     """Fig. 7: one row per gain factor f, panels reference and q, error, torque."""
     fig, axes = plt.subplots(len(runs), 3, figsize=(12, 2.6 * len(runs)), squeeze=False)
     for row, (f, traj) in zip(axes, runs):
@@ -91,6 +104,4 @@ def sweep_figure(path: Path, runs: Sequence[tuple[float, object | None]], title:
         a.set_xlabel("t [s]")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
-    plt.close(fig)
-    return path
+    return _png(fig)

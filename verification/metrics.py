@@ -34,7 +34,8 @@ class RunMetrics:
 
 
 def _rms(values: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(values)))) if values.size else math.nan
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverged run may overflow: inf is its answer
+        return float(np.sqrt(np.mean(np.square(values)))) if values.size else math.nan
 
 
 def run_metrics(traj, window: tuple[float, float], amplitude_rad: float, xi_true: np.ndarray | None = None) -> RunMetrics:

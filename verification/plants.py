@@ -90,12 +90,12 @@ class ManipulatorModel:
     def n_params(self) -> int:
         return 7 + 3 * self.n_sinusoids
 
-    def _rhs(self, x: ca.SX, tau: ca.SX, w: ca.SX, p: ca.SX) -> ca.SX:
+    def rhs(self, x: ca.SX, tau: ca.SX, w: ca.SX, p: ca.SX) -> ca.SX:
         mass, b, kg, fc, veps = p[1], p[2], p[3], p[4], p[5]
         q, qd = x[0], x[1]
         return ca.vertcat(qd, (tau + w - b * qd - kg * ca.sin(q) - fc * ca.tanh(qd / veps)) / mass)
 
-    def _w(self, t: ca.SX, p: ca.SX) -> ca.SX:
+    def disturbance(self, t: ca.SX, p: ca.SX) -> ca.SX:
         w = 0
         for i in range(self.n_sinusoids):
             amp, freq, phase = p[7 + 3 * i], p[8 + 3 * i], p[9 + 3 * i]
@@ -105,14 +105,14 @@ class ManipulatorModel:
     def step_expr(self, x: ca.SX, u: ca.SX, t: ca.SX, load: ca.SX, p: ca.SX) -> ca.SX:
         h = p[0] / self.substeps
         tau = u + load
-        w_start = self._w(t, p)
+        w_start = self.disturbance(t, p)
         for i in range(self.substeps):
             t0 = t + i * h
-            w_mid, w_end = self._w(t0 + h / 2, p), self._w(t0 + h, p)
-            k1 = self._rhs(x, tau, w_start, p)
-            k2 = self._rhs(x + h / 2 * k1, tau, w_mid, p)
-            k3 = self._rhs(x + h / 2 * k2, tau, w_mid, p)
-            k4 = self._rhs(x + h * k3, tau, w_end, p)
+            w_mid, w_end = self.disturbance(t0 + h / 2, p), self.disturbance(t0 + h, p)
+            k1 = self.rhs(x, tau, w_start, p)
+            k2 = self.rhs(x + h / 2 * k1, tau, w_mid, p)
+            k3 = self.rhs(x + h / 2 * k2, tau, w_mid, p)
+            k4 = self.rhs(x + h * k3, tau, w_end, p)
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             w_start = w_end  # the end of one substep is the start of the next
         return x

@@ -1,0 +1,79 @@
+"""The numbers the paper prints for its own design, next to what rftc derives.
+
+Only meaningful when the spec has the paper's shape (n = 2, m = 3, the bandwidth forms of
+Section IV-B); each row names the paper's symbol and says whether the printed value is
+a misprint (DESIGN.md §2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+from typing import TYPE_CHECKING
+
+from designer.numbers import format_fraction as ff
+
+if TYPE_CHECKING:
+    from designer.design import Design
+
+
+@dataclass(frozen=True)
+class PrintedValue:
+    symbol: str  # the paper's name
+    printed: str
+    derived: str
+    agrees: bool
+    note: str
+
+
+def printed_observer_gains(kappa: Fraction, zeta: Fraction, omega: Fraction) -> tuple[Fraction, ...]:
+    """[l_0, …, l_4] exactly as Section IV-B prints them for (s+κ_o)(s²+2ζ_oω_o s+ω_o²)²."""
+    k, z, w = kappa, zeta, omega
+    return (
+        k + 5 * z * w,
+        2 * w**2 + 4 * z**2 * w**2 + 4 * z * w * k,
+        4 * z * w**3 + 2 * w**2 * k + 4 * z**2 * w**2 * k,
+        4 * z * w**3 * k + w**4,
+        w**4 * k,
+    )
+
+
+def is_paper_shape(design: Design) -> bool:
+    obs, ctrl = design.spec.observer.poles, design.spec.controller.poles
+    return (design.n, design.m) == (2, 3) and obs.form == "bandwidth" and ctrl.form == "bandwidth"
+
+
+def printed_values(design: Design) -> list[PrintedValue]:
+    """The paper's Section IV-B values, evaluated at this spec's κ_o, ζ_o, ω_o, ζ_c, ω_c."""
+    if not is_paper_shape(design):
+        return []
+    obs, ctrl = design.spec.observer.poles, design.spec.controller.poles
+    zc, wc = ctrl.damping, ctrl.bandwidth
+    assert obs.kappa is not None and obs.damping is not None and obs.bandwidth is not None
+    assert zc is not None and wc is not None
+    printed_l = printed_observer_gains(obs.kappa, obs.damping, obs.bandwidth)
+    rows = []
+    for i, (p, d) in enumerate(zip(printed_l, design.ell)):
+        note = "misprint: the expansion gives κ_o + 4ζ_oω_o" if i == 0 and p != d else "as printed"
+        rows.append(PrintedValue(f"l_{i} (rftc ℓ_{i + 1})", ff(p), ff(d), p == d, note))
+    for i, (p, d) in enumerate(zip((wc**2, 2 * zc * wc), design.c)):
+        rows.append(PrintedValue(f"c_{i} (rftc c_{i + 1})", ff(p), ff(d), p == d, "as printed"))
+    if design.spec.controller.rho == Fraction(7, 10):
+        for i, (p, d) in enumerate(zip((Fraction(7, 13), Fraction(7, 10)), design.rho)):
+            note = "agrees with the corrected eq. (7) (the paper prints ρ_{n−1} for ρ_{i−1})" if i == 0 else "ρ = ρ_n"
+            rows.append(PrintedValue(f"ρ_{i + 1}", ff(p), ff(d), p == d, note))
+    if design.spec.observer.iota == Fraction(-2, 15):
+        for kk, d in enumerate(design.varrho, 1):
+            p = kk * Fraction(-2, 15) + 1
+            rows.append(PrintedValue(f"q_{kk} = {kk}l+1", ff(p), ff(d), p == d, "power of observer equation k (eq. 20 calls these ρ)"))
+    return rows
+
+
+ERRATA = (
+    "eq. (7) prints ρ_{n−1} = ρ_iρ_{i+1}/(2ρ_{i+1} − ρ_i); the recursion (Bhat & Bernstein 2005) is on ρ_{i−1}.",
+    "Lemma 1 prints the same power ι+1 in every observer equation; eq. (11) with its list of ϱ is the form implemented (equation k has power k·ι+1).",
+    "eq. (15) mixes c_i and c_{i+1}; eq. (12) is the law implemented.",
+    "eq. (20) names the observer powers ρ_1, ρ_2, ρ_{2+j+1}: they are the observer's k·ι+1, not the controller's ρ_1, ρ_2.",
+    "Section IV-B prints l_0 = κ_o + 5ζ_oω_o for (s+κ_o)(s²+2ζ_oω_o s+ω_o²)²; the expansion gives κ_o + 4ζ_oω_o.",
+)

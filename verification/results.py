@@ -1,0 +1,76 @@
+"""results.json: every metric of the report, keyed by experiment and by design/baseline."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from designer.codegen import BANNER_MARK
+from designer.serialize import design_to_dict
+from verification.checks import DesignReport
+from verification.stability_interval import Interval
+from verification.suite import Comparison, Suite
+
+SCHEMA_VERSION = 1
+
+
+def _clean(value: Any) -> Any:
+    """JSON has no NaN or inf: a diverged run's numbers become null; numpy scalars become Python's."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    return value
+
+
+def _interval(iv: Interval | None) -> dict[str, Any] | None:
+    return None if iv is None else {"low": iv.low, "high": iv.high, "probes": iv.probes}
+
+
+def _comparison(comp: Comparison) -> dict[str, Any]:
+    exp = comp.experiment
+    return {
+        "title": comp.title,
+        "amplitude_deg": float(exp.amplitude_deg),
+        "duration_s": float(exp.duration),
+        "load": exp.load,
+        "gain_factor": float(exp.gain_factor),
+        "design": comp.design.metrics.as_dict(),
+        "baseline": comp.baseline.metrics.as_dict(),
+        "band_width_ratio_baseline_over_design": comp.band_ratio,
+    }
+
+
+def results_document(suite: Suite, reports: list[DesignReport], c_facts: dict[str, Any], timings: dict[str, float]) -> dict[str, Any]:
+    sw = suite.sweep
+    doc = {
+        "generator": BANNER_MARK,
+        "schema_version": SCHEMA_VERSION,
+        "design": design_to_dict(suite.design),
+        "baseline": design_to_dict(suite.baseline),
+        "experiments": {c.key: _comparison(c) for c in (*suite.comparisons, *sw.comparisons)},
+        "stable_gain_interval": {
+            "design": _interval(sw.design_interval),
+            "baseline": _interval(sw.baseline_interval),
+            "baseline_linear_prediction": _interval(sw.linear_interval),
+        },
+        "verification": [
+            {"design": c.design, "check": c.name, "deviation": c.value, "tolerance": c.tolerance, "passed": c.passed, "info": c.info, "note": c.note}
+            for r in reports
+            for c in r.checks
+        ],
+        "generated_c": c_facts,
+        "timings_s": timings,
+    }
+    return _clean(doc)
+
+
+def dumps(doc: dict[str, Any]) -> str:
+    return json.dumps(doc, indent=2, ensure_ascii=False) + "\n"
