@@ -37,13 +37,10 @@ def _median_rate(fn, samples: int, repeat: int) -> float:
     return samples / statistics.median(fn().seconds for _ in range(repeat))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--spec", default=str(ROOT / "examples" / "paper-manipulator.toml"))
-    parser.add_argument("--repeat", type=int, default=3)
-    args = parser.parse_args()
-    base = derive(load_spec(args.spec))
-    print(f"python {platform.python_version()}, {platform.machine()}, {platform.processor() or 'cpu ?'}")
+def print_table(spec_path: str, sizes: tuple[int, ...] = SIZES, repeat: int = 3) -> list[tuple[str, int, float, float]]:
+    """Print the throughput table; return (design, samples, reference/s, C loop/s) rows."""
+    base = derive(load_spec(spec_path))
+    rows = []
     print(f"{'design':<12}{'samples':>10}{'build s':>9}{'reference/s':>13}{'compile s':>11}{'C loop/s':>12}")
     with tempfile.TemporaryDirectory(prefix="rftc-bench-") as tmp:
         for design in (base, base.baseline()):
@@ -56,15 +53,26 @@ def main() -> None:
             lib = build_library(c_dir, design.name, plant.model)
             compile_s = time.perf_counter() - start
             controller = ReferenceController.from_design(design)
-            for samples in SIZES:
+            for samples in sizes:
                 exp = dataclasses.replace(paper_experiment(design.spec, 1), duration=Fraction(samples) * design.spec.ts)
                 signals = experiment_signals(design.spec, exp)
                 start = time.perf_counter()
                 first = simulate(controller, plant, signals)  # builds and caches the horizon function
                 build_s = time.perf_counter() - start - first.seconds
-                ref_rate = _median_rate(lambda: simulate(controller, plant, signals), samples, args.repeat)
-                c_rate = _median_rate(lambda: c_closed_loop(lib, plant, signals), samples, args.repeat)
-                print(f"{design.name:<12}{samples:>10}{build_s:>9.3f}{ref_rate:>13.3g}{compile_s:>11.3f}{c_rate:>12.3g}")
+                ref_rate = _median_rate(lambda: simulate(controller, plant, signals), samples, repeat)
+                c_rate = _median_rate(lambda: c_closed_loop(lib, plant, signals), samples, repeat)
+                print(f"{design.name:<12}{samples:>10}{build_s:>9.3f}{ref_rate:>13.3g}{compile_s:>11.3f}{c_rate:>12.3g}", flush=True)
+                rows.append((design.name, samples, ref_rate, c_rate))
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--spec", default=str(ROOT / "examples" / "paper-manipulator.toml"))
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    print(f"python {platform.python_version()}, {platform.machine()}, {platform.processor() or 'cpu ?'}")
+    print_table(args.spec, SIZES, args.repeat)
 
 
 if __name__ == "__main__":

@@ -22,8 +22,8 @@ Run: python bench/step_cost.py [--smoke] [--jobs J]
    - checksums (sum |u| + x̂_0 after the timed loop) show the three compute the same.
 2. Design time: parse + derive + certify, and render (``generate_files``), median of
    repeats, import time excluded (bench/design_time.py).
-3. Simulation throughput lives in verification/ (another engineer's work); this
-   script only leaves the hook ``simulation_throughput`` below.
+3. Simulation throughput: samples/s of the CasADi reference closed loop and of C in
+   the loop at 1e4, 1e5, 1e6 samples (bench/sim_throughput.py).
 
 Everything compiled goes to a temporary folder that is removed at the end.
 """
@@ -41,6 +41,7 @@ from pathlib import Path
 import design_time
 import report
 import runner
+import sim_throughput
 
 from designer.design import Design, derive
 from designer.spec import Spec, load_spec, parse_spec
@@ -48,6 +49,7 @@ from designer.spec import Spec, load_spec, parse_spec
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper-manipulator.toml"
 GOAL_RATIO = 0.5  # generated finite-time step ≤ 0.5× CasADi's instructions
 GOAL_DESIGN_S = 1.0  # derive + render at N = 20 under 1 s
+GOAL_C_LOOP = 1e6  # C-in-the-loop closed loop, samples/s
 
 
 @dataclass(frozen=True)
@@ -61,10 +63,12 @@ class Sizes:
     orders: tuple[tuple[int, int], ...]
     design_sizes: tuple[int, ...]
     design_repeat: int
+    sim_sizes: tuple[int, ...]
+    sim_repeat: int
 
 
-FULL = Sizes(1024, 3072, 65536, 15, ((1, 1), (3, 4), (4, 6)), tuple(range(4, 21)), 20)
-SMOKE = Sizes(16, 48, 256, 3, (), (4, 5), 2)
+FULL = Sizes(1024, 3072, 65536, 15, ((1, 1), (3, 4), (4, 6)), tuple(range(4, 21)), 20, (10_000, 100_000, 1_000_000), 3)
+SMOKE = Sizes(16, 48, 256, 3, (), (4, 5), 2, (1000,), 1)
 SCALARS = ("double", "float")
 
 
@@ -167,14 +171,14 @@ def print_step_tables(all_cases: list[Case], results: list[Result], sizes: Sizes
         ["design (n,m)", "scalar", "ns a", "ns b", "ns c", "a/b", "a/c", "checksum"], rows)
 
 
-def simulation_throughput() -> None:
-    """HOOK (simulation throughput): the closed-loop simulator is being built in
-    verification/ by another engineer; call its benchmark from here once it exists."""
-    print("\n## 3. simulation throughput: not measured here (verification/ builds the simulator; "
-          "hook: bench/step_cost.py simulation_throughput)")
+def simulation_throughput(sizes: Sizes) -> list[tuple[str, int, float, float]]:
+    """Closed-loop samples/s of the CasADi reference and of C in the loop (bench/sim_throughput.py)."""
+    print(f"\n## 3. simulation throughput, experiment 1's loop stretched to K samples (median of {sizes.sim_repeat})")
+    return sim_throughput.print_table(str(EXAMPLE), sizes.sim_sizes, sizes.sim_repeat)
 
 
-def print_goals(all_cases: list[Case], results: list[Result], times: list[design_time.DesignTime]) -> None:
+def print_goals(all_cases: list[Case], results: list[Result], times: list[design_time.DesignTime],
+                sim_rows: list[tuple[str, int, float, float]]) -> None:
     """The goals, judged on the paper's design; the other orders are listed beside it."""
     print("\n## goals")
     finite = [(c, r) for c, r in zip(all_cases, results) if not c.design.is_linear]
@@ -195,6 +199,10 @@ def print_goals(all_cases: list[Case], results: list[Result], times: list[design
     last = times[-1]
     print(report.goal(f"derive + render at N = {last.N} under {GOAL_DESIGN_S} s", last.total_s < GOAL_DESIGN_S,
                       f"{last.total_s * 1e3:.1f} ms (median)"))
+    longest = max(k for _, k, _, _ in sim_rows)
+    at = [(name, ref, c) for name, k, ref, c in sim_rows if k == longest]
+    print(report.goal(f"C-in-the-loop >= {GOAL_C_LOOP:.0e} samples/s (at {longest} samples)", all(c >= GOAL_C_LOOP for _, _, c in at),
+                      ", ".join(f"{name} {c:.3g}/s (reference {ref:.3g}/s)" for name, ref, c in at)))
 
 
 def main() -> None:
@@ -215,8 +223,8 @@ def main() -> None:
     print_step_tables(all_cases, results, sizes)
     print("\n## 2. design time (n = 2, m = N - 2; bench/design_time.py)")
     design_time.print_table(cold, times, sizes.design_repeat)
-    simulation_throughput()
-    print_goals(all_cases, results, times)
+    sim_rows = simulation_throughput(sizes)
+    print_goals(all_cases, results, times, sim_rows)
 
 
 if __name__ == "__main__":

@@ -87,7 +87,14 @@ def test_design_time_rows(output: str) -> None:
         assert all(v > 0 for v in _numbers(row[1:4])) and row[4] == "True"
 
 
-def test_hook_and_goals_printed(output: str) -> None:
-    assert "simulation throughput: not measured here" in output
+def test_simulation_throughput_rows(output: str) -> None:
+    header, *rows = _section(output, "## 3.")
+    assert header == ["design", "samples", "build s", "reference/s", "compile s", "C loop/s"]
+    assert [(r[0], r[1]) for r in rows] == [("paper", "1000"), ("paper_gpic", "1000")]
+    for row in rows:
+        assert all(v > 0 for v in _numbers(row[2:]))
+
+
+def test_goals_printed(output: str) -> None:
     goals = output.split("## goals", 1)[1].strip().splitlines()
-    assert len(goals) == 4 and all(re.match(r"\[(met|NOT met)\] ", g) for g in goals)
+    assert len(goals) == 5 and all(re.match(r"\[(met|NOT met)\] ", g) for g in goals)
