@@ -19,9 +19,8 @@ from pathlib import Path
 from designer.codegen import generate_files
 from designer.design import Design, derive
 from designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, CheckFailed, RftcError
-from designer.fileio import refuse_existing, write_atomic
 from designer.serialize import design_to_dict
-from designer.output import write_files
+from designer.output import write_files, write_new
 from designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
 from designer.summary import format_summary
 from designer.templating import render
@@ -49,13 +48,12 @@ def cmd_design(args: argparse.Namespace) -> int:
 
 def cmd_new(args: argparse.Namespace) -> int:
     path = Path(args.path)
-    refuse_existing(path, "PATH", args.force)
     name = args.name or re.sub(r"\W", "_", path.stem).strip("_") or "design"
     if not name[0].isalpha():
         name = f"d_{name}"
     text = render("starter.toml.jinja", name=name, path=str(path))
     parse_spec_text(text, "starter")  # the starter must always be a valid spec
-    write_atomic(path, text)
+    write_new(path, text, args.force)
     print(f"wrote {path}; check it with: rftc design {path}")
     return EXIT_OK
 

@@ -65,6 +65,7 @@ class RenderContext:
     update_lines: list[str]
     zero: str
     cost_note: str
+    math_functions: str
     rhs_comment: list[str]
     rows: list[Row]
     psi0_exact: str
@@ -143,20 +144,20 @@ def _update_lines(design: Design) -> list[str]:
 def _constants(design: Design, sc: Scalar) -> list[tuple[str, str]]:
     spec, name = design.spec, design.name
     out = [
-        (_const(name, "PSI0"), sc.literal(spec.psi0)),
-        (_const(name, "INV_PSI0"), sc.literal(1 / spec.psi0)),
+        (_const(name, "PSI0"), sc.literal(spec.psi0, "plant.input_gain")),
+        (_const(name, "INV_PSI0"), sc.literal(1 / spec.psi0, "1/plant.input_gain")),
     ]
     if spec.codegen.scheme == "rk4":
-        out += [(_const(name, "HALF_TS"), sc.literal(spec.ts / 2)), (_const(name, "SIXTH_TS"), sc.literal(spec.ts / 6))]
+        out += [(_const(name, "HALF_TS"), sc.literal(spec.ts / 2, "Ts/2")), (_const(name, "SIXTH_TS"), sc.literal(spec.ts / 6, "Ts/6"))]
     if spec.observer.iota != 0:
-        out.append((_const(name, "IOTA"), sc.literal(spec.observer.iota)))
-    out += [(_const(name, f"L{k}"), sc.literal(v)) for k, v in enumerate(design.ell, 1)]
-    out += [(_const(name, f"C{i}"), sc.literal(v)) for i, v in enumerate(design.c, 1)]
-    out += [(_const(name, f"RHO{i}"), sc.literal(v)) for i, v in enumerate(design.rho, 1) if v != 1]
+        out.append((_const(name, "IOTA"), sc.literal(spec.observer.iota, "observer.iota")))
+    out += [(_const(name, f"L{k}"), sc.literal(v, f"the observer gain l_{k}")) for k, v in enumerate(design.ell, 1)]
+    out += [(_const(name, f"C{i}"), sc.literal(v, f"the controller gain c_{i}")) for i, v in enumerate(design.c, 1)]
+    out += [(_const(name, f"RHO{i}"), sc.literal(v, f"rho_{i}")) for i, v in enumerate(design.rho, 1) if v != 1]
     for key in ("u_min", "u_max"):
         bound = getattr(spec.controller, key)
         if bound is not None:
-            out.append((_const(name, key.upper()), sc.literal(bound)))
+            out.append((_const(name, key.upper()), sc.literal(bound, f"controller.{key}")))
     return out
 
 
@@ -222,7 +223,7 @@ def render_context(design: Design) -> RenderContext:
         kind="linear GPIO observer + GPI law (eq. 21)" if design.is_linear else "finite-time FTSO (eq. 11) + FTOF law (eq. 12)",
         spec_sha256=spec.source_sha256 or "none (spec not read from a file)",
         banner_mark=BANNER_MARK,
-        ts=sc.literal(spec.ts),
+        ts=sc.literal(spec.ts, "sampling.period"),
         ts_exact=ff(spec.ts),
         constants=_constants(design, sc),
         rhs_lines=_rhs_lines(design, sc),
@@ -231,11 +232,12 @@ def render_context(design: Design) -> RenderContext:
         update_lines=_update_lines(design),
         zero=f"({name}_real)0",
         cost_note=_cost_note(design),
+        math_functions=f"{sc.pow}, {sc.fabs}, {sc.copysign}",
         rhs_comment=_rhs_comment(design),
         rows=_rows(design),
         psi0_exact=ff(spec.psi0),
         saturation=saturation,
-        example_psi=sc.literal(spec.psi0),
+        example_psi=SCALARS["double"].literal(spec.psi0, "plant.input_gain"),
     )
 
 

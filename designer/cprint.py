@@ -9,9 +9,12 @@ float:  9 significant digits of the nearest float (enough to round-trip every fl
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from fractions import Fraction
 
 import numpy as np
+
+from designer.errors import SpecError
 
 
 @dataclass(frozen=True)
@@ -25,12 +28,19 @@ class Scalar:
     fabs: str
     copysign: str
 
-    def literal(self, value: Fraction | int | float) -> str:
-        x = float(value)
-        if self.ctype == "float":
-            x = float(np.float32(x))
+    def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
+        """The C literal of ``value``; SpecError when the type cannot hold it."""
+        try:
+            x = float(value)
+            if self.ctype == "float":
+                with np.errstate(over="raise", under="ignore"):
+                    x = float(np.float32(x))
+        except (OverflowError, FloatingPointError):
+            x = math.inf
+        if not math.isfinite(x) or (x == 0 and value != 0):
+            raise SpecError("codegen.scalar", f"{self.ctype} cannot hold {what} (overflows or underflows to 0)", f"{float(value):.6g}")
         text = format(x, f".{self.digits}g")
-        if not any(ch in text for ch in ".en"):
+        if not any(ch in text for ch in ".e"):
             text += ".0"
         return text + self.suffix
 

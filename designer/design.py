@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
+from designer.errors import SpecError
 from designer.hurwitz import Certificate, routh
 from designer.numbers import format_fraction as ff
 from designer.paper_values import printed_observer_gains
@@ -107,10 +108,22 @@ def _warnings(spec: Spec, rho: Fraction, ell: tuple[Fraction, ...]) -> list[str]
     return out
 
 
+_DOUBLE_RANGE = Fraction(10) ** 300
+
+
+def _representable(coeffs: tuple[Fraction, ...], field: str, symbol: str) -> None:
+    """Gains go into double arithmetic downstream: refuse ones a double cannot hold."""
+    for k, value in enumerate(coeffs, 1):
+        if abs(value) > _DOUBLE_RANGE:
+            raise SpecError(field, f"gives a gain {symbol}_{k} beyond the range of a double (> 1e300)", f"about 1e{len(str(abs(value.numerator) // value.denominator)) - 1}")
+
+
 def derive(spec: Spec) -> Design:
     """Derive gains, powers and certificates; every quantity is an exact Fraction."""
     pc = coefficients(spec.controller.poles)
     po = coefficients(spec.observer.poles)
+    _representable(pc, "controller.poles", "c")
+    _representable(po, "observer.poles", "l")
     rho = controller_powers(spec.controller.rho, spec.n)
     conditions = [
         *rho_conditions(spec.controller.rho),

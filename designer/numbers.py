@@ -19,6 +19,7 @@ _DECIMAL = re.compile(rf"[+-]?{_UNSIGNED}")
 _RATIO = re.compile(rf"(?P<num>[+-]?{_UNSIGNED})/(?P<den>[+-]?{_UNSIGNED})")
 _COMPLEX = re.compile(rf"(?P<re>[+-]?{_UNSIGNED})?(?P<im>[+-](?:{_UNSIGNED})?|{_UNSIGNED})[jJ]")
 _MAX_EXPONENT = 400  # keeps "1e999999999" from building a huge integer
+_LARGEST, _SMALLEST = Fraction(10) ** 300, Fraction(10) ** -300  # well inside a double's range
 
 
 def _decimal(text: str, field: str) -> Fraction:
@@ -29,7 +30,18 @@ def _decimal(text: str, field: str) -> Fraction:
 
 
 def parse_number(value: object, field: str) -> Fraction:
-    """Return ``value`` as an exact Fraction or raise SpecError naming ``field``."""
+    """Return ``value`` as an exact Fraction or raise SpecError naming ``field``.
+
+    Every number ends up in double arithmetic (the reference, the C), so magnitudes must
+    lie in [1e-300, 1e300] (or be 0).
+    """
+    number = _parse(value, field)
+    if number != 0 and not _SMALLEST <= abs(number) <= _LARGEST:
+        raise SpecError(field, "must be 0 or of magnitude within [1e-300, 1e300]", value)
+    return number
+
+
+def _parse(value: object, field: str) -> Fraction:
     if isinstance(value, bool):
         raise SpecError(field, "must be a number, not a boolean", value)
     if isinstance(value, int):

@@ -106,3 +106,16 @@ def test_zero_error_gives_zero_correction(tmp_path):
     state = ctrl.new_state([0.5, 0.0, 0.0, 0.0, 0.0])
     ctrl.step(state, 0.5, [0.5, 0.0, 0.0])
     assert list(state.xhat) == [0.5, 0.0, 0.0, 0.0, 0.0]
+
+
+def test_overflowed_estimate_is_flagged_not_applied(tmp_path):
+    """A diverged estimate makes the law non-finite: the step keeps the last u, fault = 2."""
+    design = _design(2, 3)
+    ctrl = build_shared(design, tmp_path)
+    state = ctrl.new_state([0.0] * design.N)
+    ctrl.init(state, 0.0)
+    good = ctrl.step(state, 0.0, [0.0, 0.0, 0.0])
+    state.xhat[2] = math.inf  # ξ̂_0 has overflowed, as in a diverging loop
+    held = list(state.xhat)
+    assert ctrl.step(state, 0.0, [0.0, 0.0, 0.0]) == good
+    assert state.fault == 2 and state.faults == 1 and list(state.xhat) == held

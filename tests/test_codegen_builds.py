@@ -79,15 +79,17 @@ def test_makefile_builds_and_the_example_tracks(tree):
         name, folder = item
         run(["make", "-s", "CFLAGS=" + " ".join(STRICT)], cwd=folder)
         out = run(["./example"], cwd=folder)
-        match = re.search(r"final \|y - r\| = (\S+), disturbance estimate (\S+) \(true 1.0\), faults (\d+)", out)
+        match = re.search(r"max \|y - r\| = (\S+), mean disturbance estimate (\S+) \(true 1.0\); faults (\d+)", out)
         assert match, out
         error = float(match[1])
         assert match[3] == "0" and error == error, f"{name}: {out}"
-        # The example tracks 0.1·sin(2πt) with loops at 10 and 40 rad/s and Ts = 1 ms. In
-        # double with Euler every order ends within 1e-2 of r (3.3e-3 at worst when this
-        # was written); RK4 with y held and float at n = 4 do worse and are only run here.
+        # A smoke check that the example closes the loop: it tracks 0.1·sin(2πt) with loops
+        # at only 10 and 40 rad/s and Ts = 1 ms, so the finite-time designs chatter; in
+        # double with Euler every order stays within half the amplitude over the last
+        # second (2.0e-2 at worst when written). RK4 with y held and float at n = 4 do
+        # worse and are only run here.
         if name.endswith("_double_euler"):
-            assert error < 1e-2, f"{name}: {out}"
+            assert error < 5e-2, f"{name}: {out}"
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         list(pool.map(one, sorted(tree.items())))

@@ -22,7 +22,9 @@ int main(void)
     paper_state s;
     long k;
     int i, sub;
-    double err = 0.0;
+    const long last_second = steps - (long)(1.0 / PAPER_TS + 0.5);
+    double err = 0.0, xi_sum = 0.0;
+    long xi_count = 0;
 
     paper_init(&s, (paper_real)x[0]);
     for (k = 0; k < steps; ++k) {
@@ -38,9 +40,13 @@ int main(void)
             for (i = 0; i + 1 < PAPER_N; ++i) x[i] += h * x[i + 1];
             x[PAPER_N - 1] += h * top;
         }
-        err = fabs(x[0] - (double)r[0]);
+        if (k >= last_second) {  /* one period of r: the finite-time estimate chatters, so average it */
+            err = fmax(err, fabs(x[0] - (double)r[0]));
+            xi_sum += (double)s.xhat[PAPER_N];
+            ++xi_count;
+        }
     }
-    printf("paper: %ld samples, final |y - r| = %.3e, disturbance estimate %.6f (true %.1f), faults %lu\n",
-           steps, err, (double)s.xhat[PAPER_N], xi, s.faults);
+    printf("paper: %ld samples; over the last second max |y - r| = %.3e, mean disturbance estimate %.4f (true %.1f); faults %lu\n",
+           steps, err, xi_sum / (double)(xi_count > 0 ? xi_count : 1), xi, s.faults);
     return 0;
 }

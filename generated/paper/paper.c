@@ -102,6 +102,12 @@ paper_real paper_step(paper_state *s, paper_real y, const paper_real r[PAPER_N +
         return s->u;
     }
     u = paper_law_(s->xhat, r);
+    if (!isfinite(u)) {
+        /* The estimate itself has overflowed (a diverging loop): flag it, keep the last u. */
+        s->fault = 2;
+        s->faults += 1;
+        return s->u;
+    }
     paper_observe_(s, y, u);
     s->u = u;
     s->fault = 0;

@@ -18,9 +18,15 @@
  * (euler, eq. 11). Apply the returned u until the next sample.
  *
  * Non-finite input: if y or any r[i] is NaN or infinite, the step changes nothing,
- * returns the last applied u, sets s.fault = 1 and counts it in s.faults; a good
- * sample sets s.fault = 0. paper_init with a non-finite y0 starts from x^_0 = 0 and
- * flags the fault the same way.
+ * returns the last applied u, sets s.fault = 1 and counts it in s.faults; if the law
+ * itself yields a non-finite u (the estimate has overflowed: the loop is diverging) it
+ * does the same with s.fault = 2. A good sample sets s.fault = 0. paper_init with a
+ * non-finite y0 starts from x^_0 = 0 and flags fault = 1. The input test relies on IEEE
+ * semantics: do not compile with -ffast-math (or -ffinite-math-only).
+ *
+ * Scalar type: PAPER_REAL (default double) sets the storage type only; the maths
+ * functions (pow, fabs, copysign) and literal suffixes were fixed when this file was
+ * generated. For the other precision, regenerate with codegen.scalar.
  *
  * Cost: 3 pow calls per step; no heap, no globals, only <math.h>.
  *

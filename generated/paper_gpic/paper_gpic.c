@@ -92,6 +92,12 @@ paper_gpic_real paper_gpic_step(paper_gpic_state *s, paper_gpic_real y, const pa
         return s->u;
     }
     u = paper_gpic_law_(s->xhat, r);
+    if (!isfinite(u)) {
+        /* The estimate itself has overflowed (a diverging loop): flag it, keep the last u. */
+        s->fault = 2;
+        s->faults += 1;
+        return s->u;
+    }
     paper_gpic_observe_(s, y, u);
     s->u = u;
     s->fault = 0;
