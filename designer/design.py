@@ -96,7 +96,7 @@ def _warnings(spec: Spec, rho: Fraction, ell: tuple[Fraction, ...]) -> list[str]
     if rho < 1:
         out.append(
             f"controller: Lemma 2 guarantees finite-time stability only for ρ in some (1−δ, 1) "
-            f"that the theorem does not compute; ρ = {ff(rho)} is not certified by it, only by simulation"
+            f"that the theorem does not compute; ρ = {ff(rho)} is not covered by it and can only be checked by simulation"
         )
     if (spec.observer.iota == 0) != (rho == 1):
         out.append("mixed design: one of observer and law is linear, the other finite-time; the paper treats neither mix")

@@ -45,8 +45,9 @@ def is_paper_shape(design: Design) -> bool:
 
 
 def printed_values(design: Design) -> list[PrintedValue]:
-    """The paper's Section IV-B values, evaluated at this spec's κ_o, ζ_o, ω_o, ζ_c, ω_c."""
-    if not is_paper_shape(design):
+    """The paper's Section IV-B values next to rftc's; empty unless this is the paper's design
+    (for other parameters the paper prints nothing to compare with)."""
+    if not is_paper_design(design):
         return []
     obs, ctrl = design.spec.observer.poles, design.spec.controller.poles
     zc, wc = ctrl.damping, ctrl.bandwidth
@@ -59,15 +60,31 @@ def printed_values(design: Design) -> list[PrintedValue]:
         rows.append(PrintedValue(f"l_{i} (rftc ℓ_{i + 1})", ff(p), ff(d), p == d, note))
     for i, (p, d) in enumerate(zip((wc**2, 2 * zc * wc), design.c)):
         rows.append(PrintedValue(f"c_{i} (rftc c_{i + 1})", ff(p), ff(d), p == d, "as printed"))
-    if design.spec.controller.rho == Fraction(7, 10):
-        for i, (p, d) in enumerate(zip((Fraction(7, 13), Fraction(7, 10)), design.rho)):
-            note = "agrees with the corrected eq. (7) (the paper prints ρ_{n−1} for ρ_{i−1})" if i == 0 else "ρ = ρ_n"
-            rows.append(PrintedValue(f"ρ_{i + 1}", ff(p), ff(d), p == d, note))
-    if design.spec.observer.iota == Fraction(-2, 15):
-        for kk, d in enumerate(design.varrho, 1):
-            p = kk * Fraction(-2, 15) + 1
-            rows.append(PrintedValue(f"q_{kk} = {kk}l+1", ff(p), ff(d), p == d, "power of observer equation k (eq. 20 calls these ρ)"))
+    rows.append(PrintedValue("ρ_1", "7/13", ff(design.rho[0]), design.rho[0] == Fraction(7, 13),
+                             "agrees with the corrected eq. (7) (the paper prints ρ_{n−1} for ρ_{i−1})"))
     return rows
+
+
+#: Experiment 1 on the paper's hardware (Figs. 3-4, 5°, 1 Hz), steady-state error bands in degrees.
+PAPER_EXP1_BANDS = {"RFTC": (-0.0326, 0.0328), "GPIC": (-0.3812, 0.2605)}
+#: Experiment 3: the paper reports accurate tracking for f over this range.
+PAPER_EXP3_RANGE = (Fraction(85, 100), Fraction(5))
+PAPER_REFERENCE = (Fraction(5), Fraction(1))  # amplitude in degrees, frequency in Hz
+
+
+def is_paper_design(design: Design) -> bool:
+    """The paper's own numbers: its shape and its parameters (Section IV-B)."""
+    if not is_paper_shape(design):
+        return False
+    obs, ctrl = design.spec.observer.poles, design.spec.controller.poles
+    return (
+        (obs.kappa, obs.damping, obs.bandwidth) == (120, 1, 120)
+        and (ctrl.damping, ctrl.bandwidth) == (1, 60)
+        and design.spec.controller.rho == Fraction(7, 10)
+        and design.spec.observer.iota == Fraction(-2, 15)
+        and design.spec.psi0 == 1 / Fraction("4.15e-6")
+        and design.spec.ts == Fraction(1, 10000)
+    )
 
 
 ERRATA = (

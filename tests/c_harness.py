@@ -7,10 +7,10 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from designer.codegen import generate_files
+from designer.codegen import STRICT_CFLAGS, generate_files
 from designer.design import Design
 
-STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2"]
+STRICT = list(STRICT_CFLAGS)
 
 
 def write(design: Design, folder: Path) -> Path:

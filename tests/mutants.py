@@ -13,8 +13,8 @@ from designer.codegen import generate_files
 from designer.design import Design
 
 
-def _sub_once(pattern: str, repl, text: str) -> str:
-    new, count = re.subn(pattern, repl, text, count=1)
+def _sub_once(pattern: str, repl, text: str, flags: int = 0) -> str:
+    new, count = re.subn(pattern, repl, text, count=1, flags=flags)
     if count != 1:
         raise AssertionError(f"mutation pattern not found in the generated C: {pattern}")
     return new
@@ -34,8 +34,8 @@ def flip_observer_sign(text: str, prefix: str, k: int) -> str:
 
 def observe_before_law(text: str, prefix: str) -> str:
     """In the step: advance the observer (with the last u) before computing u_k."""
-    pattern = rf"u = ({prefix}_law_?\([^;]*\));\n(\s*)({prefix}_observe_?)\(s, y, u\);"
-    return _sub_once(pattern, lambda m: f"{m.group(3)}(s, y, s->u);\n{m.group(2)}u = {m.group(1)};", text)
+    pattern = rf"u = ({prefix}_law_?\([^;]*\));(\n\s*)(.*?)({prefix}_observe_?)\(s, y, u\);"
+    return _sub_once(pattern, lambda m: f"{m.group(4)}(s, y, s->u);{m.group(2)}u = {m.group(1)};{m.group(2)}{m.group(3)}", text, flags=re.S)
 
 
 def drop_power_factor(text: str) -> str:

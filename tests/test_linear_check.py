@@ -48,8 +48,8 @@ def test_eigenvalue_interval_agrees_with_frequency_domain_gain_margins(baseline)
     which the poles leave the unit circle must be the gain margins of the loop at f = 1."""
     interval = predicted_interval(baseline, baseline.spec.rig)
     low, high = margins(baseline, baseline.spec.rig, 1.0).gain_interval
-    assert interval.low == pytest.approx(low, rel=1e-2)
-    assert interval.high == pytest.approx(high, rel=1e-2)
+    assert interval.low == pytest.approx(low, rel=2e-3)  # bisection stops at 1e-3
+    assert interval.high == pytest.approx(high, rel=2e-3)
     assert interval.contains(1.0) and not interval.contains(interval.high * 1.01)
     assert margins(baseline, baseline.spec.rig, interval.high * 1.01).spectral_radius > 1
     assert margins(baseline, baseline.spec.rig, interval.high * 0.99).spectral_radius < 1

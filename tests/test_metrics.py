@@ -47,4 +47,7 @@ def test_stability_needs_finite_samples_and_an_error_below_the_amplitude():
     run = _run(0.01)
     run.x[100, 0] = np.nan
     m = run_metrics(run, (2.0, 6.0), amplitude_rad=0.1)
-    assert not m.stable and m.as_dict()["band_width_deg"] is None
+    assert not m.stable and m.diverged and m.as_dict()["band_width_deg"] is None
+    run = _run(0.01)
+    run.x[-1, 0] = 2e3  # finite but far beyond any tracking motion
+    assert run_metrics(run, (2.0, 6.0), amplitude_rad=0.1).diverged

@@ -18,7 +18,7 @@ from verification.metrics import RunMetrics
 from verification.report import comparison_sentence
 from verification.suite import Comparison
 
-METRIC_KEYS = {"stable", "band_min_deg", "band_max_deg", "band_width_deg", "rms_error_deg", "max_abs_u", "roughness",
+METRIC_KEYS = {"stable", "diverged", "band_min_deg", "band_max_deg", "band_width_deg", "rms_error_deg", "max_abs_u", "roughness",
                "q_estimate_rms_deg", "xi_estimate_rms", "xi_rms"}
 EXPERIMENTS = {"offload", "offload_encoder16", "onload", "gain_f0.85", "gain_f0.9", "gain_f1", "gain_f5"}
 
@@ -80,11 +80,13 @@ def test_report_states_the_measured_ratio_and_the_stable_f(built):
     ratio = doc["experiments"]["offload"]["band_width_ratio_baseline_over_design"]
     assert f"a ratio of {ratio:.3g}" in html
     stable = {f for f in ("0.85", "0.9", "1", "5") if doc["experiments"][f"gain_f{f}"]["design"]["stable"]}
-    said = re.search(r"In the simulation paper is stable for f = (.+?)(?: and not for f = (.+?), so that claim|, which reproduces)", html)
-    assert said, "the report must say for which f the design is stable"
+    said = re.search(r"in the simulation paper stays bounded for f = (.+?)(?: and not for f = (.+?))?\. ", html)
+    assert said, "the report must say for which f the design stays bounded"
     assert set(said[1].split(", ")) == stable
     assert set((said[2] or "").split(", ")) - {""} == {"0.85", "0.9", "1", "5"} - stable
-    assert ("NOT reproduced" in html) == (stable != {"0.85", "0.9", "1", "5"})
+    iv = doc["stable_gain_interval"]["design"]
+    covered = iv["low"] < 0.85 and iv["high"] > 5
+    assert ("the claim is NOT reproduced" in html) == (not covered)
     assert (built / "c" / "paper" / "paper.c").is_file() and (built / "c" / "paper_gpic" / "paper_gpic.h").is_file()
 
 
@@ -107,7 +109,7 @@ def test_spec_without_rig_is_refused_before_anything_runs(tmp_path, capsys):
 
 
 def _metrics(lo: float, hi: float, stable: bool = True) -> RunMetrics:
-    return RunMetrics(stable, lo, hi, hi - lo, 0.0, 1.0, 0.0, 0.0, None, None)
+    return RunMetrics(stable, False, lo, hi, hi - lo, 0.0, 1.0, 0.0, 0.0, None, None)
 
 
 @pytest.mark.parametrize(
@@ -126,3 +128,19 @@ def test_no_ratio_for_an_unstable_run():
     comp = Comparison("k", "t", SimpleNamespace(), SimpleNamespace(metrics=_metrics(-1, 1, False)), SimpleNamespace(metrics=_metrics(-1, 1)))
     assert comp.band_ratio is None and "did not stay stable" in comparison_sentence(comp, ("d", "b"))
     assert math.isfinite(_metrics(-1, 1).band_width_deg)
+
+
+def test_report_for_another_spec_states_its_own_values(tmp_path):
+    """A 10° reference and other observer poles: titles follow the spec, and nothing is
+    compared with numbers the paper printed for its own design."""
+    text = EXAMPLE.read_text().replace("amplitude_deg = 5", "amplitude_deg = 10").replace(
+        "poles = { bandwidth = 120, damping = 1, kappa = 120 }", "poles = { bandwidth = 150, damping = 1 }")
+    spec = tmp_path / "other.toml"
+    spec.write_text(text)
+    out = tmp_path / "out"
+    assert main(["report", str(spec), "-o", str(out)]) == 0
+    md = (out / "report.md").read_text()
+    assert "Experiment 1: offload (10°, 1 Hz, 6 s), ideal sensor" in md
+    assert "not the paper's design" in md and "hardware bands" not in md
+    assert "| l_0 (rftc ℓ_1) |" not in md  # no "printed" values for parameters the paper never used
+    assert not (out / "c").exists()

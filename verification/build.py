@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from designer.codegen import BANNER_MARK, generate_files, pow_calls_per_step
+from designer.codegen import BANNER_MARK, generate_files
 from designer.design import Design, derive
 from designer.errors import EXIT_CHECK_FAILED, EXIT_OK, CheckFailed, SpecError
 from designer.output import check_target, write_files
@@ -71,7 +71,7 @@ def _verify(designs: list[Design], c_files: dict[str, dict[str, str]]) -> list[A
 
 def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design."""
-    from verification.report import c_section, design_section, discussion_section, experiment_sections, verify_section
+    from verification.report import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
     from verification.results import dumps, results_document
     from verification.suite import run_suite
 
@@ -87,7 +87,8 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     progress.finish_step()
     progress.step("figures, report.html, report.md, results.json")
     exp_sections, figures = experiment_sections(suite)
-    sections = [*design_section(design, spec_text), c_section(designs, c_files), verify_section(reports), *exp_sections, discussion_section(suite)]
+    facts = c_facts(designs, c_files)
+    sections = [*design_section(design, spec_text), c_section(designs, facts), verify_section(reports), *exp_sections, discussion_section(suite)]
     from verification.document import as_context
 
     passed = all(c.passed for r in reports for c in r.checks)
@@ -101,26 +102,25 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     files: dict[str, str | bytes] = dict(figures)
     files["report.html"] = render("report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report.md.jinja", template="report.md.jinja", **context)
-    c_facts = {d.name: {"files": sorted(c_files[d.name]), "lines": sum(t.count("\n") for t in c_files[d.name].values()),
-                        "pow_calls_per_step": pow_calls_per_step(d)} for d in designs}
     progress.finish_step()
-    files["results.json"] = dumps(results_document(suite, reports, c_facts, dict(progress.timings)))
+    files["results.json"] = dumps(results_document(suite, reports, facts, dict(progress.timings)))
     return files, passed, c_files
 
 
-def _precheck(out: Path, force: bool, with_c: bool) -> None:
-    """Refuse a DIR holding foreign files before the long steps run, not after."""
-    names = ["report.html", "report.md", "results.json"]
-    for sub in ("figures", "c") if with_c else ("figures",):
-        if (out / sub).is_dir():
-            names += [str(p.relative_to(out)) for p in (out / sub).rglob("*") if p.is_file()]
+def _precheck(out: Path, design: Design, force: bool, with_c: bool) -> None:
+    """Refuse a DIR holding foreign files where rftc will write, before the long steps run."""
+    from verification.report import figure_paths
+
+    names = ["report.html", "report.md", "results.json", *figure_paths()]
+    if with_c:
+        names += [f"c/{d.name}/{f}" for d in (design, design.baseline()) for f in generate_files(d)]
     check_target(out, names, force)
 
 
 def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     design = _certified(args.spec)
     spec_text = Path(args.spec).read_text(encoding="utf-8")
-    _precheck(Path(args.output), args.force, with_c)
+    _precheck(Path(args.output), design, args.force, with_c)
     progress = Progress(command, 4)
     files, passed, c_files = produce(design, spec_text, progress)
     if with_c:
@@ -150,8 +150,8 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         ("report", cmd_report, "run the verification and the paper's experiments and write the design report"),
         ("build", cmd_build, "the main job: design, generate the C, verify it, run the experiments, write the report"),
     ):
-        p = subparsers.add_parser(name, help=help_text, description=help_text.capitalize() + ". Writes report.html (self-contained, "
-                                  "relative image links), report.md, results.json and figures/ into DIR"
+        p = subparsers.add_parser(name, help=help_text, description=help_text[0].upper() + help_text[1:] + ". Writes report.html (readable offline in a browser, "
+                                  "images linked relatively from figures/), report.md, results.json and figures/ into DIR"
                                   + (", and the generated C under DIR/c/" if name == "build" else "")
                                   + ". Exit 1 when a verification check fails (the report is still written).")
         p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (with a [rig] section)")

@@ -17,13 +17,13 @@ from typing import TYPE_CHECKING
 from designer.codegen import generate_files
 from designer.design import Design, derive
 from designer.errors import EXIT_CHECK_FAILED, EXIT_OK, CheckFailed, SpecError
+from designer.paper_values import PAPER_EXP1_BANDS
 from designer.spec import load_spec
 
 if TYPE_CHECKING:  # the CasADi-based modules load only when verify runs, not for every rftc command
     from verification.checks import DesignReport
     from verification.experiments import Experiment
 
-PAPER_BANDS = {"RFTC": (-0.0326, 0.0328), "GPIC": (-0.3812, 0.2605)}  # deg, experiment 1
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -85,7 +85,7 @@ def format_reports(reports: list[DesignReport], exp: Experiment, samples: int) -
         for label, (lo, hi) in rep.bands.items():
             lines.append(f"  {rep.name:<14}{label:<20}[{lo:+.5g}, {hi:+.5g}]")
     if exp.number == 1:
-        lines.append("  paper (hardware, Fig. 3-4): " + ", ".join(f"{k} [{lo:+.4f}, {hi:+.4f}]" for k, (lo, hi) in PAPER_BANDS.items()))
+        lines.append("  paper (hardware, Fig. 3-4): " + ", ".join(f"{k} [{lo:+.4f}, {hi:+.4f}]" for k, (lo, hi) in PAPER_EXP1_BANDS.items()))
     checks = [c for rep in reports for c in rep.checks if not c.info]
     failed = [c for c in checks if not c.passed]
     lines.append(f"\nverify: {len(checks) - len(failed)} of {len(checks)} checks passed" + (f"; FAILED: {', '.join(f'{c.design}: {c.name}' for c in failed)}" if failed else ""))

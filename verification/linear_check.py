@@ -89,19 +89,24 @@ def margins(design: Design, rig: RigSpec, f: float, speed: float = math.inf) -> 
 
 
 def _classical_margins(loop: ct.StateSpace, ts: float) -> tuple[tuple[float, ...], float | None]:
-    """Gain margins and phase margin read off a dense frequency response up to Nyquist."""
+    """Gain margins and phase margin from a dense frequency response up to Nyquist, each
+    crossing located by linear interpolation between its two grid points."""
     omega = np.geomspace(1e-2, math.pi / ts * 0.999, 20000)
-    response = loop.frequency_response(omega)
-    h = np.squeeze(response.complex)
-    mag, phase = np.abs(h), np.unwrap(np.angle(h))
+    h = np.squeeze(loop.frequency_response(omega).complex)
+    log_mag, phase = np.log(np.abs(h)), np.unwrap(np.angle(h))
     pm = None
-    crossings = np.nonzero(np.diff(np.sign(mag - 1.0)))[0]
+    crossings = np.nonzero(np.diff(np.sign(log_mag)))[0]
     if crossings.size:
         i = crossings[0]
-        pm = float(np.degrees(phase[i]) % 360.0 - 180.0)
-    wrapped = (phase + np.pi) % (2 * np.pi) - np.pi  # −180° crossings of the wrapped phase
-    flips = np.nonzero((np.abs(np.diff(wrapped)) > np.pi) & (np.abs(wrapped[:-1]) > 2.5))[0]
-    return tuple(float(1.0 / mag[i]) for i in flips), pm
+        s = log_mag[i] / (log_mag[i] - log_mag[i + 1])
+        pm = float(np.degrees(phase[i] + s * (phase[i + 1] - phase[i])) % 360.0 - 180.0)
+    margins = []
+    odd = np.floor((phase - np.pi) / (2 * np.pi))  # which odd multiple of π lies below
+    for i in np.nonzero(np.diff(odd))[0]:
+        target = (2 * max(odd[i], odd[i + 1]) + 1) * np.pi
+        s = (target - phase[i]) / (phase[i + 1] - phase[i])
+        margins.append(float(np.exp(-(log_mag[i] + s * (log_mag[i + 1] - log_mag[i])))))
+    return tuple(margins), pm
 
 
 def predicted_interval(design: Design, rig: RigSpec, speed: float = math.inf) -> Interval:

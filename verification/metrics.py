@@ -3,7 +3,9 @@
 Angles in degrees, torque in N·m, over the steady-state window t ∈ [t0, t1] (the paper's
 [2, 6] s). A run counts as stable when every sample is finite and the tracking error in
 the window stays below the reference amplitude: a loop that cannot keep its error below
-the signal it tracks has not been stabilised in any useful sense.
+the signal it tracks has not been stabilised in any useful sense. "Stable" is therefore
+"bounded over this run", not a proof. A run is *diverged* when a sample is not finite or
+|q| exceeds DIVERGED_RAD; its numbers are then meaningless and reported as missing.
 """
 
 from __future__ import annotations
@@ -14,11 +16,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 DEG = 180.0 / math.pi
+DIVERGED_RAD = 1e3  # |q| beyond ~160 turns: no physical tracking run gets there
 
 
 @dataclass(frozen=True)
 class RunMetrics:
     stable: bool
+    diverged: bool
     band_min_deg: float
     band_max_deg: float
     band_width_deg: float
@@ -44,10 +48,10 @@ def run_metrics(traj, window: tuple[float, float], amplitude_rad: float, xi_true
     error = (traj.x[inside, 0] - traj.r[inside, 0]) * DEG
     u = traj.u[inside]
     finite = bool(np.all(np.isfinite(traj.x)) and np.all(np.isfinite(traj.u)) and np.all(np.isfinite(traj.xhat)))
-    stable = finite and error.size > 0 and float(np.max(np.abs(error))) < amplitude_rad * DEG
-    if not finite:
+    if not finite or float(np.max(np.abs(traj.x[:, 0]))) > DIVERGED_RAD:
         nan = math.nan
-        return RunMetrics(False, nan, nan, nan, nan, nan, nan, nan, None, None)
+        return RunMetrics(False, True, nan, nan, nan, nan, nan, nan, nan, None, None)
+    stable = error.size > 0 and float(np.max(np.abs(error))) < amplitude_rad * DEG
     xi_err = xi_rms = None
     if xi_true is not None:
         xi_err = _rms(traj.xhat[inside, traj.n] - xi_true[inside])
@@ -55,6 +59,7 @@ def run_metrics(traj, window: tuple[float, float], amplitude_rad: float, xi_true
     u_rms = _rms(u)
     return RunMetrics(
         stable=stable,
+        diverged=False,
         band_min_deg=float(np.min(error)),
         band_max_deg=float(np.max(error)),
         band_width_deg=float(np.max(error) - np.min(error)),

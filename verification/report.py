@@ -6,26 +6,26 @@ from __future__ import annotations
 import math
 import re
 
-from designer.codegen import pow_calls_per_step
+from designer.codegen import STRICT_CFLAGS
 from designer.design import Design
 from designer.hurwitz import Certificate
 from designer.numbers import format_fraction as ff
-from designer.paper_values import ERRATA, printed_values
+from designer.paper_values import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_REFERENCE, is_paper_design, printed_values
 from verification.checks import DesignReport
 from verification.document import Cell, Section, verdict
 from verification.figures import experiment_figure, sweep_figure
-from verification.suite import Comparison, Suite
-
-PAPER_EXP1 = {"design": (-0.0326, 0.0328), "baseline": (-0.3812, 0.2605)}  # deg, Figs. 3-4
-STRICT_FLAGS = "-std=c99 -Wall -Wextra -Wpedantic -Werror -O2 (gcc and clang; header also as C++)"
-
+from verification.metrics import RunMetrics
+from verification.suite import COMPARISON_KEYS, Comparison, Suite, describe
 
 def _g(value: float | None, digits: int = 4) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "–"
-    if math.isinf(value) or abs(value) > 1e6:
-        return "diverged"
     return f"{value:.{digits}g}"
+
+
+def _m(metrics: RunMetrics, key: str) -> str:
+    """A metric's cell: 'diverged' for a diverged run, the number otherwise."""
+    return "diverged" if metrics.diverged else _g(getattr(metrics, key))
 
 
 def _cert_row(label: str, cert: Certificate) -> list[object]:
@@ -53,18 +53,32 @@ def design_section(design: Design, spec_text: str) -> list[Section]:
     return [spec, sec, paper]
 
 
-def c_section(designs: list[Design], c_files: dict[str, dict[str, str]]) -> Section:
+def c_section(designs: list[Design], c_facts: dict[str, dict]) -> Section:
     sec = Section("The generated C", "generated-c")
     rows = []
     for d in designs:
-        files = c_files[d.name]
-        text = files[f"{d.name}.c"]
-        in_text = len(re.findall(r"\bpowf?\(", text))
-        rows.append([d.name, ", ".join(sorted(files)), sum(t.count("\n") for t in files.values()), in_text, pow_calls_per_step(d), d.spec.codegen.scalar, d.spec.codegen.scheme])
+        f = c_facts[d.name]
+        rows.append([d.name, ", ".join(f["files"]), f["lines"], f["pow_in_source"], f["pow_calls_per_step"], d.spec.codegen.scalar, d.spec.codegen.scheme])
     sec.table(["design", "files", "lines", "pow in source", "pow per step", "scalar", "scheme"], rows)
-    sec.para(f"Compile flags checked by the test suite: {STRICT_FLAGS}. No heap, no globals, only <math.h>. "
-             "Step cost is measured by bench/step_cost.py (callgrind instructions and ns per step against CasADi's own codegen); it is not re-measured here.")
+    sec.para(f"The test suite compiles every variant with {' '.join(STRICT_CFLAGS)} (gcc, and clang where installed; the header also as C++). "
+             "No heap, no globals, only <math.h>. Step cost is measured by bench/step_cost.py (callgrind instructions and ns per step "
+             "against CasADi's own codegen); it is not re-measured here.")
     return sec
+
+
+def c_facts(designs: list[Design], c_files: dict[str, dict[str, str]]) -> dict[str, dict]:
+    """Files, lines and pow calls of each design's C, for the report and results.json."""
+    from designer.codegen import pow_calls_per_step
+
+    return {
+        d.name: {
+            "files": sorted(c_files[d.name]),
+            "lines": sum(t.count("\n") for t in c_files[d.name].values()),
+            "pow_in_source": len(re.findall(r"\bpowf?\(", c_files[d.name][f"{d.name}.c"])),
+            "pow_calls_per_step": pow_calls_per_step(d),
+        }
+        for d in designs
+    }
 
 
 def verify_section(reports: list[DesignReport]) -> Section:
@@ -81,7 +95,7 @@ def verify_section(reports: list[DesignReport]) -> Section:
 
 
 _METRIC_ROWS = (
-    ("stable", "stable"),
+    ("stable", "stable (bounded over the run)"),
     ("band_min_deg", "error band min [deg]"),
     ("band_max_deg", "error band max [deg]"),
     ("band_width_deg", "error band width [deg]"),
@@ -97,12 +111,13 @@ _METRIC_ROWS = (
 def _metrics_table(sec: Section, comp: Comparison, names: tuple[str, str]) -> None:
     rows = []
     for key, label in _METRIC_ROWS:
-        d, b = getattr(comp.design.metrics, key), getattr(comp.baseline.metrics, key)
         if key == "stable":
-            rows.append([label, verdict(d, "yes", "NO"), verdict(b, "yes", "NO")])
+            rows.append([label, verdict(comp.design.metrics.stable, "yes", "NO"), verdict(comp.baseline.metrics.stable, "yes", "NO")])
         else:
-            rows.append([label, _g(d), _g(b)])
-    sec.table(["metric (t ∈ [2, 6] s)", names[0], names[1]], rows)
+            rows.append([label, _m(comp.design.metrics, key), _m(comp.baseline.metrics, key)])
+    lo, hi = comp.experiment.band_window
+    sec.table([f"metric (t ∈ [{lo:g}, {hi:g}] s)", names[0], names[1]], rows,
+              "stable = every sample finite and |error| below the reference amplitude over the window (bounded over this run, not a proof)")
 
 
 def comparison_sentence(comp: Comparison, names: tuple[str, str]) -> str:
@@ -123,6 +138,18 @@ def comparison_sentence(comp: Comparison, names: tuple[str, str]) -> str:
             f"{names[1]} [{b.band_min_deg:+.4g}, {b.band_max_deg:+.4g}]° (width {b.band_width_deg:.4g}°): {verdict_text}.")
 
 
+SWEEP_FIGURES = {"design": "gain_sweep_design", "baseline": "gain_sweep_baseline"}
+
+
+def figure_path(key: str) -> str:
+    return f"figures/{key}.png"
+
+
+def figure_paths() -> list[str]:
+    """Every figure the report writes (known before anything runs)."""
+    return [figure_path(k) for k in (*COMPARISON_KEYS, *SWEEP_FIGURES.values())]
+
+
 def experiment_sections(suite: Suite) -> tuple[list[Section], dict[str, bytes]]:
     names = (suite.design.name, suite.baseline.name)
     sections, figures = [], {}
@@ -130,7 +157,7 @@ def experiment_sections(suite: Suite) -> tuple[list[Section], dict[str, bytes]]:
         sec = Section(comp.title, comp.key)
         _metrics_table(sec, comp, names)
         sec.para(comparison_sentence(comp, names))
-        src = f"figures/{comp.key}.png"
+        src = figure_path(comp.key)
         figures[src] = experiment_figure((comp.design.traj, comp.design.xi), (comp.baseline.traj, comp.baseline.xi), comp.title, names)
         sec.figure(src, f"{comp.title}: reference and q, tracking error, torque, q and q̂, ξ̂_0 and the true ξ; {names[0]} left, {names[1]} right.")
         sections.append(sec)
@@ -144,20 +171,23 @@ def _sweep_section(suite: Suite, names: tuple[str, str], figures: dict[str, byte
     rows = []
     for comp in sw.comparisons:
         f = float(comp.experiment.gain_factor)
-        rows.append([f"{f:g}", verdict(comp.design.metrics.stable, "yes", "NO"), _g(comp.design.metrics.band_width_deg),
-                     verdict(comp.baseline.metrics.stable, "yes", "NO"), _g(comp.baseline.metrics.band_width_deg)])
-    sec.table(["f", f"{names[0]} stable", "band width [deg]", f"{names[1]} stable", "band width [deg]"], rows, "8°, 1 Hz; controller and observer use f·M0")
+        rows.append([f"{f:g}", verdict(comp.design.metrics.stable, "yes", "NO"), _m(comp.design.metrics, "band_width_deg"),
+                     verdict(comp.baseline.metrics.stable, "yes", "NO"), _m(comp.baseline.metrics, "band_width_deg")])
+    exp3 = sw.comparisons[0].experiment
+    sec.table(["f", f"{names[0]} stable", "band width [deg]", f"{names[1]} stable", "band width [deg]"], rows,
+              f"{describe(exp3)}; controller and observer use f·M0, the plant keeps M0")
     irows = [[f"{names[0]} (nonlinear simulation, bisection)", sw.design_interval.describe(), sw.design_interval.probes],
              [f"{names[1]} (nonlinear simulation, bisection)", sw.baseline_interval.describe(), sw.baseline_interval.probes]]
     if sw.linear_interval is not None:
         irows.append([f"{names[1]} (python-control, linearised sampled loop)", sw.linear_interval.describe(), sw.linear_interval.probes])
-    sec.table(["loop", "stable for f in", "runs"], irows, "Largest interval of f around 1 that keeps the loop stable")
+    sec.table(["loop", "stable for f in", "runs"], irows, "Largest interval of f around 1 over which the loop stays bounded (experiment 3's run), and the linear prediction")
     if sw.linear_margins is not None:
         (lo, hi), pm = sw.linear_margins
-        sec.para(f"Linear baseline at f = 1: gain margins {_g(lo)} (down) and {_g(hi)} (up), phase margin {_g(pm)}°. "
-                 "f scales the loop gain alone (the observer's ψ̂0·u term cancels it), so these margins are the f-interval's edges.")
+        sec.para(f"Linear baseline at f = 1 (frequency response): gain margins {_g(lo)} (down) and {_g(hi)} (up), phase margin {_g(pm)}°. "
+                 "f scales the loop gain alone (the observer's ψ̂0·u term cancels it), so the gain margins should be the predicted interval's "
+                 "edges; the eigenvalue bisection above is an independent computation of the same edges.")
     for label, comps in ((names[0], "design"), (names[1], "baseline")):
-        src = f"figures/gain_sweep_{comps}.png"
+        src = figure_path(SWEEP_FIGURES[comps])
         figures[src] = sweep_figure([(float(c.experiment.gain_factor), getattr(c, comps).traj) for c in sw.comparisons], f"{label}: f-sweep (cf. Fig. 7)")
         sec.figure(src, f"{label}: reference and q, error, torque for each f (cf. the paper's Fig. 7).")
     return sec
@@ -167,62 +197,86 @@ def _width(band: tuple[float, float]) -> float:
     return band[1] - band[0]
 
 
+def _paper_comparable(suite: Suite, comp: Comparison) -> bool:
+    exp = comp.experiment
+    return is_paper_design(suite.design) and (exp.amplitude_deg, exp.frequency) == PAPER_REFERENCE
+
+
+def _exp1_paragraph(suite: Suite, off: Comparison, names: tuple[str, str]) -> str:
+    d, b = off.design.metrics, off.baseline.metrics
+    rftc, gpic = PAPER_EXP1_BANDS["RFTC"], PAPER_EXP1_BANDS["GPIC"]
+    paper_ratio = _width(gpic) / _width(rftc)
+    assert off.band_ratio is not None
+    agree = (off.band_ratio > 1) == (paper_ratio > 1)
+    return (
+        f"Experiment 1: the paper's hardware bands are [{rftc[0]}, {rftc[1]}]° (RFTC) and [{gpic[0]}, {gpic[1]}]° (GPIC), a width ratio of "
+        f"{paper_ratio:.3g}. The simulation gives widths {d.band_width_deg:.3g}° and {b.band_width_deg:.3g}°, a ratio of {off.band_ratio:.3g}: "
+        + ("the ranking agrees with the paper" if agree else "the ranking does NOT agree with the paper")
+        + f", the sizes do not (the simulated bands are {_width(rftc) / d.band_width_deg:.3g}× and {_width(gpic) / b.band_width_deg:.3g}× "
+        "narrower than the hardware's), and the ratio differs too. The simulated sensor has no noise and the rig no unmodelled dynamics, "
+        "so neither the sizes nor the ratio are a like-for-like comparison with the hardware."
+    )
+
+
+def _exp3_paragraph(suite: Suite, names: tuple[str, str], compare_paper: bool) -> str:
+    sw = suite.sweep
+    tested = [float(c.experiment.gain_factor) for c in sw.comparisons]
+    bounded = [f for f, c in zip(tested, sw.comparisons) if c.design.metrics.stable]
+    lost = [f for f in tested if f not in bounded]
+    fmt = lambda fs: ", ".join(f"{f:g}" for f in fs) or "none"  # noqa: E731
+    text = f"Experiment 3: in the simulation {names[0]} stays bounded for f = {fmt(bounded)}"
+    text += f" and not for f = {fmt(lost)}" if lost else ""
+    if compare_paper:
+        lo, hi = (float(v) for v in PAPER_EXP3_RANGE)
+        covered = sw.design_interval.contains(lo) and sw.design_interval.contains(hi)
+        text += (f". The paper reports accurate tracking with the RFTC for f from {lo:g} to {hi:g}; here the bounded interval "
+                 f"{sw.design_interval.describe()} " + ("covers that range" if covered else "does NOT cover that range, so the claim is NOT reproduced"))
+    text += (f". Bisection gives the intervals {sw.design_interval.describe()} for {names[0]} and {sw.baseline_interval.describe()} "
+             f"for {names[1]}")
+    di, bi = sw.design_interval, sw.baseline_interval
+    if None not in (di.low, di.high, bi.low, bi.high):
+        wider = di.high / di.low > bi.high / bi.low
+        text += f"; the {'finite-time design' if wider else 'linear baseline'} tolerates the wider range (as a ratio high/low)"
+    return text + ". The edges are those of a 6 s run: a slower divergence would count as bounded."
+
+
 def discussion_section(suite: Suite) -> Section:
     """Where the simulation agrees with the paper and where it does not, from the numbers."""
     names = (suite.design.name, suite.baseline.name)
     sec = Section("What the simulation reproduces, and what it does not", "discussion")
     by_key = {c.key: c for c in suite.comparisons}
-    off = by_key.get("offload")
-    paper_ratio = _width(PAPER_EXP1["baseline"]) / _width(PAPER_EXP1["design"])
-    if off is not None and off.band_ratio is not None:
-        d, b = off.design.metrics, off.baseline.metrics
-        agree = (off.band_ratio > 1) == (paper_ratio > 1)
-        sec.para(
-            f"Experiment 1: the paper's hardware bands are [−0.0326, 0.0328]° (RFTC) and [−0.3812, 0.2605]° (GPIC), a width ratio of {paper_ratio:.3g}. "
-            f"The simulation gives widths {d.band_width_deg:.3g}° and {b.band_width_deg:.3g}°, a ratio of {off.band_ratio:.3g}: "
-            + ("the ranking agrees with the paper" if agree else "the ranking does NOT agree with the paper")
-            + f"; the sizes do not (the simulated bands are {_width(PAPER_EXP1['design']) / d.band_width_deg:.3g}× and "
-            f"{_width(PAPER_EXP1['baseline']) / b.band_width_deg:.3g}× narrower than the hardware's). The ideal sensor has no noise or "
-            "quantisation and the rig no unmodelled dynamics, so only the ratio is a like-for-like comparison."
-        )
+    off = by_key["offload"]
+    compare_paper = _paper_comparable(suite, off)
+    if not compare_paper:
+        sec.para("This spec is not the paper's design with the paper's reference (5°, 1 Hz), so the paper's measured numbers are not compared.")
+    elif off.band_ratio is not None:
+        sec.para(_exp1_paragraph(suite, off, names))
     enc = next((c for c in suite.comparisons if c.key.startswith("offload_encoder")), None)
-    if enc is not None and enc.band_ratio is not None and off is not None:
+    if enc is not None and enc.band_ratio is not None:
         dr, br = enc.design.metrics.roughness, enc.baseline.metrics.roughness
-        rougher = names[0] if dr > br else names[1]
-        sec.para(
-            f"With the encoder the band ratio is {enc.band_ratio:.3g} (ideal sensor: {_g(off.band_ratio, 3)}). Torque roughness rms(Δu)/rms(u) is "
-            f"{dr:.3g} for {names[0]} and {br:.3g} for {names[1]}: {rougher}'s torque is the rougher. "
-            "The fractional powers have unbounded slope at zero error, which is where quantisation steps in q enter the torque."
-        )
-    onl = by_key.get("onload")
-    if onl is not None:
-        sec.para("Experiment 2: " + comparison_sentence(onl, names) + " The paper shows this experiment only as figures, without numbers to compare.")
+        rougher, ratio = (names[0], dr / br) if dr > br else (names[1], br / dr)
+        sec.para(f"With the encoder the band ratio is {enc.band_ratio:.3g} (ideal sensor: {_g(off.band_ratio, 3)}). Torque roughness "
+                 f"rms(Δu)/rms(u) is {dr:.3g} for {names[0]} and {br:.3g} for {names[1]}: {rougher}'s torque is {ratio:.3g} times rougher.")
+    if compare_paper:
+        sec.para("Experiment 2: the paper shows it only as figures, without numbers to compare; the measured bands are in its section.")
+    sec.para(_exp3_paragraph(suite, names, compare_paper))
     sw = suite.sweep
-    stable_d = [float(c.experiment.gain_factor) for c in sw.comparisons if c.design.metrics.stable]
-    unstable_d = [float(c.experiment.gain_factor) for c in sw.comparisons if not c.design.metrics.stable]
-    text = (f"Experiment 3: the paper reports accurate tracking for f in [0.85, 5] with the RFTC. In the simulation {names[0]} is stable for f = "
-            f"{', '.join(f'{f:g}' for f in stable_d) or 'none'}")
-    text += f" and not for f = {', '.join(f'{f:g}' for f in unstable_d)}, so that claim is NOT reproduced here" if unstable_d else ", which reproduces that claim"
-    text += (f". Bisection gives the stable intervals {sw.design_interval.describe()} for {names[0]} and {sw.baseline_interval.describe()} for {names[1]}")
-    if sw.design_interval.low is not None and sw.baseline_interval.low is not None and sw.design_interval.high is not None and sw.baseline_interval.high is not None:
-        wider = (sw.design_interval.high / sw.design_interval.low) > (sw.baseline_interval.high / sw.baseline_interval.low)
-        text += f": the {'finite-time design' if wider else 'linear baseline'} tolerates the wider range of f (as a ratio high/low)"
-    sec.para(text + ".")
-    if sw.linear_interval is not None and sw.baseline_interval.low is not None and sw.linear_interval.low is not None and sw.baseline_interval.high and sw.linear_interval.high:
+    li, bi = sw.linear_interval, sw.baseline_interval
+    if li is not None and None not in (li.low, li.high, bi.low, bi.high):
         sec.para(
-            f"The linear prediction for {names[1]} (python-control, plant linearised about q = 0 while moving, Coulomb friction's slope taken as zero) is "
-            f"{sw.linear_interval.describe()}, against {sw.baseline_interval.describe()} in the nonlinear simulation: edges within "
-            f"{100 * abs(sw.linear_interval.low / sw.baseline_interval.low - 1):.2g} % and {100 * abs(sw.linear_interval.high / sw.baseline_interval.high - 1):.2g} %."
+            f"The linear prediction for {names[1]} (python-control, plant linearised about q = 0 while moving, Coulomb friction's slope taken "
+            f"as zero) is {li.describe()}, against {bi.describe()} in the nonlinear simulation: edges within "
+            f"{100 * abs(li.low / bi.low - 1):.1f} % and {100 * abs(li.high / bi.high - 1):.1f} %."
         )
     rig = suite.design.spec.rig
     if rig is not None:
         m0 = 1 / suite.design.spec.psi0
+        j_link = rig.link_mass * rig.link_length**2 / 3
         sec.note(
-            f"The rig is an interpretation (DESIGN.md §4): the paper's manipulator is unpublished, and M0 = {float(m0):.4g} kg·m² cannot be the "
-            f"inertia of a {float(rig.link_mass):g} kg, {float(rig.link_length):g} m link ({float(rig.link_mass * rig.link_length**2 / 3):.3g} kg·m²), "
-            f"so M0 is read as the inertia seen through a reduction of {float(rig.reduction(m0)):.4g}; the simulated plant has a true inertia of "
-            f"{float(rig.inertia_ratio):g}·M0, viscous and smoothed Coulomb friction, and {len(rig.disturbance)} sinusoidal disturbance torque(s) "
-            "chosen by us. The numbers speak for that model, not for the paper's hardware."
+            f"The rig is an interpretation (DESIGN.md §4), with the parameters of this spec's [rig]: a {float(rig.link_mass):g} kg, "
+            f"{float(rig.link_length):g} m link (J = {float(j_link):.3g} kg·m²) seen through a reduction of {float(rig.reduction(m0)):.4g} so that "
+            f"its inertia at the motor is M0 = {float(m0):.4g}, a true inertia of {float(rig.inertia_ratio):g}·M0, viscous and smoothed Coulomb "
+            f"friction, and {len(rig.disturbance)} sinusoidal disturbance torque(s). The numbers speak for that model, not for any hardware."
         )
     if any("(1−δ, 1)" in w for w in suite.design.warnings):
         sec.note("Finite-time stability of the law holds for ρ in some (1−δ, 1) the theorem does not compute: the runs above are evidence for this ρ on this rig, not a proof.")

@@ -60,6 +60,11 @@ def results_document(suite: Suite, reports: list[DesignReport], c_facts: dict[st
             "design": _interval(sw.design_interval),
             "baseline": _interval(sw.baseline_interval),
             "baseline_linear_prediction": _interval(sw.linear_interval),
+            "baseline_linear_margins_at_f1": None if sw.linear_margins is None else {
+                "gain_margin_down": sw.linear_margins[0][0],
+                "gain_margin_up": sw.linear_margins[0][1],
+                "phase_margin_deg": sw.linear_margins[1],
+            },
         },
         "verification": [
             {"design": c.design, "check": c.name, "deviation": c.value, "tolerance": c.tolerance, "passed": c.passed, "info": c.info, "note": c.note}

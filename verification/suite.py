@@ -25,8 +25,10 @@ from verification.linear_check import margins, predicted_interval
 from verification.metrics import RunMetrics, run_metrics
 from verification.stability_interval import Interval, interval_around_one
 
-F_VALUES = (Fraction(85, 100), Fraction(9, 10), Fraction(1), Fraction(5))
+F_VALUES = (Fraction(85, 100), Fraction(9, 10), Fraction(1), Fraction(5))  # the paper's Fig. 7
 ENCODER_BITS = 16
+#: Keys of the comparisons run_suite makes besides the f-sweep, in report order.
+COMPARISON_KEYS = ("offload", f"offload_encoder{ENCODER_BITS}", "onload")
 Progress = Callable[[str], None]
 
 
@@ -74,6 +76,11 @@ class Suite:
     seconds: float
 
 
+def describe(exp: Experiment) -> str:
+    """The reference and horizon of an experiment, in words, from its own values."""
+    return f"{float(exp.amplitude_deg):g}°, {float(exp.frequency):g} Hz, {float(exp.duration):g} s"
+
+
 def _run(design: Design, exp: Experiment) -> Run:
     traj = run_experiment(design, exp)
     signals = experiment_signals(design.spec, exp)
@@ -109,23 +116,26 @@ def run_suite(design: Design, progress: Progress = lambda _msg: None) -> Suite:
     baseline = design.baseline()
     spec = design.spec
     comparisons = []
+    exp1, exp2 = paper_experiment(spec, 1), paper_experiment(spec, 2)
     progress("experiment 1 (offload, ideal sensor)")
-    comparisons.append(_compare("offload", "Experiment 1: offload (5°, 1 Hz), ideal sensor", design, baseline, paper_experiment(spec, 1)))
+    comparisons.append(_compare(COMPARISON_KEYS[0], f"Experiment 1: offload ({describe(exp1)}), ideal sensor", design, baseline, exp1))
     progress(f"experiment 1 with a 2^{ENCODER_BITS}-count encoder")
     comparisons.append(
         _compare(
-            f"offload_encoder{ENCODER_BITS}",
-            f"Experiment 1: offload, encoder of 2^{ENCODER_BITS} counts/rev",
+            COMPARISON_KEYS[1],
+            f"Experiment 1: offload ({describe(exp1)}), encoder of 2^{ENCODER_BITS} counts/rev",
             with_encoder(design, ENCODER_BITS),
             with_encoder(baseline, ENCODER_BITS),
-            paper_experiment(spec, 1),
+            exp1,
         )
     )
     progress("experiment 2 (onload)")
-    comparisons.append(_compare("onload", "Experiment 2: onload (external load on [3, 4.5) s)", design, baseline, paper_experiment(spec, 2)))
+    assert spec.rig is not None
+    load = f"load of {float(spec.rig.load_torque):.4g} N·m on [{float(spec.rig.load_start):g}, {float(spec.rig.load_stop):g}) s"
+    comparisons.append(_compare(COMPARISON_KEYS[2], f"Experiment 2: onload ({describe(exp2)}, {load})", design, baseline, exp2))
     progress("experiment 3 (gain factor f)")
     sweep_runs = tuple(
-        _compare(f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g} (8°, 1 Hz)", design, baseline, paper_experiment(spec, 3, f))
+        _compare(f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f))
         for f in F_VALUES
     )
     progress("bisection of the stable f-interval (design, baseline) and the linear prediction")
