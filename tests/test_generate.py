@@ -104,3 +104,17 @@ def test_templates_ship_with_the_package():
 
     names = {p.name for p in template_dir().iterdir()}
     assert {"controller.h.jinja", "controller.c.jinja", "_macros.jinja", "starter.toml.jinja"} <= names
+
+
+def test_written_files_follow_the_umask(tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        out = tmp_path / "gen"
+        assert main(["generate", str(ROOT / GOLDEN[0][0]), "-o", str(out)]) == 0
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o755
+    assert stat.S_IMODE((out / "paper.c").stat().st_mode) == 0o644
