@@ -18,7 +18,7 @@ from pathlib import Path
 
 from designer.codegen import generate_files
 from designer.design import Design, derive
-from designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, CheckFailed, RftcError
+from designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
 from designer.serialize import design_to_dict
 from designer.output import write_files, write_new
 from designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
@@ -66,8 +66,7 @@ def _design_for_generation(args: argparse.Namespace) -> Design:
     if args.linear:
         spec = spec.linear_baseline()
     design = derive(spec)
-    if not design.certified:
-        raise CheckFailed(f"{design.name}: the design is not certified Hurwitz; run rftc design {args.spec}")
+    design.require_certified(args.spec)
     return design
 
 

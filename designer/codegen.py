@@ -13,7 +13,6 @@ none when ι = 0, and one per controller power ρ_i ≠ 1.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from fractions import Fraction
 
 from designer.cprint import SCALARS, Scalar
 from designer.design import Design

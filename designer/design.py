@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
-from designer.errors import SpecError
+from designer.errors import CheckFailed, SpecError
 from designer.hurwitz import Certificate, routh
 from designer.numbers import format_fraction as ff
 from designer.paper_values import printed_observer_gains
@@ -69,6 +69,13 @@ class Design:
         """Both characteristic polynomials proved Hurwitz, and stated poles confirmed."""
         confirmed = (self.roots_confirmed_controller, self.roots_confirmed_observer)
         return self.hurwitz_controller.hurwitz and self.hurwitz_observer.hurwitz and False not in confirmed
+
+    def require_certified(self, spec_path: str) -> Design:
+        """This design, or CheckFailed (exit 1) when it is not certified: code, verification
+        and reports are only made for certified designs."""
+        if not self.certified:
+            raise CheckFailed(f"{self.name}: the design is not certified Hurwitz; run rftc design {spec_path}")
+        return self
 
     def baseline(self) -> Design:
         """The linear GPIO/GPI design with the same poles."""

@@ -16,7 +16,7 @@ from typing import Any
 
 from designer.codegen import BANNER_MARK, generate_files
 from designer.design import Design, derive
-from designer.errors import EXIT_CHECK_FAILED, EXIT_OK, CheckFailed, SpecError
+from designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from designer.output import check_target, write_files
 from designer.spec import load_spec
 from designer.templating import render
@@ -45,8 +45,7 @@ class Progress:
 
 def _certified(spec_path: str) -> Design:
     design = derive(load_spec(spec_path))
-    if not design.certified:
-        raise CheckFailed(f"{design.name}: the design is not certified Hurwitz; run rftc design {spec_path}")
+    design.require_certified(spec_path)
     if design.is_linear:
         raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
     if design.spec.rig is None:

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 from designer.codegen import generate_files
 from designer.design import Design, derive
-from designer.errors import EXIT_CHECK_FAILED, EXIT_OK, CheckFailed, SpecError
+from designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from designer.paper_values import PAPER_EXP1_BANDS
 from designer.spec import load_spec
 
@@ -98,8 +98,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     from verification.checks import verify_design
 
     design = derive(load_spec(args.spec))
-    if not design.certified:
-        raise CheckFailed(f"{design.name}: the design is not certified Hurwitz; run rftc design {args.spec}")
+    design.require_certified(args.spec)
     given = None
     if args.c_dir is not None:
         given = Path(args.c_dir)
