@@ -20,7 +20,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from designer.design import Design
+from rftc.designer.design import Design
 
 #: name of the generated CasADi function (and of its C file, cas_step.c / cas_step.h)
 FUNCTION = "cas_step"

@@ -17,9 +17,9 @@ import statistics
 import time
 from dataclasses import dataclass
 
-from designer.codegen import generate_files
-from designer.design import derive
-from designer.spec import parse_spec
+from rftc.designer.codegen import generate_files
+from rftc.designer.design import derive
+from rftc.designer.spec import parse_spec
 
 
 def spec_doc(N: int, n: int = 2) -> dict:

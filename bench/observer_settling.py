@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from fractions import Fraction
 
-from verification.chain import format_settling, settling_rows
+from rftc.verification.chain import format_settling, settling_rows
 
 
 def main() -> None:

@@ -26,8 +26,8 @@ from pathlib import Path
 import casadi_step
 import sources
 
-from designer.codegen import generate_files
-from designer.design import Design
+from rftc.designer.codegen import generate_files
+from rftc.designer.design import Design
 
 CC = "gcc"
 #: the same flags for all three implementations (CasADi's C needs nothing more)

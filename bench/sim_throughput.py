@@ -21,14 +21,14 @@ from fractions import Fraction
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-from designer.codegen import generate_files
-from designer.design import derive
-from designer.spec import load_spec
-from verification.cbuild import build_library
-from verification.closedloop import simulate
-from verification.cloop import c_closed_loop
-from verification.experiments import experiment_signals, paper_experiment, rig_plant
-from verification.reference import ReferenceController
+from rftc.designer.codegen import generate_files
+from rftc.designer.design import derive
+from rftc.designer.spec import load_spec
+from rftc.verification.cbuild import build_library
+from rftc.verification.closedloop import simulate
+from rftc.verification.cloop import c_closed_loop
+from rftc.verification.experiments import experiment_signals, paper_experiment, rig_plant
+from rftc.verification.reference import ReferenceController
 
 SIZES = (10_000, 100_000, 1_000_000)
 

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from designer.cprint import SCALARS, Scalar
-from designer.design import Design
+from rftc.designer.cprint import SCALARS, Scalar
+from rftc.designer.design import Design
 
 NAIVE_FUNCTION = "naive_step"
 #: inputs are tabulated once: P samples are one period of the reference, and the

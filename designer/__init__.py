@@ -1,16 +1,5 @@
-"""rftc: exact design, C generation and verification of robust finite-time output feedback."""
+"""The design layer of rftc: spec -> exact design -> render context -> artifacts.
 
-from designer.design import Design, derive
-from designer.errors import CheckFailed, RftcError, SpecError
-from designer.spec import Spec, load_spec, parse_spec
-
-__all__ = [
-    "CheckFailed",
-    "Design",
-    "RftcError",
-    "Spec",
-    "SpecError",
-    "derive",
-    "load_spec",
-    "parse_spec",
-]
+Pure: no file writing, no CasADi, nothing from ``rftc.verification`` or the application
+layer above it (import-linter enforces this; see pyproject.toml).
+"""

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from designer.cprint import SCALARS, Scalar
-from designer.design import Design
-from designer.numbers import format_fraction as ff
-from designer.templating import render
+from rftc.designer.cprint import SCALARS, Scalar
+from rftc.designer.design import Design
+from rftc.designer.numbers import format_fraction as ff
+from rftc.designer.templating import render
 
 #: (template, output file name; {name} is the design's name)
 ARTIFACTS = (
@@ -245,4 +245,4 @@ def render_context(design: Design) -> RenderContext:
 def generate_files(design: Design) -> dict[str, str]:
     """Render every artifact of ``design``: {file name: text}, deterministic."""
     context = asdict(render_context(design))
-    return {out.format(name=design.name): render(tpl, template=tpl, **context) for tpl, out in ARTIFACTS}
+    return {out.format(name=design.name): render(f"c99/{tpl}", template=tpl, **context) for tpl, out in ARTIFACTS}

@@ -14,7 +14,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from designer.errors import SpecError
+from rftc.designer.errors import SpecError
 
 
 @dataclass(frozen=True)

@@ -5,12 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
-from designer.errors import CheckFailed, SpecError
-from designer.hurwitz import Certificate, routh
-from designer.numbers import format_fraction as ff
-from designer.paper_values import printed_observer_gains
-from designer.polynomials import Characteristic, coefficients, roots_match
-from designer.powers import (
+from rftc.designer.errors import CheckFailed, SpecError
+from rftc.designer.hurwitz import Certificate, routh
+from rftc.designer.numbers import format_fraction as ff
+from rftc.designer.paper_values import printed_observer_gains
+from rftc.designer.polynomials import Characteristic, coefficients, roots_match
+from rftc.designer.powers import (
     Condition,
     controller_powers,
     iota_conditions,
@@ -18,7 +18,7 @@ from designer.powers import (
     recursion_conditions,
     rho_conditions,
 )
-from designer.spec import Spec
+from rftc.designer.spec import Spec
 
 
 @dataclass(frozen=True)

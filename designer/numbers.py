@@ -12,7 +12,7 @@ import math
 import re
 from fractions import Fraction
 
-from designer.errors import SpecError
+from rftc.designer.errors import SpecError
 
 _UNSIGNED = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
 _DECIMAL = re.compile(rf"[+-]?{_UNSIGNED}")

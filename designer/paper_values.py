@@ -12,10 +12,10 @@ from fractions import Fraction
 
 from typing import TYPE_CHECKING
 
-from designer.numbers import format_fraction as ff
+from rftc.designer.numbers import format_fraction as ff
 
 if TYPE_CHECKING:
-    from designer.design import Design
+    from rftc.designer.design import Design
 
 
 @dataclass(frozen=True)

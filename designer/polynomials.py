@@ -11,8 +11,8 @@ from collections import Counter
 from dataclasses import dataclass
 from fractions import Fraction
 
-from designer.errors import SpecError
-from designer.numbers import format_pole
+from rftc.designer.errors import SpecError
+from rftc.designer.numbers import format_pole
 
 Pole = tuple[Fraction, Fraction]  # (real part, imaginary part)
 

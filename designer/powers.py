@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
-from designer.errors import SpecError
-from designer.numbers import format_fraction as ff
+from rftc.designer.errors import SpecError
+from rftc.designer.numbers import format_fraction as ff
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
-from designer.errors import SpecError
-from designer.table import Table
+from rftc.designer.errors import SpecError
+from rftc.designer.table import Table
 
 
 @dataclass(frozen=True)

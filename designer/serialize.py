@@ -5,10 +5,10 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from designer.design import Design
-from designer.hurwitz import Certificate
-from designer.numbers import format_fraction, format_pole
-from designer.polynomials import Characteristic
+from rftc.designer.design import Design
+from rftc.designer.hurwitz import Certificate
+from rftc.designer.numbers import format_fraction, format_pole
+from rftc.designer.polynomials import Characteristic
 
 
 def _exact(values: tuple[Fraction, ...]) -> list[str]:

@@ -16,12 +16,12 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
-from designer.errors import SpecError
-from designer.numbers import format_fraction, parse_number, parse_pole
-from designer.polynomials import Characteristic, validate_poles
-from designer.powers import iota_conditions, require, rho_conditions
-from designer.rig import RigSpec, parse_rig
-from designer.table import Table
+from rftc.designer.errors import SpecError
+from rftc.designer.numbers import format_fraction, parse_number, parse_pole
+from rftc.designer.polynomials import Characteristic, validate_poles
+from rftc.designer.powers import iota_conditions, require, rho_conditions
+from rftc.designer.rig import RigSpec, parse_rig
+from rftc.designer.table import Table
 
 # C99 keywords and macros of <math.h>/<stdbool.h> a header must not collide with, plus
 # C++ keywords: the generated header is also compiled as C++.

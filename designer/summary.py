@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from designer.design import Design
-from designer.hurwitz import Certificate
-from designer.numbers import format_fraction as ff
+from rftc.designer.design import Design
+from rftc.designer.hurwitz import Certificate
+from rftc.designer.numbers import format_fraction as ff
 
 
 def _row(label: str, values: tuple[Fraction, ...], sub: str, start: int = 1) -> str:

@@ -10,8 +10,8 @@ import difflib
 from fractions import Fraction
 from typing import Any
 
-from designer.errors import SpecError
-from designer.numbers import parse_number
+from rftc.designer.errors import SpecError
+from rftc.designer.numbers import parse_number
 
 
 class Table:

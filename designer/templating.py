@@ -11,7 +11,7 @@ import jinja2
 
 def template_dir() -> Path:
     """Folder of the ``*.jinja`` templates (``templates/`` in a checkout, packaged in a wheel)."""
-    return Path(str(files("designer.templates")))
+    return Path(str(files("rftc.templates")))
 
 
 @lru_cache(maxsize=1)

@@ -7,8 +7,8 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from designer.codegen import STRICT_CFLAGS, generate_files
-from designer.design import Design
+from rftc.designer.codegen import STRICT_CFLAGS, generate_files
+from rftc.designer.design import Design
 
 STRICT = list(STRICT_CFLAGS)
 

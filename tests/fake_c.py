@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from designer.design import Design
+from rftc.designer.design import Design
 
 _H = """#ifndef @U@_H
 #define @U@_H

@@ -9,8 +9,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from designer.codegen import generate_files
-from designer.design import Design
+from rftc.designer.codegen import generate_files
+from rftc.designer.design import Design
 
 
 def _sub_once(pattern: str, repl, text: str, flags: int = 0) -> str:

@@ -16,8 +16,8 @@ import pytest
 
 import paper_equations as pe
 from c_harness import build_shared
-from designer.design import derive
-from designer.spec import parse_spec
+from rftc.designer.design import derive
+from rftc.designer.spec import parse_spec
 from spec_docs import minimal_doc
 
 CASES = [

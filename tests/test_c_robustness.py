@@ -7,8 +7,8 @@ import math
 import pytest
 
 from c_harness import STRICT, build_shared, run, write
-from designer.design import derive
-from designer.spec import parse_spec
+from rftc.designer.design import derive
+from rftc.designer.spec import parse_spec
 from spec_docs import minimal_doc
 
 DRIVER = r"""

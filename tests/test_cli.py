@@ -2,8 +2,8 @@ from __future__ import annotations
 
 import json
 
-from designer.cli import main
-from designer.spec import load_spec
+from rftc.cli import main
+from rftc.designer.spec import load_spec
 from spec_docs import minimal_doc, write
 
 

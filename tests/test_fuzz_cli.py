@@ -18,7 +18,7 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from designer.cli import main
+from rftc.cli import main
 from spec_docs import EXAMPLE, example_doc
 
 REQUIRED = [

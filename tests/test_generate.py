@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from designer.cli import main
+from rftc.cli import main
 from spec_docs import minimal_doc, write
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,10 +100,12 @@ def test_output_that_is_a_file_is_refused(tmp_path):
 
 
 def test_templates_ship_with_the_package():
-    from designer.templating import template_dir
+    from rftc.designer.templating import template_dir
 
-    names = {p.name for p in template_dir().iterdir()}
-    assert {"controller.h.jinja", "controller.c.jinja", "_macros.jinja", "starter.toml.jinja"} <= names
+    root = template_dir()
+    names = {p.relative_to(root).as_posix() for p in root.rglob("*.jinja")}
+    assert {"c99/controller.h.jinja", "c99/controller.c.jinja", "c99/_macros.jinja", "spec/starter.toml.jinja",
+            "report/report.html.jinja"} <= names
 
 
 def test_written_files_follow_the_umask(tmp_path):

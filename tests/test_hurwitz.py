@@ -8,8 +8,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from designer.hurwitz import routh
-from designer.polynomials import from_poles
+from rftc.designer.hurwitz import routh
+from rftc.designer.polynomials import from_poles
 
 _re_any = st.fractions(min_value=-10, max_value=10, max_denominator=6).filter(lambda v: v != 0)
 _im = st.fractions(min_value=F(1, 3), max_value=10, max_denominator=6)

@@ -8,8 +8,8 @@ import pytest
 
 import paper_equations as pe
 from conftest import EXAMPLE
-from designer import derive, load_spec
-from verification.linear_check import margins, plant, predicted_interval
+from rftc import derive, load_spec
+from rftc.verification.linear_check import margins, plant, predicted_interval
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from verification.metrics import run_metrics
+from rftc.verification.metrics import run_metrics
 
 
 def _run(error_amp_rad: float, u: np.ndarray | None = None):

@@ -4,8 +4,8 @@ from fractions import Fraction as F
 
 import pytest
 
-from designer.errors import SpecError
-from designer.numbers import format_fraction, format_pole, parse_number, parse_pole
+from rftc.designer.errors import SpecError
+from rftc.designer.numbers import format_fraction, format_pole, parse_number, parse_pole
 
 
 @pytest.mark.parametrize(

@@ -11,7 +11,7 @@ from __future__ import annotations
 from fractions import Fraction as F
 from math import comb
 
-from designer import derive, load_spec
+from rftc import derive, load_spec
 
 
 def test_paper_numbers(example_path):

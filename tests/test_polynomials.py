@@ -15,8 +15,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
-from designer.errors import SpecError
-from designer.polynomials import from_bandwidth, from_poles, roots_match, validate_poles
+from rftc.designer.errors import SpecError
+from rftc.designer.polynomials import from_bandwidth, from_poles, roots_match, validate_poles
 
 # A pole set: reals and conjugate pairs, all exact rationals.
 _re = st.fractions(min_value=-12, max_value=F(-1, 4), max_denominator=8)

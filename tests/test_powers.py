@@ -6,8 +6,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from designer.errors import SpecError
-from designer.powers import controller_powers, iota_conditions, observer_powers, recursion_conditions, require
+from rftc.designer.errors import SpecError
+from rftc.designer.powers import controller_powers, iota_conditions, observer_powers, recursion_conditions, require
 
 _rho = st.fractions(min_value=F(1, 100), max_value=1, max_denominator=100).filter(lambda v: v > 0)
 

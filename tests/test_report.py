@@ -13,10 +13,10 @@ from types import SimpleNamespace
 import pytest
 
 from conftest import EXAMPLE
-from designer.cli import main
-from verification.metrics import RunMetrics
-from verification.report import comparison_sentence
-from verification.suite import Comparison
+from rftc.cli import main
+from rftc.verification.metrics import RunMetrics
+from rftc.report_sections import comparison_sentence
+from rftc.verification.suite import Comparison
 
 METRIC_KEYS = {"stable", "diverged", "band_min_deg", "band_max_deg", "band_width_deg", "rms_error_deg", "max_abs_u", "roughness",
                "q_estimate_rms_deg", "xi_estimate_rms", "xi_rms"}

@@ -6,7 +6,7 @@ from fractions import Fraction as F
 
 import pytest
 
-from designer import SpecError, derive, parse_spec
+from rftc import SpecError, derive, parse_spec
 from spec_docs import example_doc, minimal_doc
 
 

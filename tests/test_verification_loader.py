@@ -9,17 +9,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from designer.design import derive
-from designer.errors import CheckFailed, SpecError
-from designer.spec import load_spec, parse_spec
+from rftc.designer.design import derive
+from rftc.designer.errors import CheckFailed, SpecError
+from rftc.designer.spec import load_spec, parse_spec
 from fake_c import write_fake_c
 from spec_docs import minimal_doc
-from verification.cbuild import build_library
-from verification.closedloop import Signals, simulate
-from verification.cloop import c_closed_loop, replay, replay_sync
-from verification.experiments import sinusoid_reference
-from verification.plants import chain_plant
-from verification.reference import ReferenceController
+from rftc.verification.cbuild import build_library
+from rftc.verification.closedloop import Signals, simulate
+from rftc.verification.cloop import c_closed_loop, replay, replay_sync
+from rftc.verification.experiments import sinusoid_reference
+from rftc.verification.plants import chain_plant
+from rftc.verification.reference import ReferenceController
 
 
 @pytest.fixture(scope="module")

@@ -12,9 +12,9 @@ import pytest
 from numpy.polynomial import polynomial as P
 from scipy.integrate import solve_ivp
 
-from designer.spec import load_spec
-from verification.experiments import load_schedule, rig_plant
-from verification.plants import chain_plant, manipulator_plant, plant_functions
+from rftc.designer.spec import load_spec
+from rftc.verification.experiments import load_schedule, rig_plant
+from rftc.verification.plants import chain_plant, manipulator_plant, plant_functions
 
 
 def _step(plant, x, u, t, load=0.0):

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from designer.design import derive
-from designer.spec import parse_spec
+from rftc.designer.design import derive
+from rftc.designer.spec import parse_spec
 from spec_docs import minimal_doc
-from verification.closedloop import Signals, simulate
-from verification.plants import chain_plant
-from verification.reference import ReferenceController, controller_functions
+from rftc.verification.closedloop import Signals, simulate
+from rftc.verification.plants import chain_plant
+from rftc.verification.reference import ReferenceController, controller_functions
 
 
 def _design(n: int, m: int, **changes):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from conftest import EXAMPLE
-from designer.cli import main
-from designer.design import derive
-from designer.spec import load_spec
+from rftc.cli import main
+from rftc.designer.design import derive
+from rftc.designer.spec import load_spec
 from mutants import MUTATIONS, write_mutant
 from spec_docs import example_doc, minimal_doc, write
 

@@ -1,6 +1,6 @@
 """Verification of rftc designs: CasADi plants, an independent reference, C in the loop.
 
-Importing this package is cheap (the CLI imports ``verification.command``); the names
+Importing this package is cheap (the CLI imports ``rftc.verify_command``); the names
 below load their modules, and CasADi, on first use.
 
 - ``run_experiment(design, exp) -> Trajectory``: the reference closed loop of a paper
@@ -47,5 +47,5 @@ __all__ = sorted(_EXPORTS)
 
 def __getattr__(name: str) -> Any:
     if name not in _EXPORTS:
-        raise AttributeError(f"module 'verification' has no attribute {name!r}")
-    return getattr(importlib.import_module(f"verification.{_EXPORTS[name]}"), name)
+        raise AttributeError(f"module 'rftc.verification' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"rftc.verification.{_EXPORTS[name]}"), name)

@@ -15,9 +15,9 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from designer.errors import CheckFailed, SpecError
-from verification.cdriver import write_driver
-from verification.plants import PlantModel
+from rftc.designer.errors import CheckFailed, SpecError
+from rftc.verification.cdriver import write_driver
+from rftc.verification.plants import PlantModel
 
 CC_FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC")
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from verification.plants import PlantModel, plant_functions
+from rftc.verification.plants import PlantModel, plant_functions
 
 PLANT_BASENAME = "rftc_plant"
 DRIVER_BASENAME = "rftc_driver"

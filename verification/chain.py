@@ -17,12 +17,12 @@ from fractions import Fraction
 
 import numpy as np
 
-from designer.design import Design, derive
-from designer.spec import Spec, parse_spec
-from verification.closedloop import Signals, Trajectory, simulate
-from verification.experiments import sinusoid_reference
-from verification.plants import chain_plant, xi_derivative
-from verification.reference import ReferenceController
+from rftc.designer.design import Design, derive
+from rftc.designer.spec import Spec, parse_spec
+from rftc.verification.closedloop import Signals, Trajectory, simulate
+from rftc.verification.experiments import sinusoid_reference
+from rftc.verification.plants import chain_plant, xi_derivative
+from rftc.verification.reference import ReferenceController
 
 FLOOR_WINDOW = 1.0  # s: one full period of the 1 Hz reference
 SETTLE_FACTOR = 2.0

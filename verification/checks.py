@@ -29,13 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
-from designer.design import Design
-from designer.errors import SpecError
-from verification.cbuild import CLibrary, build_library
-from verification.closedloop import Trajectory
-from verification.cloop import c_closed_loop, replay, replay_sync
-from verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, run_experiment
-from verification.plants import manipulator_plant
+from rftc.designer.design import Design
+from rftc.designer.errors import SpecError
+from rftc.verification.cbuild import CLibrary, build_library
+from rftc.verification.closedloop import Trajectory
+from rftc.verification.cloop import c_closed_loop, replay, replay_sync
+from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, run_experiment
+from rftc.verification.plants import manipulator_plant
 
 
 @dataclass(frozen=True)

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from designer.design import Design
-from designer.errors import CheckFailed
-from verification.cbuild import CLibrary, build_library
-from verification.closedloop import Signals, Trajectory
-from verification.experiments import SUBSTEPS, Experiment, experiment_signals, rig_plant
-from verification.plants import Plant
+from rftc.designer.design import Design
+from rftc.designer.errors import CheckFailed
+from rftc.verification.cbuild import CLibrary, build_library
+from rftc.verification.closedloop import Signals, Trajectory
+from rftc.verification.experiments import SUBSTEPS, Experiment, experiment_signals, rig_plant
+from rftc.verification.plants import Plant
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 

@@ -16,8 +16,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from verification.plants import Plant, PlantModel, plant_functions
-from verification.reference import ControllerStructure, ReferenceController, controller_functions
+from rftc.verification.plants import Plant, PlantModel, plant_functions
+from rftc.verification.reference import ControllerStructure, ReferenceController, controller_functions
 
 
 @dataclass(frozen=True)

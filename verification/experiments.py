@@ -15,13 +15,13 @@ from fractions import Fraction
 
 import numpy as np
 
-from designer.design import Design, derive
-from designer.errors import SpecError
-from designer.rig import RigSpec
-from designer.spec import Spec
-from verification.closedloop import Signals, Trajectory, simulate
-from verification.plants import Plant, manipulator_plant
-from verification.reference import ReferenceController
+from rftc.designer.design import Design, derive
+from rftc.designer.errors import SpecError
+from rftc.designer.rig import RigSpec
+from rftc.designer.spec import Spec
+from rftc.verification.closedloop import Signals, Trajectory, simulate
+from rftc.verification.plants import Plant, manipulator_plant
+from rftc.verification.reference import ReferenceController
 
 BAND_START = Fraction(2)  # s; the paper's steady-state window is t ∈ [2, 6] s
 SUBSTEPS = 4  # RK4 steps of the plant per sample; see README (verification) for the choice

@@ -25,9 +25,9 @@ from fractions import Fraction
 import control as ct
 import numpy as np
 
-from designer.design import Design
-from designer.rig import RigSpec
-from verification.stability_interval import Interval, interval_around_one
+from rftc.designer.design import Design
+from rftc.designer.rig import RigSpec
+from rftc.verification.stability_interval import Interval, interval_around_one
 
 
 @dataclass(frozen=True)

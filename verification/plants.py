@@ -19,7 +19,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from designer.rig import RigSpec
+from rftc.designer.rig import RigSpec
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from functools import lru_cache
 
 import casadi as ca
 
-from designer.design import Design
+from rftc.designer.design import Design
 
 
 def sig(z: ca.SX, power: ca.SX, linear: bool) -> ca.SX:

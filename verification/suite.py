@@ -17,13 +17,13 @@ from fractions import Fraction
 
 import numpy as np
 
-from designer.design import Design, derive
-from verification.closedloop import Trajectory
-from verification.disturbance import lumped_disturbance
-from verification.experiments import Experiment, detuned, experiment_signals, paper_experiment, rig_plant, run_experiment
-from verification.linear_check import margins, predicted_interval
-from verification.metrics import RunMetrics, run_metrics
-from verification.stability_interval import Interval, interval_around_one
+from rftc.designer.design import Design, derive
+from rftc.verification.closedloop import Trajectory
+from rftc.verification.disturbance import lumped_disturbance
+from rftc.verification.experiments import Experiment, detuned, experiment_signals, paper_experiment, rig_plant, run_experiment
+from rftc.verification.linear_check import margins, predicted_interval
+from rftc.verification.metrics import RunMetrics, run_metrics
+from rftc.verification.stability_interval import Interval, interval_around_one
 
 F_VALUES = (Fraction(85, 100), Fraction(9, 10), Fraction(1), Fraction(5))  # the paper's Fig. 7
 ENCODER_BITS = 16

@@ -8,11 +8,11 @@ from typing import Any
 
 import numpy as np
 
-from designer.codegen import BANNER_MARK
-from designer.serialize import design_to_dict
-from verification.checks import DesignReport
-from verification.stability_interval import Interval
-from verification.suite import Comparison, Suite
+from rftc.designer.codegen import BANNER_MARK
+from rftc.designer.serialize import design_to_dict
+from rftc.verification.checks import DesignReport
+from rftc.verification.stability_interval import Interval
+from rftc.verification.suite import Comparison, Suite
 
 SCHEMA_VERSION = 1
 

@@ -13,8 +13,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from designer.codegen import BANNER_MARK
-from designer.errors import SpecError
+from rftc.designer.codegen import BANNER_MARK
+from rftc.designer.errors import SpecError
 
 _HEAD_BYTES = 512
 

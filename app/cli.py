@@ -16,16 +16,16 @@ import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from designer.codegen import generate_files
-from designer.design import Design, derive
-from designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
-from designer.serialize import design_to_dict
-from designer.output import write_files, write_new
-from designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
-from designer.summary import format_summary
-from designer.templating import render
-from verification.build import add_parsers as add_report_parsers
-from verification.command import add_parser as add_verify_parser
+from rftc.designer.codegen import generate_files
+from rftc.designer.design import Design, derive
+from rftc.designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
+from rftc.designer.serialize import design_to_dict
+from rftc.output import write_files, write_new
+from rftc.designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
+from rftc.designer.summary import format_summary
+from rftc.designer.templating import render
+from rftc.build_command import add_parsers as add_report_parsers
+from rftc.verify_command import add_parser as add_verify_parser
 
 Command = Callable[[argparse.Namespace], int]
 
@@ -51,7 +51,7 @@ def cmd_new(args: argparse.Namespace) -> int:
     name = args.name or re.sub(r"\W", "_", path.stem).strip("_") or "design"
     if not name[0].isalpha():
         name = f"d_{name}"
-    text = render("starter.toml.jinja", name=name, path=str(path))
+    text = render("spec/starter.toml.jinja", name=name, path=str(path))
     parse_spec_text(text, "starter")  # the starter must always be a valid spec
     write_new(path, text, args.force)
     print(f"wrote {path}; check it with: rftc design {path}")

@@ -14,15 +14,15 @@ import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from designer.codegen import generate_files
-from designer.design import Design, derive
-from designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
-from designer.paper_values import PAPER_EXP1_BANDS
-from designer.spec import load_spec
+from rftc.designer.codegen import generate_files
+from rftc.designer.design import Design, derive
+from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.designer.paper_values import PAPER_EXP1_BANDS
+from rftc.designer.spec import load_spec
 
 if TYPE_CHECKING:  # the CasADi-based modules load only when verify runs, not for every rftc command
-    from verification.checks import DesignReport
-    from verification.experiments import Experiment
+    from rftc.verification.checks import DesignReport
+    from rftc.verification.experiments import Experiment
 
 
 
@@ -94,8 +94,8 @@ def format_reports(reports: list[DesignReport], exp: Experiment, samples: int) -
 
 def cmd_verify(args: argparse.Namespace) -> int:
     """Handler of ``rftc verify``; returns the exit code."""
-    from verification.experiments import paper_experiment, sample_count
-    from verification.checks import verify_design
+    from rftc.verification.experiments import paper_experiment, sample_count
+    from rftc.verification.checks import verify_design
 
     design = derive(load_spec(args.spec))
     design.require_certified(args.spec)

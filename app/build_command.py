@@ -14,12 +14,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from designer.codegen import BANNER_MARK, generate_files
-from designer.design import Design, derive
-from designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
-from designer.output import check_target, write_files
-from designer.spec import load_spec
-from designer.templating import render
+from rftc.designer.codegen import BANNER_MARK, generate_files
+from rftc.designer.design import Design, derive
+from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.output import check_target, write_files
+from rftc.designer.spec import load_spec
+from rftc.designer.templating import render
 
 
 class Progress:
@@ -54,8 +54,8 @@ def _certified(spec_path: str) -> Design:
 
 
 def _verify(designs: list[Design], c_files: dict[str, dict[str, str]]) -> list[Any]:
-    from verification.checks import verify_design
-    from verification.experiments import paper_experiment
+    from rftc.verification.checks import verify_design
+    from rftc.verification.experiments import paper_experiment
 
     reports = []
     with tempfile.TemporaryDirectory(prefix="rftc-report-") as tmp:
@@ -70,9 +70,9 @@ def _verify(designs: list[Design], c_files: dict[str, dict[str, str]]) -> list[A
 
 def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design."""
-    from verification.report import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
-    from verification.results import dumps, results_document
-    from verification.suite import run_suite
+    from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
+    from rftc.results import dumps, results_document
+    from rftc.verification.suite import run_suite
 
     designs = [design, design.baseline()]
     progress.step("generate C for the design and its baseline")
@@ -88,7 +88,7 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     exp_sections, figures = experiment_sections(suite)
     facts = c_facts(designs, c_files)
     sections = [*design_section(design, spec_text), c_section(designs, facts), verify_section(reports), *exp_sections, discussion_section(suite)]
-    from verification.document import as_context
+    from rftc.document import as_context
 
     passed = all(c.passed for r in reports for c in r.checks)
     intro = [
@@ -99,8 +99,8 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     context = {"title": f"rftc design report: {design.name}", "intro": intro, "sections": as_context(sections),
                "banner_mark": BANNER_MARK, "spec_sha256": design.spec.source_sha256}
     files: dict[str, str | bytes] = dict(figures)
-    files["report.html"] = render("report.html.jinja", template="report.html.jinja", **context)
-    files["report.md"] = render("report.md.jinja", template="report.md.jinja", **context)
+    files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
+    files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
     progress.finish_step()
     files["results.json"] = dumps(results_document(suite, reports, facts, dict(progress.timings)))
     return files, passed, c_files
@@ -108,7 +108,7 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
 
 def _precheck(out: Path, design: Design, force: bool, with_c: bool) -> None:
     """Refuse a DIR holding foreign files where rftc will write, before the long steps run."""
-    from verification.report import figure_paths
+    from rftc.report_sections import figure_paths
 
     names = ["report.html", "report.md", "results.json", *figure_paths()]
     if with_c:

@@ -6,16 +6,16 @@ from __future__ import annotations
 import math
 import re
 
-from designer.codegen import STRICT_CFLAGS
-from designer.design import Design
-from designer.hurwitz import Certificate
-from designer.numbers import format_fraction as ff
-from designer.paper_values import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_REFERENCE, is_paper_design, printed_values
-from verification.checks import DesignReport
-from verification.document import Cell, Section, verdict
-from verification.figures import experiment_figure, sweep_figure
-from verification.metrics import RunMetrics
-from verification.suite import COMPARISON_KEYS, Comparison, Suite, describe
+from rftc.designer.codegen import STRICT_CFLAGS
+from rftc.designer.design import Design
+from rftc.designer.hurwitz import Certificate
+from rftc.designer.numbers import format_fraction as ff
+from rftc.designer.paper_values import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_REFERENCE, is_paper_design, printed_values
+from rftc.verification.checks import DesignReport
+from rftc.document import Cell, Section, verdict
+from rftc.figures import experiment_figure, sweep_figure
+from rftc.verification.metrics import RunMetrics
+from rftc.verification.suite import COMPARISON_KEYS, Comparison, Suite, describe
 
 def _g(value: float | None, digits: int = 4) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
@@ -68,7 +68,7 @@ def c_section(designs: list[Design], c_facts: dict[str, dict]) -> Section:
 
 def c_facts(designs: list[Design], c_files: dict[str, dict[str, str]]) -> dict[str, dict]:
     """Files, lines and pow calls of each design's C, for the report and results.json."""
-    from designer.codegen import pow_calls_per_step
+    from rftc.designer.codegen import pow_calls_per_step
 
     return {
         d.name: {
