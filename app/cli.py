@@ -7,7 +7,6 @@ Errors are one line on stderr; set RFTC_DEBUG=1 to see the traceback of an inter
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import re
@@ -16,15 +15,15 @@ import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from rftc.designer.codegen import generate_files
-from rftc.designer.design import Design, derive
+from rftc.build_command import add_parsers as add_report_parsers
+from rftc.designer.design import derive
 from rftc.designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
 from rftc.designer.serialize import design_to_dict
-from rftc.output import write_files, write_new
 from rftc.designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
 from rftc.designer.summary import format_summary
 from rftc.designer.templating import render
-from rftc.build_command import add_parsers as add_report_parsers
+from rftc.output import write_files, write_new
+from rftc.pipeline import certified_design, generate
 from rftc.verify_command import add_parser as add_verify_parser
 
 Command = Callable[[argparse.Namespace], int]
@@ -58,21 +57,9 @@ def cmd_new(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _design_for_generation(args: argparse.Namespace) -> Design:
-    spec = load_spec(args.spec)
-    overrides = {k: v for k, v in (("scalar", args.scalar), ("scheme", args.scheme)) if v}
-    if overrides:
-        spec = dataclasses.replace(spec, codegen=dataclasses.replace(spec.codegen, **overrides))
-    if args.linear:
-        spec = spec.linear_baseline()
-    design = derive(spec)
-    design.require_certified(args.spec)
-    return design
-
-
 def cmd_generate(args: argparse.Namespace) -> int:
-    design = _design_for_generation(args)
-    files = generate_files(design)
+    design = certified_design(args.spec, linear=args.linear, scalar=args.scalar, scheme=args.scheme)
+    files = generate(design)
     written = write_files(Path(args.output), files, force=args.force)
     print(f"wrote {len(written)} files for {design.name} to {args.output}: {', '.join(p.name for p in written)}")
     return EXIT_OK

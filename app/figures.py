@@ -1,6 +1,6 @@
 """Figures of the report (matplotlib, PNG), laid out like the paper's Figs. 3–7.
 
-Every function takes finished trajectories (``verification.closedloop.Trajectory``:
+Every function takes finished trajectories (``verification.reference_loop.Trajectory``:
 t, r, x, xhat, u, n) and writes one PNG; nothing here simulates.
 """
 

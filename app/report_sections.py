@@ -11,11 +11,12 @@ from rftc.designer.design import Design
 from rftc.designer.hurwitz import Certificate
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.paper_values import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_REFERENCE, is_paper_design, printed_values
-from rftc.verification.checks import DesignReport
 from rftc.document import Cell, Section, verdict
 from rftc.figures import experiment_figure, sweep_figure
+from rftc.verification.checks import VerificationReport
 from rftc.verification.metrics import RunMetrics
 from rftc.verification.suite import COMPARISON_KEYS, Comparison, Suite, describe
+
 
 def _g(value: float | None, digits: int = 4) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
@@ -36,10 +37,24 @@ def design_section(design: Design, spec_text: str) -> list[Section]:
     spec = Section("The spec", "spec")
     spec.pre(spec_text.rstrip())
     sec = Section("The design, derived exactly", "design")
-    sec.table(["gain", "exact", "power", "exact"], [[f"c_{i}", ff(c), f"ρ_{i}", ff(r)] for i, (c, r) in enumerate(zip(design.c, design.rho), 1)], "Controller p_c(s) = s^n + c_n s^(n−1) + … + c_1, law eq. (12)")
-    sec.table(["gain", "exact", "power of equation k", "exact"], [[f"ℓ_{k}", ff(l), f"k = {k}", ff(p)] for k, (l, p) in enumerate(zip(design.ell, design.varrho), 1)], f"Observer p_o(s) = s^N + ℓ_1 s^(N−1) + … + ℓ_N, ι = {ff(design.spec.observer.iota)}, eq. (11)")
-    sec.table(["polynomial", "verdict", "Routh first column", "reason"], [_cert_row("p_c", design.hurwitz_controller), _cert_row("p_o", design.hurwitz_observer)], "Exact Routh–Hurwitz certificates")
-    sec.table(["field", "rule", "value", "holds"], [[c.field, c.rule, c.value, verdict(c.holds, "yes", "NO")] for c in design.conditions], "Conditions of the paper")
+    sec.table(
+        ["gain", "exact", "power", "exact"],
+        [[f"c_{i}", ff(c), f"ρ_{i}", ff(r)] for i, (c, r) in enumerate(zip(design.c, design.rho), 1)],
+        "Controller p_c(s) = s^n + c_n s^(n−1) + … + c_1, law eq. (12)",
+    )
+    sec.table(
+        ["gain", "exact", "power of equation k", "exact"],
+        [[f"ℓ_{k}", ff(ell), f"k = {k}", ff(p)] for k, (ell, p) in enumerate(zip(design.ell, design.varrho), 1)],
+        f"Observer p_o(s) = s^N + ℓ_1 s^(N−1) + … + ℓ_N, ι = {ff(design.spec.observer.iota)}, eq. (11)",
+    )
+    sec.table(
+        ["polynomial", "verdict", "Routh first column", "reason"],
+        [_cert_row("p_c", design.hurwitz_controller), _cert_row("p_o", design.hurwitz_observer)],
+        "Exact Routh–Hurwitz certificates",
+    )
+    sec.table(
+        ["field", "rule", "value", "holds"], [[c.field, c.rule, c.value, verdict(c.holds, "yes", "NO")] for c in design.conditions], "Conditions of the paper"
+    )
     for w in design.warnings:
         sec.note(w)
     paper = Section("The paper's printed values", "paper-values")
@@ -60,9 +75,11 @@ def c_section(designs: list[Design], c_facts: dict[str, dict]) -> Section:
         f = c_facts[d.name]
         rows.append([d.name, ", ".join(f["files"]), f["lines"], f["pow_in_source"], f["pow_calls_per_step"], d.spec.codegen.scalar, d.spec.codegen.scheme])
     sec.table(["design", "files", "lines", "pow in source", "pow per step", "scalar", "scheme"], rows)
-    sec.para(f"The test suite compiles every variant with {' '.join(STRICT_CFLAGS)} (gcc, and clang where installed; the header also as C++). "
-             "No heap, no globals, only <math.h>. Step cost is measured by bench/step_cost.py (callgrind instructions and ns per step "
-             "against CasADi's own codegen); it is not re-measured here.")
+    sec.para(
+        f"The test suite compiles every variant with {' '.join(STRICT_CFLAGS)} (gcc, and clang where installed; the header also as C++). "
+        "No heap, no globals, only <math.h>. Step cost is measured by bench/step_cost.py (callgrind instructions and ns per step "
+        "against CasADi's own codegen); it is not re-measured here."
+    )
     return sec
 
 
@@ -81,7 +98,7 @@ def c_facts(designs: list[Design], c_files: dict[str, dict[str, str]]) -> dict[s
     }
 
 
-def verify_section(reports: list[DesignReport]) -> Section:
+def verify_section(reports: list[VerificationReport]) -> Section:
     sec = Section("Verification: generated C against the CasADi reference", "verification")
     rows = []
     for rep in reports:
@@ -116,8 +133,11 @@ def _metrics_table(sec: Section, comp: Comparison, names: tuple[str, str]) -> No
         else:
             rows.append([label, _m(comp.design.metrics, key), _m(comp.baseline.metrics, key)])
     lo, hi = comp.experiment.band_window
-    sec.table([f"metric (t ∈ [{lo:g}, {hi:g}] s)", names[0], names[1]], rows,
-              "stable = every sample finite and |error| below the reference amplitude over the window (bounded over this run, not a proof)")
+    sec.table(
+        [f"metric (t ∈ [{lo:g}, {hi:g}] s)", names[0], names[1]],
+        rows,
+        "stable = every sample finite and |error| below the reference amplitude over the window (bounded over this run, not a proof)",
+    )
 
 
 def comparison_sentence(comp: Comparison, names: tuple[str, str]) -> str:
@@ -134,8 +154,10 @@ def comparison_sentence(comp: Comparison, names: tuple[str, str]) -> str:
         verdict_text = f"the baseline's band is narrower: the design's is {1 / ratio:.3g} times wider"
     else:
         verdict_text = "the bands are equally wide"
-    return (f"Error band {names[0]} [{d.band_min_deg:+.4g}, {d.band_max_deg:+.4g}]° (width {d.band_width_deg:.4g}°), "
-            f"{names[1]} [{b.band_min_deg:+.4g}, {b.band_max_deg:+.4g}]° (width {b.band_width_deg:.4g}°): {verdict_text}.")
+    return (
+        f"Error band {names[0]} [{d.band_min_deg:+.4g}, {d.band_max_deg:+.4g}]° (width {d.band_width_deg:.4g}°), "
+        f"{names[1]} [{b.band_min_deg:+.4g}, {b.band_max_deg:+.4g}]° (width {b.band_width_deg:.4g}°): {verdict_text}."
+    )
 
 
 SWEEP_FIGURES = {"design": "gain_sweep_design", "baseline": "gain_sweep_baseline"}
@@ -171,21 +193,39 @@ def _sweep_section(suite: Suite, names: tuple[str, str], figures: dict[str, byte
     rows = []
     for comp in sw.comparisons:
         f = float(comp.experiment.gain_factor)
-        rows.append([f"{f:g}", verdict(comp.design.metrics.stable, "yes", "NO"), _m(comp.design.metrics, "band_width_deg"),
-                     verdict(comp.baseline.metrics.stable, "yes", "NO"), _m(comp.baseline.metrics, "band_width_deg")])
+        rows.append(
+            [
+                f"{f:g}",
+                verdict(comp.design.metrics.stable, "yes", "NO"),
+                _m(comp.design.metrics, "band_width_deg"),
+                verdict(comp.baseline.metrics.stable, "yes", "NO"),
+                _m(comp.baseline.metrics, "band_width_deg"),
+            ]
+        )
     exp3 = sw.comparisons[0].experiment
-    sec.table(["f", f"{names[0]} stable", "band width [deg]", f"{names[1]} stable", "band width [deg]"], rows,
-              f"{describe(exp3)}; controller and observer use f·M0, the plant keeps M0")
-    irows = [[f"{names[0]} (nonlinear simulation, bisection)", sw.design_interval.describe(), sw.design_interval.probes],
-             [f"{names[1]} (nonlinear simulation, bisection)", sw.baseline_interval.describe(), sw.baseline_interval.probes]]
+    sec.table(
+        ["f", f"{names[0]} stable", "band width [deg]", f"{names[1]} stable", "band width [deg]"],
+        rows,
+        f"{describe(exp3)}; controller and observer use f·M0, the plant keeps M0",
+    )
+    irows = [
+        [f"{names[0]} (nonlinear simulation, bisection)", sw.design_interval.describe(), sw.design_interval.probes],
+        [f"{names[1]} (nonlinear simulation, bisection)", sw.baseline_interval.describe(), sw.baseline_interval.probes],
+    ]
     if sw.linear_interval is not None:
         irows.append([f"{names[1]} (python-control, linearised sampled loop)", sw.linear_interval.describe(), sw.linear_interval.probes])
-    sec.table(["loop", "stable for f in", "runs"], irows, "Largest interval of f around 1 over which the loop stays bounded (experiment 3's run), and the linear prediction")
+    sec.table(
+        ["loop", "stable for f in", "runs"],
+        irows,
+        "Largest interval of f around 1 over which the loop stays bounded (experiment 3's run), and the linear prediction",
+    )
     if sw.linear_margins is not None:
         (lo, hi), pm = sw.linear_margins
-        sec.para(f"Linear baseline at f = 1 (frequency response): gain margins {_g(lo)} (down) and {_g(hi)} (up), phase margin {_g(pm)}°. "
-                 "f scales the loop gain alone (the observer's ψ̂0·u term cancels it), so the gain margins should be the predicted interval's "
-                 "edges; the eigenvalue bisection above is an independent computation of the same edges.")
+        sec.para(
+            f"Linear baseline at f = 1 (frequency response): gain margins {_g(lo)} (down) and {_g(hi)} (up), phase margin {_g(pm)}°. "
+            "f scales the loop gain alone (the observer's ψ̂0·u term cancels it), so the gain margins should be the predicted interval's "
+            "edges; the eigenvalue bisection above is an independent computation of the same edges."
+        )
     for label, comps in ((names[0], "design"), (names[1], "baseline")):
         src = figure_path(SWEEP_FIGURES[comps])
         figures[src] = sweep_figure([(float(c.experiment.gain_factor), getattr(c, comps).traj) for c in sw.comparisons], f"{label}: f-sweep (cf. Fig. 7)")
@@ -229,10 +269,11 @@ def _exp3_paragraph(suite: Suite, names: tuple[str, str], compare_paper: bool) -
     if compare_paper:
         lo, hi = (float(v) for v in PAPER_EXP3_RANGE)
         covered = sw.design_interval.contains(lo) and sw.design_interval.contains(hi)
-        text += (f". The paper reports accurate tracking with the RFTC for f from {lo:g} to {hi:g}; here the bounded interval "
-                 f"{sw.design_interval.describe()} " + ("covers that range" if covered else "does NOT cover that range, so the claim is NOT reproduced"))
-    text += (f". Bisection gives the intervals {sw.design_interval.describe()} for {names[0]} and {sw.baseline_interval.describe()} "
-             f"for {names[1]}")
+        text += (
+            f". The paper reports accurate tracking with the RFTC for f from {lo:g} to {hi:g}; here the bounded interval "
+            f"{sw.design_interval.describe()} " + ("covers that range" if covered else "does NOT cover that range, so the claim is NOT reproduced")
+        )
+    text += f". Bisection gives the intervals {sw.design_interval.describe()} for {names[0]} and {sw.baseline_interval.describe()} for {names[1]}"
     di, bi = sw.design_interval, sw.baseline_interval
     if None not in (di.low, di.high, bi.low, bi.high):
         wider = di.high / di.low > bi.high / bi.low
@@ -255,8 +296,10 @@ def discussion_section(suite: Suite) -> Section:
     if enc is not None and enc.band_ratio is not None:
         dr, br = enc.design.metrics.roughness, enc.baseline.metrics.roughness
         rougher, ratio = (names[0], dr / br) if dr > br else (names[1], br / dr)
-        sec.para(f"With the encoder the band ratio is {enc.band_ratio:.3g} (ideal sensor: {_g(off.band_ratio, 3)}). Torque roughness "
-                 f"rms(Δu)/rms(u) is {dr:.3g} for {names[0]} and {br:.3g} for {names[1]}: {rougher}'s torque is {ratio:.3g} times rougher.")
+        sec.para(
+            f"With the encoder the band ratio is {enc.band_ratio:.3g} (ideal sensor: {_g(off.band_ratio, 3)}). Torque roughness "
+            f"rms(Δu)/rms(u) is {dr:.3g} for {names[0]} and {br:.3g} for {names[1]}: {rougher}'s torque is {ratio:.3g} times rougher."
+        )
     if compare_paper:
         sec.para("Experiment 2: the paper shows it only as figures, without numbers to compare; the measured bands are in its section.")
     sec.para(_exp3_paragraph(suite, names, compare_paper))
@@ -279,5 +322,7 @@ def discussion_section(suite: Suite) -> Section:
             f"friction, and {len(rig.disturbance)} sinusoidal disturbance torque(s). The numbers speak for that model, not for any hardware."
         )
     if any("(1−δ, 1)" in w for w in suite.design.warnings):
-        sec.note("Finite-time stability of the law holds for ρ in some (1−δ, 1) the theorem does not compute: the runs above are evidence for this ρ on this rig, not a proof.")
+        sec.note(
+            "Finite-time stability of the law holds for ρ in some (1−δ, 1) the theorem does not compute: the runs above are evidence for this ρ on this rig, not a proof."
+        )
     return sec

@@ -10,7 +10,7 @@ import numpy as np
 
 from rftc.designer.codegen import BANNER_MARK
 from rftc.designer.serialize import design_to_dict
-from rftc.verification.checks import DesignReport
+from rftc.verification.checks import VerificationReport
 from rftc.verification.stability_interval import Interval
 from rftc.verification.suite import Comparison, Suite
 
@@ -48,7 +48,7 @@ def _comparison(comp: Comparison) -> dict[str, Any]:
     }
 
 
-def results_document(suite: Suite, reports: list[DesignReport], c_facts: dict[str, Any], timings: dict[str, float]) -> dict[str, Any]:
+def results_document(suite: Suite, reports: list[VerificationReport], c_facts: dict[str, Any], timings: dict[str, float]) -> dict[str, Any]:
     sw = suite.sweep
     doc = {
         "generator": BANNER_MARK,
@@ -60,7 +60,9 @@ def results_document(suite: Suite, reports: list[DesignReport], c_facts: dict[st
             "design": _interval(sw.design_interval),
             "baseline": _interval(sw.baseline_interval),
             "baseline_linear_prediction": _interval(sw.linear_interval),
-            "baseline_linear_margins_at_f1": None if sw.linear_margins is None else {
+            "baseline_linear_margins_at_f1": None
+            if sw.linear_margins is None
+            else {
                 "gain_margin_down": sw.linear_margins[0][0],
                 "gain_margin_up": sw.linear_margins[0][1],
                 "phase_margin_deg": sw.linear_margins[1],

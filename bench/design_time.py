@@ -87,12 +87,10 @@ def collect(sizes: list[int], repeat: int) -> tuple[float, list[DesignTime]]:
 
 
 def print_table(cold: float, rows: list[DesignTime], repeat: int) -> None:
-    print(f"# median of {repeat} runs; the first derive + render of the process "
-          f"(Jinja2 compiles the templates) took {cold:.1f} ms, not in the medians")
+    print(f"# median of {repeat} runs; the first derive + render of the process (Jinja2 compiles the templates) took {cold:.1f} ms, not in the medians")
     print(f"{'N':>4} {'derive ms':>10} {'render ms':>10} {'total ms':>10} {'certified':>10}")
     for row in rows:
-        print(f"{row.N:>4} {row.derive_s * 1e3:>10.3f} {row.render_s * 1e3:>10.3f} "
-              f"{row.total_s * 1e3:>10.3f} {str(row.certified):>10}")
+        print(f"{row.N:>4} {row.derive_s * 1e3:>10.3f} {row.render_s * 1e3:>10.3f} {row.total_s * 1e3:>10.3f} {str(row.certified):>10}")
 
 
 def main() -> None:

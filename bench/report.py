@@ -37,8 +37,7 @@ def machine_lines(cc: str, cflags: list[str]) -> list[str]:
     return [
         f"# machine : {cpu_model()}, {os.cpu_count()} cores ({platform.machine()}, {platform.system()})",
         f"# compiler: {_first_line([cc, '--version'])}; flags {' '.join(cflags)} -lm, the same for all three",
-        f"# tools   : {_first_line(['valgrind', '--version'])}, CasADi {casadi.__version__}, "
-        f"Python {platform.python_version()}",
+        f"# tools   : {_first_line(['valgrind', '--version'])}, CasADi {casadi.__version__}, Python {platform.python_version()}",
     ]
 
 

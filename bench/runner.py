@@ -90,10 +90,20 @@ def step_symbol(design: Design, variant: str) -> str:
 def callgrind(exe: Path, symbol: str, variant: str, steps: int) -> Count:
     """One callgrind run of ``steps`` steps of ``variant``, collecting inside ``symbol``."""
     out = exe.parent / f"callgrind.{variant}.{steps}.out"
-    _run([
-        "valgrind", "--tool=callgrind", f"--toggle-collect={symbol}", "--compress-strings=no",
-        "--compress-pos=no", f"--callgrind-out-file={out}", str(exe), "count", variant, str(steps),
-    ])
+    _run(
+        [
+            "valgrind",
+            "--tool=callgrind",
+            f"--toggle-collect={symbol}",
+            "--compress-strings=no",
+            "--compress-pos=no",
+            f"--callgrind-out-file={out}",
+            str(exe),
+            "count",
+            variant,
+            str(steps),
+        ]
+    )
     return _parse(out.read_text(), str(exe))
 
 

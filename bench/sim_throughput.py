@@ -20,15 +20,16 @@ import time
 from fractions import Fraction
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
 from rftc.designer.spec import load_spec
+from rftc.verification.c_loop import c_closed_loop
 from rftc.verification.cbuild import build_library
-from rftc.verification.closedloop import simulate
-from rftc.verification.cloop import c_closed_loop
 from rftc.verification.experiments import experiment_signals, paper_experiment, rig_plant
 from rftc.verification.reference import ReferenceController
+from rftc.verification.reference_loop import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
 
 SIZES = (10_000, 100_000, 1_000_000)
 
@@ -59,8 +60,8 @@ def print_table(spec_path: str, sizes: tuple[int, ...] = SIZES, repeat: int = 3)
                 start = time.perf_counter()
                 first = simulate(controller, plant, signals)  # builds and caches the horizon function
                 build_s = time.perf_counter() - start - first.seconds
-                ref_rate = _median_rate(lambda: simulate(controller, plant, signals), samples, repeat)
-                c_rate = _median_rate(lambda: c_closed_loop(lib, plant, signals), samples, repeat)
+                ref_rate = _median_rate(lambda controller=controller, plant=plant, signals=signals: simulate(controller, plant, signals), samples, repeat)
+                c_rate = _median_rate(lambda lib=lib, plant=plant, signals=signals: c_closed_loop(lib, plant, signals), samples, repeat)
                 print(f"{design.name:<12}{samples:>10}{build_s:>9.3f}{ref_rate:>13.3g}{compile_s:>11.3f}{c_rate:>12.3g}", flush=True)
                 rows.append((design.name, samples, ref_rate, c_rate))
     return rows

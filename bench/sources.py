@@ -64,8 +64,16 @@ def naive_source(design: Design) -> str:
         parts.append(f"{sc.literal(design.ell[k - 1])} * {_sig('e', design.varrho[k - 1], sc)}")
         rhs.append(f"    dx[{k - 1}] = {' + '.join(parts)};")
     return _NAIVE.format(
-        ctype=sc.ctype, copysign=sc.copysign, pow=sc.pow, fabs=sc.fabs, fn=NAIVE_FUNCTION,
-        N=N, n1=n + 1, law=law, rhs="\n".join(rhs), ts=sc.literal(design.spec.ts),
+        ctype=sc.ctype,
+        copysign=sc.copysign,
+        pow=sc.pow,
+        fabs=sc.fabs,
+        fn=NAIVE_FUNCTION,
+        N=N,
+        n1=n + 1,
+        law=law,
+        rhs="\n".join(rhs),
+        ts=sc.literal(design.spec.ts),
     )
 
 
@@ -203,6 +211,11 @@ int main(int argc, char **argv)
 def driver_source(design: Design) -> str:
     """The driver for ``design`` (its name and scalar type)."""
     return _DRIVER.format(
-        name=design.name, ctype=SCALARS[design.spec.codegen.scalar].ctype, N=design.N,
-        n1=design.n + 1, P=PERIOD_SAMPLES, naive=NAIVE_FUNCTION, ts=repr(float(design.spec.ts)),
+        name=design.name,
+        ctype=SCALARS[design.spec.codegen.scalar].ctype,
+        N=design.N,
+        n1=design.n + 1,
+        P=PERIOD_SAMPLES,
+        naive=NAIVE_FUNCTION,
+        ts=repr(float(design.spec.ts)),
     )

@@ -88,14 +88,16 @@ def order_spec(n: int, m: int) -> Spec:
     """A finite-time design of order (n, m) with the paper's numbers (ψ0, Ts, ω_c = 60,
     ω_o = κ_o = 120, ρ = 7/10); ι = −2/(2N+5) is −2/15 at the paper's N = 5."""
     N = n + m
-    return parse_spec({
-        "name": f"o{n}{m}",
-        "plant": {"order": n, "input_gain": "1/4.15e-6"},
-        "disturbance": {"order": m},
-        "controller": {"rho": "7/10", "poles": {"bandwidth": 60, "damping": 1}},
-        "observer": {"iota": f"-2/{2 * N + 5}", "poles": {"bandwidth": 120, "damping": 1, "kappa": 120}},
-        "sampling": {"period": "1e-4"},
-    })
+    return parse_spec(
+        {
+            "name": f"o{n}{m}",
+            "plant": {"order": n, "input_gain": "1/4.15e-6"},
+            "disturbance": {"order": m},
+            "controller": {"rho": "7/10", "poles": {"bandwidth": 60, "damping": 1}},
+            "observer": {"iota": f"-2/{2 * N + 5}", "poles": {"bandwidth": 120, "damping": 1, "kappa": 120}},
+            "sampling": {"period": "1e-4"},
+        }
+    )
 
 
 def _at(spec: Spec, scalar: str) -> Design:
@@ -136,10 +138,8 @@ def measure(all_cases: list[Case], sizes: Sizes, root: Path, jobs: int) -> list[
         counts = {key: job.result() for key, job in jobs_cg.items()}
     results = []
     for i, exe in enumerate(exes):  # timing: one driver at a time, nothing else of ours running
-        per = {v: runner.per_step(counts[i, v, sizes.k_low], counts[i, v, sizes.k_high], sizes.k_low, sizes.k_high)
-               for v in runner.VARIANTS}
-        results.append(Result({v: per[v][0] for v in per}, {v: per[v][1] for v in per},
-                              runner.timing(exe, sizes.time_steps, sizes.time_reps)))
+        per = {v: runner.per_step(counts[i, v, sizes.k_low], counts[i, v, sizes.k_high], sizes.k_low, sizes.k_high) for v in runner.VARIANTS}
+        results.append(Result({v: per[v][0] for v in per}, {v: per[v][1] for v in per}, runner.timing(exe, sizes.time_steps, sizes.time_reps)))
     return results
 
 
@@ -152,23 +152,40 @@ def print_step_tables(all_cases: list[Case], results: list[Result], sizes: Sizes
     rows = []
     for case, res in zip(all_cases, results):
         ir, pw = res.instructions, res.pow_calls
-        rows.append([case.label, case.scalar, *(report.fmt(pw[v], 2) for v in runner.VARIANTS),
-                     *(report.fmt(ir[v]) for v in runner.VARIANTS),
-                     report.fmt(ir["rftc"] / ir["casadi"], 3), report.fmt(ir["rftc"] / ir["naive"], 3)])
+        rows.append(
+            [
+                case.label,
+                case.scalar,
+                *(report.fmt(pw[v], 2) for v in runner.VARIANTS),
+                *(report.fmt(ir[v]) for v in runner.VARIANTS),
+                report.fmt(ir["rftc"] / ir["casadi"], 3),
+                report.fmt(ir["rftc"] / ir["naive"], 3),
+            ]
+        )
     report.table(
         f"1a. instructions per step (callgrind inclusive, (Ir(K2) - Ir(K1))/(K2 - K1), K1 = {sizes.k_low}, "
         f"K2 = {sizes.k_high}); a = rftc, b = CasADi, c = naive",
-        ["design (n,m)", "scalar", "pow a", "pow b", "pow c", "Ir a", "Ir b", "Ir c", "a/b", "a/c"], rows)
+        ["design (n,m)", "scalar", "pow a", "pow b", "pow c", "Ir a", "Ir b", "Ir c", "a/b", "a/c"],
+        rows,
+    )
     rows = []
     for case, res in zip(all_cases, results):
         ns = res.timing.ns
-        rows.append([case.label, case.scalar, *(report.fmt(ns[v]) for v in runner.VARIANTS),
-                     report.fmt(ns["rftc"] / ns["casadi"], 3), report.fmt(ns["rftc"] / ns["naive"], 3),
-                     f"{_agreement(res.timing):.1e}"])
+        rows.append(
+            [
+                case.label,
+                case.scalar,
+                *(report.fmt(ns[v]) for v in runner.VARIANTS),
+                report.fmt(ns["rftc"] / ns["casadi"], 3),
+                report.fmt(ns["rftc"] / ns["naive"], 3),
+                f"{_agreement(res.timing):.1e}",
+            ]
+        )
     report.table(
-        f"1b. ns per step (median of {sizes.time_reps} rounds of {sizes.time_steps} steps, interleaved); "
-        "checksum = max relative difference of b, c from a",
-        ["design (n,m)", "scalar", "ns a", "ns b", "ns c", "a/b", "a/c", "checksum"], rows)
+        f"1b. ns per step (median of {sizes.time_reps} rounds of {sizes.time_steps} steps, interleaved); checksum = max relative difference of b, c from a",
+        ["design (n,m)", "scalar", "ns a", "ns b", "ns c", "a/b", "a/c", "checksum"],
+        rows,
+    )
 
 
 def simulation_throughput(sizes: Sizes) -> list[tuple[str, int, float, float]]:
@@ -177,8 +194,7 @@ def simulation_throughput(sizes: Sizes) -> list[tuple[str, int, float, float]]:
     return sim_throughput.print_table(str(EXAMPLE), sizes.sim_sizes, sizes.sim_repeat)
 
 
-def print_goals(all_cases: list[Case], results: list[Result], times: list[design_time.DesignTime],
-                sim_rows: list[tuple[str, int, float, float]]) -> None:
+def print_goals(all_cases: list[Case], results: list[Result], times: list[design_time.DesignTime], sim_rows: list[tuple[str, int, float, float]]) -> None:
     """The goals, judged on the paper's design; the other orders are listed beside it."""
     print("\n## goals")
     finite = [(c, r) for c, r in zip(all_cases, results) if not c.design.is_linear]
@@ -186,23 +202,35 @@ def print_goals(all_cases: list[Case], results: list[Result], times: list[design
         ratios = [(c.label, r.instructions["rftc"] / r.instructions["casadi"]) for c, r in finite if c.scalar == scalar]
         paper = ratios[0][1]  # cases() puts the paper's design first
         others = "".join(f", {label} {ratio:.3f}" for label, ratio in ratios[1:])
-        print(report.goal(f"finite-time step <= {GOAL_RATIO}x CasADi's instructions, {scalar}", paper <= GOAL_RATIO,
-                          f"{ratios[0][0]} {paper:.3f}" + (f" (other orders{others[1:]})" if others else "")))
+        print(
+            report.goal(
+                f"finite-time step <= {GOAL_RATIO}x CasADi's instructions, {scalar}",
+                paper <= GOAL_RATIO,
+                f"{ratios[0][0]} {paper:.3f}" + (f" (other orders{others[1:]})" if others else ""),
+            )
+        )
     pows: dict[str, list[float]] = {}  # label -> [double, float] pow calls per step
     limits = {c.label: 1 + c.design.n for c, _ in finite}
     for c, r in finite:
         pows.setdefault(c.label, []).append(r.pow_calls["rftc"])
-    print(report.goal("pow calls per finite-time step <= 1 + n (double/float)",
-                      all(p <= limits[label] + 1e-9 for label, ps in pows.items() for p in ps),
-                      ", ".join(f"{label} {'/'.join(f'{p:.2f}' for p in ps)} (limit {limits[label]})"
-                                for label, ps in pows.items())))
+    print(
+        report.goal(
+            "pow calls per finite-time step <= 1 + n (double/float)",
+            all(p <= limits[label] + 1e-9 for label, ps in pows.items() for p in ps),
+            ", ".join(f"{label} {'/'.join(f'{p:.2f}' for p in ps)} (limit {limits[label]})" for label, ps in pows.items()),
+        )
+    )
     last = times[-1]
-    print(report.goal(f"derive + render at N = {last.N} under {GOAL_DESIGN_S} s", last.total_s < GOAL_DESIGN_S,
-                      f"{last.total_s * 1e3:.1f} ms (median)"))
+    print(report.goal(f"derive + render at N = {last.N} under {GOAL_DESIGN_S} s", last.total_s < GOAL_DESIGN_S, f"{last.total_s * 1e3:.1f} ms (median)"))
     longest = max(k for _, k, _, _ in sim_rows)
     at = [(name, ref, c) for name, k, ref, c in sim_rows if k == longest]
-    print(report.goal(f"C-in-the-loop >= {GOAL_C_LOOP:.0e} samples/s (at {longest} samples)", all(c >= GOAL_C_LOOP for _, _, c in at),
-                      ", ".join(f"{name} {c:.3g}/s (reference {ref:.3g}/s)" for name, ref, c in at)))
+    print(
+        report.goal(
+            f"C-in-the-loop >= {GOAL_C_LOOP:.0e} samples/s (at {longest} samples)",
+            all(c >= GOAL_C_LOOP for _, _, c in at),
+            ", ".join(f"{name} {c:.3g}/s (reference {ref:.3g}/s)" for name, ref, c in at),
+        )
+    )
 
 
 def main() -> None:

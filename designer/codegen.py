@@ -131,9 +131,7 @@ def _update_lines(design: Design) -> list[str]:
     ts, half, sixth = f"{name.upper()}_TS", _const(name, "HALF_TS"), _const(name, "SIXTH_TS")
     states = range(design.N)
     if design.spec.codegen.scheme == "euler":
-        return [f"{name}_real dx[{nx}];", f"{name}_rhs_(s->xhat, y, u, dx);"] + [
-            f"s->xhat[{j}] += {ts} * dx[{j}];" for j in states
-        ]
+        return [f"{name}_real dx[{nx}];", f"{name}_rhs_(s->xhat, y, u, dx);"] + [f"s->xhat[{j}] += {ts} * dx[{j}];" for j in states]
     lines = [f"{name}_real k1[{nx}], k2[{nx}], k3[{nx}], k4[{nx}], z[{nx}];", f"{name}_rhs_(s->xhat, y, u, k1);"]
     for step, k_in, k_out in ((half, "k1", "k2"), (half, "k2", "k3"), (ts, "k3", "k4")):
         lines += [f"z[{j}] = s->xhat[{j}] + {step} * {k_in}[{j}];" for j in states]
@@ -218,7 +216,7 @@ def render_context(design: Design) -> RenderContext:
         m=design.m,
         nx=design.N,
         xi_degree=design.m - 1,
-        layout=', '.join([f'x^_{i}' for i in range(design.n)] + [f'xi^_{j}' for j in range(design.m)]),
+        layout=", ".join([f"x^_{i}" for i in range(design.n)] + [f"xi^_{j}" for j in range(design.m)]),
         ctype=sc.ctype,
         scheme=spec.codegen.scheme,
         kind="linear GPIO observer + GPI law (eq. 21)" if design.is_linear else "finite-time FTSO (eq. 11) + FTOF law (eq. 12)",

@@ -8,8 +8,8 @@ float:  9 significant digits of the nearest float (enough to round-trip every fl
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
+from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np

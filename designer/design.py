@@ -122,7 +122,9 @@ def _representable(coeffs: tuple[Fraction, ...], field: str, symbol: str) -> Non
     """Gains go into double arithmetic downstream: refuse ones a double cannot hold."""
     for k, value in enumerate(coeffs, 1):
         if abs(value) > _DOUBLE_RANGE:
-            raise SpecError(field, f"gives a gain {symbol}_{k} beyond the range of a double (> 1e300)", f"about 1e{len(str(abs(value.numerator) // value.denominator)) - 1}")
+            raise SpecError(
+                field, f"gives a gain {symbol}_{k} beyond the range of a double (> 1e300)", f"about 1e{len(str(abs(value.numerator) // value.denominator)) - 1}"
+            )
 
 
 def derive(spec: Spec) -> Design:

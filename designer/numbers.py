@@ -51,7 +51,7 @@ def _parse(value: object, field: str) -> Fraction:
             raise SpecError(field, "must be a finite number", value)
         return Fraction(repr(value))
     if not isinstance(value, str):
-        raise SpecError(field, "must be a number or a string such as \"7/10\"", value)
+        raise SpecError(field, 'must be a number or a string such as "7/10"', value)
     text = value.strip()
     if _DECIMAL.fullmatch(text):
         return _decimal(text, field)
@@ -61,7 +61,7 @@ def _parse(value: object, field: str) -> Fraction:
         if den == 0:
             raise SpecError(field, "denominator must not be zero", value)
         return _decimal(ratio["num"], field) / den
-    raise SpecError(field, "must be a decimal or a fraction p/q such as \"7/10\"", value)
+    raise SpecError(field, 'must be a decimal or a fraction p/q such as "7/10"', value)
 
 
 def parse_pole(value: object, field: str) -> tuple[Fraction, Fraction]:
@@ -70,7 +70,7 @@ def parse_pole(value: object, field: str) -> tuple[Fraction, Fraction]:
         text = "".join(value.split())
         match = _COMPLEX.fullmatch(text)
         if not match:
-            raise SpecError(field, "must be a real number or a complex string such as \"-3+4j\"", value)
+            raise SpecError(field, 'must be a real number or a complex string such as "-3+4j"', value)
         re_part = _decimal(match["re"], field) if match["re"] else Fraction(0)
         im_text = match["im"]
         im_part = Fraction(f"{im_text}1") if im_text in "+-" else _decimal(im_text, field)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
-
 from typing import TYPE_CHECKING
 
 from rftc.designer.numbers import format_fraction as ff
@@ -60,8 +59,11 @@ def printed_values(design: Design) -> list[PrintedValue]:
         rows.append(PrintedValue(f"l_{i} (rftc ℓ_{i + 1})", ff(p), ff(d), p == d, note))
     for i, (p, d) in enumerate(zip((wc**2, 2 * zc * wc), design.c)):
         rows.append(PrintedValue(f"c_{i} (rftc c_{i + 1})", ff(p), ff(d), p == d, "as printed"))
-    rows.append(PrintedValue("ρ_1", "7/13", ff(design.rho[0]), design.rho[0] == Fraction(7, 13),
-                             "agrees with the corrected eq. (7) (the paper prints ρ_{n−1} for ρ_{i−1})"))
+    rows.append(
+        PrintedValue(
+            "ρ_1", "7/13", ff(design.rho[0]), design.rho[0] == Fraction(7, 13), "agrees with the corrected eq. (7) (the paper prints ρ_{n−1} for ρ_{i−1})"
+        )
+    )
     return rows
 
 
@@ -78,8 +80,8 @@ def is_paper_design(design: Design) -> bool:
         return False
     obs, ctrl = design.spec.observer.poles, design.spec.controller.poles
     return (
-        (obs.kappa, obs.damping, obs.bandwidth) == (120, 1, 120)
-        and (ctrl.damping, ctrl.bandwidth) == (1, 60)
+        (obs.kappa, obs.damping, obs.bandwidth) == (Fraction(120), Fraction(1), Fraction(120))
+        and (ctrl.damping, ctrl.bandwidth) == (Fraction(1), Fraction(60))
         and design.spec.controller.rho == Fraction(7, 10)
         and design.spec.observer.iota == Fraction(-2, 15)
         and design.spec.psi0 == 1 / Fraction("4.15e-6")

@@ -116,6 +116,6 @@ def roots_match(coeffs: tuple[Fraction, ...], poles: tuple[Pole, ...]) -> bool:
         return False
     for pole, mult in Counter(poles).items():
         for order in range(mult):
-            if _eval_derivative(full, order, pole) != (0, 0):
+            if _eval_derivative(full, order, pole) != (Fraction(0), Fraction(0)):
                 return False
     return True

@@ -43,7 +43,7 @@ def controller_powers(rho: Fraction, n: int) -> tuple[Fraction, ...]:
     for i in range(n, 1, -1):
         denominator = 2 * rhos[i + 1] - rhos[i]
         if denominator <= 0:  # cannot happen for ρ in (0, 1]; kept as a guard on the recursion
-            raise SpecError("controller.rho", f"recursion needs 2ρ_{i+1} − ρ_{i} > 0", ff(denominator))
+            raise SpecError("controller.rho", f"recursion needs 2ρ_{i + 1} − ρ_{i} > 0", ff(denominator))
         rhos[i - 1] = rhos[i] * rhos[i + 1] / denominator
     return tuple(rhos[i] for i in range(1, n + 1))
 

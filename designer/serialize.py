@@ -73,9 +73,7 @@ def design_to_dict(design: Design) -> dict[str, Any]:
             "controller": _certificate(design.hurwitz_controller, design.roots_confirmed_controller),
             "observer": _certificate(design.hurwitz_observer, design.roots_confirmed_observer),
         },
-        "conditions": [
-            {"field": c.field, "rule": c.rule, "value": c.value, "holds": c.holds} for c in design.conditions
-        ],
+        "conditions": [{"field": c.field, "rule": c.rule, "value": c.value, "holds": c.holds} for c in design.conditions],
         "codegen": {"scalar": spec.codegen.scalar, "scheme": spec.codegen.scheme},
         "warnings": list(design.warnings),
         "spec_sha256": spec.source_sha256,

@@ -15,6 +15,7 @@ import tomllib
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 from rftc.designer.errors import SpecError
 from rftc.designer.numbers import format_fraction, parse_number, parse_pole
@@ -135,7 +136,7 @@ def _saturation(table: Table) -> tuple[Fraction | None, Fraction | None]:
     return u_min, u_max
 
 
-def parse_spec(data: dict, source_sha256: str = "") -> Spec:
+def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
     """Validate a parsed TOML document; raise SpecError on the first broken rule."""
     top = Table(data, "")
     name = _name(top.raw("name"))

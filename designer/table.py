@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import difflib
 from fractions import Fraction
-from typing import Any
+from typing import Any, Literal, overload
 
 from rftc.designer.errors import SpecError
 from rftc.designer.numbers import parse_number
@@ -44,9 +44,19 @@ class Table:
         near = difflib.get_close_matches(key, [k for k in self._data if k not in self._seen], n=1)
         return f" (found {near[0]!r}: a misspelling?)" if near else ""
 
+    @overload
+    def table(self, key: str, *, required: Literal[True] = ...) -> Table: ...
+    @overload
+    def table(self, key: str, *, required: bool) -> Table | None: ...
+
     def table(self, key: str, *, required: bool = True) -> Table | None:
         value = self.raw(key, required=required)
         return None if value is None else Table(value, self.field(key))
+
+    @overload
+    def number(self, key: str, default: Fraction | None = None, *, required: Literal[True] = ...) -> Fraction: ...
+    @overload
+    def number(self, key: str, default: Fraction | None = None, *, required: bool) -> Fraction | None: ...
 
     def number(self, key: str, default: Fraction | None = None, *, required: bool = True) -> Fraction | None:
         self._seen.add(key)
@@ -78,6 +88,11 @@ class Table:
         if not isinstance(value, bool):
             raise SpecError(self.field(key), "must be true or false", value)
         return value
+
+    @overload
+    def array(self, key: str, *, required: Literal[True] = ...) -> list[Any]: ...
+    @overload
+    def array(self, key: str, *, required: bool) -> list[Any] | None: ...
 
     def array(self, key: str, *, required: bool = True) -> list[Any] | None:
         value = self.raw(key, required=required)

@@ -27,9 +27,7 @@ pytestmark = pytest.mark.skipif(
 
 @pytest.fixture(scope="module")
 def output() -> str:
-    proc = subprocess.run(
-        [sys.executable, "bench/step_cost.py", "--smoke"], cwd=ROOT, capture_output=True, text=True, timeout=120
-    )
+    proc = subprocess.run([sys.executable, "bench/step_cost.py", "--smoke"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     return proc.stdout
 
@@ -39,7 +37,7 @@ def _section(text: str, heading: str) -> list[list[str]]:
     lines = text.splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith(heading))
     rows = []
-    for line in lines[start + 1:]:
+    for line in lines[start + 1 :]:
         if not line.strip() or line.startswith("#"):
             if rows:
                 break
@@ -70,7 +68,7 @@ def test_step_tables_have_every_case(output: str, heading: str, pow_columns: int
         # pow calls may be 0 (the linear baseline); instructions, ns, ratios, checksum
         # differences are positive or, for the checksum, at least 0
         assert all(v >= 0 for v in values[:pow_columns])
-        assert all(v > 0 for v in values[pow_columns:len(values) - (heading == "## 1b.")])
+        assert all(v > 0 for v in values[pow_columns : len(values) - (heading == "## 1b.")])
 
 
 def test_finite_time_rows_call_pow(output: str) -> None:

@@ -12,16 +12,21 @@ from __future__ import annotations
 
 import random
 
-import pytest
-
 import paper_equations as pe
+import pytest
 from c_harness import build_shared
-from rftc.designer.design import derive
-from rftc.designer.spec import parse_spec
 from spec_docs import minimal_doc
 
+from rftc.designer.design import derive
+from rftc.designer.spec import parse_spec
+
 CASES = [
-    (1, 1, "euler"), (2, 3, "euler"), (3, 2, "rk4"), (2, 3, "rk4"), (4, 4, "euler"), (1, 4, "rk4"),
+    (1, 1, "euler"),
+    (2, 3, "euler"),
+    (3, 2, "rk4"),
+    (2, 3, "rk4"),
+    (4, 4, "euler"),
+    (1, 4, "rk4"),
 ]
 
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 import pytest
-
 from c_harness import STRICT, build_shared, run, write
+from spec_docs import minimal_doc
+
 from rftc.designer.design import derive
 from rftc.designer.spec import parse_spec
-from spec_docs import minimal_doc
 
 DRIVER = r"""
 #include <math.h>
@@ -54,8 +54,13 @@ def _design(n, m, linear=False, scheme="euler", scalar="double"):
 
 @pytest.mark.parametrize(
     ("n", "m", "linear", "scheme", "scalar"),
-    [(1, 1, False, "euler", "double"), (2, 3, False, "euler", "double"), (3, 2, False, "rk4", "double"),
-     (2, 3, True, "euler", "double"), (2, 2, False, "euler", "float")],
+    [
+        (1, 1, False, "euler", "double"),
+        (2, 3, False, "euler", "double"),
+        (3, 2, False, "rk4", "double"),
+        (2, 3, True, "euler", "double"),
+        (2, 2, False, "euler", "float"),
+    ],
 )
 def test_sanitizers_report_nothing(tmp_path, n, m, linear, scheme, scalar):
     design = _design(n, m, linear, scheme, scalar)

@@ -2,9 +2,10 @@ from __future__ import annotations
 
 import json
 
+from spec_docs import minimal_doc, write
+
 from rftc.cli import main
 from rftc.designer.spec import load_spec
-from spec_docs import minimal_doc, write
 
 
 def test_design_prints_the_certificate(example_path, capsys):

@@ -12,12 +12,12 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-
 from c_harness import STRICT, run, write
+from spec_docs import minimal_doc
+
 from rftc.designer.codegen import pow_calls_per_step
 from rftc.designer.design import derive
 from rftc.designer.spec import parse_spec
-from spec_docs import minimal_doc
 
 VARIANTS = list(itertools.product(range(1, 5), range(1, 5), ("ft", "lin"), ("double", "float"), ("euler", "rk4")))
 

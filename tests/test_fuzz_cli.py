@@ -17,19 +17,41 @@ from pathlib import Path
 import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from rftc.cli import main
 from spec_docs import EXAMPLE, example_doc
 
+from rftc.cli import main
+
 REQUIRED = [
-    "name", "plant", "plant.order", "plant.input_gain", "disturbance", "disturbance.order",
-    "controller", "controller.rho", "controller.poles", "observer", "observer.iota",
-    "observer.poles", "sampling", "sampling.period", "rig.link_mass", "rig.duration",
-    "rig.reference", "rig.reference.amplitude_deg", "controller.poles.bandwidth",
+    "name",
+    "plant",
+    "plant.order",
+    "plant.input_gain",
+    "disturbance",
+    "disturbance.order",
+    "controller",
+    "controller.rho",
+    "controller.poles",
+    "observer",
+    "observer.iota",
+    "observer.poles",
+    "sampling",
+    "sampling.period",
+    "rig.link_mass",
+    "rig.duration",
+    "rig.reference",
+    "rig.reference.amplitude_deg",
+    "controller.poles.bandwidth",
 ]
 NUMERIC = [
-    "plant.input_gain", "controller.rho", "observer.iota", "sampling.period", "rig.link_mass",
-    "rig.viscous", "rig.duration", "controller.poles.bandwidth", "observer.poles.damping",
+    "plant.input_gain",
+    "controller.rho",
+    "observer.iota",
+    "sampling.period",
+    "rig.link_mass",
+    "rig.viscous",
+    "rig.duration",
+    "controller.poles.bandwidth",
+    "observer.poles.damping",
 ]
 TABLES = ["", "plant", "disturbance", "controller", "observer", "sampling", "codegen", "rig", "rig.reference"]
 OUT_OF_RANGE = {
@@ -102,7 +124,7 @@ def malformed(draw) -> bytes:
     if kind == "toml":
         text = EXAMPLE.read_text()
         cut = draw(st.integers(0, len(text)))
-        return (text[:cut] + "\nname = \"dup\"\nname = \"dup\"\n" + text[cut:]).encode()
+        return (text[:cut] + '\nname = "dup"\nname = "dup"\n' + text[cut:]).encode()
     if kind == "bytes":
         return b"\xff\xfe" + draw(st.binary(max_size=40))
     return tomli_w.dumps(doc).encode()

@@ -7,9 +7,9 @@ import re
 from pathlib import Path
 
 import pytest
+from spec_docs import minimal_doc, write
 
 from rftc.cli import main
-from spec_docs import minimal_doc, write
 
 ROOT = Path(__file__).resolve().parents[1]
 # Each bundled example, the folder of generated/ that holds its output, and the flags.
@@ -104,8 +104,7 @@ def test_templates_ship_with_the_package():
 
     root = template_dir()
     names = {p.relative_to(root).as_posix() for p in root.rglob("*.jinja")}
-    assert {"c99/controller.h.jinja", "c99/controller.c.jinja", "c99/_macros.jinja", "spec/starter.toml.jinja",
-            "report/report.html.jinja"} <= names
+    assert {"c99/controller.h.jinja", "c99/controller.c.jinja", "c99/_macros.jinja", "spec/starter.toml.jinja", "report/report.html.jinja"} <= names
 
 
 def test_written_files_follow_the_umask(tmp_path):

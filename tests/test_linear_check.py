@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import control as ct
 import numpy as np
-import pytest
-
 import paper_equations as pe
+import pytest
 from conftest import EXAMPLE
+
 from rftc import derive, load_spec
 from rftc.verification.linear_check import margins, plant, predicted_interval
 

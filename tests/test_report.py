@@ -11,15 +11,26 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
-
 from conftest import EXAMPLE
+
 from rftc.cli import main
-from rftc.verification.metrics import RunMetrics
 from rftc.report_sections import comparison_sentence
+from rftc.verification.metrics import RunMetrics
 from rftc.verification.suite import Comparison
 
-METRIC_KEYS = {"stable", "diverged", "band_min_deg", "band_max_deg", "band_width_deg", "rms_error_deg", "max_abs_u", "roughness",
-               "q_estimate_rms_deg", "xi_estimate_rms", "xi_rms"}
+METRIC_KEYS = {
+    "stable",
+    "diverged",
+    "band_min_deg",
+    "band_max_deg",
+    "band_width_deg",
+    "rms_error_deg",
+    "max_abs_u",
+    "roughness",
+    "q_estimate_rms_deg",
+    "xi_estimate_rms",
+    "xi_rms",
+}
 EXPERIMENTS = {"offload", "offload_encoder16", "onload", "gain_f0.85", "gain_f0.9", "gain_f1", "gain_f5"}
 
 
@@ -133,8 +144,11 @@ def test_no_ratio_for_an_unstable_run():
 def test_report_for_another_spec_states_its_own_values(tmp_path):
     """A 10° reference and other observer poles: titles follow the spec, and nothing is
     compared with numbers the paper printed for its own design."""
-    text = EXAMPLE.read_text().replace("amplitude_deg = 5", "amplitude_deg = 10").replace(
-        "poles = { bandwidth = 120, damping = 1, kappa = 120 }", "poles = { bandwidth = 150, damping = 1 }")
+    text = (
+        EXAMPLE.read_text()
+        .replace("amplitude_deg = 5", "amplitude_deg = 10")
+        .replace("poles = { bandwidth = 120, damping = 1, kappa = 120 }", "poles = { bandwidth = 150, damping = 1 }")
+    )
     spec = tmp_path / "other.toml"
     spec.write_text(text)
     out = tmp_path / "out"

@@ -5,9 +5,9 @@ from __future__ import annotations
 from fractions import Fraction as F
 
 import pytest
+from spec_docs import example_doc, minimal_doc
 
 from rftc import SpecError, derive, parse_spec
-from spec_docs import example_doc, minimal_doc
 
 
 def _set(doc: dict, dotted: str, value: object) -> dict:

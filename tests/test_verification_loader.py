@@ -8,18 +8,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fake_c import write_fake_c
+from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.spec import load_spec, parse_spec
-from fake_c import write_fake_c
-from spec_docs import minimal_doc
+from rftc.verification.c_loop import c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import build_library
-from rftc.verification.closedloop import Signals, simulate
-from rftc.verification.cloop import c_closed_loop, replay, replay_sync
 from rftc.verification.experiments import sinusoid_reference
 from rftc.verification.plants import chain_plant
 from rftc.verification.reference import ReferenceController
+from rftc.verification.reference_loop import Signals, simulate
 
 
 @pytest.fixture(scope="module")

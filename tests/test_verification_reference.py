@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 from scipy.linalg import expm
+from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
 from rftc.designer.spec import parse_spec
-from spec_docs import minimal_doc
-from rftc.verification.closedloop import Signals, simulate
 from rftc.verification.plants import chain_plant
 from rftc.verification.reference import ReferenceController, controller_functions
+from rftc.verification.reference_loop import Signals, simulate
 
 
 def _design(n: int, m: int, **changes):

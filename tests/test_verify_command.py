@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import pytest
-
 from conftest import EXAMPLE
+from mutants import MUTATIONS, write_mutant
+from spec_docs import example_doc, minimal_doc, write
+
 from rftc.cli import main
 from rftc.designer.design import derive
 from rftc.designer.spec import load_spec
-from mutants import MUTATIONS, write_mutant
-from spec_docs import example_doc, minimal_doc, write
 
 
 @pytest.fixture(scope="module")

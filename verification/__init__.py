@@ -10,7 +10,7 @@ below load their modules, and CasADi, on first use.
 - ``chain_plant(...)``, ``manipulator_plant(rig, m0, ts)``: the plants.
 - ``build_library(c_dir, name, plant.model)``, ``c_closed_loop(lib, plant, signals)``,
   ``replay(lib, y, r)``, ``replay_sync(...)``, ``run_c_experiment(design, c_dir, exp)``.
-- ``verify_design(design, c_dir, source, exp) -> DesignReport`` and
+- ``verify_design(design, c_dir, source, exp) -> VerificationReport`` and
   ``format_reports(reports, exp, samples)``: the checks and the table of ``rftc verify``.
 """
 
@@ -26,19 +26,19 @@ _EXPORTS = {
     "error_band": "experiments",
     "experiment_signals": "experiments",
     "rig_plant": "experiments",
-    "Signals": "closedloop",
-    "Trajectory": "closedloop",
-    "simulate": "closedloop",
+    "Signals": "reference_loop",
+    "Trajectory": "reference_loop",
+    "simulate": "reference_loop",
     "ReferenceController": "reference",
     "chain_plant": "plants",
     "manipulator_plant": "plants",
     "build_library": "cbuild",
-    "c_closed_loop": "cloop",
-    "replay": "cloop",
-    "replay_sync": "cloop",
-    "run_c_experiment": "cloop",
+    "c_closed_loop": "c_loop",
+    "replay": "c_loop",
+    "replay_sync": "c_loop",
+    "run_c_experiment": "c_loop",
     "verify_design": "checks",
-    "DesignReport": "checks",
+    "VerificationReport": "checks",
     "format_reports": "command",
 }
 

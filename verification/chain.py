@@ -19,10 +19,10 @@ import numpy as np
 
 from rftc.designer.design import Design, derive
 from rftc.designer.spec import Spec, parse_spec
-from rftc.verification.closedloop import Signals, Trajectory, simulate
 from rftc.verification.experiments import sinusoid_reference
 from rftc.verification.plants import chain_plant, xi_derivative
 from rftc.verification.reference import ReferenceController
+from rftc.verification.reference_loop import Signals, Trajectory, simulate
 
 FLOOR_WINDOW = 1.0  # s: one full period of the 1 Hz reference
 SETTLE_FACTOR = 2.0
@@ -117,12 +117,18 @@ def settling_rows(ts: Fraction, orders: tuple[int, ...] = (1, 2, 3)) -> list[dic
         for m in orders:
             ft, lin = finite_time_and_linear(n, m, ts)
             common_ft, common_lin = common_settling(ft, lin)
-            rows.append({
-                "n": n, "m": m,
-                "ft_settle": ft.settle_time, "lin_settle": lin.settle_time,
-                "ft_floor": ft.floor, "lin_floor": lin.floor,
-                "common_ft": common_ft, "common_lin": common_lin,
-            })
+            rows.append(
+                {
+                    "n": n,
+                    "m": m,
+                    "ft_settle": ft.settle_time,
+                    "lin_settle": lin.settle_time,
+                    "ft_floor": ft.floor,
+                    "lin_floor": lin.floor,
+                    "common_ft": common_ft,
+                    "common_lin": common_lin,
+                }
+            )
     return rows
 
 

@@ -31,11 +31,11 @@ import numpy as np
 
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
+from rftc.verification.c_loop import c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import CLibrary, build_library
-from rftc.verification.closedloop import Trajectory
-from rftc.verification.cloop import c_closed_loop, replay, replay_sync
 from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, run_experiment
 from rftc.verification.plants import manipulator_plant
+from rftc.verification.reference_loop import Trajectory
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class Check:
 
 
 @dataclass
-class DesignReport:
+class VerificationReport:
     """All checks of one design plus timings (s) and the error bands (deg)."""
 
     name: str
@@ -105,7 +105,7 @@ def _saturates(design: Design, u: np.ndarray) -> bool:
     return any(np.any(u == float(v)) for v in limits)
 
 
-def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerances, report: DesignReport) -> list[Check]:
+def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerances, report: VerificationReport) -> list[Check]:
     """One-sample and free-running replay of the reference's (y_k, r_k)."""
     name = design.name
     sync = replay_sync(lib, ref.y, ref.r, ref.xhat, ref.u)
@@ -158,7 +158,7 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
     ]
 
 
-def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, substeps: int = SUBSTEPS) -> DesignReport:
+def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, substeps: int = SUBSTEPS) -> VerificationReport:
     """All checks of ``design`` against the C in ``c_dir`` on experiment ``exp``.
 
     The comparisons use the ideal sensor: with an encoder a 1e-8 rad difference moves a
@@ -169,7 +169,7 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
         raise SpecError("experiment", "verify compares the C of the spec itself; the gain factor must be 1", str(exp.gain_factor))
     spec, name = design.spec, design.name
     tol = FLOAT if spec.codegen.scalar == "float" else DOUBLE
-    report = DesignReport(name, source)
+    report = VerificationReport(name, source)
     ideal = dataclasses.replace(spec, rig=dataclasses.replace(spec.rig, encoder_bits=0)) if spec.rig else spec
     ref = run_experiment(dataclasses.replace(design, spec=ideal), exp, substeps)
     report.timings["reference"] = ref.seconds
@@ -192,7 +192,13 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     report.bands["reference"], report.bands["C"] = error_band(ref, exp.band_window), error_band(run, exp.band_window)
     report.checks += [
         _row(name, "closed loop max|q_C - q_ref|", float(max_rel(run.q, ref.q, 1.0)), tol.trajectory, "rad; ideal sensor"),
-        _row(name, "closed loop error band", _band_dev(report.bands["reference"], report.bands["C"]), tol.band, f"rel.; t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s"),
+        _row(
+            name,
+            "closed loop error band",
+            _band_dev(report.bands["reference"], report.bands["C"]),
+            tol.band,
+            f"rel.; t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s",
+        ),
     ]
     if spec.rig is not None and spec.rig.encoder_bits:
         encoder_ref = run_experiment(design, exp, substeps)

@@ -12,8 +12,8 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 
-from rftc.verification.closedloop import Signals, Trajectory
 from rftc.verification.plants import ManipulatorModel, Plant
+from rftc.verification.reference_loop import Signals, Trajectory
 
 
 def lumped_disturbance(plant: Plant, signals: Signals, traj: Trajectory, psi_hat: Fraction | float) -> np.ndarray:

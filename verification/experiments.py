@@ -19,9 +19,9 @@ from rftc.designer.design import Design, derive
 from rftc.designer.errors import SpecError
 from rftc.designer.rig import RigSpec
 from rftc.designer.spec import Spec
-from rftc.verification.closedloop import Signals, Trajectory, simulate
 from rftc.verification.plants import Plant, manipulator_plant
 from rftc.verification.reference import ReferenceController
+from rftc.verification.reference_loop import Signals, Trajectory, simulate
 
 BAND_START = Fraction(2)  # s; the paper's steady-state window is t ∈ [2, 6] s
 SUBSTEPS = 4  # RK4 steps of the plant per sample; see README (verification) for the choice

@@ -176,7 +176,15 @@ def manipulator_plant(rig: RigSpec, m0: Fraction, ts: Fraction, substeps: int = 
         substeps: RK4 steps per sample.
     """
     quantum = 2 * math.pi / 2**rig.encoder_bits if rig.encoder_bits else 0.0
-    params = [float(ts), float(rig.inertia_ratio * m0), float(rig.viscous), float(rig.gravity_gain(m0)), float(rig.coulomb), float(rig.coulomb_velocity), quantum]
+    params = [
+        float(ts),
+        float(rig.inertia_ratio * m0),
+        float(rig.viscous),
+        float(rig.gravity_gain(m0)),
+        float(rig.coulomb),
+        float(rig.coulomb_velocity),
+        quantum,
+    ]
     for s in rig.disturbance:
         params += [float(s.amplitude), float(s.frequency), float(s.phase)]
     model = ManipulatorModel(substeps, len(rig.disturbance), rig.encoder_bits > 0)

@@ -18,11 +18,11 @@ from fractions import Fraction
 import numpy as np
 
 from rftc.designer.design import Design, derive
-from rftc.verification.closedloop import Trajectory
 from rftc.verification.disturbance import lumped_disturbance
 from rftc.verification.experiments import Experiment, detuned, experiment_signals, paper_experiment, rig_plant, run_experiment
 from rftc.verification.linear_check import margins, predicted_interval
 from rftc.verification.metrics import RunMetrics, run_metrics
+from rftc.verification.reference_loop import Trajectory
 from rftc.verification.stability_interval import Interval, interval_around_one
 
 F_VALUES = (Fraction(85, 100), Fraction(9, 10), Fraction(1), Fraction(5))  # the paper's Fig. 7
@@ -134,10 +134,7 @@ def run_suite(design: Design, progress: Progress = lambda _msg: None) -> Suite:
     load = f"load of {float(spec.rig.load_torque):.4g} N·m on [{float(spec.rig.load_start):g}, {float(spec.rig.load_stop):g}) s"
     comparisons.append(_compare(COMPARISON_KEYS[2], f"Experiment 2: onload ({describe(exp2)}, {load})", design, baseline, exp2))
     progress("experiment 3 (gain factor f)")
-    sweep_runs = tuple(
-        _compare(f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f))
-        for f in F_VALUES
-    )
+    sweep_runs = tuple(_compare(f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f)) for f in F_VALUES)
     progress("bisection of the stable f-interval (design, baseline) and the linear prediction")
     linear = linear_margins = None
     if spec.codegen.scheme == "euler":

@@ -16,9 +16,9 @@ import numpy as np
 from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed
 from rftc.verification.cbuild import CLibrary, build_library
-from rftc.verification.closedloop import Signals, Trajectory
 from rftc.verification.experiments import SUBSTEPS, Experiment, experiment_signals, rig_plant
 from rftc.verification.plants import Plant
+from rftc.verification.reference_loop import Signals, Trajectory
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
