@@ -97,7 +97,7 @@ def _precheck(out: Path, design: Design, force: bool, with_c: bool) -> None:
     """Refuse a DIR holding foreign files where rftc will write, before the long steps run."""
     from rftc.report_sections import figure_paths
 
-    names = ["report.html", "report.md", "results.json", *figure_paths()]
+    names = ["report.html", "report.md", "results.json", *figure_paths(design.spec)]
     if with_c:
         names += [f"c/{d.name}/{f}" for d in (design, design.baseline()) for f in generate_files(d)]
     check_target(out, names, force)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from rftc.designer.codegen import BANNER_MARK
 from rftc.designer.errors import SpecError
+from rftc.verification.files import write_tree
 
 _HEAD_BYTES = 512
 
@@ -60,11 +61,7 @@ def write_files(out_dir: Path, files: dict[str, str | bytes], force: bool = Fals
     mask = _umask()
     staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=parent))
     try:
-        for name in sorted(files):
-            target = staging / name
-            target.parent.mkdir(parents=True, exist_ok=True)
-            content = files[name]
-            target.write_bytes(content if isinstance(content, bytes) else content.encode("utf-8"))
+        for target in write_tree(staging, files):
             target.chmod(0o666 & ~mask)
         for folder in [staging, *(p for p in staging.rglob("*") if p.is_dir())]:
             folder.chmod(0o777 & ~mask)

@@ -10,12 +10,14 @@ from rftc.designer.codegen import STRICT_CFLAGS
 from rftc.designer.design import Design
 from rftc.designer.hurwitz import Certificate
 from rftc.designer.numbers import format_fraction as ff
-from rftc.designer.paper_values import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_REFERENCE, is_paper_design, printed_values
+from rftc.designer.spec import Spec
 from rftc.document import Cell, Section, verdict
 from rftc.figures import experiment_figure, sweep_figure
 from rftc.verification.checks import VerificationReport
 from rftc.verification.metrics import RunMetrics
-from rftc.verification.suite import COMPARISON_KEYS, Comparison, Suite, describe
+from rftc.verification.paper_facts import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_KIND, PAPER_REFERENCE, is_paper_design, printed_values
+from rftc.verification.plants import PlantKind
+from rftc.verification.suite import Comparison, Suite, comparison_keys, describe
 
 
 def _g(value: float | None, digits: int = 4) -> str:
@@ -111,23 +113,27 @@ def verify_section(reports: list[VerificationReport]) -> Section:
     return sec
 
 
-_METRIC_ROWS = (
-    ("stable", "stable (bounded over the run)"),
-    ("band_min_deg", "error band min [deg]"),
-    ("band_max_deg", "error band max [deg]"),
-    ("band_width_deg", "error band width [deg]"),
-    ("rms_error_deg", "rms error [deg]"),
-    ("max_abs_u", "max |u| [N m]"),
-    ("roughness", "torque roughness rms(Δu)/rms(u)"),
-    ("q_estimate_rms_deg", "rms(q̂ − q) [deg]"),
-    ("xi_estimate_rms", "rms(ξ̂_0 − ξ) [rad/s²]"),
-    ("xi_rms", "rms(ξ) [rad/s²]"),
-)
+def _metric_rows(kind: PlantKind) -> tuple[tuple[str, str], ...]:
+    """(RunMetrics field, row label) in the kind's words and units."""
+    out, inp, sym = kind.output, kind.input, kind.output.symbol
+    xi = f" [{kind.xi_unit}]" if kind.xi_unit else ""
+    return (
+        ("stable", "stable (bounded over the run)"),
+        ("band_min", out.label("error band min")),
+        ("band_max", out.label("error band max")),
+        ("band_width", out.label("error band width")),
+        ("rms_error", out.label("rms error")),
+        ("max_abs_u", inp.label("max |u|")),
+        ("roughness", f"{inp.quantity} roughness rms(Δu)/rms(u)"),
+        ("estimate_rms", out.label(f"rms({sym}\u0302 − {sym})")),
+        ("xi_estimate_rms", f"rms(ξ̂_0 − ξ){xi}"),
+        ("xi_rms", f"rms(ξ){xi}"),
+    )
 
 
-def _metrics_table(sec: Section, comp: Comparison, names: tuple[str, str]) -> None:
+def _metrics_table(sec: Section, comp: Comparison, names: tuple[str, str], kind: PlantKind) -> None:
     rows = []
-    for key, label in _METRIC_ROWS:
+    for key, label in _metric_rows(kind):
         if key == "stable":
             rows.append([label, verdict(comp.design.metrics.stable, "yes", "NO"), verdict(comp.baseline.metrics.stable, "yes", "NO")])
         else:
@@ -140,8 +146,8 @@ def _metrics_table(sec: Section, comp: Comparison, names: tuple[str, str]) -> No
     )
 
 
-def comparison_sentence(comp: Comparison, names: tuple[str, str]) -> str:
-    """What the error bands of one experiment show, from the numbers alone."""
+def comparison_sentence(comp: Comparison, names: tuple[str, str], unit: str) -> str:
+    """What the error bands of one experiment show, from the numbers alone; ``unit`` follows each number."""
     d, b = comp.design.metrics, comp.baseline.metrics
     if not d.stable or not b.stable:
         lost = [n for n, m in zip(names, (d, b)) if not m.stable]
@@ -155,8 +161,8 @@ def comparison_sentence(comp: Comparison, names: tuple[str, str]) -> str:
     else:
         verdict_text = "the bands are equally wide"
     return (
-        f"Error band {names[0]} [{d.band_min_deg:+.4g}, {d.band_max_deg:+.4g}]° (width {d.band_width_deg:.4g}°), "
-        f"{names[1]} [{b.band_min_deg:+.4g}, {b.band_max_deg:+.4g}]° (width {b.band_width_deg:.4g}°): {verdict_text}."
+        f"Error band {names[0]} [{d.band_min:+.4g}, {d.band_max:+.4g}]{unit} (width {d.band_width:.4g}{unit}), "
+        f"{names[1]} [{b.band_min:+.4g}, {b.band_max:+.4g}]{unit} (width {b.band_width:.4g}{unit}): {verdict_text}."
     )
 
 
@@ -167,21 +173,27 @@ def figure_path(key: str) -> str:
     return f"figures/{key}.png"
 
 
-def figure_paths() -> list[str]:
-    """Every figure the report writes (known before anything runs)."""
-    return [figure_path(k) for k in (*COMPARISON_KEYS, *SWEEP_FIGURES.values())]
+def figure_paths(spec: Spec) -> list[str]:
+    """Every figure the report writes for ``spec`` (known before anything runs)."""
+    return [figure_path(k) for k in (*comparison_keys(spec), *SWEEP_FIGURES.values())]
 
 
 def experiment_sections(suite: Suite) -> tuple[list[Section], dict[str, bytes]]:
     names = (suite.design.name, suite.baseline.name)
+    kind = suite.kind
+    sym, hat = kind.output.symbol, f"{kind.output.symbol}\u0302"
     sections, figures = [], {}
     for comp in suite.comparisons:
         sec = Section(comp.title, comp.key)
-        _metrics_table(sec, comp, names)
-        sec.para(comparison_sentence(comp, names))
+        _metrics_table(sec, comp, names, kind)
+        sec.para(comparison_sentence(comp, names, kind.output.inline))
         src = figure_path(comp.key)
-        figures[src] = experiment_figure((comp.design.traj, comp.design.xi), (comp.baseline.traj, comp.baseline.xi), comp.title, names)
-        sec.figure(src, f"{comp.title}: reference and q, tracking error, torque, q and q̂, ξ̂_0 and the true ξ; {names[0]} left, {names[1]} right.")
+        figures[src] = experiment_figure((comp.design.traj, comp.design.xi), (comp.baseline.traj, comp.baseline.xi), comp.title, names, kind)
+        sec.figure(
+            src,
+            f"{comp.title}: reference and {sym}, tracking error, {kind.input.quantity}, {sym} and {hat}, ξ̂_0 and the true ξ; "
+            f"{names[0]} left, {names[1]} right.",
+        )
         sections.append(sec)
     sections.append(_sweep_section(suite, names, figures))
     return sections, figures
@@ -197,16 +209,18 @@ def _sweep_section(suite: Suite, names: tuple[str, str], figures: dict[str, byte
             [
                 f"{f:g}",
                 verdict(comp.design.metrics.stable, "yes", "NO"),
-                _m(comp.design.metrics, "band_width_deg"),
+                _m(comp.design.metrics, "band_width"),
                 verdict(comp.baseline.metrics.stable, "yes", "NO"),
-                _m(comp.baseline.metrics, "band_width_deg"),
+                _m(comp.baseline.metrics, "band_width"),
             ]
         )
     exp3 = sw.comparisons[0].experiment
+    width = suite.kind.output.label("band width")
+    detuned, kept = suite.kind.detuning
     sec.table(
-        ["f", f"{names[0]} stable", "band width [deg]", f"{names[1]} stable", "band width [deg]"],
+        ["f", f"{names[0]} stable", width, f"{names[1]} stable", width],
         rows,
-        f"{describe(exp3)}; controller and observer use f·M0, the plant keeps M0",
+        f"{describe(exp3)}; controller and observer use {detuned}, the plant keeps {kept}",
     )
     irows = [
         [f"{names[0]} (nonlinear simulation, bisection)", sw.design_interval.describe(), sw.design_interval.probes],
@@ -228,8 +242,9 @@ def _sweep_section(suite: Suite, names: tuple[str, str], figures: dict[str, byte
         )
     for label, comps in ((names[0], "design"), (names[1], "baseline")):
         src = figure_path(SWEEP_FIGURES[comps])
-        figures[src] = sweep_figure([(float(c.experiment.gain_factor), getattr(c, comps).traj) for c in sw.comparisons], f"{label}: f-sweep (cf. Fig. 7)")
-        sec.figure(src, f"{label}: reference and q, error, torque for each f (cf. the paper's Fig. 7).")
+        runs = [(float(c.experiment.gain_factor), getattr(c, comps).traj) for c in sw.comparisons]
+        figures[src] = sweep_figure(runs, f"{label}: f-sweep (cf. Fig. 7)", suite.kind)
+        sec.figure(src, f"{label}: reference and {suite.kind.output.symbol}, error, {suite.kind.input.quantity} for each f (cf. the paper's Fig. 7).")
     return sec
 
 
@@ -239,7 +254,7 @@ def _width(band: tuple[float, float]) -> float:
 
 def _paper_comparable(suite: Suite, comp: Comparison) -> bool:
     exp = comp.experiment
-    return is_paper_design(suite.design) and (exp.amplitude_deg, exp.frequency) == PAPER_REFERENCE
+    return exp.kind == PAPER_KIND and is_paper_design(suite.design) and (exp.amplitude, exp.frequency) == PAPER_REFERENCE
 
 
 def _exp1_paragraph(suite: Suite, off: Comparison, names: tuple[str, str]) -> str:
@@ -250,9 +265,9 @@ def _exp1_paragraph(suite: Suite, off: Comparison, names: tuple[str, str]) -> st
     agree = (off.band_ratio > 1) == (paper_ratio > 1)
     return (
         f"Experiment 1: the paper's hardware bands are [{rftc[0]}, {rftc[1]}]° (RFTC) and [{gpic[0]}, {gpic[1]}]° (GPIC), a width ratio of "
-        f"{paper_ratio:.3g}. The simulation gives widths {d.band_width_deg:.3g}° and {b.band_width_deg:.3g}°, a ratio of {off.band_ratio:.3g}: "
+        f"{paper_ratio:.3g}. The simulation gives widths {d.band_width:.3g}° and {b.band_width:.3g}°, a ratio of {off.band_ratio:.3g}: "
         + ("the ranking agrees with the paper" if agree else "the ranking does NOT agree with the paper")
-        + f", the sizes do not (the simulated bands are {_width(rftc) / d.band_width_deg:.3g}× and {_width(gpic) / b.band_width_deg:.3g}× "
+        + f", the sizes do not (the simulated bands are {_width(rftc) / d.band_width:.3g}× and {_width(gpic) / b.band_width:.3g}× "
         "narrower than the hardware's), and the ratio differs too. The simulated sensor has no noise and the rig no unmodelled dynamics, "
         "so neither the sizes nor the ratio are a like-for-like comparison with the hardware."
     )
@@ -278,7 +293,7 @@ def _exp3_paragraph(suite: Suite, names: tuple[str, str], compare_paper: bool) -
     if None not in (di.low, di.high, bi.low, bi.high):
         wider = di.high / di.low > bi.high / bi.low
         text += f"; the {'finite-time design' if wider else 'linear baseline'} tolerates the wider range (as a ratio high/low)"
-    return text + ". The edges are those of a 6 s run: a slower divergence would count as bounded."
+    return text + f". The edges are those of a {float(sw.comparisons[0].experiment.duration):g} s run: a slower divergence would count as bounded."
 
 
 def discussion_section(suite: Suite) -> Section:
@@ -296,9 +311,10 @@ def discussion_section(suite: Suite) -> Section:
     if enc is not None and enc.band_ratio is not None:
         dr, br = enc.design.metrics.roughness, enc.baseline.metrics.roughness
         rougher, ratio = (names[0], dr / br) if dr > br else (names[1], br / dr)
+        inp = suite.kind.input.quantity
         sec.para(
-            f"With the encoder the band ratio is {enc.band_ratio:.3g} (ideal sensor: {_g(off.band_ratio, 3)}). Torque roughness "
-            f"rms(Δu)/rms(u) is {dr:.3g} for {names[0]} and {br:.3g} for {names[1]}: {rougher}'s torque is {ratio:.3g} times rougher."
+            f"With the encoder the band ratio is {enc.band_ratio:.3g} (ideal sensor: {_g(off.band_ratio, 3)}). {inp.capitalize()} roughness "
+            f"rms(Δu)/rms(u) is {dr:.3g} for {names[0]} and {br:.3g} for {names[1]}: {rougher}'s {inp} is {ratio:.3g} times rougher."
         )
     if compare_paper:
         sec.para("Experiment 2: the paper shows it only as figures, without numbers to compare; the measured bands are in its section.")
@@ -307,20 +323,11 @@ def discussion_section(suite: Suite) -> Section:
     li, bi = sw.linear_interval, sw.baseline_interval
     if li is not None and None not in (li.low, li.high, bi.low, bi.high):
         sec.para(
-            f"The linear prediction for {names[1]} (python-control, plant linearised about q = 0 while moving, Coulomb friction's slope taken "
-            f"as zero) is {li.describe()}, against {bi.describe()} in the nonlinear simulation: edges within "
+            f"The linear prediction for {names[1]} (python-control, {suite.kind.linearisation}) "
+            f"is {li.describe()}, against {bi.describe()} in the nonlinear simulation: edges within "
             f"{100 * abs(li.low / bi.low - 1):.1f} % and {100 * abs(li.high / bi.high - 1):.1f} %."
         )
-    rig = suite.design.spec.rig
-    if rig is not None:
-        m0 = 1 / suite.design.spec.psi0
-        j_link = rig.link_mass * rig.link_length**2 / 3
-        sec.note(
-            f"The rig is an interpretation (DESIGN.md §4), with the parameters of this spec's [rig]: a {float(rig.link_mass):g} kg, "
-            f"{float(rig.link_length):g} m link (J = {float(j_link):.3g} kg·m²) seen through a reduction of {float(rig.reduction(m0)):.4g} so that "
-            f"its inertia at the motor is M0 = {float(m0):.4g}, a true inertia of {float(rig.inertia_ratio):g}·M0, viscous and smoothed Coulomb "
-            f"friction, and {len(rig.disturbance)} sinusoidal disturbance torque(s). The numbers speak for that model, not for any hardware."
-        )
+    sec.note(suite.kind.describe_rig(suite.design.spec))
     if any("(1−δ, 1)" in w for w in suite.design.warnings):
         sec.note(
             "Finite-time stability of the law holds for ρ in some (1−δ, 1) the theorem does not compute: the runs above are evidence for this ρ on this rig, not a proof."

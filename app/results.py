@@ -35,15 +35,17 @@ def _interval(iv: Interval | None) -> dict[str, Any] | None:
 
 
 def _comparison(comp: Comparison) -> dict[str, Any]:
+    """One experiment; output metrics in the display unit of the kind's output, which their keys name."""
     exp = comp.experiment
+    channel = exp.channel
     return {
         "title": comp.title,
-        "amplitude_deg": float(exp.amplitude_deg),
+        f"amplitude{channel.key_suffix}": float(exp.amplitude),
         "duration_s": float(exp.duration),
         "load": exp.load,
         "gain_factor": float(exp.gain_factor),
-        "design": comp.design.metrics.as_dict(),
-        "baseline": comp.baseline.metrics.as_dict(),
+        "design": comp.design.metrics.as_dict(channel),
+        "baseline": comp.baseline.metrics.as_dict(channel),
         "band_width_ratio_baseline_over_design": comp.band_ratio,
     }
 

@@ -14,8 +14,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
-from rftc.designer.paper_values import PAPER_EXP1_BANDS
 from rftc.pipeline import certified_design, verify
+from rftc.verification.paper_facts import PAPER_EXP1_BANDS, PAPER_KIND
 
 if TYPE_CHECKING:  # the CasADi-based modules load only when verify runs, not for every rftc command
     from rftc.verification.checks import VerificationReport
@@ -50,8 +50,10 @@ def _fmt(value: float | None) -> str:
 
 def format_reports(reports: list[VerificationReport], exp: Experiment, samples: int) -> str:
     """The verify table, the timings and the error bands, as text."""
+    channel = exp.channel
+    unit = f" {channel.unit}" if channel.unit else ""
     lines = [
-        f"rftc verify: experiment {exp.number} (A = {float(exp.amplitude_deg):g} deg, {float(exp.frequency):g} Hz, "
+        f"rftc verify: experiment {exp.number} (A = {float(exp.amplitude):g}{unit}, {float(exp.frequency):g} Hz, "
         f"{float(exp.duration):g} s = {samples} samples{', load on' if exp.load else ''})",
         "",
         f"{'design':<14}{'check':<40}{'deviation':>10}{'tolerance':>11}  result  note",
@@ -69,11 +71,12 @@ def format_reports(reports: list[VerificationReport], exp: Experiment, samples: 
                 rate = f", {samples / t[key]:.3g} samples/s" if key in ("reference", "C closed loop") and t[key] > 0 else ""
                 parts.append(f"{key} {t[key]:.3f} s{rate}")
         lines.append(f"{rep.name}: " + "; ".join(parts))
-    lines.append(f"\nerror band q - q_r over t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s, deg:")
+    sym = channel.symbol
+    lines.append(f"\nerror band {sym} - {sym}_r over t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s{',' + unit if unit else ''}:")
     for rep in reports:
         for label, (lo, hi) in rep.bands.items():
             lines.append(f"  {rep.name:<14}{label:<20}[{lo:+.5g}, {hi:+.5g}]")
-    if exp.number == 1:
+    if exp.number == 1 and exp.kind == PAPER_KIND:
         lines.append("  paper (hardware, Fig. 3-4): " + ", ".join(f"{k} [{lo:+.4f}, {hi:+.4f}]" for k, (lo, hi) in PAPER_EXP1_BANDS.items()))
     checks = [c for rep in reports for c in rep.checks if not c.info]
     failed = [c for c in checks if not c.passed]

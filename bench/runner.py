@@ -28,6 +28,7 @@ import sources
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
+from rftc.verification.files import write_tree
 
 CC = "gcc"
 #: the same flags for all three implementations (CasADi's C needs nothing more)
@@ -63,13 +64,10 @@ def write_sources(design: Design, folder: Path) -> None:
     Kept apart from ``compile_driver`` so that CasADi, which is not known to be
     thread-safe, runs in one thread while the compilers run in parallel.
     """
-    folder.mkdir(parents=True, exist_ok=True)
     rendered = generate_files(design)
-    for name in (f"{design.name}.c", f"{design.name}.h"):
-        (folder / name).write_text(rendered[name])
+    files = {name: rendered[name] for name in (f"{design.name}.c", f"{design.name}.h")}
+    write_tree(folder, {**files, "naive.c": sources.naive_source(design), "driver.c": sources.driver_source(design)})
     casadi_step.generate(design, design.spec.codegen.scalar, folder)
-    (folder / "naive.c").write_text(sources.naive_source(design))
-    (folder / "driver.c").write_text(sources.driver_source(design))
 
 
 def compile_driver(design: Design, folder: Path) -> Path:

@@ -26,6 +26,7 @@ from rftc.designer.spec import load_spec
 from rftc.verification.c_loop import c_closed_loop
 from rftc.verification.cbuild import build_library
 from rftc.verification.experiments import experiment_signals, paper_experiment, rig_plant
+from rftc.verification.files import write_tree
 from rftc.verification.reference import ReferenceController
 from rftc.verification.reference_loop import simulate
 
@@ -46,9 +47,7 @@ def print_table(spec_path: str, sizes: tuple[int, ...] = SIZES, repeat: int = 3)
     with tempfile.TemporaryDirectory(prefix="rftc-bench-") as tmp:
         for design in (base, base.baseline()):
             c_dir = Path(tmp) / design.name
-            c_dir.mkdir()
-            for name, text in generate_files(design).items():
-                (c_dir / name).write_text(text)
+            write_tree(c_dir, generate_files(design))
             plant = rig_plant(design.spec)
             start = time.perf_counter()
             lib = build_library(c_dir, design.name, plant.model)

@@ -21,7 +21,7 @@ from rftc.designer.errors import SpecError
 from rftc.designer.numbers import format_fraction, parse_number, parse_pole
 from rftc.designer.polynomials import Characteristic, validate_poles
 from rftc.designer.powers import iota_conditions, require, rho_conditions
-from rftc.designer.rig import RigSpec, parse_rig
+from rftc.designer.rig import Rig, parse_rig
 from rftc.designer.table import Table
 
 # C99 keywords and macros of <math.h>/<stdbool.h> a header must not collide with, plus
@@ -75,7 +75,7 @@ class Spec:
     observer: ObserverSpec
     ts: Fraction
     codegen: CodegenSpec
-    rig: RigSpec | None
+    rig: Rig | None
     source_sha256: str
 
     @property
@@ -174,7 +174,7 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
         codegen = CodegenSpec(gen.string("scalar", "double", choices=SCALARS), gen.string("scheme", "euler", choices=SCHEMES))
         gen.finish()
     rig_table = top.table("rig", required=False)
-    rig = parse_rig(rig_table) if rig_table is not None else None
+    rig = parse_rig(rig_table, n, m) if rig_table is not None else None
     top.finish()
     return Spec(
         name=name,

@@ -9,14 +9,13 @@ from pathlib import Path
 
 from rftc.designer.codegen import STRICT_CFLAGS, generate_files
 from rftc.designer.design import Design
+from rftc.verification.files import write_tree
 
 STRICT = list(STRICT_CFLAGS)
 
 
 def write(design: Design, folder: Path) -> Path:
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, text in generate_files(design).items():
-        (folder / name).write_text(text)
+    write_tree(folder, generate_files(design))
     return folder
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rftc.designer.design import Design
+from rftc.verification.files import write_tree
 
 _H = """#ifndef @U@_H
 #define @U@_H
@@ -120,11 +121,11 @@ def write_fake_c(design: Design, out_dir: Path, mutation: str | None = None) -> 
         "@M@": str(design.m),
         "@NX@": str(design.N),
     }
-    out_dir.mkdir(parents=True, exist_ok=True)
+    files = {}
     for template, suffix in ((_H, "h"), (_C, "c")):
         text = template
         for key, value in subs.items():
             text = text.replace(key, value)
-        text = text.replace("@P@", design.name).replace("@U@", design.name.upper())
-        (out_dir / f"{design.name}.{suffix}").write_text(text)
+        files[f"{design.name}.{suffix}"] = text.replace("@P@", design.name).replace("@U@", design.name.upper())
+    write_tree(out_dir, files)
     return out_dir

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
+from rftc.verification.files import write_tree
 
 
 def _sub_once(pattern: str, repl, text: str, flags: int = 0) -> str:
@@ -61,7 +62,5 @@ def write_mutant(design: Design, out_dir: Path, mutation: str | None) -> Path:
         mutated = MUTATIONS[mutation](files[source], design.name)
         assert mutated != files[source]
         files[source] = mutated
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for name, text in files.items():
-        (out_dir / name).write_text(text)
+    write_tree(out_dir, files)
     return out_dir

@@ -132,13 +132,13 @@ def _metrics(lo: float, hi: float, stable: bool = True) -> RunMetrics:
 )
 def test_comparison_sentence_follows_the_numbers(design, baseline, expected):
     comp = Comparison("k", "t", SimpleNamespace(), SimpleNamespace(metrics=_metrics(*design)), SimpleNamespace(metrics=_metrics(*baseline)))
-    assert expected in comparison_sentence(comp, ("d", "b"))
+    assert expected in comparison_sentence(comp, ("d", "b"), "°")
 
 
 def test_no_ratio_for_an_unstable_run():
     comp = Comparison("k", "t", SimpleNamespace(), SimpleNamespace(metrics=_metrics(-1, 1, False)), SimpleNamespace(metrics=_metrics(-1, 1)))
-    assert comp.band_ratio is None and "did not stay stable" in comparison_sentence(comp, ("d", "b"))
-    assert math.isfinite(_metrics(-1, 1).band_width_deg)
+    assert comp.band_ratio is None and "did not stay stable" in comparison_sentence(comp, ("d", "b"), "°")
+    assert math.isfinite(_metrics(-1, 1).band_width)
 
 
 def test_report_for_another_spec_states_its_own_values(tmp_path):

@@ -17,7 +17,7 @@ from rftc.designer.spec import load_spec, parse_spec
 from rftc.verification.c_loop import c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import build_library
 from rftc.verification.experiments import sinusoid_reference
-from rftc.verification.plants import chain_plant
+from rftc.verification.plant_chain import chain_plant
 from rftc.verification.reference import ReferenceController
 from rftc.verification.reference_loop import Signals, simulate
 
@@ -49,7 +49,7 @@ def test_replays_and_closed_loop_agree_with_the_reference(chain_case):
     sync = replay_sync(lib, ref.y, ref.r, ref.xhat, ref.u)
     assert np.abs(sync.xhat[:-1] - ref.xhat[1:]).max(axis=0) == pytest.approx(0.0, abs=1e-12 * np.abs(ref.xhat).max())
     loop = c_closed_loop(lib, plant, signals)
-    assert np.abs(loop.q - ref.q).max() <= 1e-9
+    assert np.abs(loop.output - ref.output).max() <= 1e-9
     assert loop.y[0] == ref.y[0] and loop.x.shape == ref.x.shape
 
 

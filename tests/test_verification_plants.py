@@ -12,9 +12,12 @@ import pytest
 from numpy.polynomial import polynomial as P
 from scipy.integrate import solve_ivp
 
+from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import load_spec
 from rftc.verification.experiments import load_schedule, rig_plant
-from rftc.verification.plants import chain_plant, manipulator_plant, plant_functions
+from rftc.verification.plant_chain import chain_plant
+from rftc.verification.plant_manipulator import manipulator_plant
+from rftc.verification.plants import plant_functions
 
 
 def _step(plant, x, u, t, load=0.0):
@@ -93,7 +96,7 @@ def test_parameters_come_from_the_rig(example_path):
 
 def test_encoder_rounds_to_the_nearest_count_ties_up(example_path):
     spec = load_spec(example_path)
-    rig = dataclasses.replace(spec.rig, encoder_bits=10)
+    rig = dataclasses.replace(spec.rig, sensor=EncoderSensor(10))
     plant = manipulator_plant(rig, 1 / spec.psi0, spec.ts)
     quantum = 2 * math.pi / 1024
     for q in (0.3, -0.3, 1e-5, 2.2):
@@ -110,4 +113,4 @@ def test_load_is_on_for_start_le_t_lt_stop(example_path):
     load = load_schedule(spec.rig, spec.ts, 60000)
     on = np.nonzero(load)[0]
     assert on[0] == 30000 and on[-1] == 44999 and on.size == 15000
-    assert load[30000] == float(spec.rig.load_torque)
+    assert load[30000] == float(spec.rig.load.value)

@@ -11,7 +11,7 @@ from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
 from rftc.designer.spec import parse_spec
-from rftc.verification.plants import chain_plant
+from rftc.verification.plant_chain import chain_plant
 from rftc.verification.reference import ReferenceController, controller_functions
 from rftc.verification.reference_loop import Signals, simulate
 

@@ -5,9 +5,10 @@ below load their modules, and CasADi, on first use.
 
 - ``run_experiment(design, exp) -> Trajectory``: the reference closed loop of a paper
   experiment (``paper_experiment(spec, 1 | 2 | 3, gain_factor)``) on the spec's rig;
-  ``Trajectory`` has ``t, q, q_r, error, u, y, x, xhat, xi_hat`` (one row per sample).
+  ``Trajectory`` has ``t, r, output, reference, error, u, y, x, xhat, xi_hat`` (one row per sample).
 - ``simulate(ReferenceController.from_design(d), plant, Signals(t, r, load))``: any loop.
-- ``chain_plant(...)``, ``manipulator_plant(rig, m0, ts)``: the plants.
+- ``chain_plant(...)``, ``manipulator_plant(rig, m0, ts)``: the plants; ``PLANT_KINDS``
+  the registry of rig kinds (``rig_plant(spec)`` builds the spec's).
 - ``build_library(c_dir, name, plant.model)``, ``c_closed_loop(lib, plant, signals)``,
   ``replay(lib, y, r)``, ``replay_sync(...)``, ``run_c_experiment(design, c_dir, exp)``.
 - ``verify_design(design, c_dir, source, exp) -> VerificationReport`` and
@@ -30,8 +31,10 @@ _EXPORTS = {
     "Trajectory": "reference_loop",
     "simulate": "reference_loop",
     "ReferenceController": "reference",
-    "chain_plant": "plants",
-    "manipulator_plant": "plants",
+    "chain_plant": "plant_chain",
+    "manipulator_plant": "plant_manipulator",
+    "PLANT_KINDS": "plant_kinds",
+    "write_tree": "files",
     "build_library": "cbuild",
     "c_closed_loop": "c_loop",
     "replay": "c_loop",

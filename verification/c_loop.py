@@ -97,7 +97,7 @@ def c_closed_loop(lib: CLibrary, plant: Plant, signals: Signals) -> Trajectory:
     seconds = time.perf_counter() - start
     if status != 0:
         raise CheckFailed("C closed loop: the plant step failed or memory ran out")
-    return Trajectory(t=signals.t, r=signals.r, x=x, xhat=xhat, y=y, u=u, n=lib.n, seconds=seconds)
+    return Trajectory(t=signals.t, r=signals.r, x=x, xhat=xhat, y=y, u=u, output=plant.true_output(x), n=lib.n, seconds=seconds)
 
 
 def run_c_experiment(design: Design, c_dir: Path, exp: Experiment, substeps: int = SUBSTEPS) -> Trajectory:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from rftc.verification.files import write_tree
 from rftc.verification.plants import PlantModel, plant_functions
 
 PLANT_BASENAME = "rftc_plant"
@@ -142,6 +143,5 @@ def write_plant_c(model: PlantModel, out_dir: Path) -> Path:
 
 def write_driver(prefix: str, plant: PlantModel | None, out_dir: Path) -> list[Path]:
     """Write the driver (and the plant C when ``plant``); return the C files to compile."""
-    driver = out_dir / f"{DRIVER_BASENAME}.c"
-    driver.write_text(driver_source(prefix, plant))
+    [driver] = write_tree(out_dir, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant)})
     return [driver] if plant is None else [driver, write_plant_c(plant, out_dir)]

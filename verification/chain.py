@@ -20,7 +20,7 @@ import numpy as np
 from rftc.designer.design import Design, derive
 from rftc.designer.spec import Spec, parse_spec
 from rftc.verification.experiments import sinusoid_reference
-from rftc.verification.plants import chain_plant, xi_derivative
+from rftc.verification.plant_chain import chain_plant, xi_derivative
 from rftc.verification.reference import ReferenceController
 from rftc.verification.reference_loop import Signals, Trajectory, simulate
 

@@ -12,7 +12,8 @@ Tolerances and what they mean (README, "rftc verify"):
   for the paper's design over 60 000 samples). A gross check; information only when u
   saturates (a C whose u leaves the limit one sample apart from the reference's feeds a
   different u to its observer from then on).
-- Closed loop (1e-6 rad, error band 1 %), ideal sensor. The finite-time loop is not
+- Closed loop (1e-6 in the output's model unit, rad for the manipulator; error band
+  1 %), ideal sensor. The finite-time loop is not
   Lipschitz at zero error, so round-off differences of 1e-16 grow to ~2e-8 rad (the same
   spread appears between plant substep counts); 1e-6 rad leaves a margin of ~50.
 - A float build cannot resolve y − x̂_0 at the observer's floor (~1e-12 rad against a
@@ -31,10 +32,10 @@ import numpy as np
 
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
+from rftc.designer.sensors import IDEAL
 from rftc.verification.c_loop import c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import CLibrary, build_library
-from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, run_experiment
-from rftc.verification.plants import manipulator_plant
+from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, ideal_sensor, rig_plant, run_experiment
 from rftc.verification.reference_loop import Trajectory
 
 
@@ -69,7 +70,7 @@ class Check:
 
 @dataclass
 class VerificationReport:
-    """All checks of one design plus timings (s) and the error bands (deg)."""
+    """All checks of one design plus timings (s) and the error bands (display unit of the output)."""
 
     name: str
     source: str
@@ -162,22 +163,23 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     """All checks of ``design`` against the C in ``c_dir`` on experiment ``exp``.
 
     The comparisons use the ideal sensor: with an encoder a 1e-8 rad difference moves a
-    reading by a whole count now and then, and the loops part ways. With the rig's
-    encoder, both bands are reported as information.
+    reading by a whole count now and then, and the loops part ways. With any sensor but
+    the ideal one, both bands are reported as information.
     """
     if exp.gain_factor != 1:
         raise SpecError("experiment", "verify compares the C of the spec itself; the gain factor must be 1", str(exp.gain_factor))
     spec, name = design.spec, design.name
     tol = FLOAT if spec.codegen.scalar == "float" else DOUBLE
     report = VerificationReport(name, source)
-    ideal = dataclasses.replace(spec, rig=dataclasses.replace(spec.rig, encoder_bits=0)) if spec.rig else spec
+    ideal = ideal_sensor(spec)
+    channel, sym = exp.channel, exp.channel.symbol
     ref = run_experiment(dataclasses.replace(design, spec=ideal), exp, substeps)
     report.timings["reference"] = ref.seconds
     # A loop that does not track at all makes every later comparison meaningless.
     window = (ref.t >= exp.band_window[0]) & (ref.t <= exp.band_window[1])
-    tracks = bool(np.isfinite(ref.x).all() and np.isfinite(ref.u).all()) and float(np.abs(ref.error[window]).max()) < np.radians(float(exp.amplitude_deg))
-    report.checks.append(Check(name, "reference closed loop tracks q_r", None, None, tracks, "finite, |q - q_r| < A in the band window"))
-    plant = manipulator_plant(ideal.rig, 1 / spec.psi0, spec.ts, substeps)
+    tracks = bool(np.isfinite(ref.x).all() and np.isfinite(ref.u).all()) and float(np.abs(ref.error[window]).max()) < exp.amplitude_model
+    report.checks.append(Check(name, f"reference closed loop tracks {sym}_r", None, None, tracks, f"finite, |{sym} - {sym}_r| < A in the band window"))
+    plant = rig_plant(ideal, substeps)
     start = time.perf_counter()
     lib = build_library(c_dir, name, plant.model)
     report.timings["C build"] = time.perf_counter() - start
@@ -189,24 +191,21 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     signals = experiment_signals(spec, exp)
     run = c_closed_loop(lib, plant, signals)
     report.timings["C closed loop"] = run.seconds
-    report.bands["reference"], report.bands["C"] = error_band(ref, exp.band_window), error_band(run, exp.band_window)
+    window_words = f"t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s"
+    report.bands["reference"], report.bands["C"] = error_band(ref, exp.band_window, channel), error_band(run, exp.band_window, channel)
+    unit = f"{channel.model_unit}; " if channel.model_unit else ""
     report.checks += [
-        _row(name, "closed loop max|q_C - q_ref|", float(max_rel(run.q, ref.q, 1.0)), tol.trajectory, "rad; ideal sensor"),
-        _row(
-            name,
-            "closed loop error band",
-            _band_dev(report.bands["reference"], report.bands["C"]),
-            tol.band,
-            f"rel.; t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s",
-        ),
+        _row(name, f"closed loop max|{sym}_C - {sym}_ref|", float(max_rel(run.output, ref.output, 1.0)), tol.trajectory, f"{unit}ideal sensor"),
+        _row(name, "closed loop error band", _band_dev(report.bands["reference"], report.bands["C"]), tol.band, f"rel.; {window_words}"),
     ]
-    if spec.rig is not None and spec.rig.encoder_bits:
-        encoder_ref = run_experiment(design, exp, substeps)
-        encoder_plant = manipulator_plant(spec.rig, 1 / spec.psi0, spec.ts, substeps)
-        encoder_lib = build_library(c_dir, name, encoder_plant.model)
-        report.bands["reference, encoder"] = error_band(encoder_ref, exp.band_window)
-        report.bands["C, encoder"] = error_band(c_closed_loop(encoder_lib, encoder_plant, signals), exp.band_window)
-        dev = _band_dev(report.bands["reference, encoder"], report.bands["C, encoder"])
-        report.checks.append(_row(name, f"band with the {spec.rig.encoder_bits}-bit encoder", dev, None, "not checked: quantisation; see the bands"))
+    if spec.rig is not None and spec.rig.sensor != IDEAL:
+        sensed_ref = run_experiment(design, exp, substeps)
+        sensed_plant = rig_plant(spec, substeps)
+        sensed_lib = build_library(c_dir, name, sensed_plant.model)
+        ref_key, c_key = f"reference, {spec.rig.sensor.kind}", f"C, {spec.rig.sensor.kind}"
+        report.bands[ref_key] = error_band(sensed_ref, exp.band_window, channel)
+        report.bands[c_key] = error_band(c_closed_loop(sensed_lib, sensed_plant, signals), exp.band_window, channel)
+        dev = _band_dev(report.bands[ref_key], report.bands[c_key])
+        report.checks.append(_row(name, f"band with the {spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands"))
     report.checks += api_checks(name, lib, ref)
     return report

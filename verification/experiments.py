@@ -1,9 +1,10 @@
-"""The paper's experiments on the simulated rig (DESIGN.md §4) and their signals.
+"""The paper's experiments on the spec's rig (DESIGN.md §4) and their signals.
 
-Experiment 1 (offload): A from the rig (5°), the rig's duration (6 s), no load.
-Experiment 2 (onload): as 1, plus the rig's load torque on [start, stop), switched at
-samples. Experiment 3 (gain robustness): A = 8°, controller and observer built with
-ψ0/f (μ̂ = f·M0) while the plant keeps the true M0.
+Experiment 1 (offload): the rig's reference (5° for the paper's rig) and duration (6 s),
+no load. Experiment 2 (onload): as 1, plus the rig's load on [start, stop), switched at
+samples. Experiment 3 (gain robustness): the kind's amplitude (the paper's 8° on the
+manipulator), controller and observer built with ψ0/f (μ̂ = f·M0) while the plant keeps
+its true input gain. Amplitudes are in the display unit of the kind's output channel.
 """
 
 from __future__ import annotations
@@ -17,13 +18,16 @@ import numpy as np
 
 from rftc.designer.design import Design, derive
 from rftc.designer.errors import SpecError
-from rftc.designer.rig import RigSpec
+from rftc.designer.rig import Rig
+from rftc.designer.sensors import IDEAL, Sensor
 from rftc.designer.spec import Spec
-from rftc.verification.plants import Plant, manipulator_plant
+from rftc.verification.paper_facts import BAND_START
+from rftc.verification.plant_kinds import PLANT_KINDS, plant_kind
+from rftc.verification.plant_kinds import rig_plant as _kind_plant
+from rftc.verification.plants import Channel, Plant
 from rftc.verification.reference import ReferenceController
 from rftc.verification.reference_loop import Signals, Trajectory, simulate
 
-BAND_START = Fraction(2)  # s; the paper's steady-state window is t ∈ [2, 6] s
 SUBSTEPS = 4  # RK4 steps of the plant per sample; see README (verification) for the choice
 
 
@@ -32,35 +36,45 @@ class Experiment:
     """One run of the rig: reference, horizon, load on or off, controller gain factor."""
 
     number: int
-    amplitude_deg: Fraction
+    kind: str  # the rig's kind: its channels give the amplitude's unit
+    amplitude: Fraction  # display unit of the kind's output (degrees for the manipulator)
     frequency: Fraction
     duration: Fraction
     load: bool = False
     gain_factor: Fraction = Fraction(1)  # f in μ̂ = f·μ (experiment 3)
 
     @property
+    def channel(self) -> Channel:
+        return PLANT_KINDS[self.kind].output
+
+    @property
+    def amplitude_model(self) -> float:
+        """The amplitude in model units (radians for an angle)."""
+        return float(self.amplitude) * self.channel.inverse
+
+    @property
     def band_window(self) -> tuple[float, float]:
         return float(BAND_START), float(self.duration)
 
 
-def require_rig(spec: Spec) -> RigSpec:
-    """The spec's rig, or a SpecError saying why the manipulator needs one."""
-    if spec.rig is None:
-        raise SpecError("rig", "is required to run the manipulator experiments (DESIGN.md §4); add a [rig] section")
-    if spec.n != 2:
-        raise SpecError("plant.order", "must be 2 for the manipulator rig (q'' = psi0*tau + xi)", spec.n)
+def require_rig(spec: Spec) -> Rig:
+    """The spec's rig once its kind has accepted the spec, or a SpecError saying why not."""
+    plant_kind(spec)
+    assert spec.rig is not None
     return spec.rig
 
 
 def paper_experiment(spec: Spec, number: int, gain_factor: Fraction = Fraction(1)) -> Experiment:
     """Experiment 1, 2 or 3 of the paper, on the spec's rig."""
+    kind = plant_kind(spec)
     rig = require_rig(spec)
+    ref = rig.reference
     if number == 1:
-        return Experiment(1, rig.reference_amplitude_deg, rig.reference_frequency, rig.duration)
+        return Experiment(1, kind.key, ref.amplitude, ref.frequency, rig.duration)
     if number == 2:
-        return Experiment(2, rig.reference_amplitude_deg, rig.reference_frequency, rig.duration, load=True)
+        return Experiment(2, kind.key, ref.amplitude, ref.frequency, rig.duration, load=True)
     if number == 3:
-        return Experiment(3, Fraction(8), rig.reference_frequency, rig.duration, gain_factor=gain_factor)
+        return Experiment(3, kind.key, kind.gain_experiment_amplitude(rig), ref.frequency, rig.duration, gain_factor=gain_factor)
     raise SpecError("experiment", "must be 1, 2 or 3", number)
 
 
@@ -76,26 +90,39 @@ def sinusoid_reference(n: int, amplitude: float, frequency: float, t: np.ndarray
     return np.stack(cols, axis=1)
 
 
-def load_schedule(rig: RigSpec, ts: Fraction, samples: int) -> np.ndarray:
-    """The load torque per sample: on for start ≤ k·Ts < stop, decided in exact arithmetic."""
+def load_schedule(rig: Rig, ts: Fraction, samples: int) -> np.ndarray:
+    """The load per sample: on for start ≤ k·Ts < stop, decided in exact arithmetic (0 without a load)."""
+    if rig.load is None:
+        return np.zeros(samples)
     k = np.arange(samples)
-    first, last = math.ceil(rig.load_start / ts), math.ceil(rig.load_stop / ts)
-    return np.where((k >= first) & (k < last), float(rig.load_torque), 0.0)
+    first, last = math.ceil(rig.load.start / ts), math.ceil(rig.load.stop / ts)
+    return np.where((k >= first) & (k < last), float(rig.load.value), 0.0)
 
 
 def experiment_signals(spec: Spec, exp: Experiment) -> Signals:
-    """t_k = k·Ts, the sinusoid reference in rad, and the load schedule."""
+    """t_k = k·Ts, the sinusoid reference in model units, and the load schedule."""
     rig = require_rig(spec)
     samples = sample_count(exp.duration, spec.ts)
     t = np.arange(samples) * float(spec.ts)
-    r = sinusoid_reference(spec.n, math.radians(float(exp.amplitude_deg)), float(exp.frequency), t)
+    r = sinusoid_reference(spec.n, exp.amplitude_model, float(exp.frequency), t)
     load = load_schedule(rig, spec.ts, samples) if exp.load else np.zeros(samples)
     return Signals(t, r, load)
 
 
 def rig_plant(spec: Spec, substeps: int = SUBSTEPS) -> Plant:
-    """The manipulator with the spec's true M0 = 1/ψ0."""
-    return manipulator_plant(require_rig(spec), 1 / spec.psi0, spec.ts, substeps)
+    """The spec's rig with its true parameters (for the manipulator, the true M0 = 1/ψ0)."""
+    return _kind_plant(spec, substeps)
+
+
+def with_sensor(spec: Spec, sensor: Sensor) -> Spec:
+    """The spec with its rig's sensor replaced."""
+    assert spec.rig is not None
+    return dataclasses.replace(spec, rig=dataclasses.replace(spec.rig, sensor=sensor))  # type: ignore[type-var]
+
+
+def ideal_sensor(spec: Spec) -> Spec:
+    """The spec with an ideal sensor (what the C-against-reference comparisons use)."""
+    return with_sensor(spec, IDEAL) if spec.rig is not None else spec
 
 
 def detuned(design: Design, gain_factor: Fraction) -> Design:
@@ -106,16 +133,16 @@ def detuned(design: Design, gain_factor: Fraction) -> Design:
 
 
 def run_experiment(design: Design, exp: Experiment, substeps: int = SUBSTEPS) -> Trajectory:
-    """The reference closed loop of one experiment; the plant always keeps the true M0."""
+    """The reference closed loop of one experiment; the plant always keeps its true gain."""
     plant = rig_plant(design.spec, substeps)
     controller = ReferenceController.from_design(detuned(design, exp.gain_factor))
     return simulate(controller, plant, experiment_signals(design.spec, exp))
 
 
-def error_band(traj: Trajectory, window: tuple[float, float]) -> tuple[float, float]:
-    """(min, max) of the tracking error q − q_r over ``window``, in degrees."""
+def error_band(traj: Trajectory, window: tuple[float, float], channel: Channel) -> tuple[float, float]:
+    """(min, max) of the tracking error y − r over ``window``, in the channel's display unit."""
     mask = (traj.t >= window[0]) & (traj.t <= window[1])
     if not mask.any():
         raise ValueError(f"no samples in window {window}")
-    err = np.degrees(traj.error[mask])
+    err = traj.error[mask] * channel.scale
     return float(err.min()), float(err.max())

@@ -1,19 +1,19 @@
 """Linear cross-check of the baseline loop with python-control.
 
-The GPIO/GPI baseline is linear, so its sampled-data loop on the manipulator,
-linearised about an operating point, has closed-loop poles and margins that predict
-which controller gain factors f (μ̂ = f·M0) keep it stable. The prediction stands
-beside the nonlinear simulation's answer in the report.
+The GPIO/GPI baseline is linear, so its sampled-data loop on the spec's rig, linearised
+about an operating point, has closed-loop poles and margins that predict which
+controller gain factors f (μ̂ = f·M0) keep it stable. The prediction stands beside the
+nonlinear simulation's answer in the report.
 
-Model (DESIGN.md §4), linearised about q = 0 at a moving operating point:
-M·q̈ + (b + F_c·sech²(v/v_ε)/v_ε)·q̇ + K_g·q = τ, with v the operating speed. At the
-reference's mean speed tanh(·) is saturated and the friction slope is ~0; at rest
-(v = 0) it is F_c/v_ε, far larger than b. Both are available; the report uses the
-moving one and says so.
+Plant: CasADi's jacobian of the rig kind's own rhs and output (``plants.linearise``) at
+the kind's operating point, ZOH-discretised (control.c2d). For the manipulator that
+point is q = 0 while moving (q̇ → ∞): Coulomb friction is saturated there and its slope
+zero (at rest it would be F_c/v_ε, far larger than b); the report says so.
 
-Plant: ZOH-discretised (control.c2d). Controller: exactly as generated: u_k from x̂_k,
-then x̂_{k+1} = x̂_k + Ts·(A_o x̂_k + B_o ψ̂0 u_k + L (y_k − x̂_0,k)) (Euler) with
-ψ̂0 = 1/(f·M0) in the observer and M̂ = f·M0 in the law.
+Controller: CasADi's jacobian of the independent reference's law and observer update
+(``verification/reference.py``) at x̂ = 0, r = 0, for the design rebuilt with ψ̂0 = ψ0/f
+(``experiments.detuned``). The baseline's law and observer are linear, so the jacobian
+is the controller itself, for either scheme: u_k = K x̂_k, x̂_{k+1} = Φ x̂_k + Γ_y y_k + Γ_u u_k.
 """
 
 from __future__ import annotations
@@ -21,12 +21,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import lru_cache
 
+import casadi as ca
 import control as ct
 import numpy as np
 
 from rftc.designer.design import Design
-from rftc.designer.rig import RigSpec
+from rftc.designer.spec import Spec
+from rftc.verification.experiments import detuned, rig_plant
+from rftc.verification.plant_kinds import plant_kind
+from rftc.verification.plants import Plant, linearise
+from rftc.verification.reference import ControllerStructure, ReferenceController, controller_functions
 from rftc.verification.stability_interval import Interval, interval_around_one
 
 
@@ -45,46 +51,53 @@ class LoopMargins:
         return (max(below) if below else None, min(above) if above else None)
 
 
-def plant(rig: RigSpec, m0: Fraction, speed: float = math.inf) -> ct.StateSpace:
-    """Continuous (q, q̇) model linearised about q = 0 at speed ``speed`` (inf: moving)."""
-    mass = float(rig.inertia_ratio * m0)
-    v_eps = float(rig.coulomb_velocity)
-    slope = 0.0 if speed / v_eps > 350 else float(rig.coulomb) / v_eps / math.cosh(speed / v_eps) ** 2
-    friction = float(rig.viscous) + slope
-    stiffness = float(rig.gravity_gain(m0))
-    a = np.array([[0.0, 1.0], [-stiffness / mass, -friction / mass]])
-    return ct.ss(a, [[0.0], [1.0 / mass]], [[1.0, 0.0]], [[0.0]])
+def plant(p: Plant, x_op: np.ndarray) -> ct.StateSpace:
+    """The continuous plant linearised about state ``x_op`` (u = 0, no load), by jacobian."""
+    return ct.ss(*linearise(p, x_op))
+
+
+def linear_plant(spec: Spec) -> ct.StateSpace:
+    """The spec's rig linearised about its kind's operating point."""
+    return plant(rig_plant(spec), plant_kind(spec).operating_point(spec))
+
+
+@lru_cache(maxsize=16)
+def _controller_jacobians(s: ControllerStructure) -> ca.Function:
+    """(x̂, y, u, r, p) -> (∂u/∂x̂, ∂x̂⁺/∂x̂, ∂x̂⁺/∂y, ∂x̂⁺/∂u) of the reference's law and observer."""
+    fns = controller_functions(s)
+    xhat, y, u = ca.SX.sym("xhat", s.N), ca.SX.sym("y"), ca.SX.sym("u")
+    r, p = ca.SX.sym("r", s.n + 1), ca.SX.sym("p", s.n_params)
+    law, update = fns["law"](xhat, r, p), fns["observe"](xhat, y, u, p)
+    outputs = [ca.jacobian(law, xhat), ca.jacobian(update, xhat), ca.jacobian(update, y), ca.jacobian(update, u)]
+    return ca.Function("linear_controller", [xhat, y, u, r, p], outputs)
 
 
 def controller(design: Design, f: float) -> ct.StateSpace:
-    """The generated baseline as a discrete system from y to −u (negative feedback)."""
-    if not design.is_linear or design.spec.codegen.scheme != "euler":
-        raise ValueError("the linear cross-check models the linear baseline with Euler discretisation")
-    n, N, ts = design.n, design.N, float(design.spec.ts)
-    psi_hat = float(design.spec.psi0) / f  # ψ̂0 = 1/(f·M0)
-    a_o = np.eye(N, k=1)
-    b_o = np.zeros((N, 1))
-    b_o[n - 1, 0] = psi_hat
-    ell = np.array([[float(v)] for v in design.ell])
-    gain = np.zeros((1, N))  # u = −K x̂ at r = 0: K = (c_1..c_n, 1 on ξ̂_0) / ψ̂0
-    gain[0, :n] = [float(c) for c in design.c]
-    gain[0, n] = 1.0
-    gain /= psi_hat
-    e1 = np.zeros((1, N))
-    e1[0, 0] = 1.0
-    phi = np.eye(N) + ts * (a_o - ell @ e1 - b_o @ gain)
-    return ct.ss(phi, ts * ell, gain, [[0.0]], ts)
+    """The baseline as a discrete system from y to −u (negative feedback), built with ψ0/f."""
+    if not design.is_linear:
+        raise ValueError("the linear cross-check models the linear baseline (ι = 0, ρ = 1) only")
+    ref = ReferenceController.from_design(detuned(design, Fraction(f)))
+    s = ref.structure
+    mats = _controller_jacobians(s)(np.zeros(s.N), 0.0, 0.0, np.zeros(s.n + 1), np.asarray(ref.params))
+    gain, phi, gamma_y, gamma_u = (np.asarray(m, dtype=float) for m in mats)
+    return ct.ss(phi + gamma_u @ gain, gamma_y, -gain, [[0.0]], float(design.spec.ts))
 
 
-def margins(design: Design, rig: RigSpec, f: float, speed: float = math.inf) -> LoopMargins:
+def _loop(design: Design, f: float) -> tuple[ct.StateSpace, ct.StateSpace]:
+    """(sampled plant, controller) of the baseline loop at factor f."""
+    return ct.c2d(linear_plant(design.spec), float(design.spec.ts), "zoh"), controller(design, f)
+
+
+def closed_loop_poles(design: Design, f: float) -> tuple[complex, ...]:
+    pd, gc = _loop(design, f)
+    return tuple(complex(p) for p in ct.feedback(pd, gc).poles())
+
+
+def margins(design: Design, f: float) -> LoopMargins:
     """Closed-loop poles and classical margins of the sampled baseline loop at factor f."""
-    m0 = 1 / design.spec.psi0
-    pd = ct.c2d(plant(rig, m0, speed), float(design.spec.ts), "zoh")
-    gc = controller(design, f)
-    closed = ct.feedback(pd, gc)
-    poles = tuple(complex(p) for p in closed.poles())
-    loop = gc * pd
-    gms, pm = _classical_margins(loop, float(design.spec.ts))
+    pd, gc = _loop(design, f)
+    poles = tuple(complex(p) for p in ct.feedback(pd, gc).poles())
+    gms, pm = _classical_margins(gc * pd, float(design.spec.ts))
     return LoopMargins(max(abs(p) for p in poles), gms, pm, poles)
 
 
@@ -109,6 +122,6 @@ def _classical_margins(loop: ct.StateSpace, ts: float) -> tuple[tuple[float, ...
     return tuple(margins), pm
 
 
-def predicted_interval(design: Design, rig: RigSpec, speed: float = math.inf) -> Interval:
+def predicted_interval(design: Design) -> Interval:
     """Interval of f around 1 where every closed-loop pole lies inside the unit circle."""
-    return interval_around_one(lambda f: margins(design, rig, f, speed).spectral_radius < 1.0)
+    return interval_around_one(lambda f: max(abs(p) for p in closed_loop_poles(design, f)) < 1.0)

@@ -1,17 +1,24 @@
-"""Plant models in CasADi SX: the chain of integrators and the single-link manipulator.
+"""The plant protocol every rig kind implements, and what is built on it once for all kinds.
 
-Every plant is split into a hashable *model* (its structure: orders, substeps, sensor
-kind) and a numeric parameter vector, so the CasADi functions are built once per
-structure and reused for any parameter values (see :func:`plant_functions`).
+A plant is split into a hashable *model* (its structure: orders, substeps, sensor kind)
+and a numeric parameter vector, so the CasADi functions are built once per structure and
+reused for any parameter values (:func:`plant_functions`). The parameter vector is the
+model's own parameters followed by its sensor's.
 
 The step function of a plant maps ``(x_k, u_k, t_k, load_k, p) -> x_{k+1}``: the input
 ``u_k`` and the load are held over the sample (zero-order hold) and the time-varying
-disturbance is evaluated at the integrator's own stage times.
+disturbance is evaluated at the integrator's own stage times. Every kind's states are in
+normal form for its controlled output y = h(x): x_i = y^(i) for i < n, so that
+ẋ_{n−1} = y^(n) (what the lumped disturbance is measured from).
+
+A *kind* (:class:`PlantKind`) adds to a model what the experiments, metrics, figures and
+the report need: how to build the plant from a spec, its channels with their units and
+display scales, the rules it puts on the spec, and its words.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import lru_cache
@@ -19,112 +26,49 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from rftc.designer.rig import RigSpec
+from rftc.designer.rig import Rig
+from rftc.designer.spec import Spec
+from rftc.verification.sensors import SensorModel
 
 
-@dataclass(frozen=True)
-class ChainModel:
-    """x^(n) = ψ·u + ξ(t), ξ(t) = Σ_{i<d} a_i t^i, sampled *exactly*.
+class PlantModel:
+    """The structure of a plant: named states and parameters, dynamics, output, sensor.
 
-    With u held over the sample and ξ a polynomial, the chain's Taylor series over one
-    step terminates, so the discretisation is exact (no integrator error): any residual
-    observer error is the observer's own discretisation floor. Params: [Ts, ψ, a_0..a_{d−1}].
+    Each kind's model is a frozen dataclass deriving from this (hashable: the CasADi
+    functions are cached per structure) with a ``sensor`` field.
     """
 
-    n: int
-    degree: int  # d = number of coefficients of ξ (m for Assumption 1 to hold exactly)
+    sensor: SensorModel
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        raise NotImplementedError
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """Names of the model's own parameters (the sensor's follow them in p)."""
+        raise NotImplementedError
 
     @property
     def nx(self) -> int:
-        return self.n
+        return len(self.state_names)
 
     @property
     def n_params(self) -> int:
-        return 2 + self.degree
+        """Length of p: the model's parameters, then its sensor's."""
+        return len(self.param_names) + self.sensor.n_params
+
+    def rhs(self, x: ca.SX, u: ca.SX, t: ca.SX, load: ca.SX, p: ca.SX) -> ca.SX:
+        """ẋ = f(x, u, t, load; p), continuous time."""
+        raise NotImplementedError
 
     def step_expr(self, x: ca.SX, u: ca.SX, t: ca.SX, load: ca.SX, p: ca.SX) -> ca.SX:
-        h, psi = p[0], p[1]
-        xi = [xi_derivative(p[2:], j, t) for j in range(self.degree)]
-        rows = []
-        for i in range(self.n):
-            acc = 0
-            for j in range(self.n - i):
-                acc += x[i + j] * h**j / math.factorial(j)
-            acc += (psi * u + load) * h ** (self.n - i) / math.factorial(self.n - i)
-            for j, xi_j in enumerate(xi):
-                k = self.n - i + j
-                acc += xi_j * h**k / math.factorial(k)
-            rows.append(acc)
-        return ca.vertcat(*rows)
+        """x_{k+1} from x_k with u and load held over one sample."""
+        raise NotImplementedError
 
-    def sensor_expr(self, x: ca.SX, p: ca.SX) -> ca.SX:
-        return x[0]
-
-
-def xi_derivative(coeffs: ca.SX | np.ndarray, j: int, t: ca.SX | np.ndarray) -> ca.SX | np.ndarray:
-    """ξ^(j)(t) for ξ(t) = Σ_i a_i t^i (works on SX and on numpy arrays)."""
-    out = 0 * t
-    for i in range(j, coeffs.shape[0]):
-        out = out + coeffs[i] * (math.factorial(i) // math.factorial(i - j)) * t ** (i - j)
-    return out
-
-
-@dataclass(frozen=True)
-class ManipulatorModel:
-    """DESIGN.md §4: M·q̈ + b·q̇ + K_g·sin q + F_c·tanh(q̇/v_ε) = τ + w(t) + load.
-
-    State (q, q̇). Integrated by classic RK4 with ``substeps`` equal steps per sample;
-    the model is smooth, so a fixed step suffices and no sign-power term is ever inside
-    an integrator. ``w(t) = Σ A_i sin(2π f_i t + φ_i)``. The encoder (``encoder=True``)
-    reports Δ·floor(q/Δ + 1/2), Δ = 2π/2^bits: the nearest count, ties toward +∞.
-    Params: [Ts, M, b, K_g, F_c, v_ε, Δ, A_1, f_1, φ_1, …].
-    """
-
-    substeps: int
-    n_sinusoids: int
-    encoder: bool
-
-    nx = 2
-
-    @property
-    def n_params(self) -> int:
-        return 7 + 3 * self.n_sinusoids
-
-    def rhs(self, x: ca.SX, tau: ca.SX, w: ca.SX, p: ca.SX) -> ca.SX:
-        mass, b, kg, fc, veps = p[1], p[2], p[3], p[4], p[5]
-        q, qd = x[0], x[1]
-        return ca.vertcat(qd, (tau + w - b * qd - kg * ca.sin(q) - fc * ca.tanh(qd / veps)) / mass)
-
-    def disturbance(self, t: ca.SX, p: ca.SX) -> ca.SX:
-        w = 0
-        for i in range(self.n_sinusoids):
-            amp, freq, phase = p[7 + 3 * i], p[8 + 3 * i], p[9 + 3 * i]
-            w += amp * ca.sin(2 * ca.pi * freq * t + phase)
-        return w
-
-    def step_expr(self, x: ca.SX, u: ca.SX, t: ca.SX, load: ca.SX, p: ca.SX) -> ca.SX:
-        h = p[0] / self.substeps
-        tau = u + load
-        w_start = self.disturbance(t, p)
-        for i in range(self.substeps):
-            t0 = t + i * h
-            w_mid, w_end = self.disturbance(t0 + h / 2, p), self.disturbance(t0 + h, p)
-            k1 = self.rhs(x, tau, w_start, p)
-            k2 = self.rhs(x + h / 2 * k1, tau, w_mid, p)
-            k3 = self.rhs(x + h / 2 * k2, tau, w_mid, p)
-            k4 = self.rhs(x + h * k3, tau, w_end, p)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            w_start = w_end  # the end of one substep is the start of the next
-        return x
-
-    def sensor_expr(self, x: ca.SX, p: ca.SX) -> ca.SX:
-        if not self.encoder:
-            return x[0]
-        quantum = p[6]
-        return quantum * ca.floor(x[0] / quantum + 0.5)
-
-
-PlantModel = ChainModel | ManipulatorModel
+    def output_expr(self, x: ca.SX, p: ca.SX) -> ca.SX:
+        """The controlled output y = h(x) in model units, before the sensor."""
+        raise NotImplementedError
 
 
 @dataclass(frozen=True)
@@ -140,8 +84,20 @@ class Plant:
             raise ValueError(f"plant {self.model}: expected {self.model.n_params} params and {self.model.nx} states")
 
     def output(self, x: np.ndarray) -> float:
-        """The sensor reading y = h(x) for one state (used to initialise the observer)."""
+        """The sensor reading for one state (used to initialise the observer)."""
         return float(plant_functions(self.model)[1](x, np.asarray(self.params)))
+
+    def true_output(self, x: np.ndarray) -> np.ndarray:
+        """h(x) of every row of ``x`` (K, nx): the controlled output, before the sensor."""
+        rows = x.shape[0]
+        mapped = output_function(self.model).map(rows)
+        return np.asarray(mapped(x.T, np.asarray(self.params))).reshape(rows)
+
+
+def _symbols(model: PlantModel) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
+    x = ca.SX.sym("x", model.nx)
+    u, t, load = ca.SX.sym("u"), ca.SX.sym("t"), ca.SX.sym("load")
+    return x, u, t, load, ca.SX.sym("p", model.n_params)
 
 
 @lru_cache(maxsize=32)
@@ -151,41 +107,84 @@ def plant_functions(model: PlantModel) -> tuple[ca.Function, ca.Function]:
     ``rftc_plant(x, u, t, load, p) -> x_next`` and ``rftc_sensor(x, p) -> y``; the
     names are fixed because the C-in-the-loop driver calls their generated C.
     """
-    x = ca.SX.sym("x", model.nx)
-    u, t, load = ca.SX.sym("u"), ca.SX.sym("t"), ca.SX.sym("load")
-    p = ca.SX.sym("p", model.n_params)
+    x, u, t, load, p = _symbols(model)
     step = ca.Function("rftc_plant", [x, u, t, load, p], [model.step_expr(x, u, t, load, p)], ["x", "u", "t", "load", "p"], ["x_next"])
-    sensor = ca.Function("rftc_sensor", [x, p], [model.sensor_expr(x, p)], ["x", "p"], ["y"])
+    reading = model.sensor.measure(model.output_expr(x, p), p[len(model.param_names) :])
+    sensor = ca.Function("rftc_sensor", [x, p], [reading], ["x", "p"], ["y"])
     return step, sensor
 
 
-def chain_plant(n: int, ts: Fraction | float, psi: Fraction | float, coeffs: tuple[float, ...], x0: tuple[float, ...] | None = None) -> Plant:
-    """The chain of integrators x^(n) = ψ·u + Σ a_i t^i, starting at ``x0`` (default 0)."""
-    model = ChainModel(n, len(coeffs))
-    return Plant(model, (float(ts), float(psi), *map(float, coeffs)), tuple(x0) if x0 else (0.0,) * n)
+@lru_cache(maxsize=32)
+def output_function(model: PlantModel) -> ca.Function:
+    """``(x, p) -> h(x)``, the true controlled output."""
+    x, _u, _t, _load, p = _symbols(model)
+    return ca.Function("rftc_output", [x, p], [model.output_expr(x, p)])
 
 
-def manipulator_plant(rig: RigSpec, m0: Fraction, ts: Fraction, substeps: int = 4) -> Plant:
-    """The manipulator of DESIGN.md §4 with every parameter taken from ``rig``.
+@lru_cache(maxsize=32)
+def rhs_function(model: PlantModel) -> ca.Function:
+    """``(x, u, t, load, p) -> ẋ``."""
+    x, u, t, load, p = _symbols(model)
+    return ca.Function("rftc_rhs", [x, u, t, load, p], [model.rhs(x, u, t, load, p)])
 
-    Args:
-        rig: the spec's ``[rig]`` section.
-        m0: the *true* nominal inertia M0 (1/ψ0 of the spec); kept separate from the
-            controller's ψ0 so experiment 3 can detune the controller alone.
-        ts: the sample period.
-        substeps: RK4 steps per sample.
+
+@lru_cache(maxsize=32)
+def _jacobians(model: PlantModel) -> ca.Function:
+    x, u, t, load, p = _symbols(model)
+    f, h = model.rhs(x, u, t, load, p), model.output_expr(x, p)
+    return ca.Function("rftc_linearised", [x, u, t, load, p], [ca.jacobian(f, x), ca.jacobian(f, u), ca.jacobian(h, x), ca.jacobian(h, u)])
+
+
+def linearise(plant: Plant, x_op: np.ndarray, u_op: float = 0.0, t_op: float = 0.0) -> tuple[np.ndarray, ...]:
+    """(A, B, C, D) of ẋ = f(x, u), y = h(x) about (x_op, u_op) at t_op, no load, by
+    CasADi's jacobian of the model's own expressions."""
+    mats = _jacobians(plant.model)(np.asarray(x_op, float), u_op, t_op, 0.0, np.asarray(plant.params))
+    return tuple(np.asarray(m, dtype=float) for m in mats)
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One signal as reports show it: symbol, quantity, units and the display scale.
+
+    ``scale`` turns model units into display units (180/π for an angle shown in degrees);
+    ``inverse`` the other way (π/180: exactly what ``math.radians`` multiplies by).
     """
-    quantum = 2 * math.pi / 2**rig.encoder_bits if rig.encoder_bits else 0.0
-    params = [
-        float(ts),
-        float(rig.inertia_ratio * m0),
-        float(rig.viscous),
-        float(rig.gravity_gain(m0)),
-        float(rig.coulomb),
-        float(rig.coulomb_velocity),
-        quantum,
-    ]
-    for s in rig.disturbance:
-        params += [float(s.amplitude), float(s.frequency), float(s.phase)]
-    model = ManipulatorModel(substeps, len(rig.disturbance), rig.encoder_bits > 0)
-    return Plant(model, tuple(params), (0.0, 0.0))
+
+    symbol: str  # "q": the report writes q, q̂, q_r
+    quantity: str  # "angle", "torque"
+    unit: str  # display unit as written in brackets ("deg"), "" for none
+    inline: str  # what follows a number in a sentence ("°", " N·m")
+    model_unit: str  # "rad"
+    scale: float = 1.0
+    inverse: float = 1.0
+    key_suffix: str = ""  # of results.json keys in display units ("_deg")
+
+    def label(self, text: str) -> str:
+        """``text [unit]``, or ``text`` alone for a plain unit."""
+        return f"{text} [{self.unit}]" if self.unit else text
+
+
+PLAIN_OUTPUT = Channel("x", "output", "", "", "")
+PLAIN_INPUT = Channel("u", "input", "", "", "")
+
+
+@dataclass(frozen=True)
+class PlantKind:
+    """A registry entry (``plant_kinds.PLANT_KINDS``): a plant model and how to use it.
+
+    ``build(spec, substeps)`` is the plant with the spec's true parameters; ``check(spec)``
+    raises a SpecError for a spec the kind cannot simulate; ``operating_point(spec)`` is
+    the state about which ``linear_check`` linearises it.
+    """
+
+    key: str
+    output: Channel
+    input: Channel
+    xi_unit: str  # unit of ξ = y^(n) − ψ0·u
+    build: Callable[[Spec, int], Plant]
+    check: Callable[[Spec], None]
+    gain_experiment_amplitude: Callable[[Rig], Fraction]  # experiment 3's, display units
+    operating_point: Callable[[Spec], np.ndarray]
+    linearisation: str  # how the report describes that linearisation
+    detuning: tuple[str, str]  # what the detuned controller uses, and what the plant keeps
+    describe_rig: Callable[[Spec], str]  # the report's note on the rig

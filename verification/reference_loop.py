@@ -42,7 +42,8 @@ class Signals:
 class Trajectory:
     """A closed-loop run, one row per sample k = 0..K−1.
 
-    ``x`` is the plant state at t_k, ``xhat`` the estimate x̂_k used to compute u_k
+    ``x`` is the plant state at t_k, ``output`` the plant's controlled output h(x_k)
+    (model units, before the sensor), ``xhat`` the estimate x̂_k used to compute u_k
     (before the update), ``y`` the measurement, ``u`` the applied input.
     """
 
@@ -52,22 +53,19 @@ class Trajectory:
     xhat: np.ndarray
     y: np.ndarray
     u: np.ndarray
+    output: np.ndarray
     n: int
     seconds: float = 0.0  # wall time of the simulation proper
 
     @property
-    def q(self) -> np.ndarray:
-        """The plant output (the joint angle for the manipulator), rad."""
-        return self.x[:, 0]
-
-    @property
-    def q_r(self) -> np.ndarray:
+    def reference(self) -> np.ndarray:
+        """r_k, the reference the output tracks."""
         return self.r[:, 0]
 
     @property
     def error(self) -> np.ndarray:
-        """Tracking error q − q_r, rad."""
-        return self.q - self.q_r
+        """Tracking error h(x) − r, model units."""
+        return self.output - self.reference
 
     @property
     def xi_hat(self) -> np.ndarray:
@@ -150,13 +148,15 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals) ->
     seconds = time.perf_counter() - start
     nx = plant.model.nx
     out = np.asarray(out).T.reshape(chunks * CHUNK, nx + s.N + 2)[:samples]
+    x = out[:, :nx]
     return Trajectory(
         t=signals.t,
         r=signals.r,
-        x=out[:, :nx],
+        x=x,
         xhat=out[:, nx : nx + s.N],
         y=out[:, nx + s.N],
         u=out[:, nx + s.N + 1],
+        output=plant.true_output(x),
         n=s.n,
         seconds=seconds,
     )

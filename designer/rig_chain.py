@@ -1,0 +1,75 @@
+"""``[rig] kind = "chain"``: the generic plant x^(n) = ψ_true·u + ξ(t) of eq. (8).
+
+ξ(t) = Σ_i a_i·t^i + Σ_j A_j·sin(2π f_j t + φ_j): the polynomial part is what the observer
+models (degree ≤ m − 1 by default), the sinusoids a part it does not. ψ_true =
+input_gain_ratio·ψ0, so the controller's ψ0 is off the plant's by that ratio. Only parsed
+here; the CasADi model is ``verification/plant_chain.py``. Every key has a default
+(README, "The spec"), so ``[rig] kind = "chain"`` alone is a complete rig.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import ClassVar
+
+from rftc.designer.errors import SpecError
+from rftc.designer.numbers import parse_number
+from rftc.designer.rig_fields import Load, Reference, Sinusoid, positive, reference, sinusoids
+from rftc.designer.sensors import Sensor, parse_sensor
+from rftc.designer.table import Table
+
+#: ξ's polynomial when none is given: its first m coefficients (degree ≤ m − 1, Assumption 1)
+DEFAULT_POLYNOMIAL = (Fraction(1), Fraction(-4, 5), Fraction(3, 10))
+#: ψ_true / ψ0: the inverse of the manipulator's inertia ratio 0.8, the same model error
+DEFAULT_INPUT_GAIN_RATIO = Fraction(5, 4)
+DEFAULT_REFERENCE = Reference(Fraction(1, 2), Fraction(1))
+DEFAULT_DURATION = Fraction(4)
+MAX_COEFFICIENTS = 32
+
+
+@dataclass(frozen=True)
+class ChainRig:
+    """The chain's true input gain ratio, its disturbance, reference, horizon and sensor."""
+
+    input_gain_ratio: Fraction  # ψ_true / ψ0
+    polynomial: tuple[Fraction, ...]  # a_0, a_1, ...: ξ's polynomial part
+    disturbance: tuple[Sinusoid, ...]  # ξ's sinusoids
+    reference: Reference
+    duration: Fraction
+    sensor: Sensor
+    load: Load | None = None
+    kind: ClassVar[str] = "chain"
+
+
+def _polynomial(table: Table, m: int) -> tuple[Fraction, ...]:
+    raw = table.array("polynomial", required=False)
+    if raw is None:
+        return DEFAULT_POLYNOMIAL[:m]
+    if len(raw) > MAX_COEFFICIENTS:
+        raise SpecError(table.field("polynomial"), f"must list at most {MAX_COEFFICIENTS} coefficients", len(raw))
+    return tuple(parse_number(v, f"{table.field('polynomial')}[{i}]") for i, v in enumerate(raw))
+
+
+def parse_chain(table: Table, n: int, m: int) -> ChainRig:
+    """The chain's ``[rig]`` keys; every one optional (module docstring)."""
+    ratio = table.number("input_gain_ratio", DEFAULT_INPUT_GAIN_RATIO)
+    if ratio == 0:
+        raise SpecError(table.field("input_gain_ratio"), "must not be zero", "0")
+    dist = table.table("disturbance", required=False)
+    poly: tuple[Fraction, ...] = DEFAULT_POLYNOMIAL[:m]
+    waves: tuple[Sinusoid, ...] = ()
+    if dist is not None:
+        poly = _polynomial(dist, m)
+        waves = sinusoids(dist.array("sinusoids", required=False), dist.field("sinusoids"))
+        dist.finish()
+    rig = ChainRig(
+        input_gain_ratio=ratio,
+        polynomial=poly,
+        disturbance=waves,
+        reference=reference(table.table("reference", required=False), "amplitude", DEFAULT_REFERENCE),
+        duration=positive(table, "duration", default=DEFAULT_DURATION),
+        sensor=parse_sensor(table.table("sensor", required=False)),
+    )
+    table.finish()
+    return rig
