@@ -117,7 +117,7 @@ def rig_plant(spec: Spec, substeps: int = SUBSTEPS) -> Plant:
 def with_sensor(spec: Spec, sensor: Sensor) -> Spec:
     """The spec with its rig's sensor replaced."""
     assert spec.rig is not None
-    return dataclasses.replace(spec, rig=dataclasses.replace(spec.rig, sensor=sensor))  # type: ignore[type-var]
+    return dataclasses.replace(spec, rig=dataclasses.replace(spec.rig, sensor=sensor))
 
 
 def ideal_sensor(spec: Spec) -> Spec:

@@ -166,5 +166,6 @@ CHAIN = PlantKind(
     operating_point=lambda spec: np.zeros(spec.n),
     linearisation="the chain is linear, so its linearisation is exact",
     detuning=("ψ0/f", "its own input gain"),
+    encoder_counts="counts per unit of output",
     describe_rig=_describe,
 )

@@ -133,5 +133,6 @@ MANIPULATOR = PlantKind(
     operating_point=lambda _spec: np.array([0.0, math.inf]),
     linearisation="plant linearised about q = 0 while moving, Coulomb friction's slope taken as zero",
     detuning=("f·M0", "M0"),
+    encoder_counts="counts/rev",
     describe_rig=_describe,
 )

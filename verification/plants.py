@@ -187,4 +187,5 @@ class PlantKind:
     operating_point: Callable[[Spec], np.ndarray]
     linearisation: str  # how the report describes that linearisation
     detuning: tuple[str, str]  # what the detuned controller uses, and what the plant keeps
+    encoder_counts: str  # what an encoder's 2^bits counts span ("counts/rev")
     describe_rig: Callable[[Spec], str]  # the report's note on the rig

@@ -130,7 +130,7 @@ def run_suite(design: Design, progress: Progress = lambda _msg: None) -> Suite:
     comparisons.append(
         _compare(
             keys[1],
-            f"Experiment 1: offload ({describe(exp1)}), encoder of 2^{ENCODER_BITS} counts/rev",
+            f"Experiment 1: offload ({describe(exp1)}), encoder of 2^{ENCODER_BITS} {kind.encoder_counts}",
             with_encoder(design, ENCODER_BITS),
             with_encoder(baseline, ENCODER_BITS),
             exp1,
