@@ -12,9 +12,10 @@ import sys
 import time
 from pathlib import Path
 
-from rftc.designer.codegen import BANNER_MARK, generate_files
+from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
 from rftc.pipeline import certified_design, generate, verify

@@ -16,7 +16,7 @@ matplotlib.use("Agg")  # files only: never open a window, work without a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from rftc.designer.codegen import BANNER_MARK  # noqa: E402
+from rftc.designer.targets import BANNER_MARK  # noqa: E402
 
 DEG = 180.0 / math.pi
 SOFTWARE_TAG = BANNER_MARK

@@ -13,8 +13,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from rftc.designer.codegen import BANNER_MARK
 from rftc.designer.errors import SpecError
+from rftc.designer.targets import BANNER_MARK
 
 _HEAD_BYTES = 512
 

@@ -6,11 +6,11 @@ from __future__ import annotations
 import math
 import re
 
-from rftc.designer.codegen import STRICT_CFLAGS
 from rftc.designer.design import Design
 from rftc.designer.hurwitz import Certificate
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.paper_values import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_REFERENCE, is_paper_design, printed_values
+from rftc.designer.targets.c99 import STRICT_CFLAGS
 from rftc.document import Cell, Section, verdict
 from rftc.figures import experiment_figure, sweep_figure
 from rftc.verification.checks import VerificationReport
@@ -85,7 +85,7 @@ def c_section(designs: list[Design], c_facts: dict[str, dict]) -> Section:
 
 def c_facts(designs: list[Design], c_files: dict[str, dict[str, str]]) -> dict[str, dict]:
     """Files, lines and pow calls of each design's C, for the report and results.json."""
-    from rftc.designer.codegen import pow_calls_per_step
+    from rftc.designer.targets.c99 import pow_calls_per_step
 
     return {
         d.name: {

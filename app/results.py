@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from rftc.designer.codegen import BANNER_MARK
 from rftc.designer.serialize import design_to_dict
+from rftc.designer.targets import BANNER_MARK
 from rftc.verification.checks import VerificationReport
 from rftc.verification.stability_interval import Interval
 from rftc.verification.suite import Comparison, Suite

@@ -3,7 +3,7 @@
 The naive step is what a careful engineer would type from eqs. (11) and (12) without
 thinking about cost: one ``pow`` per power term (N observer terms + n law terms), each
 as copysign(pow(|z|, a), z), then a forward-Euler update. It shares nothing with
-designer/codegen.py but the literal printer (``designer.cprint``) so that both see the
+the generated C but the C99 literal printer (``rftc.designer.targets.c99_print``) so that both see the
 same constants.
 
 The driver links all three implementations (rftc's ``NAME_step``, CasADi's ``cas_step``,
@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from rftc.designer.cprint import SCALARS, Scalar
 from rftc.designer.design import Design
+from rftc.designer.targets.c99_print import SCALARS, Scalar
 
 NAIVE_FUNCTION = "naive_step"
 #: inputs are tabulated once: P samples are one period of the reference, and the

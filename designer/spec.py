@@ -22,6 +22,7 @@ from rftc.designer.numbers import format_fraction, parse_number, parse_pole
 from rftc.designer.polynomials import Characteristic, validate_poles
 from rftc.designer.powers import iota_conditions, require, rho_conditions
 from rftc.designer.rig import RigSpec, parse_rig
+from rftc.designer.schemes import SCHEMES as SCHEME_REGISTRY
 from rftc.designer.table import Table
 
 # C99 keywords and macros of <math.h>/<stdbool.h> a header must not collide with, plus
@@ -39,7 +40,7 @@ C_KEYWORDS = frozenset(
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,39}")
 MAX_ORDER = 32  # N = n + m; far beyond practice, it bounds the work of a malformed spec
 SCALARS = ("double", "float")
-SCHEMES = ("euler", "rk4")
+SCHEMES = tuple(SCHEME_REGISTRY)  # the registry decides; the CLI's --scheme choices are these too
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,13 @@ class ObserverSpec:
 class CodegenSpec:
     scalar: str = "double"
     scheme: str = "euler"
+
+    def __post_init__(self) -> None:
+        # dataclasses.replace runs this too, so an override (rftc generate --scheme, the
+        # API's certified_design(scheme=...)) is held to the same rule as the TOML
+        for key, value, choices in (("scalar", self.scalar, SCALARS), ("scheme", self.scheme, SCHEMES)):
+            if value not in choices:
+                raise SpecError(f"codegen.{key}", f"must be one of {', '.join(choices)}", value)
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,10 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from rftc.designer.codegen import STRICT_CFLAGS, generate_files
+from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
+from rftc.designer.targets.c99 import STRICT_CFLAGS
+from rftc.verification.cbuild import state_type
 
 STRICT = list(STRICT_CFLAGS)
 
@@ -37,19 +39,8 @@ class Controller:
     nx: int
     real: type
 
-    def state_type(self) -> type:
-        class State(ctypes.Structure):
-            _fields_ = [
-                ("xhat", self.real * self.nx),
-                ("u", self.real),
-                ("faults", ctypes.c_ulong),
-                ("fault", ctypes.c_int),
-            ]
-
-        return State
-
     def __post_init__(self) -> None:
-        self.State = self.state_type()
+        self.State = state_type(self.nx, self.real)
         ref = ctypes.POINTER(self.State)
         r_arr = ctypes.POINTER(self.real)
         # getattr caches the function object; lib[name] would hand out a fresh one each time

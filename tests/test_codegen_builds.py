@@ -15,9 +15,9 @@ import pytest
 from c_harness import STRICT, run, write
 from spec_docs import minimal_doc
 
-from rftc.designer.codegen import pow_calls_per_step
 from rftc.designer.design import derive
 from rftc.designer.spec import parse_spec
+from rftc.designer.targets.c99 import pow_calls_per_step
 
 VARIANTS = list(itertools.product(range(1, 5), range(1, 5), ("ft", "lin"), ("double", "float"), ("euler", "rk4")))
 

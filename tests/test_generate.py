@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import filecmp
+import difflib
 import re
+import shutil
 from pathlib import Path
 
 import pytest
@@ -17,20 +18,61 @@ GOLDEN = [
     ("examples/paper-manipulator.toml", "generated/paper", []),
     ("examples/paper-manipulator.toml", "generated/paper_gpic", ["--linear"]),
 ]
-REFRESH = "\n".join(f"  rftc generate {spec} -o {out} {' '.join(flags)}".rstrip() for spec, out, flags in GOLDEN)
+REFRESH = "python -m pytest tests/test_generate.py --update-golden"
+DIFF_LINES = 60  # of the first differing file; enough to see what changed
 
 
-def test_generated_folder_is_up_to_date(tmp_path, capsys):
+def golden_problem(fresh: Path, committed: Path) -> str | None:
+    """None when ``committed`` holds exactly the files of ``fresh``; else what differs,
+    with a unified diff of the first differing file."""
+    fresh_names = sorted(p.name for p in fresh.iterdir())
+    committed_names = sorted(p.name for p in committed.iterdir()) if committed.is_dir() else []
+    if fresh_names != committed_names:
+        return f"file list differs: generated {fresh_names}, committed {committed_names}"
+    for name in fresh_names:
+        old, new = (committed / name).read_text(), (fresh / name).read_text()
+        if old != new:
+            diff = difflib.unified_diff(old.splitlines(True), new.splitlines(True), f"{committed.name}/{name} (committed)", f"{name} (generated now)")
+            lines = list(diff)
+            shown = "".join(lines[:DIFF_LINES]) + (f"... ({len(lines) - DIFF_LINES} more diff lines)\n" if len(lines) > DIFF_LINES else "")
+            return f"{name} differs:\n{shown}"
+    return None
+
+
+def refresh(fresh: Path, committed: Path) -> None:
+    """Make ``committed`` a copy of ``fresh`` (files rftc no longer writes are removed)."""
+    committed.mkdir(parents=True, exist_ok=True)
+    for stale in set(p.name for p in committed.iterdir()) - set(p.name for p in fresh.iterdir()):
+        (committed / stale).unlink()
+    for f in fresh.iterdir():
+        shutil.copyfile(f, committed / f.name)
+
+
+def test_generated_folder_is_up_to_date(tmp_path, update_golden):
     for spec, out, flags in GOLDEN:
         fresh = tmp_path / Path(out).name
         assert main(["generate", str(ROOT / spec), "-o", str(fresh), *flags]) == 0
-        committed = ROOT / out
-        fresh_names = sorted(p.name for p in fresh.iterdir())
-        committed_names = sorted(p.name for p in committed.iterdir()) if committed.exists() else []
-        _, mismatch, errors = filecmp.cmpfiles(fresh, committed, fresh_names, shallow=False)
-        assert fresh_names == committed_names and not mismatch and not errors, (
-            f"{out} is stale ({mismatch or errors or 'file list differs'}); refresh it with:\n{REFRESH}"
-        )
+        if update_golden:
+            refresh(fresh, ROOT / out)
+        problem = golden_problem(fresh, ROOT / out)
+        if problem is not None:
+            pytest.fail(f"{out} is stale; refresh it with\n  {REFRESH}\n{problem}", pytrace=False)
+
+
+def test_a_stale_golden_file_fails_with_a_unified_diff(tmp_path):
+    committed, fresh = tmp_path / "committed", tmp_path / "fresh"
+    for folder, middle in ((committed, "b = 2;"), (fresh, "b = 3;")):
+        folder.mkdir()
+        (folder / "a.h").write_text("same\n")
+        (folder / "z.c").write_text(f"int a = 1;\n{middle}\nint c = 4;\n")
+    problem = golden_problem(fresh, committed)
+    assert problem is not None and problem.startswith("z.c differs:")
+    assert "--- committed/z.c (committed)" in problem and "+++ z.c (generated now)" in problem
+    assert "\n-b = 2;\n+b = 3;\n" in problem
+    (fresh / "extra.txt").write_text("x")
+    assert "file list differs" in golden_problem(fresh, committed)
+    refresh(fresh, committed)
+    assert golden_problem(fresh, committed) is None
 
 
 def test_paper_design_calls_pow_exactly_three_times():

@@ -1,9 +1,10 @@
 """Compile a generated C folder with ``cc -O2 -std=c99 -shared -fPIC`` and load it (ctypes).
 
 The C API (DESIGN.md §5, design ``paper``): ``paper_real``, ``PAPER_N/M/NX``,
-``paper_state {xhat[NX]; u; unsigned long faults; int fault}``, ``paper_init``,
-``paper_step``, ``paper_law``, ``paper_observe``. The struct is mirrored by a ctypes
-Structure built from N at run time and checked against ``sizeof`` from the compiler.
+``paper_state`` (members as ``rftc.designer.targets.c99.STATE_LAYOUT`` lists them),
+``paper_init``, ``paper_step``, ``paper_law``, ``paper_observe``. The struct is mirrored
+by a ctypes Structure built from that layout and N at run time, and checked against
+``sizeof`` from the compiler.
 Everything compiled goes into a temporary folder, never beside the sources.
 """
 
@@ -16,6 +17,7 @@ import tempfile
 from pathlib import Path
 
 from rftc.designer.errors import CheckFailed, SpecError
+from rftc.designer.targets.c99 import STATE_LAYOUT
 from rftc.verification.cdriver import write_driver
 from rftc.verification.plants import PlantModel
 
@@ -43,9 +45,18 @@ def compile_shared(sources: list[Path], include: list[Path], out: Path, defines:
     return out
 
 
+#: The C types ``STATE_LAYOUT`` uses, in ctypes ("real" is the design's scalar type).
+_CTYPES: dict[str, type[ctypes._SimpleCData]] = {"unsigned long": ctypes.c_ulong, "int": ctypes.c_int}
+
+
 def state_type(nx: int, real: type[ctypes._SimpleCData]) -> type[ctypes.Structure]:
-    """ctypes mirror of ``{real xhat[NX]; real u; unsigned long faults; int fault;}``."""
-    return type("State", (ctypes.Structure,), {"_fields_": [("xhat", real * nx), ("u", real), ("faults", ctypes.c_ulong), ("fault", ctypes.c_int)]})
+    """ctypes mirror of ``NAME_state``, built member by member from the C99 target's layout."""
+    sizes = {"NX": nx}
+    fields = []
+    for f in STATE_LAYOUT:
+        base = real if f.ctype == "real" else _CTYPES[f.ctype]
+        fields.append((f.name, base if f.length is None else base * f.count(sizes)))
+    return type("State", (ctypes.Structure,), {"_fields_": fields})
 
 
 class CLibrary:

@@ -9,7 +9,7 @@ Observer, equation k = 1..N from the top (state ŝ = x̂_0..x̂_{n−1}, ξ̂_0.
 
 Law: u = ψ0⁻¹·(r^(n) − Σ_{i<n} c_{i+1}·sig(x̂_i − r^(i))^ρ_{i+1} − ξ̂_0), saturated.
 Sample order (DESIGN.md §3): u_k = law(x̂_k, r_k), then x̂_{k+1} = Φ(x̂_k, y_k, u_k)
-with y_k and u_k held over Ts, Φ forward Euler or classic RK4.
+with y_k and u_k held over Ts, Φ forward Euler or classic RK4 (:data:`SCHEMES`).
 
 Gains and powers enter as a parameter vector, so one CasADi function serves every
 design of the same structure (orders, scheme, which powers are exactly 1, saturation).
@@ -17,6 +17,7 @@ design of the same structure (orders, scheme, which powers are exactly 1, satura
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -36,7 +37,7 @@ class ControllerStructure:
 
     n: int
     m: int
-    scheme: str  # "euler" | "rk4"
+    scheme: str  # a key of SCHEMES
     law_linear: tuple[bool, ...]  # ρ_{i+1} == 1, i = 0..n−1
     observer_linear: tuple[bool, ...]  # k·ι+1 == 1, k = 1..N
     has_u_min: bool
@@ -90,22 +91,37 @@ def control_law(s: ControllerStructure, xhat: ca.SX, r: ca.SX, p: ca.SX) -> ca.S
     return u
 
 
+Rhs = Callable[[ca.SX], ca.SX]
+
+
+def _euler(f: Rhs, x: ca.SX, ts: ca.SX) -> ca.SX:
+    """Forward Euler: x + Ts·f(x)."""
+    return x + ts * f(x)
+
+
+def _rk4(f: Rhs, x: ca.SX, ts: ca.SX) -> ca.SX:
+    """Classic Runge–Kutta of order 4."""
+    k1 = f(x)
+    k2 = f(x + ts / 2 * k1)
+    k3 = f(x + ts / 2 * k2)
+    k4 = f(x + ts * k3)
+    return x + ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+#: The reference's own integrators, written from their textbook formulas and never from
+#: ``rftc.designer.schemes``; a test fails when the two sets of names differ.
+SCHEMES: dict[str, Callable[[Rhs, ca.SX, ca.SX], ca.SX]] = {"euler": _euler, "rk4": _rk4}
+
+
 def observer_update(s: ControllerStructure, xhat: ca.SX, y: ca.SX, u: ca.SX, p: ca.SX) -> ca.SX:
-    """Φ(x̂, y, u): eq. (11) integrated over Ts with y and u held."""
-    ts = _Params(s, p).ts
+    """Φ(x̂, y, u): eq. (11) integrated over Ts with y and u held, by the structure's scheme."""
+    if s.scheme not in SCHEMES:
+        raise ValueError(f"unknown scheme {s.scheme!r}")
 
     def f(z: ca.SX) -> ca.SX:
         return observer_rhs(s, z, y, u, p)
 
-    if s.scheme == "euler":
-        return xhat + ts * f(xhat)
-    if s.scheme == "rk4":
-        k1 = f(xhat)
-        k2 = f(xhat + ts / 2 * k1)
-        k3 = f(xhat + ts / 2 * k2)
-        k4 = f(xhat + ts * k3)
-        return xhat + ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    raise ValueError(f"unknown scheme {s.scheme!r}")
+    return SCHEMES[s.scheme](f, xhat, _Params(s, p).ts)
 
 
 @lru_cache(maxsize=32)

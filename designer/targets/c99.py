@@ -1,0 +1,216 @@
+"""The C99 target: a standalone controller (NAME.h, NAME.c), an example, a Makefile, a CMakeLists.txt.
+
+The step follows DESIGN.md §3: u_k from x̂_k, saturation, then the observer advanced with
+the applied u_k and y_k by the spec's scheme (``rftc.designer.schemes``) with y, u held.
+Every C expression is printed by :class:`~rftc.designer.targets.c99_print.C99Printer`;
+this module gathers them, with the design's numbers, into the render context that the
+templates in ``templates/c99/`` loop over.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+
+from rftc.designer.design import Design
+from rftc.designer.numbers import format_fraction as ff
+from rftc.designer.schemes import get_scheme
+from rftc.designer.targets import BANNER_MARK, StateField, Target
+from rftc.designer.targets.c99_print import SCALARS, C99Printer
+
+#: The flags the generated C is written for; the test suite compiles with exactly these.
+STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2")
+
+#: ``NAME_state``, member by member: the header declares it from this list and
+#: ``rftc.verification.cbuild`` mirrors it in ctypes from this list.
+STATE_LAYOUT = (
+    StateField("xhat", "real", "NX", "x^_0..x^_{n-1}, xi^_0..xi^_{m-1}"),
+    StateField("u", "real", None, "last applied input (0 after init)"),
+    StateField("faults", "unsigned long", None, "non-finite samples seen since init"),
+    StateField("fault", "int", None, "1 if the last sample was non-finite"),
+)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the header's table of design numbers."""
+
+    symbol: str
+    exact: str
+    value: str
+
+
+@dataclass(frozen=True)
+class RenderContext:
+    """Strings, ints and lists only: what the templates may see."""
+
+    name: str
+    upper: str
+    n: int
+    m: int
+    nx: int
+    xi_degree: int
+    layout: str
+    state_lines: list[str]
+    ctype: str
+    scheme: str
+    kind: str
+    spec_sha256: str
+    banner_mark: str
+    ts: str
+    ts_exact: str
+    constants: list[tuple[str, str]]
+    rhs_lines: list[str]
+    law_lines: list[str]
+    finite_test: str
+    update_lines: list[str]
+    zero: str
+    cost_note: str
+    math_functions: str
+    rhs_comment: list[str]
+    rows: list[Row]
+    psi0_exact: str
+    saturation: str
+    example_psi: str
+
+
+def _state_lines(design: Design) -> list[str]:
+    """The members of ``NAME_state``, their comments aligned one column past the longest."""
+    upper = design.name.upper()
+    decls = []
+    for f in STATE_LAYOUT:
+        ctype = f"{design.name}_real" if f.ctype == "real" else f.ctype
+        decls.append(f"{ctype} {f.name}{'' if f.length is None else f'[{upper}_{f.length}]'};")
+    width = max(map(len, decls))
+    return [f"{d.ljust(width)} /* {f.doc} */" for d, f in zip(decls, STATE_LAYOUT)]
+
+
+def _constants(design: Design, pr: C99Printer) -> list[tuple[str, str]]:
+    spec = design.spec
+    out = [
+        (pr.constant("PSI0"), pr.literal(spec.psi0, "plant.input_gain")),
+        (pr.constant("INV_PSI0"), pr.literal(1 / spec.psi0, "1/plant.input_gain")),
+    ]
+    out += [(pr.constant(c.key), pr.literal(spec.ts * c.factor, c.what)) for c in get_scheme(spec.codegen.scheme).constants]
+    if spec.observer.iota != 0:
+        out.append((pr.constant("IOTA"), pr.literal(spec.observer.iota, "observer.iota")))
+    out += [(pr.constant(f"L{k}"), pr.literal(v, f"the observer gain l_{k}")) for k, v in enumerate(design.ell, 1)]
+    out += [(pr.constant(f"C{i}"), pr.literal(v, f"the controller gain c_{i}")) for i, v in enumerate(design.c, 1)]
+    out += [(pr.constant(f"RHO{i}"), pr.literal(v, f"rho_{i}")) for i, v in enumerate(design.rho, 1) if v != 1]
+    for key in ("u_min", "u_max"):
+        bound = getattr(spec.controller, key)
+        if bound is not None:
+            out.append((pr.constant(key.upper()), pr.literal(bound, f"controller.{key}")))
+    return out
+
+
+def _rows(design: Design) -> list[Row]:
+    spec = design.spec
+    rows = [Row("psi0", ff(spec.psi0), f"{float(spec.psi0):.17g}"), Row("Ts [s]", ff(spec.ts), f"{float(spec.ts):.17g}")]
+    rows += [Row(f"c_{i}", ff(v), f"{float(v):.17g}") for i, v in enumerate(design.c, 1)]
+    rows += [Row(f"rho_{i}", ff(v), f"{float(v):.17g}") for i, v in enumerate(design.rho, 1)]
+    rows += [Row(f"l_{k}", ff(v), f"{float(v):.17g}") for k, v in enumerate(design.ell, 1)]
+    rows += [Row(f"power of eq. {k}", ff(v), f"{float(v):.17g}") for k, v in enumerate(design.varrho, 1)]
+    for key in ("u_min", "u_max"):
+        bound = getattr(spec.controller, key)
+        if bound is not None:
+            rows.append(Row(key, ff(bound), f"{float(bound):.17g}"))
+    return rows
+
+
+def pow_calls_per_step(design: Design) -> int:
+    """pow calls in one step: one per law power ρ_i ≠ 1, one per observer evaluation (ι ≠ 0).
+
+    Examples
+    --------
+    >>> from rftc.designer.design import derive
+    >>> from rftc.designer.spec import load_spec
+    >>> pow_calls_per_step(derive(load_spec("examples/paper-manipulator.toml")))
+    3
+    """
+    law = sum(1 for r in design.rho if r != 1)
+    evaluations = get_scheme(design.spec.codegen.scheme).evaluations
+    return law + (evaluations if design.spec.observer.iota != 0 else 0)
+
+
+def _cost_note(design: Design) -> str:
+    calls = pow_calls_per_step(design)
+    note = f"{calls} pow call{'s' if calls != 1 else ''} per step"
+    scheme = get_scheme(design.spec.codegen.scheme)
+    if scheme.evaluations > 1 and design.spec.observer.iota != 0:
+        note += f" ({scheme.title} evaluates the observer {scheme.evaluations} times)"
+    return note
+
+
+def _rhs_comment(design: Design) -> list[str]:
+    if design.spec.observer.iota == 0:
+        return ["dx = f(x, y, u), eq. (11) with iota = 0 (the linear GPIO, eq. 21):", "every equation k carries l_k*e."]
+    return [
+        "dx = f(x, y, u), eq. (11). Equation k carries l_k*sig(e)^(k*iota+1), built as",
+        "e*t^k with t = |e|^iota by repeated multiplication: one power call for all N terms.",
+    ]
+
+
+def render_context(design: Design) -> RenderContext:
+    """Everything the C99 templates print for ``design``."""
+    spec = design.spec
+    pr = C99Printer(design)
+    name = design.name
+    finite = " + ".join(["y * 0"] + [f"r[{i}] * 0" for i in range(design.n + 1)])
+    ctrl = spec.controller
+    saturation = "none"
+    if ctrl.u_min is not None or ctrl.u_max is not None:
+        lo = "-inf" if ctrl.u_min is None else ff(ctrl.u_min)
+        hi = "+inf" if ctrl.u_max is None else ff(ctrl.u_max)
+        saturation = f"[{lo}, {hi}]"
+    return RenderContext(
+        name=name,
+        upper=name.upper(),
+        n=design.n,
+        m=design.m,
+        nx=design.N,
+        xi_degree=design.m - 1,
+        layout=", ".join([f"x^_{i}" for i in range(design.n)] + [f"xi^_{j}" for j in range(design.m)]),
+        state_lines=_state_lines(design),
+        ctype=pr.scalar.ctype,
+        scheme=spec.codegen.scheme,
+        kind="linear GPIO observer + GPI law (eq. 21)" if design.is_linear else "finite-time FTSO (eq. 11) + FTOF law (eq. 12)",
+        spec_sha256=spec.source_sha256 or "none (spec not read from a file)",
+        banner_mark=BANNER_MARK,
+        ts=pr.literal(spec.ts, "sampling.period"),
+        ts_exact=ff(spec.ts),
+        constants=_constants(design, pr),
+        rhs_lines=pr.rhs_lines(),
+        law_lines=pr.law_lines(),
+        finite_test=finite,
+        update_lines=pr.update_lines(get_scheme(spec.codegen.scheme)),
+        zero=f"({name}_real)0",
+        cost_note=_cost_note(design),
+        math_functions=f"{pr.scalar.pow}, {pr.scalar.fabs}, {pr.scalar.copysign}",
+        rhs_comment=_rhs_comment(design),
+        rows=_rows(design),
+        psi0_exact=ff(spec.psi0),
+        saturation=saturation,
+        example_psi=SCALARS["double"].literal(spec.psi0, "plant.input_gain"),
+    )
+
+
+def _context(design: Design) -> Mapping[str, object]:
+    return asdict(render_context(design))
+
+
+TARGET = Target(
+    name="c99",
+    templates="c99",
+    artifacts=(
+        ("controller.h.jinja", "{name}.h"),
+        ("controller.c.jinja", "{name}.c"),
+        ("example_main.c.jinja", "example_main.c"),
+        ("makefile.mk.jinja", "Makefile"),
+        ("cmakelists.txt.jinja", "CMakeLists.txt"),
+    ),
+    context=_context,
+    printer=C99Printer,
+    strict_flags=STRICT_CFLAGS,
+    state_layout=STATE_LAYOUT,
+)
