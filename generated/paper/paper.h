@@ -67,9 +67,9 @@ extern "C" {
 
 typedef struct paper_state {
     paper_real xhat[PAPER_NX]; /* x^_0..x^_{n-1}, xi^_0..xi^_{m-1} */
-    paper_real u;                 /* last applied input (0 after init) */
-    unsigned long faults;          /* non-finite samples seen since init */
-    int fault;                     /* 1 if the last sample was non-finite */
+    paper_real u;              /* last applied input (0 after init) */
+    unsigned long faults;      /* non-finite samples seen since init */
+    int fault;                 /* 1 if the last sample was non-finite */
 } paper_state;
 
 /* x^_0 = y0, every other estimate 0, u = 0, no faults. */
