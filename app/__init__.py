@@ -18,9 +18,9 @@ _EXPORTS = {
     "Spec": "rftc.designer.spec",
     "load_spec": "rftc.designer.spec",
     "parse_spec": "rftc.designer.spec",
-    "generate": "rftc.api",
-    "verify": "rftc.api",
-    "certified_design": "rftc.api",
+    "generate": "rftc.pipeline",
+    "verify": "rftc.pipeline",
+    "certified_design": "rftc.pipeline",
     "write_files": "rftc.output",
 }
 
