@@ -8,7 +8,6 @@ from fractions import Fraction
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.hurwitz import Certificate, routh
 from rftc.designer.numbers import format_fraction as ff
-from rftc.designer.paper_values import printed_observer_gains
 from rftc.designer.polynomials import Characteristic, coefficients, roots_match
 from rftc.designer.powers import (
     Condition,
@@ -86,18 +85,6 @@ def _confirm(char: Characteristic, coeffs: tuple[Fraction, ...]) -> bool | None:
     return roots_match(coeffs, char.poles) if char.form == "poles" else None
 
 
-def _paper_l0_note(char: Characteristic, ell: tuple[Fraction, ...]) -> str | None:
-    """The paper prints l_0 = κ_o + 5ζ_oω_o for (s+κ_o)(s²+2ζ_oω_o s+ω_o²)²; it is κ_o + 4ζ_oω_o."""
-    if char.form != "bandwidth" or char.degree != 5:
-        return None
-    assert char.kappa is not None and char.damping is not None and char.bandwidth is not None
-    printed = printed_observer_gains(char.kappa, char.damping, char.bandwidth)[0]
-    return (
-        f"observer: ℓ_1 = {ff(ell[0])} = κ_o + 4ζ_oω_o; the paper prints l_0 = κ_o + 5ζ_oω_o "
-        f"(= {ff(printed)} here), a misprint: expanding (s+κ_o)(s²+2ζ_oω_o s+ω_o²)² gives 4ζ_oω_o"
-    )
-
-
 def _warnings(spec: Spec, rho: Fraction, ell: tuple[Fraction, ...]) -> list[str]:
     out = []
     if rho < 1:
@@ -107,9 +94,6 @@ def _warnings(spec: Spec, rho: Fraction, ell: tuple[Fraction, ...]) -> list[str]
         )
     if (spec.observer.iota == 0) != (rho == 1):
         out.append("mixed design: one of observer and law is linear, the other finite-time; the paper treats neither mix")
-    note = _paper_l0_note(spec.observer.poles, ell)
-    if note:
-        out.append(note)
     if spec.observer.relax_parity:
         out.append("observer.relax_parity: ι need not be −(even)/(odd); Lemma 1 as stated does not cover this ι")
     return out

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rftc.designer.numbers import format_fraction as ff
 
@@ -26,7 +26,7 @@ class PrintedValue:
     note: str
 
 
-def printed_observer_gains(kappa: Fraction, zeta: Fraction, omega: Fraction) -> tuple[Fraction, ...]:
+def printed_observer_gains(kappa: Any, zeta: Any, omega: Any) -> tuple[Any, ...]:
     """[l_0, …, l_4] exactly as Section IV-B prints them for (s+κ_o)(s²+2ζ_oω_o s+ω_o²)²."""
     k, z, w = kappa, zeta, omega
     return (
@@ -36,6 +36,18 @@ def printed_observer_gains(kappa: Fraction, zeta: Fraction, omega: Fraction) -> 
         4 * z * w**3 * k + w**4,
         w**4 * k,
     )
+
+
+def printed_formulas(which: str, degree: int, symbols: tuple[Any, ...]) -> dict[str, Any]:
+    """Section IV-B's printed gain formulas, keyed by the paper's symbol, in rftc's gain order,
+    as expressions in ``symbols`` (ω, ζ[, κ]); empty where the paper prints none for the shape."""
+    if which == "observer" and degree == 5 and len(symbols) == 3:
+        omega, zeta, kappa = symbols
+        return {f"l_{i}": g for i, g in enumerate(printed_observer_gains(kappa, zeta, omega))}
+    if which == "controller" and degree == 2:
+        omega, zeta = symbols[:2]
+        return {"c_0": omega**2, "c_1": 2 * zeta * omega}
+    return {}
 
 
 def is_paper_shape(design: Design) -> bool:

@@ -27,6 +27,8 @@ class Characteristic:
     damping: Fraction | None = None
     kappa: Fraction | None = None
     gains: tuple[Fraction, ...] = ()
+    #: bandwidth form: κ was written in the spec (a parameter of its own); else κ = ω
+    kappa_stated: bool = False
 
     @property
     def form(self) -> str:

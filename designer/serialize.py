@@ -41,6 +41,15 @@ def _statement(char: Characteristic) -> dict[str, Any]:
     return {"form": "gains"}
 
 
+def _symbolic(design: Design) -> dict[str, Any]:
+    from rftc.designer import symbolic  # sympy loads only here
+
+    out = {}
+    for which, entry in symbolic.with_printed(design.spec.controller.poles, design.spec.observer.poles).items():
+        out[which] = symbolic.family_to_dict(*entry) if entry is not None else symbolic.family_to_dict(None, [])
+    return out
+
+
 def design_to_dict(design: Design) -> dict[str, Any]:
     spec = design.spec
     return {
@@ -74,6 +83,7 @@ def design_to_dict(design: Design) -> dict[str, Any]:
             "observer": _certificate(design.hurwitz_observer, design.roots_confirmed_observer),
         },
         "conditions": [{"field": c.field, "rule": c.rule, "value": c.value, "holds": c.holds} for c in design.conditions],
+        "symbolic": _symbolic(design),
         "codegen": {"scalar": spec.codegen.scalar, "scheme": spec.codegen.scheme},
         "warnings": list(design.warnings),
         "spec_sha256": spec.source_sha256,

@@ -120,7 +120,7 @@ def _characteristic(table: Table, degree: int) -> Characteristic:
         for key, value in (("bandwidth", omega), ("damping", zeta), ("kappa", kappa)):
             if value is None or value <= 0:
                 raise SpecError(band.field(key), "must be > 0 for a stable polynomial", format_fraction(value or Fraction(0)))
-        return Characteristic(degree, bandwidth=omega, damping=zeta, kappa=kappa)
+        return Characteristic(degree, bandwidth=omega, damping=zeta, kappa=kappa, kappa_stated=band.has("kappa"))
     if not isinstance(raw_poles, list):
         raise SpecError(field, "must be a list of poles or a table {bandwidth, damping, kappa}", raw_poles)
     poles = tuple(parse_pole(v, f"{field}[{i}]") for i, v in enumerate(raw_poles))

@@ -23,6 +23,20 @@ def _cert(label: str, cert: Certificate, confirmed: bool | None) -> list[str]:
     return lines
 
 
+def _symbolic_lines(design: Design) -> list[str]:
+    """Formulas and family certificates for polynomials stated in bandwidth form (sympy)."""
+    from rftc.designer import symbolic  # sympy loads only for designs that need it
+
+    lines = []
+    for which, entry in symbolic.with_printed(design.spec.controller.poles, design.spec.observer.poles).items():
+        if entry is None:
+            lines.append(f"{which + ':':<12}numeric path (stated by poles or gains)")
+        else:
+            lines.append(f"{which + ':':<12}symbolic path (bandwidth form), gains expanded by sympy")
+            lines += symbolic.summary_lines(*entry)
+    return lines
+
+
 def format_summary(design: Design) -> str:
     spec = design.spec
     kind = "linear GPIO/GPI (eq. 21)" if design.is_linear else "finite-time FTSO + FTOF (eqs. 11, 12)"
@@ -39,6 +53,7 @@ def format_summary(design: Design) -> str:
         *_cert("p_c:", design.hurwitz_controller, design.roots_confirmed_controller),
         *_cert("p_o:", design.hurwitz_observer, design.roots_confirmed_observer),
         f"conditions  {sum(c.holds for c in design.conditions)}/{len(design.conditions)} of the paper's rules hold",
+        *_symbolic_lines(design),
     ]
     if design.warnings:
         lines.append("warnings")

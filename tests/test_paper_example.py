@@ -30,8 +30,15 @@ def test_paper_misprint_is_flagged_not_copied(example_path):
     design = derive(load_spec(example_path))
     kappa, zeta, omega = 120, 1, 120
     assert design.ell[0] == kappa + 4 * zeta * omega  # not the printed κ_o + 5ζ_oω_o = 720
-    assert any("misprint" in w and "720" in w for w in design.warnings)
     assert any("(1−δ, 1)" in w for w in design.warnings)
+    # the symbolic comparison finds the misprint: printed − expanded = (5 − 4)·ζ_o·ω_o
+    from rftc.designer.symbolic import with_printed
+
+    fam, printed = with_printed(design.spec.controller.poles, design.spec.observer.poles)["observer"]
+    flagged = [p for p in printed if not p.agrees]
+    assert [p.symbol for p in flagged] == ["l_0"]
+    w_o, z_o = fam.symbols[:2]
+    assert flagged[0].difference == w_o * z_o
 
 
 def test_paper_printed_formulas_for_the_other_gains(example_path):
