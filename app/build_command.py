@@ -69,7 +69,16 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     progress.step("figures, report.html, report.md, results.json")
     exp_sections, figures = experiment_sections(suite)
     facts = c_facts(designs, c_files)
-    sections = [*design_section(design, spec_text), c_section(designs, facts), verify_section(reports), *exp_sections, discussion_section(suite)]
+    from rftc.symbolic_section import symbolic_section
+
+    sections = [
+        *design_section(design, spec_text),
+        symbolic_section(design),
+        c_section(designs, facts),
+        verify_section(reports),
+        *exp_sections,
+        discussion_section(suite),
+    ]
     from rftc.document import as_context
 
     passed = all(c.passed for r in reports for c in r.checks)

@@ -17,7 +17,7 @@ class Cell:
 
 @dataclass(frozen=True)
 class Block:
-    kind: str  # para | note | pre | figure | table
+    kind: str  # para | note | pre | figure | table | math (text: LaTeX, src: MathML markup)
     text: str = ""
     src: str = ""
     caption: str = ""
@@ -39,6 +39,11 @@ class Section:
 
     def pre(self, text: str) -> None:
         self.blocks.append(Block("pre", text=text))
+
+    def math(self, latex: str, mathml: str) -> None:
+        """A displayed equation: MathML for the HTML report, LaTeX for the Markdown one.
+        Both are printed by sympy from rftc's own expressions, never from user text."""
+        self.blocks.append(Block("math", text=latex, src=mathml))
 
     def figure(self, src: str, caption: str) -> None:
         self.blocks.append(Block("figure", src=src, caption=caption))
