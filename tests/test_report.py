@@ -158,3 +158,16 @@ def test_report_for_another_spec_states_its_own_values(tmp_path):
     assert "not the paper's design" in md and "hardware bands" not in md
     assert "| l_0 (rftc ℓ_1) |" not in md  # no "printed" values for parameters the paper never used
     assert not (out / "c").exists()
+
+
+def test_the_symbolic_section_typesets_the_formulas(built):
+    """The bundled design is stated in bandwidth form: its gains appear as MathML equations
+    (HTML) and LaTeX (Markdown), with the paper's l_0 misprint flagged by the expansion."""
+    html = (built / "report.html").read_text()
+    md = (built / "report.md").read_text()
+    section = html.split('id="symbolic"', 1)[1].split("</section>", 1)[0]
+    assert section.count('<math display="block">') == 2 + 5  # c_1, c_2 and l_1..l_5
+    assert "all ω_o &gt; 0, ζ_o &gt; 0, κ_o &gt; 0" in section or "all ω_o > 0, ζ_o > 0, κ_o > 0" in section
+    assert r"$$ l_{1} = \kappa_{o} + 4 \omega_{o} \zeta_{o} $$" in md
+    row = next(line for line in md.splitlines() if line.startswith("| l_0 |"))
+    assert "NO" in row and "ω_o·ζ_o" in row  # printed − expansion = (5 − 4)·ζ_o·ω_o
