@@ -50,7 +50,7 @@ class RenderContext:
     m: int
     nx: int
     xi_degree: int
-    layout: str
+    xhat_names: str
     state_lines: list[str]
     ctype: str
     scheme: str
@@ -170,7 +170,7 @@ def render_context(design: Design) -> RenderContext:
         m=design.m,
         nx=design.N,
         xi_degree=design.m - 1,
-        layout=", ".join([f"x^_{i}" for i in range(design.n)] + [f"xi^_{j}" for j in range(design.m)]),
+        xhat_names=", ".join([f"x^_{i}" for i in range(design.n)] + [f"xi^_{j}" for j in range(design.m)]),
         state_lines=_state_lines(design),
         ctype=pr.scalar.ctype,
         scheme=spec.codegen.scheme,
