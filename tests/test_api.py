@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from importlib.metadata import files
+import sysconfig
+from importlib.metadata import distributions
 
 import pytest
 
@@ -10,7 +11,9 @@ import rftc
 
 
 def test_the_distribution_installs_one_top_level_package():
-    tops = {f.parts[0] for f in files("rftc") or [] if f.suffix == ".py" and ".dist-info" not in f.parts[0] and "__editable__" not in f.name}
+    # Look in the environment's site-packages, not in a checkout's rftc.egg-info on sys.path.
+    (dist,) = [d for d in distributions(path=[sysconfig.get_paths()["purelib"]]) if d.metadata["Name"] == "rftc"]
+    tops = {f.parts[0] for f in dist.files or [] if f.suffix == ".py" and ".dist-info" not in f.parts[0] and "__editable__" not in f.name}
     # An editable install records only its finder; a wheel install records every module.
     assert tops <= {"rftc"}, tops
 
