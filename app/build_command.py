@@ -12,9 +12,10 @@ import sys
 import time
 from pathlib import Path
 
-from rftc.designer.codegen import BANNER_MARK, generate_files
+from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
 from rftc.pipeline import certified_design, generate, verify
@@ -69,7 +70,16 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     progress.step("figures, report.html, report.md, results.json")
     exp_sections, figures = experiment_sections(suite)
     facts = c_facts(designs, c_files)
-    sections = [*design_section(design, spec_text), c_section(designs, facts), verify_section(reports), *exp_sections, discussion_section(suite)]
+    from rftc.symbolic_section import symbolic_section
+
+    sections = [
+        *design_section(design, spec_text),
+        symbolic_section(design),
+        c_section(designs, facts),
+        verify_section(reports),
+        *exp_sections,
+        discussion_section(suite),
+    ]
     from rftc.document import as_context
 
     passed = all(c.passed for r in reports for c in r.checks)
