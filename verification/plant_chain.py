@@ -87,9 +87,6 @@ class ChainModel(PlantModel):
             rows.append(acc)
         return ca.vertcat(*rows)
 
-    def output_expr(self, x: ca.SX, p: ca.SX) -> ca.SX:
-        return x[0]
-
 
 def xi_derivative(coeffs: ca.SX | np.ndarray, j: int, t: ca.SX | np.ndarray) -> ca.SX | np.ndarray:
     """ξ^(j)(t) for ξ(t) = Σ_i a_i t^i (works on SX and on numpy arrays)."""

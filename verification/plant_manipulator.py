@@ -72,9 +72,6 @@ class ManipulatorModel(PlantModel):
             w_start = w_end  # the end of one substep is the start of the next
         return x
 
-    def output_expr(self, x: ca.SX, p: ca.SX) -> ca.SX:
-        return x[0]
-
 
 def manipulator_plant(rig: ManipulatorRig, m0: Fraction, ts: Fraction, substeps: int = 4) -> Plant:
     """The manipulator of DESIGN.md §4 with every parameter taken from ``rig``.

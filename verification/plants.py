@@ -8,8 +8,10 @@ model's own parameters followed by its sensor's.
 The step function of a plant maps ``(x_k, u_k, t_k, load_k, p) -> x_{k+1}``: the input
 ``u_k`` and the load are held over the sample (zero-order hold) and the time-varying
 disturbance is evaluated at the integrator's own stage times. Every kind's states are in
-normal form for its controlled output y = h(x): x_i = y^(i) for i < n, so that
-ẋ_{n−1} = y^(n) (what the lumped disturbance is measured from).
+normal form for its controlled output y = h(x) = x[output_state]: the states from
+``output_state`` on are y, ẏ, …, y^(n−1), so that the derivative of the last of them is
+y^(n) (what the lumped disturbance is measured from). The output being a state makes it
+free to read from any run, reference or C.
 
 A *kind* (:class:`PlantKind`) adds to a model what the experiments, metrics, figures and
 the report need: how to build the plant from a spec, its channels with their units and
@@ -39,6 +41,7 @@ class PlantModel:
     """
 
     sensor: SensorModel
+    output_state: int = 0  # index in x of the controlled output y
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -67,8 +70,8 @@ class PlantModel:
         raise NotImplementedError
 
     def output_expr(self, x: ca.SX, p: ca.SX) -> ca.SX:
-        """The controlled output y = h(x) in model units, before the sensor."""
-        raise NotImplementedError
+        """The controlled output y = h(x) = x[output_state] in model units, before the sensor."""
+        return x[self.output_state]
 
 
 @dataclass(frozen=True)
@@ -89,9 +92,7 @@ class Plant:
 
     def true_output(self, x: np.ndarray) -> np.ndarray:
         """h(x) of every row of ``x`` (K, nx): the controlled output, before the sensor."""
-        rows = x.shape[0]
-        mapped = output_function(self.model).map(rows)
-        return np.asarray(mapped(x.T, np.asarray(self.params))).reshape(rows)
+        return x[:, self.model.output_state]
 
 
 def _symbols(model: PlantModel) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
@@ -112,13 +113,6 @@ def plant_functions(model: PlantModel) -> tuple[ca.Function, ca.Function]:
     reading = model.sensor.measure(model.output_expr(x, p), p[len(model.param_names) :])
     sensor = ca.Function("rftc_sensor", [x, p], [reading], ["x", "p"], ["y"])
     return step, sensor
-
-
-@lru_cache(maxsize=32)
-def output_function(model: PlantModel) -> ca.Function:
-    """``(x, p) -> h(x)``, the true controlled output."""
-    x, _u, _t, _load, p = _symbols(model)
-    return ca.Function("rftc_output", [x, p], [model.output_expr(x, p)])
 
 
 @lru_cache(maxsize=32)
