@@ -67,8 +67,8 @@ def require_rig(spec: Spec) -> Rig:
 def paper_experiment(spec: Spec, number: int, gain_factor: Fraction = Fraction(1)) -> Experiment:
     """Experiment 1, 2 or 3 of the paper, on the spec's rig."""
     kind = plant_kind(spec)
-    rig = require_rig(spec)
-    ref = rig.reference
+    assert spec.rig is not None
+    rig, ref = spec.rig, spec.rig.reference
     if number == 1:
         return Experiment(1, kind.key, ref.amplitude, ref.frequency, rig.duration)
     if number == 2:
