@@ -42,3 +42,10 @@ def test_generate_gives_the_linear_baseline_on_request(example_path):
     design = rftc.certified_design(example_path, linear=True)
     assert design.is_linear and design.name.endswith("_gpic")
     assert f"{design.name}.c" in rftc.generate(design)
+
+
+def test_every_lazy_export_of_verification_resolves():
+    import rftc.verification as v
+
+    for name in v.__all__:
+        assert getattr(v, name) is not None, name

@@ -11,8 +11,8 @@ below load their modules, and CasADi, on first use.
   the registry of rig kinds (``rig_plant(spec)`` builds the spec's).
 - ``build_library(c_dir, name, plant.model)``, ``c_closed_loop(lib, plant, signals)``,
   ``replay(lib, y, r)``, ``replay_sync(...)``, ``run_c_experiment(design, c_dir, exp)``.
-- ``verify_design(design, c_dir, source, exp) -> VerificationReport`` and
-  ``format_reports(reports, exp, samples)``: the checks and the table of ``rftc verify``.
+- ``verify_design(design, c_dir, source, exp) -> VerificationReport``: the checks of
+  ``rftc verify`` (its table is printed by ``rftc.verify_command.format_reports``).
 """
 
 from __future__ import annotations
@@ -42,7 +42,6 @@ _EXPORTS = {
     "run_c_experiment": "c_loop",
     "verify_design": "checks",
     "VerificationReport": "checks",
-    "format_reports": "command",
 }
 
 __all__ = sorted(_EXPORTS)
