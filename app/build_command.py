@@ -55,20 +55,23 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     """The report's files, whether every verification check passed, and the C per design."""
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
     from rftc.results import dumps, results_document
+    from rftc.verification.pool import Pool, call
     from rftc.verification.suite import run_suite
 
     designs = [design, design.baseline()]
     progress.step("generate C for the design and its baseline")
     c_files = {d.name: generate(d) for d in designs}
     progress.finish_step()
-    progress.step("verify the C against the CasADi reference (experiment 1)")
-    reports = verify(design, c_files=c_files)
-    progress.finish_step()
-    progress.step("run the paper's experiments on the simulated rig")
-    suite = run_suite(design, progress)
-    progress.finish_step()
-    progress.step("figures, report.html, report.md, results.json")
-    exp_sections, figures = experiment_sections(suite)
+    with Pool() as pool:
+        progress.step("verify the C against the CasADi reference (experiment 1)")
+        reports = verify(design, c_files=c_files, pool=pool)
+        progress.finish_step()
+        progress.step("run the paper's experiments on the simulated rig")
+        suite = run_suite(design, progress, pool)
+        progress.finish_step()
+        progress.step("figures, report.html, report.md, results.json")
+        exp_sections, figure_jobs = experiment_sections(suite)
+        figures = dict(zip(figure_jobs, pool.map(call, figure_jobs.values())))
     facts = c_facts(designs, c_files)
     from rftc.symbolic_section import symbolic_section
 

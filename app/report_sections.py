@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
+from functools import partial
 
 from rftc.designer.design import Design
 from rftc.designer.hurwitz import Certificate
@@ -178,17 +180,23 @@ def figure_paths(spec: Spec) -> list[str]:
     return [figure_path(k) for k in (*comparison_keys(spec), *SWEEP_FIGURES.values())]
 
 
-def experiment_sections(suite: Suite) -> tuple[list[Section], dict[str, bytes]]:
+FigureJobs = dict[str, Callable[[], bytes]]  # figure path -> the call that draws it (PNG bytes)
+
+
+def experiment_sections(suite: Suite) -> tuple[list[Section], FigureJobs]:
+    """The experiments' sections, and the figures they show as jobs (independent of each
+    other: the build draws them on its pool)."""
     names = (suite.design.name, suite.baseline.name)
     kind = suite.kind
     sym, hat = kind.output.symbol, f"{kind.output.symbol}\u0302"
-    sections, figures = [], {}
+    sections: list[Section] = []
+    figures: FigureJobs = {}
     for comp in suite.comparisons:
         sec = Section(comp.title, comp.key)
         _metrics_table(sec, comp, names, kind)
         sec.para(comparison_sentence(comp, names, kind.output.inline))
         src = figure_path(comp.key)
-        figures[src] = experiment_figure((comp.design.traj, comp.design.xi), (comp.baseline.traj, comp.baseline.xi), comp.title, names, kind)
+        figures[src] = partial(experiment_figure, (comp.design.traj, comp.design.xi), (comp.baseline.traj, comp.baseline.xi), comp.title, names, kind)
         sec.figure(
             src,
             f"{comp.title}: reference and {sym}, tracking error, {kind.input.quantity}, {sym} and {hat}, ξ̂_0 and the true ξ; "
@@ -199,7 +207,7 @@ def experiment_sections(suite: Suite) -> tuple[list[Section], dict[str, bytes]]:
     return sections, figures
 
 
-def _sweep_section(suite: Suite, names: tuple[str, str], figures: dict[str, bytes]) -> Section:
+def _sweep_section(suite: Suite, names: tuple[str, str], figures: FigureJobs) -> Section:
     sw = suite.sweep
     sec = Section("Experiment 3: robustness to the input gain (μ̂ = f·μ)", "gain-robustness")
     rows = []
@@ -243,7 +251,7 @@ def _sweep_section(suite: Suite, names: tuple[str, str], figures: dict[str, byte
     for label, comps in ((names[0], "design"), (names[1], "baseline")):
         src = figure_path(SWEEP_FIGURES[comps])
         runs = [(float(c.experiment.gain_factor), getattr(c, comps).traj) for c in sw.comparisons]
-        figures[src] = sweep_figure(runs, f"{label}: f-sweep (cf. Fig. 7)", suite.kind)
+        figures[src] = partial(sweep_figure, runs, f"{label}: f-sweep (cf. Fig. 7)", suite.kind)
         sec.figure(src, f"{label}: reference and {suite.kind.output.symbol}, error, {suite.kind.input.quantity} for each f (cf. the paper's Fig. 7).")
     return sec
 

@@ -30,6 +30,10 @@ class SpecError(RftcError, ValueError):
         shown = "" if value is None else f", got {_show(value)}"
         super().__init__(f"{field}: {rule}{shown}")
 
+    def __reduce__(self) -> tuple[type[SpecError], tuple[str, str, object]]:
+        # rebuilt from its fields, so that it survives the trip back from a worker process
+        return (SpecError, (self.field, self.rule, self.value))
+
 
 class CheckFailed(RftcError):
     """A check rftc makes on a well-formed input failed (not Hurwitz, C disagrees)."""

@@ -183,3 +183,13 @@ class PlantKind:
     detuning: tuple[str, str]  # what the detuned controller uses, and what the plant keeps
     encoder_counts: str  # what an encoder's 2^bits counts span ("counts/rev")
     describe_rig: Callable[[Spec], str]  # the report's note on the rig
+
+    def __reduce__(self) -> tuple[Callable[[str], PlantKind], tuple[str]]:
+        # by its registry key: the entries hold lambdas, and a worker process has the registry too
+        return (_registered_kind, (self.key,))
+
+
+def _registered_kind(key: str) -> PlantKind:
+    from rftc.verification.plant_kinds import PLANT_KINDS
+
+    return PLANT_KINDS[key]

@@ -1,10 +1,11 @@
-"""The sampled-data closed loop of DESIGN.md §3, the whole horizon as one CasADi function.
+"""The sampled-data closed loop of DESIGN.md §3, evaluated CHUNK samples per CasADi call.
 
 One sample k: y_k = h(x_k); u_k = law(x̂_k, r_k) (saturated); x̂_{k+1} = Φ(x̂_k, y_k, u_k);
 x_{k+1} = plant step from x_k with u_k and load_k held over Ts. CHUNK samples are
-unrolled into one SX block and ``mapaccum`` chains the blocks over the horizon; both
-are cached by structure (plant model, controller structure, number of blocks), so
-repeated runs only pay for the numeric evaluation.
+unrolled into one SX function, cached by structure (plant model, controller structure);
+a run calls it once per chunk on numpy memory (``casadi_buffers.ZeroCopy``), carrying the
+state from one chunk to the next. Nothing is built per horizon, so the cost of a run is
+linear in its length and a repeated structure only pays for the numeric evaluation.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from rftc.verification.casadi_buffers import ZeroCopy, flat
 from rftc.verification.plants import Plant, PlantModel, plant_functions
 from rftc.verification.reference import ControllerStructure, ReferenceController, controller_functions
 
@@ -73,8 +75,7 @@ class Trajectory:
         return self.xhat[:, self.n :]
 
 
-CHUNK = 100  # samples unrolled into one SX block; see loop_horizon for why
-MAPACCUM_BASE = 4
+CHUNK = 100  # samples unrolled into one SX function: ~50k instructions, built in ~0.05 s
 
 
 @lru_cache(maxsize=16)
@@ -94,15 +95,19 @@ def loop_step(model: PlantModel, s: ControllerStructure) -> ca.Function:
     x_next = plant_step(x, u, t, load, pp)
     step = ca.Function("loop_step", [z, sig_k, pp, pc], [ca.vertcat(x_next, xhat_next), ca.vertcat(x, xhat, y, u)])
     # Expand the calls into one flat SX graph: the VM then runs a single instruction list.
-    return step.expand()
+    # Merging identical subexpressions (the parameters' products, a sample's repeated
+    # terms) leaves every value bit for bit as it was and saves ~9 % of the instructions.
+    flat_step = step.expand()
+    args = flat_step.sx_in()
+    return ca.Function("loop_step", args, ca.cse(flat_step.call(args)))
 
 
 @lru_cache(maxsize=16)
 def loop_chunk(model: PlantModel, s: ControllerStructure) -> ca.Function:
     """CHUNK samples unrolled: (w, S) -> (w⁺, O), w = [z; p_plant; p_ctrl].
 
-    The parameters ride in the accumulator (passed through unchanged) so that mapaccum
-    does not replicate them per column; S and O hold CHUNK samples each, sample-major.
+    The parameters ride in the state (passed through unchanged) so that one chunk's
+    w⁺ is the next chunk's w as it stands; S and O hold CHUNK samples each, sample-major.
     """
     step = loop_step(model, s)
     nz, ns, no = model.nx + s.N, s.n + 3, model.nx + s.N + 2
@@ -117,18 +122,6 @@ def loop_chunk(model: PlantModel, s: ControllerStructure) -> ca.Function:
     return ca.Function("loop_chunk", [w, sig], [ca.vertcat(z, pp, pc), ca.vertcat(*outs)])
 
 
-@lru_cache(maxsize=16)
-def loop_horizon(model: PlantModel, s: ControllerStructure, chunks: int) -> ca.Function:
-    """``loop_chunk`` accumulated over ``chunks`` columns: the whole horizon, one function.
-
-    Construction, not evaluation, is what limits a long horizon: mapaccum nests calls
-    in base ``MAPACCUM_BASE`` and its cost grows with the data per column and the base.
-    Unrolling CHUNK samples per column and base 4 build 60 000 samples in ~0.1 s and
-    1e6 in ~4 s (one sample per column and base 10: ~0.5 s and ~60 s).
-    """
-    return loop_chunk(model, s).mapaccum("loop", chunks, 1, {"base": MAPACCUM_BASE})
-
-
 def simulate(controller: ReferenceController, plant: Plant, signals: Signals) -> Trajectory:
     """Run the reference closed loop over ``signals``; x̂ starts at (y_0, 0, …, 0)."""
     s = controller.structure
@@ -140,14 +133,18 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals) ->
     chunks = -(-samples // CHUNK)
     rows = np.column_stack([signals.r, signals.t, signals.load])
     # Pad to whole chunks by repeating the last sample; the padded outputs are dropped.
-    rows = np.vstack([rows, np.repeat(rows[-1:], chunks * CHUNK - samples, axis=0)])
-    columns = rows.reshape(chunks, CHUNK * rows.shape[1]).T
-    horizon = loop_horizon(plant.model, s, chunks)
+    rows = flat(np.vstack([rows, np.repeat(rows[-1:], chunks * CHUNK - samples, axis=0)]))
+    nx, width = plant.model.nx, plant.model.nx + s.N + 2
+    out = np.empty(chunks * CHUNK * width)
+    state, state_next = w0, np.empty_like(w0)
+    chunk = ZeroCopy(loop_chunk(plant.model, s))
+    ins, outs = CHUNK * (s.n + 3), CHUNK * width
     start = time.perf_counter()
-    _, out = horizon(w0, columns)
+    for j in range(chunks):
+        chunk((state, rows[j * ins : (j + 1) * ins]), (state_next, out[j * outs : (j + 1) * outs]))
+        state, state_next = state_next, state
     seconds = time.perf_counter() - start
-    nx = plant.model.nx
-    out = np.asarray(out).T.reshape(chunks * CHUNK, nx + s.N + 2)[:samples]
+    out = out.reshape(chunks * CHUNK, width)[:samples]
     x = out[:, :nx]
     return Trajectory(
         t=signals.t,

@@ -5,6 +5,10 @@ the rig has a load), experiment 3 (gain factor f ∈ the paper's F_VALUES), and 
 for the interval of f around 1 that keeps each loop stable, beside the interval the
 linear model predicts for the baseline. Everything is measured on the CasADi reference
 closed loop; units and words come from the rig's plant kind.
+
+Every comparison, each bisection and the linear prediction is independent of the others:
+they run as tasks of one ``pool.Pool`` (both cores by default), longest first, and are
+put back in report order, so the suite is the same whatever the number of workers.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import partial
 
 import numpy as np
 
@@ -21,11 +26,11 @@ from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import Spec
 from rftc.verification.disturbance import lumped_disturbance
 from rftc.verification.experiments import Experiment, detuned, experiment_signals, paper_experiment, rig_plant, run_experiment, with_sensor
-from rftc.verification.linear_check import margins, predicted_interval
 from rftc.verification.metrics import RunMetrics, run_metrics
 from rftc.verification.paper_facts import F_VALUES
 from rftc.verification.plant_kinds import plant_kind
 from rftc.verification.plants import PlantKind
+from rftc.verification.pool import Pool, call, shared
 from rftc.verification.reference_loop import Trajectory
 from rftc.verification.stability_interval import Interval, interval_around_one
 
@@ -65,7 +70,7 @@ class Sweep:
     design_interval: Interval
     baseline_interval: Interval
     linear_interval: Interval | None  # python-control's prediction for the baseline
-    linear_margins: tuple[tuple[float | None, float | None], float | None] | None  # gain interval, phase margin
+    linear_margins: tuple[tuple[float | None, float | None], float | None] | None  # gain interval, phase margin at f = 1
 
 
 @dataclass(frozen=True)
@@ -115,36 +120,55 @@ def stable_interval(design: Design) -> Interval:
     return interval_around_one(stable, f_min=1e-2, f_max=1e2, grid=10, rel_tol=5e-3)
 
 
-def run_suite(design: Design, progress: Progress = lambda _msg: None) -> Suite:
-    """Every experiment of the report, for ``design`` and ``design.baseline()``."""
+Margins = tuple[tuple[float | None, float | None], float | None]  # gain interval, phase margin
+
+
+def linear_prediction(baseline: Design) -> tuple[Interval, Margins]:
+    """python-control's interval for the baseline and its margins at f = 1.
+
+    Imports python-control (and scipy.signal) here, not with the suite: only this task
+    needs them, and in a pool it loads in a worker beside the other runs.
+    """
+    from rftc.verification.linear_check import margins, predicted_interval
+
+    m = margins(baseline, 1.0)
+    return predicted_interval(baseline), (m.gain_interval, m.phase_margin_deg)
+
+
+def run_suite(design: Design, progress: Progress = lambda _msg: None, pool: Pool | None = None) -> Suite:
+    """Every experiment of the report, for ``design`` and ``design.baseline()``, on ``pool``
+    (a fresh one of the default size when None)."""
     start = time.perf_counter()
     baseline = design.baseline()
     spec = design.spec
     kind = plant_kind(spec)
     keys = comparison_keys(spec)
-    comparisons = []
     exp1, exp2 = paper_experiment(spec, 1), paper_experiment(spec, 2)
-    progress("experiment 1 (offload, ideal sensor)")
-    comparisons.append(_compare(keys[0], f"Experiment 1: offload ({describe(exp1)}), ideal sensor", design, baseline, exp1))
-    progress(f"experiment 1 with a 2^{ENCODER_BITS}-count encoder")
-    comparisons.append(
-        _compare(
+    comparisons = [
+        partial(_compare, keys[0], f"Experiment 1: offload ({describe(exp1)}), ideal sensor", design, baseline, exp1),
+        partial(
+            _compare,
             keys[1],
             f"Experiment 1: offload ({describe(exp1)}), encoder of 2^{ENCODER_BITS} {kind.encoder_counts}",
             with_encoder(design, ENCODER_BITS),
             with_encoder(baseline, ENCODER_BITS),
             exp1,
-        )
-    )
+        ),
+    ]
     rig_load = spec.rig.load if spec.rig is not None else None
     if rig_load is not None:
-        progress("experiment 2 (onload)")
         load = f"load of {float(rig_load.value):.4g}{kind.input.inline} on [{float(rig_load.start):g}, {float(rig_load.stop):g}) s"
-        comparisons.append(_compare(keys[2], f"Experiment 2: onload ({describe(exp2)}, {load})", design, baseline, exp2))
-    progress("experiment 3 (gain factor f)")
-    sweep_runs = tuple(_compare(f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f)) for f in F_VALUES)
-    progress("bisection of the stable f-interval (design, baseline) and the linear prediction")
-    linear = predicted_interval(baseline)
-    m = margins(baseline, 1.0)
-    sweep = Sweep(sweep_runs, stable_interval(design), stable_interval(baseline), linear, (m.gain_interval, m.phase_margin_deg))
-    return Suite(design, baseline, kind, tuple(comparisons), sweep, time.perf_counter() - start)
+        comparisons.append(partial(_compare, keys[2], f"Experiment 2: onload ({describe(exp2)}, {load})", design, baseline, exp2))
+    sweep_runs = [partial(_compare, f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f)) for f in F_VALUES]
+    # Longest first: each bisection is ~19 runs, the linear prediction imports python-control.
+    tasks = [partial(stable_interval, design), partial(stable_interval, baseline), partial(linear_prediction, baseline), *comparisons, *sweep_runs]
+    with shared(pool) as p:
+        progress(
+            f"experiments 1, 1 with a 2^{ENCODER_BITS}-count encoder{', 2' if rig_load is not None else ''}, 3 (gain factor f), "
+            f"the bisections of the stable f-interval and the linear prediction: {len(tasks)} tasks on {p.workers} worker(s)"
+        )
+        results = p.map(call, tasks)
+    design_interval, baseline_interval, (linear, margins), *runs = results
+    done = tuple(runs[: len(comparisons)])
+    sweep = Sweep(tuple(runs[len(comparisons) :]), design_interval, baseline_interval, linear, margins)
+    return Suite(design, baseline, kind, done, sweep, time.perf_counter() - start)
