@@ -18,7 +18,7 @@ from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
-from rftc.pipeline import certified_design, generate, verify
+from rftc.pipeline import certified_design, generate, prepare_verify, verify
 
 
 class Progress:
@@ -53,6 +53,7 @@ def _certified(spec_path: str) -> Design:
 
 def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design."""
+    prepare_verify(design)  # the plant's C compiles while the report's modules load
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
     from rftc.results import dumps, results_document
     from rftc.verification.pool import Pool, call

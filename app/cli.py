@@ -123,7 +123,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: rftc's matrices are tiny (7 × 7 for the paper's loop): BLAS threads would only spin, on
+#: the cores the pool's workers need. Set before numpy loads (the commands import it lazily).
+SINGLE_THREADED_BLAS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    for name in SINGLE_THREADED_BLAS:
+        os.environ.setdefault(name, "1")
     parser = build_parser()
     args = parser.parse_args(argv)
     func: Command = args.func

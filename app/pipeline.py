@@ -20,6 +20,7 @@ from rftc.designer.spec import Spec, load_spec
 
 if TYPE_CHECKING:  # CasADi loads only when a verification runs
     from rftc.verification.checks import VerificationReport
+    from rftc.verification.plants import PlantModel
     from rftc.verification.pool import Pool
 
 #: C sources per design name: {design name: {file name: text}}
@@ -80,6 +81,21 @@ def generate(design: Design) -> dict[str, str]:
     return generate_files(design)
 
 
+def verified_plant(design: Design) -> PlantModel:
+    """The plant model ``verify`` runs the C of ``design`` with (the rig, ideal sensor)."""
+    from rftc.verification.experiments import ideal_sensor, rig_plant
+
+    return rig_plant(ideal_sensor(design.spec)).model
+
+
+def prepare_verify(design: Design) -> None:
+    """Start compiling the plant's C that ``verify`` will link, in the background."""
+    from rftc.verification.cbuild import start_plant_object
+
+    for d in designs_to_verify(design):
+        start_plant_object(verified_plant(d))
+
+
 def designs_to_verify(design: Design) -> list[Design]:
     """The design and, unless it is linear itself, its linear baseline."""
     return [design] if design.is_linear else [design, design.baseline()]
@@ -99,11 +115,14 @@ def verify(
     ``checks`` (``passed``, ``value``, ``tolerance``), ``bands`` and ``timings``. The
     designs are verified side by side on ``pool`` (a fresh default one when None).
     """
+    from rftc.verification.cbuild import plant_object
     from rftc.verification.checks import verify_design
     from rftc.verification.experiments import paper_experiment
     from rftc.verification.files import write_tree
     from rftc.verification.pool import call, shared
 
+    for d in designs_to_verify(design):  # the plant's C, compiled once here before any worker forks
+        plant_object(verified_plant(d))
     tasks = []
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp:
         for d in designs_to_verify(design):

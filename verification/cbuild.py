@@ -5,11 +5,16 @@ The C API (DESIGN.md §5, design ``paper``): ``paper_real``, ``PAPER_N/M/NX``,
 ``paper_init``, ``paper_step``, ``paper_law``, ``paper_observe``. The struct is mirrored
 by a ctypes Structure built from that layout and N at run time, and checked against
 ``sizeof`` from the compiler.
-Everything compiled goes into a temporary folder, never beside the sources.
+Everything compiled goes into a temporary folder, never beside the sources. The plant's
+C (CasADi's codegen, the costliest file to compile) is compiled once per plant model and
+process into an object file that every library of that model links; ``start_plant_object``
+starts that compile in the background, so that a caller can overlap it with other work and
+hand the finished object to the worker processes it forks afterwards.
 """
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import shutil
 import subprocess
@@ -18,7 +23,8 @@ from pathlib import Path
 
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.targets.c99 import STATE_LAYOUT
-from rftc.verification.cdriver import write_driver
+from rftc.verification.cdriver import DRIVER_BASENAME, driver_source, write_driver, write_plant_c
+from rftc.verification.files import write_tree
 from rftc.verification.plants import PlantModel
 
 CC_FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC")
@@ -32,17 +38,74 @@ def c_sources(c_dir: Path, prefix: str) -> Path:
     return c_dir / f"{prefix}.c"
 
 
-def compile_shared(sources: list[Path], include: list[Path], out: Path, defines: tuple[str, ...] = ()) -> Path:
-    """Run the C compiler; a failed compile is a CheckFailed with the first error line."""
+def _compiler() -> str:
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         raise CheckFailed("no C compiler (cc) found on PATH")
-    cmd = [cc, *CC_FLAGS, *(f"-D{d}" for d in defines), *(f"-I{p}" for p in include), "-o", str(out), *map(str, sources), "-lm"]
+    return cc
+
+
+def _compile_error(stderr: str) -> CheckFailed:
+    errors = [ln for ln in stderr.splitlines() if "error" in ln] or stderr.splitlines() or ["(no output)"]
+    return CheckFailed(f"C does not compile: {errors[0].strip()}")
+
+
+def compile_shared(sources: list[Path], include: list[Path], out: Path, defines: tuple[str, ...] = ()) -> Path:
+    """Run the C compiler; a failed compile is a CheckFailed with the first error line."""
+    cmd = [_compiler(), *CC_FLAGS, *(f"-D{d}" for d in defines), *(f"-I{p}" for p in include), "-o", str(out), *map(str, sources), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
-        errors = [ln for ln in proc.stderr.splitlines() if "error" in ln] or proc.stderr.splitlines() or ["(no output)"]
-        raise CheckFailed(f"C does not compile: {errors[0].strip()}")
+        raise _compile_error(proc.stderr)
     return out
+
+
+class _PlantObject:
+    """The plant's C of one model, compiled (or compiling) into ``folder/rftc_plant.o``."""
+
+    def __init__(self, model: PlantModel, folder: Path) -> None:
+        self.folder = folder
+        source = write_plant_c(model, folder)
+        self.path = folder / "rftc_plant.o"
+        cmd = [_compiler(), "-O2", "-std=c99", "-fPIC", "-c", "-o", str(self.path), str(source)]
+        self._proc: subprocess.Popen[str] | None = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+    def wait(self) -> Path:
+        if self._proc is not None:
+            _, stderr = self._proc.communicate()
+            code, self._proc = self._proc.returncode, None
+            if code != 0:
+                raise _compile_error(stderr)
+        return self.path
+
+
+_PLANTS: dict[PlantModel, _PlantObject] = {}
+_PLANT_ROOT: list[Path] = []  # this process's folder of plant objects, made on first use
+
+
+def _plant_root() -> Path:
+    if not _PLANT_ROOT:
+        root = Path(tempfile.mkdtemp(prefix="rftc-plants-"))
+        atexit.register(shutil.rmtree, root, True)  # forked workers leave by os._exit: only the owner removes it
+        _PLANT_ROOT.append(root)
+    return _PLANT_ROOT[0]
+
+
+def start_plant_object(model: PlantModel) -> None:
+    """Start compiling the plant's C of ``model`` in the background (once per process)."""
+    if model not in _PLANTS:
+        folder = _plant_root() / f"plant{len(_PLANTS)}"
+        folder.mkdir()
+        _PLANTS[model] = _PlantObject(model, folder)
+
+
+def plant_object(model: PlantModel) -> tuple[Path, Path]:
+    """(object file, folder of ``rftc_plant.h``) of ``model``'s plant, compiled once per process."""
+    start_plant_object(model)
+    try:
+        return _PLANTS[model].wait(), _PLANTS[model].folder
+    except CheckFailed:
+        del _PLANTS[model]
+        raise
 
 
 #: The C types ``STATE_LAYOUT`` uses, in ctypes ("real" is the design's scalar type).
@@ -126,7 +189,11 @@ def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, def
     source = c_sources(c_dir, prefix)
     with tempfile.TemporaryDirectory(prefix="rftc-c-") as tmp:
         work = Path(tmp)
-        extra = write_driver(prefix, plant, work)
-        defs = (*defines, "RFTC_WITH_PLANT") if plant is not None else defines
-        out = compile_shared([source, *extra], [c_dir, work], work / f"lib{prefix}.so", defs)
+        if plant is None:
+            extra, include, defs = write_driver(prefix, None, work), [c_dir, work], defines
+        else:
+            obj, plant_dir = plant_object(plant)
+            driver = write_tree(work, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant)})
+            extra, include, defs = [*driver, obj], [c_dir, work, plant_dir], (*defines, "RFTC_WITH_PLANT")
+        out = compile_shared([source, *extra], include, work / f"lib{prefix}.so", defs)
         return CLibrary(out, prefix, plant)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -132,11 +133,12 @@ def detuned(design: Design, gain_factor: Fraction) -> Design:
     return derive(dataclasses.replace(design.spec, psi0=design.spec.psi0 / gain_factor))
 
 
-def run_experiment(design: Design, exp: Experiment, substeps: int = SUBSTEPS) -> Trajectory:
-    """The reference closed loop of one experiment; the plant always keeps its true gain."""
+def run_experiment(design: Design, exp: Experiment, substeps: int = SUBSTEPS, stop: Callable[[Trajectory], bool] | None = None) -> Trajectory:
+    """The reference closed loop of one experiment; the plant always keeps its true gain.
+    ``stop``: see ``reference_loop.simulate``."""
     plant = rig_plant(design.spec, substeps)
     controller = ReferenceController.from_design(detuned(design, exp.gain_factor))
-    return simulate(controller, plant, experiment_signals(design.spec, exp))
+    return simulate(controller, plant, experiment_signals(design.spec, exp), stop)
 
 
 def error_band(traj: Trajectory, window: tuple[float, float], channel: Channel) -> tuple[float, float]:

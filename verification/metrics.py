@@ -57,16 +57,44 @@ def _rms(values: np.ndarray) -> float:
         return float(np.sqrt(np.mean(np.square(values)))) if values.size else math.nan
 
 
+def _inside(traj, window: tuple[float, float]) -> np.ndarray:
+    return (traj.t >= window[0]) & (traj.t <= window[1])
+
+
+def _window_error(traj, inside: np.ndarray, channel: Channel) -> np.ndarray:
+    return (traj.output[inside] - traj.r[inside, 0]) * channel.scale
+
+
+def _diverged(traj) -> bool:
+    finite = bool(np.all(np.isfinite(traj.x)) and np.all(np.isfinite(traj.u)) and np.all(np.isfinite(traj.xhat)))
+    return not finite or float(np.max(np.abs(traj.output))) > DIVERGED
+
+
+def _bounded(error: np.ndarray, amplitude: float, channel: Channel) -> bool:
+    return float(np.max(np.abs(error))) < amplitude * channel.scale
+
+
+def shows_instability(block, window: tuple[float, float], amplitude: float, channel: Channel) -> bool:
+    """Whether a stretch of a run already makes the whole run not stable in run_metrics' sense:
+    it diverges, or its error leaves the amplitude inside the window (the same expressions
+    as run_metrics, so a run stopped here gets the same verdict as the whole run)."""
+    if block.t.size == 0:
+        return False
+    if _diverged(block):
+        return True
+    error = _window_error(block, _inside(block, window), channel)
+    return error.size > 0 and not _bounded(error, amplitude, channel)
+
+
 def run_metrics(traj, window: tuple[float, float], amplitude: float, channel: Channel, xi_true: np.ndarray | None = None) -> RunMetrics:
     """Metrics of ``traj`` (t, r, output, x, xhat, u, n) over ``window``; ``amplitude`` in model units."""
-    inside = (traj.t >= window[0]) & (traj.t <= window[1])
-    error = (traj.output[inside] - traj.r[inside, 0]) * channel.scale
+    inside = _inside(traj, window)
+    error = _window_error(traj, inside, channel)
     u = traj.u[inside]
-    finite = bool(np.all(np.isfinite(traj.x)) and np.all(np.isfinite(traj.u)) and np.all(np.isfinite(traj.xhat)))
-    if not finite or float(np.max(np.abs(traj.output))) > DIVERGED:
+    if _diverged(traj):
         nan = math.nan
         return RunMetrics(False, True, nan, nan, nan, nan, nan, nan, nan, None, None)
-    stable = error.size > 0 and float(np.max(np.abs(error))) < amplitude * channel.scale
+    stable = error.size > 0 and _bounded(error, amplitude, channel)
     xi_err = xi_rms = None
     if xi_true is not None:
         xi_err = _rms(traj.xhat[inside, traj.n] - xi_true[inside])

@@ -11,6 +11,7 @@ linear in its length and a repeated structure only pays for the numeric evaluati
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -122,8 +123,17 @@ def loop_chunk(model: PlantModel, s: ControllerStructure) -> ca.Function:
     return ca.Function("loop_chunk", [w, sig], [ca.vertcat(z, pp, pc), ca.vertcat(*outs)])
 
 
-def simulate(controller: ReferenceController, plant: Plant, signals: Signals) -> Trajectory:
-    """Run the reference closed loop over ``signals``; x̂ starts at (y_0, 0, …, 0)."""
+STOP_CHECK = 10  # chunks between two calls of simulate's ``stop``
+
+
+def simulate(controller: ReferenceController, plant: Plant, signals: Signals, stop: Callable[[Trajectory], bool] | None = None) -> Trajectory:
+    """Run the reference closed loop over ``signals``; x̂ starts at (y_0, 0, …, 0).
+
+    ``stop``, when given, sees each new block of STOP_CHECK chunks as a Trajectory; when it
+    returns True the run ends there and the trajectory stops at that block's last sample
+    (for a caller that only needs to know whether something happens, such as a loss of
+    stability: the samples after it cannot change the answer).
+    """
     s = controller.structure
     if signals.r.shape[1] != s.n + 1:
         raise ValueError(f"reference needs r..r^({s.n}), got {signals.r.shape[1]} columns")
@@ -139,21 +149,31 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals) ->
     state, state_next = w0, np.empty_like(w0)
     chunk = ZeroCopy(loop_chunk(plant.model, s))
     ins, outs = CHUNK * (s.n + 3), CHUNK * width
+    rows_out = out.reshape(chunks * CHUNK, width)
+
+    def trajectory(a: int, b: int, seconds: float = 0.0) -> Trajectory:
+        block = rows_out[a:b]
+        x = block[:, :nx]
+        return Trajectory(
+            t=signals.t[a:b],
+            r=signals.r[a:b],
+            x=x,
+            xhat=block[:, nx : nx + s.N],
+            y=block[:, nx + s.N],
+            u=block[:, nx + s.N + 1],
+            output=plant.true_output(x),
+            n=s.n,
+            seconds=seconds,
+        )
+
     start = time.perf_counter()
+    end, checked = samples, 0
     for j in range(chunks):
         chunk((state, rows[j * ins : (j + 1) * ins]), (state_next, out[j * outs : (j + 1) * outs]))
         state, state_next = state_next, state
-    seconds = time.perf_counter() - start
-    out = out.reshape(chunks * CHUNK, width)[:samples]
-    x = out[:, :nx]
-    return Trajectory(
-        t=signals.t,
-        r=signals.r,
-        x=x,
-        xhat=out[:, nx : nx + s.N],
-        y=out[:, nx + s.N],
-        u=out[:, nx + s.N + 1],
-        output=plant.true_output(x),
-        n=s.n,
-        seconds=seconds,
-    )
+        done = min((j + 1) * CHUNK, samples)
+        if stop is not None and ((j + 1) % STOP_CHECK == 0 or done == samples) and stop(trajectory(checked, done)):
+            end = done
+            break
+        checked = done
+    return trajectory(0, end, time.perf_counter() - start)

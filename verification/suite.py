@@ -26,7 +26,7 @@ from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import Spec
 from rftc.verification.disturbance import lumped_disturbance
 from rftc.verification.experiments import Experiment, detuned, experiment_signals, paper_experiment, rig_plant, run_experiment, with_sensor
-from rftc.verification.metrics import RunMetrics, run_metrics
+from rftc.verification.metrics import RunMetrics, run_metrics, shows_instability
 from rftc.verification.paper_facts import F_VALUES
 from rftc.verification.plant_kinds import plant_kind
 from rftc.verification.plants import PlantKind
@@ -114,8 +114,10 @@ def stable_interval(design: Design) -> Interval:
 
     def stable(f: float) -> bool:
         exp = paper_experiment(design.spec, 3, Fraction(f).limit_denominator(10**9))
-        traj = run_experiment(design, exp)
-        return run_metrics(traj, exp.band_window, exp.amplitude_model, exp.channel).stable
+        criteria = (exp.band_window, exp.amplitude_model, exp.channel)
+        # An unstable run usually shows it at the window's start: the rest is not simulated.
+        traj = run_experiment(design, exp, stop=lambda block: shows_instability(block, *criteria))
+        return run_metrics(traj, *criteria).stable
 
     return interval_around_one(stable, f_min=1e-2, f_max=1e2, grid=10, rel_tol=5e-3)
 
@@ -135,10 +137,23 @@ def linear_prediction(baseline: Design) -> tuple[Interval, Margins]:
     return predicted_interval(baseline), (m.gain_interval, m.phase_margin_deg)
 
 
-def run_suite(design: Design, progress: Progress = lambda _msg: None, pool: Pool | None = None) -> Suite:
-    """Every experiment of the report, for ``design`` and ``design.baseline()``, on ``pool``
-    (a fresh one of the default size when None)."""
-    start = time.perf_counter()
+@dataclass(frozen=True)
+class SuiteTasks:
+    """The suite's independent tasks (``functools.partial``; each returns its part)."""
+
+    comparisons: tuple[Callable[[], Comparison], ...]  # experiments 1, 1 with the encoder, 2 (when the rig has a load)
+    sweep: tuple[Callable[[], Comparison], ...]  # experiment 3, one per f in F_VALUES
+    intervals: tuple[Callable[[], Interval], Callable[[], Interval]]  # bisections: design, baseline
+    linear: Callable[[], tuple[Interval, Margins]]
+
+    def longest_first(self) -> list[Callable[[], object]]:
+        """Every task, the long ones first (each bisection is ~19 runs; the linear prediction
+        imports python-control), so that two workers finish together."""
+        return [*self.intervals, self.linear, *self.comparisons, *self.sweep]
+
+
+def suite_tasks(design: Design) -> SuiteTasks:
+    """The tasks of ``run_suite`` for ``design`` and ``design.baseline()``."""
     baseline = design.baseline()
     spec = design.spec
     kind = plant_kind(spec)
@@ -159,16 +174,23 @@ def run_suite(design: Design, progress: Progress = lambda _msg: None, pool: Pool
     if rig_load is not None:
         load = f"load of {float(rig_load.value):.4g}{kind.input.inline} on [{float(rig_load.start):g}, {float(rig_load.stop):g}) s"
         comparisons.append(partial(_compare, keys[2], f"Experiment 2: onload ({describe(exp2)}, {load})", design, baseline, exp2))
-    sweep_runs = [partial(_compare, f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f)) for f in F_VALUES]
-    # Longest first: each bisection is ~19 runs, the linear prediction imports python-control.
-    tasks = [partial(stable_interval, design), partial(stable_interval, baseline), partial(linear_prediction, baseline), *comparisons, *sweep_runs]
+    sweep = [partial(_compare, f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f)) for f in F_VALUES]
+    intervals = (partial(stable_interval, design), partial(stable_interval, baseline))
+    return SuiteTasks(tuple(comparisons), tuple(sweep), intervals, partial(linear_prediction, baseline))
+
+
+def run_suite(design: Design, progress: Progress = lambda _msg: None, pool: Pool | None = None) -> Suite:
+    """Every experiment of the report, for ``design`` and ``design.baseline()``, on ``pool``
+    (a fresh one of the default size when None)."""
+    start = time.perf_counter()
+    tasks = suite_tasks(design)
+    order = tasks.longest_first()
     with shared(pool) as p:
         progress(
-            f"experiments 1, 1 with a 2^{ENCODER_BITS}-count encoder{', 2' if rig_load is not None else ''}, 3 (gain factor f), "
-            f"the bisections of the stable f-interval and the linear prediction: {len(tasks)} tasks on {p.workers} worker(s)"
+            f"experiments 1, 1 with a 2^{ENCODER_BITS}-count encoder{', 2' if len(tasks.comparisons) > 2 else ''}, 3 (gain factor f), "
+            f"the bisections of the stable f-interval and the linear prediction: {len(order)} tasks on {p.workers} worker(s)"
         )
-        results = p.map(call, tasks)
-    design_interval, baseline_interval, (linear, margins), *runs = results
-    done = tuple(runs[: len(comparisons)])
-    sweep = Sweep(tuple(runs[len(comparisons) :]), design_interval, baseline_interval, linear, margins)
-    return Suite(design, baseline, kind, done, sweep, time.perf_counter() - start)
+        design_interval, baseline_interval, (linear, margins), *runs = p.map(call, order)
+    comparisons, sweep_runs = runs[: len(tasks.comparisons)], runs[len(tasks.comparisons) :]
+    sweep = Sweep(tuple(sweep_runs), design_interval, baseline_interval, linear, margins)
+    return Suite(design, design.baseline(), plant_kind(design.spec), tuple(comparisons), sweep, time.perf_counter() - start)
