@@ -11,6 +11,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
@@ -19,6 +20,11 @@ from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
 from rftc.pipeline import certified_design, generate, prepare_verify, verify
+
+if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
+    from rftc.verification.checks import VerificationReport
+    from rftc.verification.pool import Pool
+    from rftc.verification.suite import Suite
 
 
 class Progress:
@@ -52,11 +58,13 @@ def _certified(spec_path: str) -> Design:
 
 
 def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
-    """The report's files, whether every verification check passed, and the C per design."""
+    """The report's files, whether every verification check passed, and the C per design.
+
+    One pool serves the whole build: the two verifications, the suite's tasks, the figures.
+    """
     prepare_verify(design)  # the plant's C compiles while the report's modules load
-    from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
     from rftc.results import dumps, results_document
-    from rftc.verification.pool import Pool, call
+    from rftc.verification.pool import Pool
     from rftc.verification.suite import run_suite
 
     designs = [design, design.baseline()]
@@ -71,11 +79,26 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
         suite = run_suite(design, progress, pool)
         progress.finish_step()
         progress.step("figures, report.html, report.md, results.json")
-        exp_sections, figure_jobs = experiment_sections(suite)
-        figures = dict(zip(figure_jobs, pool.map(call, figure_jobs.values())))
-    facts = c_facts(designs, c_files)
-    from rftc.symbolic_section import symbolic_section
+        files, passed, facts = documents(design, spec_text, c_files, reports, suite, pool)
+    progress.finish_step()
+    files["results.json"] = dumps(results_document(suite, reports, facts, dict(progress.timings)))
+    return files, passed, c_files
 
+
+def documents(
+    design: Design, spec_text: str, c_files: dict[str, dict[str, str]], reports: list[VerificationReport], suite: Suite, pool: Pool
+) -> tuple[dict[str, str | bytes], bool, dict[str, dict]]:
+    """The figures (drawn on ``pool``), report.html and report.md; whether every check
+    passed; the facts of the C for results.json."""
+    from rftc.document import as_context
+    from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
+    from rftc.symbolic_section import symbolic_section
+    from rftc.verification.pool import call
+
+    designs = [design, design.baseline()]
+    exp_sections, figure_jobs = experiment_sections(suite)
+    figures = dict(zip(figure_jobs, pool.map(call, figure_jobs.values())))
+    facts = c_facts(designs, c_files)
     sections = [
         *design_section(design, spec_text),
         symbolic_section(design),
@@ -84,8 +107,6 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
         *exp_sections,
         discussion_section(suite),
     ]
-    from rftc.document import as_context
-
     passed = all(c.passed for r in reports for c in r.checks)
     intro = [
         f"Design {design.name}: n = {design.n}, m = {design.m}, finite-time FTSO (eq. 11) + FTOF law (eq. 12), "
@@ -102,9 +123,7 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     files: dict[str, str | bytes] = dict(figures)
     files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
-    progress.finish_step()
-    files["results.json"] = dumps(results_document(suite, reports, facts, dict(progress.timings)))
-    return files, passed, c_files
+    return files, passed, facts
 
 
 def _precheck(out: Path, design: Design, force: bool, with_c: bool) -> None:

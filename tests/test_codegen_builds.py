@@ -5,14 +5,18 @@ by the Makefile and by CMake and run."""
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import re
 import shutil
+import subprocess
 from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from pathlib import Path
 
 import pytest
 from c_harness import STRICT, run, write
+from conftest import shared_folder
 from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
@@ -32,53 +36,85 @@ def variant_design(n: int, m: int, kind: str, scalar: str, scheme: str):
     return derive(parse_spec(doc))
 
 
-@pytest.fixture(scope="module")
-def tree(tmp_path_factory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("matrix")
-    out = {}
+def _write_variants(root: Path) -> None:
     for v in VARIANTS:
         design = variant_design(*v)
-        out[design.name] = write(design, root / design.name)
-    return out
+        write(design, root / design.name)
 
 
-def _compile_all(tree: dict[str, Path], compiler: str) -> None:
+@pytest.fixture(scope="session")
+def tree(tmp_path_factory) -> dict[str, Path]:
+    """Every variant's generated files, written once per session (shared by the workers: read only)."""
+    root = shared_folder(tmp_path_factory, "matrix", _write_variants)
+    return {folder.name: folder for folder in sorted(root.iterdir())}
+
+
+def _make_every_variant(sources: Path, root: Path) -> None:
+    """Copy each variant and run its Makefile with gcc and the strict flags; record how it went."""
+    shutil.copytree(sources, root, dirs_exist_ok=True)
+
+    def one(folder: Path) -> tuple[str, list[object]]:
+        proc = subprocess.run(["make", "-s", "CC=gcc", "CFLAGS=" + " ".join(STRICT)], cwd=folder, capture_output=True, text=True)
+        return folder.name, [proc.returncode, proc.stdout + proc.stderr]
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        outcomes = dict(pool.map(one, sorted(p for p in root.iterdir() if p.is_dir())))
+    (root / "make.json").write_text(json.dumps(outcomes))
+
+
+@pytest.fixture(scope="session")
+def made(tree, tmp_path_factory) -> tuple[Path, dict[str, list[object]]]:
+    """Every variant built by its own Makefile, once per session: the strict gcc compile of
+    NAME.c and the example's build and link. (folder, {name: [make's exit code, output]})"""
+    sources = next(iter(tree.values())).parent
+    root = shared_folder(tmp_path_factory, "matrix-make", partial(_make_every_variant, sources))
+    return root, json.loads((root / "make.json").read_text())
+
+
+def _compile_all(tree: dict[str, Path], compiler: str, out: Path) -> None:
     def one(item):
         name, folder = item
-        run([compiler, *STRICT, "-c", f"{name}.c", "-o", f"{name}.{compiler}.o"], cwd=folder)
+        run([compiler, *STRICT, "-c", f"{name}.c", "-o", str(out / f"{name}.{compiler}.o")], cwd=folder)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         list(pool.map(one, sorted(tree.items())))
 
 
-def test_gcc_strict_c99(tree):
-    _compile_all(tree, "gcc")
+def test_gcc_strict_c99(made):
+    # The Makefile compiles NAME.c with CC=gcc and CFLAGS = the strict flags: exactly the
+    # strict compile, so it is not run a second time.
+    root, outcomes = made
+    assert len(outcomes) == len(VARIANTS)
+    failed = {name: log for name, (code, log) in outcomes.items() if not (root / name / f"{name}.o").is_file()}
+    assert not failed, failed
 
 
-def test_clang_strict_c99(tree):
+def test_clang_strict_c99(tree, tmp_path):
     if shutil.which("clang") is None:
         if os.environ.get("RFTC_REQUIRE_CLANG"):
             pytest.fail("RFTC_REQUIRE_CLANG is set but clang is not installed")
         pytest.skip("clang not installed (CI installs it and sets RFTC_REQUIRE_CLANG)")
-    _compile_all(tree, "clang")
+    _compile_all(tree, "clang", tmp_path)
 
 
-def test_header_compiles_as_cxx(tree):
+def test_header_compiles_as_cxx(tree, tmp_path):
     def one(item):
         name, folder = item
-        probe = folder / "probe.cpp"
+        probe = tmp_path / f"{name}.cpp"
         probe.write_text(f'#include "{name}.h"\nint main() {{ {name}_state s; (void)s; return {name.upper()}_NX > 0 ? 0 : 1; }}\n')
-        run(["g++", "-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-x", "c++", "-fsyntax-only", "probe.cpp"], cwd=folder)
+        run(["g++", "-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-x", "c++", "-fsyntax-only", f"-I{folder}", str(probe)])
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         list(pool.map(one, sorted(tree.items())))
 
 
-def test_makefile_builds_and_the_example_tracks(tree):
-    def one(item):
-        name, folder = item
-        run(["make", "-s", "CFLAGS=" + " ".join(STRICT)], cwd=folder)
-        out = run(["./example"], cwd=folder)
+def test_makefile_builds_and_the_example_tracks(made):
+    root, outcomes = made
+    failed = {name: log for name, (code, log) in outcomes.items() if code != 0}
+    assert not failed, failed
+
+    def one(name: str) -> None:
+        out = run(["./example"], cwd=root / name)
         match = re.search(r"max \|y - r\| = (\S+), mean disturbance estimate (\S+) \(true 1.0\); faults (\d+)", out)
         assert match, out
         error = float(match[1])
@@ -92,7 +128,7 @@ def test_makefile_builds_and_the_example_tracks(tree):
             assert error < 5e-2, f"{name}: {out}"
 
     with ThreadPoolExecutor(max_workers=2) as pool:
-        list(pool.map(one, sorted(tree.items())))
+        list(pool.map(one, sorted(outcomes)))
 
 
 def test_cmake_builds_every_variant(tree, tmp_path):
@@ -105,7 +141,10 @@ def test_cmake_builds_every_variant(tree, tmp_path):
     (top / "CMakeLists.txt").write_text("\n".join(lines) + "\n")
     build = tmp_path / "build"
     flags = " ".join(f for f in STRICT if f != "-std=c99")
-    run(["cmake", "-S", str(top), "-B", str(build), f"-DCMAKE_C_FLAGS={flags}", "-DCMAKE_BUILD_TYPE=Release"])
+    # One configure for all variants; Ninja (where installed) runs the compilers without the
+    # Makefile generator's helper cmake processes per target. The CMakeLists.txt is the same.
+    generator = ["-G", "Ninja"] if shutil.which("ninja") else []
+    run(["cmake", "-S", str(top), "-B", str(build), *generator, f"-DCMAKE_C_FLAGS={flags}", "-DCMAKE_BUILD_TYPE=Release"])
     run(["cmake", "--build", str(build), "-j", "2"])
     for name in tree:
         assert (build / name / f"{name}_example").exists()

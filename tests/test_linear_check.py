@@ -105,3 +105,14 @@ def test_manipulator_jacobian_matches_a_finite_difference(baseline):
 def test_only_the_linear_baseline_is_modelled(baseline):
     with pytest.raises(ValueError):
         margins(derive(load_spec(EXAMPLE)), 1.0)
+
+
+def test_batched_frequency_response_is_python_controls_bit_for_bit(baseline):
+    from rftc.verification.linear_check import _loop, frequency_response
+
+    plant, ctrl = _loop(baseline, 1.0)
+    loop = ctrl * plant
+    ts = float(baseline.spec.ts)
+    omega = np.geomspace(1e-2, np.pi / ts * 0.999, 500)
+    expected = np.squeeze(loop.frequency_response(omega).complex)
+    assert np.array_equal(frequency_response(loop, omega, ts), expected)

@@ -11,7 +11,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
-from conftest import EXAMPLE
+from conftest import EXAMPLE, shared_folder
 
 from rftc.cli import main
 from rftc.report_sections import comparison_sentence
@@ -34,11 +34,14 @@ METRIC_KEYS = {
 EXPERIMENTS = {"offload", "offload_encoder16", "onload", "gain_f0.85", "gain_f0.9", "gain_f1", "gain_f5"}
 
 
-@pytest.fixture(scope="module")
+def _build(folder: Path) -> None:
+    assert main(["build", str(EXAMPLE), "-o", str(folder / "out")]) == 0
+
+
+@pytest.fixture(scope="session")
 def built(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("build") / "out"
-    assert main(["build", str(EXAMPLE), "-o", str(out)]) == 0
-    return out
+    """One build of the bundled example per session, whichever worker runs these tests."""
+    return shared_folder(tmp_path_factory, "example-build", _build) / "out"
 
 
 class _Refs(HTMLParser):

@@ -13,7 +13,7 @@ from rftc.designer.design import derive
 from rftc.designer.spec import parse_spec
 from rftc.verification.plant_chain import chain_plant
 from rftc.verification.reference import ReferenceController, controller_functions
-from rftc.verification.reference_loop import Signals, simulate
+from rftc.verification.reference_loop import CHUNK, STOP_CHECK, Signals, loop_step, simulate
 
 
 def _design(n: int, m: int, **changes):
@@ -99,3 +99,55 @@ def test_structure_cache_serves_both_designs():
     b = ReferenceController.from_design(_design(2, 3, controller={"poles": {"bandwidth": 12}}))
     assert a.structure == b.structure and a.params != b.params
     assert controller_functions(a.structure) is controller_functions(b.structure)
+
+
+def _step_by_step(ref: ReferenceController, plant, signals: Signals) -> np.ndarray:
+    """The loop one sample per CasADi call with plain arguments: no chunks, no buffers."""
+    step = loop_step(plant.model, ref.structure)
+    y0 = plant.output(np.asarray(plant.x0))
+    z = np.array([*plant.x0, *ref.initial_state(y0)])
+    rows = []
+    for k in range(signals.samples):
+        sig_k = np.array([*signals.r[k], signals.t[k], signals.load[k]])
+        z_next, out = step(z, sig_k, np.asarray(plant.params), np.asarray(ref.params))
+        rows.append(np.asarray(out).ravel())
+        z = np.asarray(z_next).ravel()
+    return np.array(rows)
+
+
+def test_chunked_zero_copy_run_is_the_step_by_step_loop_bit_for_bit():
+    # 2.5 chunks and a load switched on mid-run: the carried state, the padding of the
+    # last chunk and the buffers' bindings all show in a bit-for-bit comparison.
+    d = _design(2, 2, controller={"u_max": "3"})
+    ref = ReferenceController.from_design(d)
+    plant = chain_plant(2, d.spec.ts, d.spec.psi0, (0.3,), (0.2, 0.1))
+    samples = int(2.5 * CHUNK)
+    t = np.arange(samples) * float(d.spec.ts)
+    r = np.column_stack([np.sin(t), np.cos(t), -np.sin(t)])
+    load = np.where(np.arange(samples) > 120, 0.4, 0.0)
+    traj = simulate(ref, plant, Signals(t, r, load))
+    rows = _step_by_step(ref, plant, Signals(t, r, load))
+    nx, big_n = plant.model.nx, ref.structure.N
+    assert np.array_equal(traj.x, rows[:, :nx]) and np.array_equal(traj.xhat, rows[:, nx : nx + big_n])
+    assert np.array_equal(traj.y, rows[:, nx + big_n]) and np.array_equal(traj.u, rows[:, nx + big_n + 1])
+
+
+def test_a_stopped_run_is_the_prefix_of_the_whole_run():
+    d = _design(2, 1)
+    ref = ReferenceController.from_design(d)
+    plant = chain_plant(2, d.spec.ts, d.spec.psi0, (0.3,), (0.2, 0.1))
+    samples = 3 * STOP_CHECK * CHUNK + 7
+    t = np.arange(samples) * float(d.spec.ts)
+    signals = Signals(t, np.column_stack([np.ones(samples), np.zeros(samples), np.zeros(samples)]), np.zeros(samples))
+    whole = simulate(ref, plant, signals)
+    seen = []
+
+    def stop(block) -> bool:
+        seen.append((block.t[0], block.t.size))
+        return len(seen) == 2
+
+    part = simulate(ref, plant, signals, stop)
+    block = STOP_CHECK * CHUNK
+    assert seen == [(t[0], block), (t[block], block)]  # consecutive blocks, each seen once
+    assert part.t.size == 2 * block and np.array_equal(part.x, whole.x[: 2 * block]) and np.array_equal(part.u, whole.u[: 2 * block])
+    assert simulate(ref, plant, signals, lambda b: False).t.size == samples

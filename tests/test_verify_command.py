@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from conftest import EXAMPLE
 from mutants import MUTATIONS, write_mutant
@@ -91,3 +93,37 @@ def test_spec_variants_pass_and_rk4_faults_still_fail(variant, tmp_path, capsys)
     if variant == "rk4":
         copy = write_mutant(derive(load_spec(spec_path)), tmp_path / "c", "sign_eq3")
         assert main(["verify", str(spec_path), "--c-dir", str(copy)]) == 1
+
+
+def _example_lasting(seconds: str, folder) -> str:
+    text, count = re.subn(r"(?m)^duration = 6\b", f"duration = {seconds}", EXAMPLE.read_text())
+    assert count == 1
+    spec = folder / f"example-{seconds}s.toml"
+    spec.write_text(text)
+    return str(spec)
+
+
+@pytest.mark.parametrize("seconds", ["1", "2", "1.99995"])
+def test_a_horizon_without_a_sample_in_the_band_window_is_bad_input(seconds, tmp_path, capsys):
+    # The band window is [2 s, duration] and the last sample is at (K − 1)·Ts: 2 s needs K ≥ 20001.
+    assert main(["verify", _example_lasting(seconds, tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("rftc verify: rig.duration: must leave a sample at or after 2 s"), err
+
+
+def test_sixty_seconds_pass_on_the_generated_c_and_fail_on_a_gain_off_by_1e6(design, tmp_path, capsys):
+    # Over 60 s the free-running replay of a correct C drifts to ~2e-2 (round-off with nothing
+    # to correct it): it is checked over the first 6 s only, and a planted error is still
+    # caught, by the one-sample replay, whatever the horizon.
+    spec = _example_lasting("60", tmp_path)
+    assert main(["verify", spec]) == 0
+    out = capsys.readouterr().out
+    assert "600000 samples" in out and "FAIL" not in out and "t <= 6 s (whole run:" in out
+    from rftc.verification.checks import verify_design
+    from rftc.verification.experiments import paper_experiment
+
+    long_design = derive(load_spec(spec))
+    copy = write_mutant(long_design, tmp_path / "c", "gain_l1_1e-6")
+    report = verify_design(long_design, copy, "mutant", paper_experiment(long_design.spec, 1))  # the design alone: its baseline passed above
+    failed = [c.name for c in report.checks if not c.passed]
+    assert "replay x^ step, one sample" in failed, failed

@@ -6,7 +6,7 @@ Tolerances and what they mean (README, "rftc verify"):
   x̂_k; u_k is compared relative to max|u_ref| and the step x̂_{k+1} − x̂_k of each
   component relative to that component's largest step. Nothing can accumulate, so a
   correct double C differs by round-off only (~1e-14); a gain off by 1e-6 shows as ≥1e-8.
-- Free-running replay (1e-6). The C runs its own x̂ from init on the recorded y_k, r_k.
+- Free-running replay (1e-6 over t ≤ 6 s, FREE_WINDOW). The C runs its own x̂ from init on the recorded y_k, r_k.
   With y recorded, a shift of ξ̂_0 is cancelled by u in the x̂_{n−1} equation, so nothing
   corrects it: round-off in ξ̂ is integrated up to m−1 times and grows with time (~3e-9
   for the paper's design over 60 000 samples). A gross check; information only when u
@@ -48,6 +48,12 @@ class Tolerances:
 
 
 DOUBLE = Tolerances(replay=1e-9, free=1e-6, trajectory=1e-6, band=1e-2)
+#: The free-running replay is checked over t ≤ FREE_WINDOW (s): the horizon its tolerance was
+#: measured on. Nothing corrects round-off there, and the finite-time design amplifies it:
+#: 2.9e-9 at 6 s, 9e-9 at 10 s, 6e-6 at 20 s, 1.9e-2 at 60 s for the paper's design (its
+#: baseline: 1.7e-11, 2.3e-10, 1.8e-9, 1.9e-8). A C wrong in one sample is caught by the
+#: one-sample replay whatever the horizon; past FREE_WINDOW the deviation is reported only.
+FREE_WINDOW = 6.0
 FLOAT = Tolerances(replay=None, free=None, trajectory=1e-5, band=5e-2)
 
 
@@ -115,14 +121,20 @@ def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerance
     steps_ref = np.diff(ref.xhat, axis=0)
     u_max = float(np.abs(ref.u).max())
     step_dev, step_note = _worst(max_rel(sync.xhat[:-1] - ref.xhat[:-1], steps_ref, np.abs(steps_ref).max(axis=0)), ref.n)
-    free_x, free_note = _worst(max_rel(free.xhat, ref.xhat, np.abs(ref.xhat).max(axis=0)), ref.n)
+    scale = np.abs(ref.xhat).max(axis=0)
+    early = ref.t <= FREE_WINDOW
+    free_x, free_note = _worst(max_rel(free.xhat[early], ref.xhat[early], scale), ref.n)
+    free_x = max(free_x, float(max_rel(free.u[early], ref.u[early], u_max)))
     free_tol, free_why = tol.free, f"rel. to max; {free_note}"
+    if not early.all():
+        whole = max(float(np.max(max_rel(free.xhat, ref.xhat, scale))), float(max_rel(free.u, ref.u, u_max)))
+        free_why += f"; t <= {FREE_WINDOW:g} s (whole run: {whole:.2e}, not checked)"
     if _saturates(design, ref.u):
         free_tol, free_why = None, f"not checked: u saturates; {free_note}"
     return [
         _row(name, "replay u, one sample", float(max_rel(sync.u, ref.u, u_max)), tol.replay, "rel. to max|u|"),
         _row(name, "replay x^ step, one sample", step_dev, tol.replay, f"rel. to max step; {step_note}"),
-        _row(name, "replay free-running u, x^", max(free_x, float(max_rel(free.u, ref.u, u_max))), free_tol, free_why),
+        _row(name, "replay free-running u, x^", free_x, free_tol, free_why),
     ]
 
 

@@ -70,6 +70,13 @@ def paper_experiment(spec: Spec, number: int, gain_factor: Fraction = Fraction(1
     kind = plant_kind(spec)
     assert spec.rig is not None
     rig, ref = spec.rig, spec.rig.reference
+    # the window's samples as experiment_signals makes them: t_k = k·Ts in floating point
+    if (sample_count(rig.duration, spec.ts) - 1) * float(spec.ts) < float(BAND_START):
+        raise SpecError(
+            "rig.duration",
+            f"must leave a sample at or after {float(BAND_START):g} s: the error band and the stability verdict are measured over t in [{float(BAND_START):g} s, duration]",
+            f"{float(rig.duration):g}",
+        )
     if number == 1:
         return Experiment(1, kind.key, ref.amplitude, ref.frequency, rig.duration)
     if number == 2:

@@ -123,7 +123,7 @@ def loop_chunk(model: PlantModel, s: ControllerStructure) -> ca.Function:
     return ca.Function("loop_chunk", [w, sig], [ca.vertcat(z, pp, pc), ca.vertcat(*outs)])
 
 
-STOP_CHECK = 10  # chunks between two calls of simulate's ``stop``
+STOP_CHECK = 40  # chunks between two calls of simulate's ``stop`` (a call costs ~0.2 ms, a chunk ~0.1 ms)
 
 
 def simulate(controller: ReferenceController, plant: Plant, signals: Signals, stop: Callable[[Trajectory], bool] | None = None) -> Trajectory:
@@ -172,8 +172,9 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals, st
         chunk((state, rows[j * ins : (j + 1) * ins]), (state_next, out[j * outs : (j + 1) * outs]))
         state, state_next = state_next, state
         done = min((j + 1) * CHUNK, samples)
-        if stop is not None and ((j + 1) % STOP_CHECK == 0 or done == samples) and stop(trajectory(checked, done)):
-            end = done
-            break
-        checked = done
+        if stop is not None and ((j + 1) % STOP_CHECK == 0 or done == samples):
+            if stop(trajectory(checked, done)):
+                end = done
+                break
+            checked = done
     return trajectory(0, end, time.perf_counter() - start)
