@@ -1,0 +1,149 @@
+"""The sweep engine: design points × realisations on a Dask cluster, rows as they finish.
+
+Dask's ``distributed`` schedules everything: a LocalCluster with one single-threaded
+worker process per core by default, or an existing cluster (``scheduler="tcp://HOST:PORT"``;
+its workers need rftc installed). Each design point is one compile task, whose result
+(the shared object's bytes) feeds the point's run tasks; a run task holds a batch of
+realisations, because one run costs tens of milliseconds and a task's overhead a few.
+A worker that dies takes its tasks with it and the scheduler runs them again elsewhere;
+rows are written by this process alone, once per finished task, so none is lost or
+written twice.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import TextIO
+
+from rftc.sweep_plan import PointSpec
+from rftc.verification.sweep_runs import Point, compile_point, run_batch
+
+Rows = list[dict[str, object]]
+#: Samples a run task aims at: ~0.2 s of C in the loop, far above a task's few ms of overhead.
+TASK_SAMPLES = 400_000
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+@contextmanager
+def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[object]:
+    """A ``distributed.Client``: on ``scheduler`` when given, else on a fresh LocalCluster.
+
+    The LocalCluster keeps its scratch files (``local_directory``) in a temporary
+    folder that is removed afterwards, never in the working directory.
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler) as client:
+            yield client
+        return
+    with tempfile.TemporaryDirectory(prefix="rftc-dask-") as scratch:
+        cluster = LocalCluster(
+            n_workers=workers or default_workers(),
+            threads_per_worker=1,
+            processes=True,
+            local_directory=scratch,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        try:
+            with Client(cluster) as client:
+                yield client
+        finally:
+            cluster.close()
+
+
+class SweepProgress:
+    """Progress with an ETA on stderr, at most one line a second (and the last one)."""
+
+    def __init__(self, total: int, done: int, label: str = "rftc sweep", stream: TextIO | None = None) -> None:
+        self.total, self.done, self.label = total, done, label
+        self.stream = stream or sys.stderr
+        self.start = self.last = time.perf_counter()
+        self.runs = self.samples = 0
+
+    def update(self, rows: Rows) -> None:
+        self.runs += len(rows)
+        self.done += len(rows)
+        self.samples += sum(int(r["samples"]) for r in rows)  # type: ignore[call-overload]
+        now = time.perf_counter()
+        if now - self.last >= 1.0 or self.done >= self.total:
+            self.last = now
+            self.stream.write(self.line(now) + "\n")
+            self.stream.flush()
+
+    def line(self, now: float | None = None) -> str:
+        elapsed = max((now or time.perf_counter()) - self.start, 1e-9)
+        rate = self.runs / elapsed
+        left = self.total - self.done
+        eta = f"ETA {left / rate:.0f} s" if rate > 0 and left else "done" if not left else "ETA ?"
+        pct = 100.0 * self.done / self.total if self.total else 100.0
+        return f"{self.label}: {self.done}/{self.total} runs ({pct:.0f} %), {rate:.1f} runs/s, {self.samples / elapsed:.3g} samples/s, {eta}"
+
+    @property
+    def seconds(self) -> float:
+        return time.perf_counter() - self.start
+
+
+@dataclass(frozen=True)
+class Work:
+    """The runs still to do: for each point, the realisations it lacks."""
+
+    points: Sequence[PointSpec]
+    pending: dict[int, list[int]]  # point index -> realisations
+    experiment: int
+    seed: int
+
+    @property
+    def runs(self) -> int:
+        return sum(len(v) for v in self.pending.values())
+
+
+def batch_size(samples_per_run: int, realisations: int) -> int:
+    """Realisations per run task: about TASK_SAMPLES samples, at least one run."""
+    return max(1, min(realisations, math.ceil(TASK_SAMPLES / max(samples_per_run, 1))))
+
+
+def run_work(client: object, work: Work, on_rows: Callable[[Rows], None], batch: int) -> None:
+    """Submit every pending run to ``client`` and pass each finished task's rows to ``on_rows``.
+
+    Rows carry ``point`` besides what :func:`run_batch` returns. Raises the first task's
+    error (after cancelling the rest).
+    """
+    from distributed import as_completed
+
+    futures, owner = [], {}
+    by_index = {p.index: p for p in work.points}
+    for index, realisations in sorted(work.pending.items()):
+        spec_point = by_index[index]
+        point = Point(spec_point.spec, work.experiment, spec_point.gain_factor)
+        compiled = client.submit(compile_point, point, pure=False, key=f"compile-{index}-{os.getpid()}-{time.time_ns()}")  # type: ignore[attr-defined]
+        for start in range(0, len(realisations), batch):
+            chunk = realisations[start : start + batch]
+            fut = client.submit(run_batch, point, compiled, chunk, work.seed, pure=False)  # type: ignore[attr-defined]
+            owner[fut.key] = index
+            futures.append(fut)
+    if not futures:
+        return
+    try:
+        for fut in as_completed(futures):
+            rows = fut.result()
+            on_rows([{"point": owner[fut.key], **row} for row in rows])
+    except BaseException:
+        client.cancel(futures)  # type: ignore[attr-defined]
+        raise

@@ -1,0 +1,153 @@
+"""``rftc sweep``: many runs of the rig with the generated C in the loop, on a Dask cluster.
+
+Writes into DIR, as it goes: ``sweep.json`` (the plan, first), ``runs.csv`` (one row per
+run: the point, its swept values, the realisation and its seed, the metrics), and at the
+end ``summary.json`` (median, quartiles and range per point) and ``figures/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from rftc.designer.codegen import BANNER_MARK
+from rftc.designer.errors import EXIT_OK, SpecError
+from rftc.designer.spec import parse_spec_text
+from rftc.output import write_files
+from rftc.sweep_plan import Axis, PointSpec, build_point, parse_set, parse_vary, point_overrides
+from rftc.sweep_stats import by_point, point_stats
+
+ROW_TAIL = ("realisation", "seed")
+
+
+def _spec_data(path: str) -> tuple[str, dict[str, Any]]:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SpecError("SPEC", "file does not exist", str(p)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError("SPEC", "cannot be read as UTF-8 text", f"{p}: {exc}") from None
+    parse_spec_text(text, str(p))  # the spec itself must be valid before any point is made
+    return text, tomllib.loads(text)
+
+
+def plan_points(base: dict[str, Any], axes: list[Axis], sets: list[tuple[str, object]], samples: int, seed: int) -> list[PointSpec]:
+    """Every design point of the sweep, each parsed and validated."""
+    fixed = dict(sets)
+    return [build_point(i, base, {**fixed, **o}) for i, o in enumerate(point_overrides(axes, samples, seed))]
+
+
+def columns(axes: list[Axis]) -> tuple[str, ...]:
+    from rftc.verification.sweep_runs import METRICS, RUN_COLUMNS, SENSOR_COLUMNS
+
+    keys = tuple(k for a in axes for k in a.keys)
+    return ("point", *keys, *ROW_TAIL, *SENSOR_COLUMNS, *METRICS, *RUN_COLUMNS)
+
+
+def summary_document(plan: dict[str, Any], points: list[PointSpec], rows: list[dict[str, object]], seconds: float, runs: int, samples: int) -> dict[str, Any]:
+    groups = by_point(rows)
+    return {
+        "rftc": BANNER_MARK,
+        "plan": plan,
+        "runs": len(rows),
+        "this_invocation": {"runs": runs, "samples": samples, "seconds": seconds, "samples_per_second": samples / seconds if seconds > 0 else None},
+        "points": [{"point": p.index, "values": p.overrides, **point_stats(groups.get(p.index, []))} for p in points],
+    }
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from rftc.sweep import SweepProgress, Work, batch_size, dask_client, run_work
+    from rftc.sweep_figures import sweep_figures
+    from rftc.sweep_store import SUMMARY_FILE, RunStore, prepare_folder
+    from rftc.verification.experiments import experiment_signals, paper_experiment
+
+    if args.realisations < 1:
+        raise SpecError("--realisations", "must be >= 1", args.realisations)
+    if args.workers is not None and args.workers < 1:
+        raise SpecError("--workers", "must be >= 1", args.workers)
+    text, base = _spec_data(args.spec)
+    axes = [parse_vary(v) for v in args.vary]
+    keys = [k for a in axes for k in a.keys]
+    if len(set(keys)) != len(keys):
+        raise SpecError("--vary", "names a key twice", ",".join(keys))
+    sets = [parse_set(s) for s in args.set]
+    points = plan_points(base, axes, sets, args.samples, args.seed)
+    for p in points:
+        paper_experiment(p.spec, args.experiment)  # every point must have a rig the experiment runs on
+    plan = {
+        "spec_sha256": hashlib.sha256(text.encode()).hexdigest(),
+        "vary": list(args.vary),
+        "set": list(args.set),
+        "realisations": args.realisations,
+        "samples": args.samples,
+        "seed": args.seed,
+        "experiment": args.experiment,
+    }
+    out = Path(args.output)
+    prepare_folder(out, plan, args.resume, args.force)
+    store = RunStore(out, columns(axes), args.resume)
+    done = store.done()
+    pending = {p.index: [k for k in range(args.realisations) if (p.index, k) not in done] for p in points}
+    pending = {k: v for k, v in pending.items() if v}
+    work = Work(points, pending, args.experiment, args.seed)
+    total = len(points) * args.realisations
+    overrides = {p.index: p.overrides for p in points}
+    progress = SweepProgress(total, total - work.runs)
+    print(f"rftc sweep: {len(points)} points × {args.realisations} realisations = {total} runs; {work.runs} to do", file=sys.stderr)
+
+    def on_rows(rows: list[dict[str, object]]) -> None:
+        store.append([{**{k: overrides[int(r["point"])].get(k, "") for k in keys}, **r} for r in rows])  # type: ignore[call-overload]
+        progress.update(rows)
+
+    samples = max(experiment_signals(p.spec, paper_experiment(p.spec, args.experiment)).samples for p in points)
+    try:
+        if work.runs:
+            with dask_client(args.scheduler, args.workers) as client:
+                run_work(client, work, on_rows, args.batch or batch_size(samples, args.realisations))
+    finally:
+        store.close()
+    summary = summary_document(plan, points, store.rows, progress.seconds, progress.runs, progress.samples)
+    files: dict[str, str | bytes] = {SUMMARY_FILE: json.dumps(summary, indent=2, default=str) + "\n"}
+    files.update(sweep_figures(axes, store.rows, overrides))
+    write_files(out, files, force=True)
+    print(f"rftc sweep: {len(store.rows)} rows in {out / 'runs.csv'}; summary in {out / SUMMARY_FILE}; {len(files) - 1} figures")
+    return EXIT_OK
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "sweep",
+        help="run the rig over a grid or random samples of spec and rig parameters, with the generated C in the loop",
+        description="Run the paper's experiment on the spec's rig for every design point (the grid of the --vary "
+        "axes, times --samples random draws) and every realisation (encoder zero offset, noise seed), with the "
+        "generated C in the loop, compiled once per point, on a Dask cluster (a LocalCluster on every core "
+        "unless --scheduler). Writes DIR/runs.csv one row per run as it goes, then DIR/summary.json and DIR/figures/.",
+    )
+    p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (with a [rig] section)")
+    p.add_argument(
+        "--vary",
+        metavar="KEY=VALUES",
+        action="append",
+        default=[],
+        help="a swept axis: KEY a dotted spec path (observer.iota, rig.sensor.bits, observer.poles.bandwidth, "
+        "sampling.period, ...), keys joined by + move together, or variant (design|baseline|linear_observer) or "
+        "gain_factor; VALUES a list a,b,c, a grid lin:A:B:N or log:A:B:N, or a draw uniform:A:B, loguniform:A:B, int:A:B",
+    )
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help="a fixed override of every point")
+    p.add_argument("--realisations", type=int, default=1, metavar="K", help="runs per design point (encoder offset and noise seed drawn per run)")
+    p.add_argument("--samples", type=int, default=0, metavar="S", help="random draws of the uniform:/loguniform:/int: axes")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random draws and the realisations (default 0)")
+    p.add_argument("--experiment", type=int, choices=(1, 2, 3), default=1, help="the paper's experiment (default 1, offload)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler (default: a LocalCluster)")
+    p.add_argument("--workers", type=int, metavar="N", help="LocalCluster worker processes (default: every core)")
+    p.add_argument("--batch", type=int, metavar="B", help="realisations per task (default: about 4e5 samples a task)")
+    p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
+    p.add_argument("--resume", action="store_true", help="continue the sweep in DIR: skip every run runs.csv holds")
+    p.add_argument("--force", action="store_true", help="start again in a DIR that holds a sweep or foreign files")
+    p.set_defaults(func=cmd_sweep)
