@@ -15,7 +15,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from rftc.designer.codegen import BANNER_MARK
+from rftc.designer.targets import BANNER_MARK
 from rftc.designer.errors import EXIT_OK, SpecError
 from rftc.designer.spec import parse_spec_text
 from rftc.output import write_files

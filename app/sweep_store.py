@@ -18,7 +18,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from rftc.designer.codegen import BANNER_MARK
+from rftc.designer.targets import BANNER_MARK
 from rftc.designer.errors import SpecError
 from rftc.output import is_generated
 

@@ -28,8 +28,10 @@ from rftc.designer.spec import Spec
 from rftc.verification.c_loop import c_closed_loop
 from rftc.verification.cbuild import CLibrary, compile_shared
 from rftc.verification.cdriver import write_driver
-from rftc.verification.experiments import detuned, experiment_signals, paper_experiment, rig_plant
+from rftc.verification.experiments import Experiment, detuned, experiment_signals, paper_experiment, rig_plant
 from rftc.verification.metrics import run_metrics
+from rftc.verification.plants import Plant
+from rftc.verification.reference_loop import Signals
 
 #: Metric columns of a row, in order; angles in degrees over the band window t ∈ [2, T].
 METRICS = ("stable", "diverged", "peak_error_deg", "band_min_deg", "band_max_deg", "band_width_deg", "rms_error_deg", "roughness", "max_abs_u")
@@ -93,11 +95,22 @@ def load_point(point: Point, shared_object: bytes) -> CLibrary:
     return lib
 
 
-def _row(point: Point, lib: CLibrary, realisation: int, seed: int) -> dict[str, object]:
-    spec = point.spec
-    exp = paper_experiment(spec, point.experiment, point.gain_factor)
-    plant = rig_plant(spec)
-    signals = experiment_signals(spec, exp)
+@dataclass(frozen=True)
+class _Setting:
+    """What every realisation of a point shares: the experiment, the plant, the signals."""
+
+    experiment: Experiment
+    plant: Plant
+    signals: Signals
+
+    @classmethod
+    def of(cls, point: Point) -> _Setting:
+        exp = paper_experiment(point.spec, point.experiment, point.gain_factor)
+        return cls(exp, rig_plant(point.spec), experiment_signals(point.spec, exp))
+
+
+def _row(setting: _Setting, lib: CLibrary, realisation: int, seed: int) -> dict[str, object]:
+    exp, plant, signals = setting.experiment, setting.plant, setting.signals
     start = time.perf_counter()
     traj = c_closed_loop(lib, plant, signals)
     m = run_metrics(traj, exp.band_window, math.radians(float(exp.amplitude_deg)))
@@ -129,7 +142,8 @@ def run_batch(point: Point, shared_object: bytes | None, realisations: list[int]
     if shared_object is None:
         return [uncertified_row(k, realisation_seed(base_seed, k)) for k in realisations]
     lib = load_point(point, shared_object)
-    return [_row(point, lib, k, realisation_seed(base_seed, k)) for k in realisations]
+    setting = _Setting.of(point)
+    return [_row(setting, lib, k, realisation_seed(base_seed, k)) for k in realisations]
 
 
 def evaluate(point: Point, realisation: int, base_seed: int) -> dict[str, object]:
