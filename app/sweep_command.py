@@ -15,9 +15,9 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from rftc.designer.targets import BANNER_MARK
 from rftc.designer.errors import EXIT_OK, SpecError
 from rftc.designer.spec import parse_spec_text
+from rftc.designer.targets import BANNER_MARK
 from rftc.output import write_files
 from rftc.sweep_plan import Axis, PointSpec, build_point, parse_set, parse_vary, point_overrides
 from rftc.sweep_stats import by_point, point_stats

@@ -18,8 +18,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from rftc.designer.targets import BANNER_MARK
 from rftc.designer.errors import SpecError
+from rftc.designer.targets import BANNER_MARK
 from rftc.output import is_generated
 
 PLAN_FILE, RUNS_FILE, SUMMARY_FILE = "sweep.json", "runs.csv", "summary.json"
