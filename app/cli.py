@@ -25,6 +25,7 @@ from rftc.designer.templating import render
 from rftc.output import write_files, write_new
 from rftc.pipeline import certified_design, generate
 from rftc.sweep_command import add_parser as add_sweep_parser
+from rftc.tune_command import add_parser as add_tune_parser
 from rftc.verify_command import add_parser as add_verify_parser
 
 Command = Callable[[argparse.Namespace], int]
@@ -122,6 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_verify_parser(sub)
     add_report_parsers(sub)
     add_sweep_parser(sub)
+    add_tune_parser(sub)
     return parser
 
 

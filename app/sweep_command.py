@@ -25,7 +25,8 @@ from rftc.sweep_stats import by_point, point_stats
 ROW_TAIL = ("realisation", "seed")
 
 
-def _spec_data(path: str) -> tuple[str, dict[str, Any]]:
+def read_spec_data(path: str) -> tuple[str, dict[str, Any]]:
+    """The spec's text and TOML data; SpecError when it cannot be read or is not a valid spec."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -71,7 +72,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise SpecError("--realisations", "must be >= 1", args.realisations)
     if args.workers is not None and args.workers < 1:
         raise SpecError("--workers", "must be >= 1", args.workers)
-    text, base = _spec_data(args.spec)
+    text, base = read_spec_data(args.spec)
     axes = [parse_vary(v) for v in args.vary]
     keys = [k for a in axes for k in a.keys]
     if len(set(keys)) != len(keys):

@@ -156,7 +156,8 @@ def point_overrides(axes: list[Axis], samples: int, seed: int) -> list[dict[str,
     return points
 
 
-def _put(data: dict[str, Any], key: str, value: object) -> None:
+def put(data: dict[str, Any], key: str, value: object) -> None:
+    """Set the dotted ``key`` in the TOML data, creating missing tables; SpecError if a part is not a table."""
     parts = key.split(".")
     node = data
     for i, part in enumerate(parts[:-1]):
@@ -188,7 +189,7 @@ def build_point(index: int, base: dict[str, Any], overrides: dict[str, object]) 
     data = copy.deepcopy(base)
     for key, value in overrides.items():
         if key not in RUN_KEYS:
-            _put(data, key, value)
+            put(data, key, value)
     digest = hashlib.sha256(json.dumps([base, overrides], sort_keys=True, default=str).encode()).hexdigest()
     spec = parse_spec(data, digest)
     variant = overrides.get("variant", "design")

@@ -1,0 +1,172 @@
+"""What ``rftc tune`` writes: the tuned spec as commented TOML, the Pareto figure, the section.
+
+Every number written is a median (with quartiles where there is room) over the stated
+realisations; the sentences comparing designs are computed from those medians.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+from rftc.document import Cell, Section, verdict
+from rftc.figures import _png, plt
+from rftc.sweep_plan import put
+from rftc.toml_out import dumps
+from rftc.toml_out import value as value_text
+from rftc.tune import Candidate, TuneResult, searched_space
+
+PARETO_FIGURE = "figures/tune_pareto.png"
+
+
+def _g(value: float | None, digits: int = 3) -> str:
+    return "–" if value is None or not math.isfinite(value) else f"{value:.{digits}g}"
+
+
+def _spread(cand: Candidate, metric: str) -> str:
+    s = cand.stats[metric]
+    if s["median"] is None:
+        return "–"
+    return f"{_g(s['median'])} [{_g(s['q1'])}, {_g(s['q3'])}]"
+
+
+def label(cand: Candidate) -> str:
+    """A candidate by its overrides, in the spec's own keys."""
+    if not cand.overrides:
+        return "the original spec"
+    return ", ".join(f"{k} = {v}" for k, v in sorted(cand.overrides.items()))
+
+
+def pareto(cands: list[Candidate]) -> list[Candidate]:
+    """The candidates no other beats in both median peak error and median roughness."""
+    pts = [c for c in cands if math.isfinite(c.median("peak_error_deg")) and math.isfinite(c.median("roughness"))]
+    front = [
+        c
+        for c in pts
+        if not any(
+            o.median("peak_error_deg") <= c.median("peak_error_deg")
+            and o.median("roughness") <= c.median("roughness")
+            and (o.median("peak_error_deg"), o.median("roughness")) != (c.median("peak_error_deg"), c.median("roughness"))
+            for o in pts
+        )
+    ]
+    return sorted(front, key=lambda c: c.median("roughness"))
+
+
+def pareto_figure(result: TuneResult, floor_deg: float | None, sensor: str) -> bytes:
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    cands = [c for c in result.candidates if math.isfinite(c.median("peak_error_deg"))]
+    ax.scatter([c.median("roughness") for c in cands], [c.median("peak_error_deg") for c in cands], s=14, color="0.6", label=f"candidates ({len(cands)})")
+    front = pareto(cands)
+    ax.plot([c.median("roughness") for c in front], [c.median("peak_error_deg") for c in front], "-", color="tab:blue", lw=1, label="Pareto front")
+    for cand, style, name in ((result.original, "r*", "original"), (result.baseline, "ks", "linear baseline"), (result.chosen, "go", "recommended")):
+        if math.isfinite(cand.median("peak_error_deg")):
+            ax.plot([cand.median("roughness")], [cand.median("peak_error_deg")], style, ms=10, mfc="none" if name == "recommended" else None, mew=2, label=name)
+    if floor_deg:
+        ax.axhline(floor_deg, color="tab:red", ls=":", lw=1, label=f"half a count = {floor_deg:.3g}°")
+    if result.settings.max_roughness is not None:
+        ax.axvline(result.settings.max_roughness, color="tab:orange", ls="--", lw=1, label=f"roughness cap R = {result.settings.max_roughness:g}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("median roughness rms(Δu)/rms(u)")
+    ax.set_ylabel("median peak |e| over t ∈ [2, T] s [deg]")
+    ax.set_title(f"rftc tune, {sensor}: every candidate (medians over realisations)", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def _ratio(a: float, b: float) -> str:
+    return "–" if not (math.isfinite(a) and math.isfinite(b)) or a <= 0 else f"{b / a:.2g}×"
+
+
+def verdict_sentence(result: TuneResult) -> str:
+    c, o, b = result.chosen, result.original, result.baseline
+    pe = "peak_error_deg"
+    if result.fell_back:
+        which = "the original" if c is o else "its linear baseline"
+        return (
+            f"No candidate beat the better of the original and its baseline under the constraints, so rftc recommends {which} "
+            f"(median peak error {_g(c.median(pe))}°, roughness {_g(c.median('roughness'))})."
+        )
+    return (
+        f"The recommended design's median peak error is {_g(c.median(pe))}°: {_ratio(c.median(pe), o.median(pe))} smaller than the original's "
+        f"({_g(o.median(pe))}°) and {_ratio(c.median(pe), b.median(pe))} smaller than the baseline's ({_g(b.median(pe))}°), "
+        f"at a median roughness of {_g(c.median('roughness'))} (original {_g(o.median('roughness'))}, baseline {_g(b.median('roughness'))})."
+    )
+
+
+def tune_section(result: TuneResult, sensor: str, floor_deg: float | None, big_n: int) -> Section:
+    s = result.settings
+    sec = Section(f"Tuning for a {sensor}", "tune")
+    cap = f"median roughness ≤ {s.max_roughness:g}, " if s.max_roughness is not None else ""
+    sec.para(
+        f"rftc tune tried {len(result.candidates)} certified candidates (budget {s.budget}) under a {sensor}, each scored by its median peak "
+        f"error |q − q_r| over the band window, over realisations of the sensor (encoder zero offset, noise seed; the same realisations for "
+        f"every candidate). Screening used {math.ceil(s.realisations / 2)} realisations, the finalists {s.realisations}. Constraints: {cap}"
+        f"every run bounded, and bounded with the controller and observer built with f·M0 for f = {float(s.gain_interval[0]):g} and "
+        f"{float(s.gain_interval[1]):g}. {result.runs} runs in all."
+    )
+    sec.para("Searched: " + "; ".join(searched_space(big_n)) + ".")
+    sec.para(verdict_sentence(result))
+    rows: list[list[object]] = []
+    shown = [
+        result.chosen,
+        result.original,
+        result.baseline,
+        *[c for c in result.candidates if c.finalist and c not in (result.chosen, result.original, result.baseline)],
+    ]
+    for cand in shown:
+        role = "recommended" if cand is result.chosen else cand.origin
+        gain = cand.bounded_over_gain
+        rows.append(
+            [
+                role,
+                label(cand),
+                len(cand.rows),
+                _spread(cand, "peak_error_deg"),
+                _spread(cand, "roughness"),
+                f"{cand.stats['stable_fraction']:.0%}",
+                Cell("not run") if gain is None else verdict(gain, "yes", "NO"),
+            ]
+        )
+    sec.table(
+        ["role", "overrides of the spec", "runs", "peak |e| [deg], median [q1, q3]", "roughness, median [q1, q3]", "bounded", "bounded at both f"],
+        rows,
+        "The recommendation, the original, its baseline and the other finalists",
+    )
+    if floor_deg:
+        sec.para(f"Half a count, {floor_deg:.3g}°, is the practical floor of the peak error with this encoder.")
+    sec.figure(PARETO_FIGURE, "Every candidate's median peak error against its median roughness; the Pareto front joins those no other beats in both.")
+    return sec
+
+
+def tuned_toml(base: dict[str, Any], fixed: dict[str, object], result: TuneResult, sensor: str, big_n: int) -> str:
+    """The recommended spec: the original data with the sensor and the chosen overrides applied."""
+    data = copy.deepcopy(base)
+    overrides = {**fixed, **result.chosen.overrides}
+    comments = {}
+    for key, value in overrides.items():
+        put(data, key, value)
+        top = ".".join(key.split(".")[:2])
+        node: Any = base
+        for part in top.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        comments[top] = f"tuned; was {value_text(node)}" if node is not None else "set by rftc tune"
+    c, o, b = result.chosen, result.original, result.baseline
+    pe, ro = "peak_error_deg", "roughness"
+    k = result.settings.realisations
+    header = "\n".join(
+        [
+            f"Tuned by rftc tune for a {sensor}; medians over {k} realisations of the sensor (experiment {result.settings.experiment}).",
+            f"  this spec : peak |e| {_g(c.median(pe))} deg, roughness {_g(c.median(ro))}",
+            f"  original  : peak |e| {_g(o.median(pe))} deg, roughness {_g(o.median(ro))}",
+            f"  baseline  : peak |e| {_g(b.median(pe))} deg, roughness {_g(b.median(ro))}  (linear GPIO/GPI, same poles)",
+            verdict_sentence(result),
+            f"Searched ({len(result.candidates)} candidates):",
+            *(f"  {line}" for line in searched_space(big_n)),
+        ]
+    )
+    return dumps(data, comments, header=header)
