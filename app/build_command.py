@@ -51,8 +51,11 @@ def _certified(spec_path: str) -> Design:
     return design
 
 
-def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
-    """The report's files, whether every verification check passed, and the C per design."""
+def produce(design: Design, spec_text: str, progress: Progress, sensor_realisations: int = 8) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
+    """The report's files, whether every verification check passed, and the C per design.
+
+    ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no section).
+    """
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
     from rftc.results import dumps, results_document
     from rftc.verification.suite import run_suite
@@ -67,6 +70,13 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     progress.step("run the paper's experiments on the simulated rig")
     suite = run_suite(design, progress)
     progress.finish_step()
+    robustness = None
+    if sensor_realisations:
+        from rftc.robustness import BITS, sensor_robustness
+
+        progress.step(f"sensor robustness: experiment 1 with encoders of 2^{BITS[0]}…2^{BITS[-1]} counts, C in the loop")
+        robustness = sensor_robustness(design, spec_text, sensor_realisations, progress=progress)
+        progress.finish_step()
     progress.step("figures, report.html, report.md, results.json")
     exp_sections, figures = experiment_sections(suite)
     facts = c_facts(designs, c_files)
@@ -78,8 +88,14 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
         c_section(designs, facts),
         verify_section(reports),
         *exp_sections,
-        discussion_section(suite),
     ]
+    if robustness is not None:
+        from rftc.robustness import robustness_section
+
+        rob_section, rob_figures = robustness_section(robustness, design, (design.name, designs[1].name))
+        sections.append(rob_section)
+        figures = {**figures, **rob_figures}
+    sections.append(discussion_section(suite))
     from rftc.document import as_context
 
     passed = all(c.passed for r in reports for c in r.checks)
@@ -99,15 +115,21 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
     progress.finish_step()
-    files["results.json"] = dumps(results_document(suite, reports, facts, dict(progress.timings)))
+    document = results_document(suite, reports, facts, dict(progress.timings))
+    if robustness is not None:
+        from rftc.robustness import robustness_results
+
+        document["sensor_robustness"] = robustness_results(robustness)
+    files["results.json"] = dumps(document)
     return files, passed, c_files
 
 
 def _precheck(out: Path, design: Design, force: bool, with_c: bool) -> None:
     """Refuse a DIR holding foreign files where rftc will write, before the long steps run."""
     from rftc.report_sections import figure_paths
+    from rftc.robustness import FIGURE as ROBUSTNESS_FIGURE
 
-    names = ["report.html", "report.md", "results.json", *figure_paths()]
+    names = ["report.html", "report.md", "results.json", *figure_paths(), ROBUSTNESS_FIGURE]
     if with_c:
         names += [f"c/{d.name}/{f}" for d in (design, design.baseline()) for f in generate_files(d)]
     check_target(out, names, force)
@@ -117,8 +139,10 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     design = _certified(args.spec)
     spec_text = Path(args.spec).read_text(encoding="utf-8")
     _precheck(Path(args.output), design, args.force, with_c)
-    progress = Progress(command, 4)
-    files, passed, c_files = produce(design, spec_text, progress)
+    if args.sensor_realisations < 0:
+        raise SpecError("--sensor-realisations", "must be >= 0", args.sensor_realisations)
+    progress = Progress(command, 5 if args.sensor_realisations else 4)
+    files, passed, c_files = produce(design, spec_text, progress, args.sensor_realisations)
     if with_c:
         for name, generated in c_files.items():
             files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
@@ -159,4 +183,11 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (with a [rig] section)")
         p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
         p.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not write")
+        p.add_argument(
+            "--sensor-realisations",
+            type=int,
+            default=8,
+            metavar="K",
+            help="encoder zero offsets per row of the sensor-robustness section (default 8; 0 leaves the section out)",
+        )
         p.set_defaults(func=func)

@@ -1,0 +1,215 @@
+"""``rftc build``'s sensor robustness: peak error and roughness vs encoder bits, design and baseline.
+
+Experiment 1 with the generated C in the loop (the sweep engine, every core) for
+encoders of 2^12 … 2^20 counts, REALISATIONS encoder zero offsets each, the design and
+its linear baseline under the same offsets. Reported as median and quartiles, with the
+half-count floor 180°/2^b beside them and the coarse-sensor criterion's verdict per row.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from rftc.designer.design import Design
+from rftc.designer.sensor_check import count_level
+from rftc.document import Section
+from rftc.figures import _png, plt
+from rftc.sweep import SweepProgress, Work, batch_size, dask_client, run_work
+from rftc.sweep_plan import PointSpec, build_point
+from rftc.sweep_stats import by_point, point_stats
+
+BITS = tuple(range(12, 21))
+REALISATIONS = 8
+SEED = 0
+FIGURE = "figures/sensor_robustness.png"
+
+
+@dataclass(frozen=True)
+class BitsRow:
+    bits: int
+    design: dict[str, Any]  # point_stats of the design's runs
+    baseline: dict[str, Any]
+    coarse: bool  # the criterion's verdict for the design at this encoder
+    ratio: float
+
+    @property
+    def floor_deg(self) -> float:
+        return 180.0 / 2**self.bits
+
+
+@dataclass(frozen=True)
+class Robustness:
+    rows: tuple[BitsRow, ...]
+    realisations: int
+    seconds: float
+    runs: int
+
+
+def _points(spec_text: str, bits: tuple[int, ...]) -> list[tuple[int, str, PointSpec]]:
+    base = tomllib.loads(spec_text)
+    sensor = dict(base.get("rig", {}).get("sensor", {}))
+    out = []
+    for b in bits:
+        table = {"kind": "encoder", "bits": b, **({"delay": sensor["delay"]} if "delay" in sensor else {})}
+        for variant in ("design", "baseline"):
+            index = len(out)
+            out.append((b, variant, build_point(index, base, {"rig.sensor": table, "variant": variant})))
+    return out
+
+
+def sensor_robustness(
+    design: Design,
+    spec_text: str,
+    realisations: int = REALISATIONS,
+    bits: tuple[int, ...] = BITS,
+    scheduler: str | None = None,
+    progress: Callable[[str], None] = lambda _m: None,
+) -> Robustness:
+    """Run the table's experiment and gather its statistics."""
+    from rftc.verification.experiments import paper_experiment, sample_count
+
+    points = _points(spec_text, bits)
+    specs = [p for _, _, p in points]
+    work = Work(specs, {p.index: list(range(realisations)) for p in specs}, 1, SEED)
+    samples = sample_count(paper_experiment(design.spec, 1).duration, design.spec.ts)
+    rows_out: list[dict[str, object]] = []
+    bar = SweepProgress(work.runs, 0, "sensor robustness", stream=_Forward(progress))  # type: ignore[arg-type]
+    with dask_client(scheduler) as client:
+        run_work(client, work, lambda rows: (rows_out.extend(rows), bar.update(rows)), batch_size(samples, realisations))
+    groups = by_point(rows_out)
+    table = []
+    for i in range(0, len(points), 2):
+        b = points[i][0]
+        delta = 2 * math.pi / 2**b  # one count of an encoder over one revolution
+        level = count_level(design, delta)
+        table.append(BitsRow(b, point_stats(groups[i]), point_stats(groups[i + 1]), level.coarse, level.ratio))
+    return Robustness(tuple(table), realisations, bar.seconds, len(rows_out))
+
+
+def robustness_results(rob: Robustness) -> dict[str, Any]:
+    """The section's numbers for results.json."""
+    return {
+        "experiment": 1,
+        "realisations": rob.realisations,
+        "seed": SEED,
+        "runs": rob.runs,
+        "seconds": rob.seconds,
+        "rows": [
+            {
+                "bits": r.bits,
+                "half_count_deg": r.floor_deg,
+                "design": r.design,
+                "baseline": r.baseline,
+                "criterion_ratio": r.ratio,
+                "criterion_coarse": r.coarse,
+            }
+            for r in rob.rows
+        ],
+    }
+
+
+class _Forward:
+    """A text stream that hands each progress line to a callback."""
+
+    def __init__(self, sink: Callable[[str], None]) -> None:
+        self.sink = sink
+
+    def write(self, text: str) -> None:
+        if text.strip():
+            self.sink(text.strip())
+
+    def flush(self) -> None:
+        pass
+
+
+def _cell(stats: dict[str, Any], metric: str, digits: int = 3) -> str:
+    s = stats[metric]
+    if s["median"] is None:
+        return "diverged"
+    return f"{s['median']:.{digits}g} [{s['q1']:.{digits}g}, {s['q3']:.{digits}g}]"
+
+
+def robustness_figure(rob: Robustness, names: tuple[str, str]) -> bytes:
+    bits = [r.bits for r in rob.rows]
+    fig, (ax_e, ax_r) = plt.subplots(1, 2, figsize=(11, 4))
+    for key, name, color in (("design", names[0], "tab:blue"), ("baseline", names[1], "tab:orange")):
+        for ax, metric in ((ax_e, "peak_error_deg"), (ax_r, "roughness")):
+            stats = [getattr(r, key)[metric] for r in rob.rows]
+            med = [math.nan if s["median"] is None else s["median"] for s in stats]
+            q1 = [math.nan if s["q1"] is None else s["q1"] for s in stats]
+            q3 = [math.nan if s["q3"] is None else s["q3"] for s in stats]
+            ax.plot(bits, med, "o-", color=color, ms=3, label=name)
+            ax.fill_between(bits, q1, q3, color=color, alpha=0.2, lw=0)
+    ax_e.plot(bits, [r.floor_deg for r in rob.rows], "k:", lw=1, label="half a count, 180°/2^b")
+    for ax, ylabel in ((ax_e, "peak |e| over t ∈ [2, T] s [deg]"), (ax_r, "roughness rms(Δu)/rms(u)")):
+        ax.set_yscale("log")
+        ax.set_xlabel("encoder bits b (2^b counts/rev)")
+        ax.set_ylabel(ylabel)
+        ax.set_xticks(bits)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"Experiment 1 with an encoder: median (line) and quartiles (band) over {rob.realisations} encoder offsets")
+    fig.tight_layout()
+    return _png(fig)
+
+
+def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) -> tuple[Section, dict[str, bytes]]:
+    sec = Section("Sensor robustness", "sensor-robustness")
+    sec.para(
+        f"Experiment 1 with an encoder of 2^b counts per revolution in place of the rig's sensor, the generated C in the loop, "
+        f"{rob.realisations} realisations of the encoder's zero offset (uniform over one count, the same for both designs) per row: "
+        f"{rob.runs} runs in {rob.seconds:.1f} s. A quantised loop is chaotic (a 1e-16 change moves a count edge and two runs part ways), "
+        "so every number is a median over the realisations, with the quartiles in brackets. Half a count, 180°/2^b, is the practical "
+        "floor of the peak error."
+    )
+    rows = []
+    for r in rob.rows:
+        d, b = r.design["peak_error_deg"]["median"], r.baseline["peak_error_deg"]["median"]
+        ratio = f"{b / d:.2g}" if d and b else "–"
+        rows.append(
+            [
+                r.bits,
+                f"{r.floor_deg:.3g}",
+                _cell(r.design, "peak_error_deg"),
+                _cell(r.baseline, "peak_error_deg"),
+                ratio,
+                _cell(r.design, "roughness"),
+                _cell(r.baseline, "roughness"),
+                f"{r.ratio:.2f}" + (" coarse" if r.coarse else ""),
+            ]
+        )
+    sec.table(
+        [
+            "bits",
+            "half count [deg]",
+            f"{names[0]} peak |e| [deg]",
+            f"{names[1]} peak |e| [deg]",
+            "baseline / design",
+            f"{names[0]} roughness",
+            f"{names[1]} roughness",
+            "criterion R",
+        ],
+        rows,
+        "Peak error and roughness vs encoder resolution, median [q1, q3]",
+    )
+    worse = [r.bits for r in rob.rows if (r.design["peak_error_deg"]["median"] or math.inf) > (r.baseline["peak_error_deg"]["median"] or math.inf)]
+    if worse:
+        sec.para(
+            f"With {', '.join(f'2^{b}' for b in worse)} counts the design's median peak error is larger than its linear baseline's: "
+            "with such an encoder the finite-time design is worse than the linear one. `rftc tune SPEC --sensor encoder:BITS` searches for "
+            "a design that holds."
+        )
+    else:
+        sec.para("At every resolution in the table the design's median peak error is below its baseline's.")
+    warned = [r.bits for r in rob.rows if r.coarse]
+    sec.para(
+        "The coarse-sensor criterion (README, Sensors) "
+        + (f"flags {', '.join(f'2^{b}' for b in warned)} counts" if warned else "flags none of these encoders")
+        + "; R is the ratio of the observer's to the law's bandwidth at one count."
+    )
+    sec.figure(FIGURE, "Peak error (left, with the half-count floor) and roughness (right) vs encoder bits, design and baseline.")
+    return sec, {FIGURE: robustness_figure(rob, names)}
