@@ -129,7 +129,7 @@ def _precheck(out: Path, design: Design, force: bool, with_c: bool) -> None:
     from rftc.report_sections import figure_paths
     from rftc.robustness import FIGURE as ROBUSTNESS_FIGURE
 
-    names = ["report.html", "report.md", "results.json", *figure_paths(), ROBUSTNESS_FIGURE]
+    names = ["report.html", "report.md", "results.json", *figure_paths(design.spec), ROBUSTNESS_FIGURE]
     if with_c:
         names += [f"c/{d.name}/{f}" for d in (design, design.baseline()) for f in generate_files(d)]
     check_target(out, names, force)
