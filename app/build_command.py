@@ -99,10 +99,14 @@ def produce(design: Design, spec_text: str, progress: Progress, sensor_realisati
     from rftc.document import as_context
 
     passed = all(c.passed for r in reports for c in r.checks)
+    from rftc.designer.sensor_check import sensor_warning
+
+    warning = sensor_warning(design)
     intro = [
         f"Design {design.name}: n = {design.n}, m = {design.m}, finite-time FTSO (eq. 11) + FTOF law (eq. 12), "
         f"against its linear GPIO/GPI baseline {designs[1].name} (eq. 21) with the same poles.",
         "Verification: " + ("every check passed." if passed else "SOME CHECKS FAILED (see Verification)."),
+        *([f"Warning: {warning}."] if warning else []),
     ]
     context = {
         "title": f"rftc design report: {design.name}",
@@ -137,6 +141,11 @@ def _precheck(out: Path, design: Design, force: bool, with_c: bool) -> None:
 
 def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     design = _certified(args.spec)
+    from rftc.designer.sensor_check import sensor_warning
+
+    warning = sensor_warning(design)
+    if warning:
+        print(f"rftc {command}: warning: {warning}", file=sys.stderr)
     spec_text = Path(args.spec).read_text(encoding="utf-8")
     _precheck(Path(args.output), design, args.force, with_c)
     if args.sensor_realisations < 0:

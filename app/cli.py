@@ -18,6 +18,7 @@ from pathlib import Path
 from rftc.build_command import add_parsers as add_report_parsers
 from rftc.designer.design import derive
 from rftc.designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
+from rftc.designer.sensor_check import sensor_warning
 from rftc.designer.serialize import design_to_dict
 from rftc.designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
 from rftc.designer.summary import format_summary
@@ -40,10 +41,13 @@ class _Parser(argparse.ArgumentParser):
 
 def cmd_design(args: argparse.Namespace) -> int:
     design = derive(load_spec(args.spec))
+    warning = sensor_warning(design) if design.certified else None
     if args.json:
-        print(json.dumps(design_to_dict(design), indent=2, ensure_ascii=False))
+        print(json.dumps({**design_to_dict(design), "sensor_warning": warning}, indent=2, ensure_ascii=False))
     else:
         print(format_summary(design))
+        if warning:
+            print(f"warning: {warning}")
     return EXIT_OK if design.certified else EXIT_CHECK_FAILED
 
 

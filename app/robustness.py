@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rftc.designer.design import Design
-from rftc.designer.sensor_check import count_level
+from rftc.designer.sensor_check import count_level, sensor_resolution
 from rftc.document import Section
 from rftc.figures import _png, plt
 from rftc.sweep import SweepProgress, Work, batch_size, dask_client, run_work
@@ -84,7 +84,8 @@ def sensor_robustness(
     table = []
     for i in range(0, len(points), 2):
         b = points[i][0]
-        delta = 2 * math.pi / 2**b  # one count of an encoder over one revolution
+        delta = sensor_resolution(points[i][2].spec)
+        assert delta is not None
         level = count_level(design, delta)
         table.append(BitsRow(b, point_stats(groups[i]), point_stats(groups[i + 1]), level.coarse, level.ratio))
     return Robustness(tuple(table), realisations, bar.seconds, len(rows_out))
@@ -137,7 +138,7 @@ def robustness_figure(rob: Robustness, names: tuple[str, str]) -> bytes:
     bits = [r.bits for r in rob.rows]
     fig, (ax_e, ax_r) = plt.subplots(1, 2, figsize=(11, 4))
     for key, name, color in (("design", names[0], "tab:blue"), ("baseline", names[1], "tab:orange")):
-        for ax, metric in ((ax_e, "peak_error_deg"), (ax_r, "roughness")):
+        for ax, metric in ((ax_e, "peak_error"), (ax_r, "roughness")):
             stats = [getattr(r, key)[metric] for r in rob.rows]
             med = [math.nan if s["median"] is None else s["median"] for s in stats]
             q1 = [math.nan if s["q1"] is None else s["q1"] for s in stats]
@@ -168,14 +169,14 @@ def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) 
     )
     rows = []
     for r in rob.rows:
-        d, b = r.design["peak_error_deg"]["median"], r.baseline["peak_error_deg"]["median"]
+        d, b = r.design["peak_error"]["median"], r.baseline["peak_error"]["median"]
         ratio = f"{b / d:.2g}" if d and b else "–"
         rows.append(
             [
                 r.bits,
                 f"{r.floor_deg:.3g}",
-                _cell(r.design, "peak_error_deg"),
-                _cell(r.baseline, "peak_error_deg"),
+                _cell(r.design, "peak_error"),
+                _cell(r.baseline, "peak_error"),
                 ratio,
                 _cell(r.design, "roughness"),
                 _cell(r.baseline, "roughness"),
@@ -196,7 +197,7 @@ def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) 
         rows,
         "Peak error and roughness vs encoder resolution, median [q1, q3]",
     )
-    worse = [r.bits for r in rob.rows if (r.design["peak_error_deg"]["median"] or math.inf) > (r.baseline["peak_error_deg"]["median"] or math.inf)]
+    worse = [r.bits for r in rob.rows if (r.design["peak_error"]["median"] or math.inf) > (r.baseline["peak_error"]["median"] or math.inf)]
     if worse:
         sec.para(
             f"With {', '.join(f'2^{b}' for b in worse)} counts the design's median peak error is larger than its linear baseline's: "

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import TextIO
 
 from rftc.sweep_plan import PointSpec
-from rftc.verification.sweep_runs import Point, compile_point, run_batch
+from rftc.verification.sweep_runs import DRAWS, Point, compile_point, run_batch
 
 Rows = list[dict[str, object]]
 #: Samples a run task aims at: ~0.2 s of C in the loop, far above a task's few ms of overhead.
@@ -131,7 +131,8 @@ def run_work(client: object, work: Work, on_rows: Callable[[Rows], None], batch:
     by_index = {p.index: p for p in work.points}
     for index, realisations in sorted(work.pending.items()):
         spec_point = by_index[index]
-        point = Point(spec_point.spec, work.experiment, spec_point.gain_factor)
+        draws = tuple(d for d in DRAWS if d not in spec_point.fixed_sensor)
+        point = Point(spec_point.spec, work.experiment, spec_point.gain_factor, draws)
         compiled = client.submit(compile_point, point, pure=False, key=f"compile-{index}-{os.getpid()}-{time.time_ns()}")  # type: ignore[attr-defined]
         for start in range(0, len(realisations), batch):
             chunk = realisations[start : start + batch]

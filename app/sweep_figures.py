@@ -18,7 +18,7 @@ from rftc.figures import _png, plt
 from rftc.sweep_plan import Axis
 from rftc.sweep_stats import spread
 
-PANELS = (("peak_error_deg", "peak |e| over the band window [deg]"), ("roughness", "roughness rms(Δu)/rms(u)"))
+PANELS = (("peak_error", "peak |e| over the band window [deg]"), ("roughness", "roughness rms(Δu)/rms(u)"))
 _MAX_LINES = 6
 
 
@@ -85,7 +85,7 @@ def stability_map(x_axis: Axis, y_axis: Axis, rows: Sequence[dict[str, object]],
             if not cell:
                 continue
             frac[j, i] = sum(bool(r["stable"]) for r in cell) / len(cell)
-            med = spread([r["peak_error_deg"] for r in cell if not r["diverged"]])["median"]  # type: ignore[misc]
+            med = spread([r["peak_error"] for r in cell if not r["diverged"]])["median"]  # type: ignore[misc]
             if len(x_axis.values) * len(y_axis.values) <= 150:
                 ax.text(i, j, "–" if med is None else f"{med:.2g}°", ha="center", va="center", fontsize=7)
     image = ax.imshow(frac, origin="lower", cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")

@@ -182,6 +182,7 @@ class PointSpec:
     overrides: dict[str, object]
     spec: Spec
     gain_factor: Fraction
+    fixed_sensor: frozenset[str] = frozenset()  # sensor fields the overrides set: realisations do not draw them
 
 
 def build_point(index: int, base: dict[str, Any], overrides: dict[str, object]) -> PointSpec:
@@ -202,4 +203,8 @@ def build_point(index: int, base: dict[str, Any], overrides: dict[str, object]) 
     f = parse_number(overrides.get("gain_factor", 1), "gain_factor")
     if f <= 0:
         raise SpecError("gain_factor", "must be > 0", overrides["gain_factor"])
-    return PointSpec(index, dict(overrides), spec, f)
+    fixed = {k.split(".")[-1] for k in overrides if k.startswith("rig.sensor.")}
+    table = overrides.get("rig.sensor")
+    if isinstance(table, dict):
+        fixed |= set(table)
+    return PointSpec(index, dict(overrides), spec, f, frozenset(fixed))

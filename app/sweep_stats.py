@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 #: The metrics summarised per point, in report order.
-STAT_METRICS = ("peak_error_deg", "roughness", "band_width_deg", "rms_error_deg", "max_abs_u")
+STAT_METRICS = ("peak_error", "roughness", "band_width", "rms_error", "max_abs_u")
 
 
 def spread(values: Sequence[float]) -> dict[str, float | None]:

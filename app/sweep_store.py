@@ -24,7 +24,8 @@ from rftc.output import is_generated
 
 PLAN_FILE, RUNS_FILE, SUMMARY_FILE = "sweep.json", "runs.csv", "summary.json"
 BOOL_COLUMNS = frozenset({"stable", "diverged", "certified"})
-INT_COLUMNS = frozenset({"point", "realisation", "seed", "samples", "noise_seed", "delay"})
+INT_COLUMNS = frozenset({"point", "realisation", "seed", "samples", "noise_seed"})
+FLOAT_COLUMNS = frozenset({"peak_error", "band_min", "band_max", "band_width", "rms_error", "roughness", "max_abs_u", "seconds", "offset_counts"})
 
 
 def format_value(value: object) -> str:
@@ -42,7 +43,7 @@ def parse_value(column: str, text: str) -> object:
         return text == "true"
     if column in INT_COLUMNS:
         return int(text)
-    if column.endswith(("_deg", "_u")) or column in ("roughness", "seconds", "offset_counts", "sigma"):
+    if column in FLOAT_COLUMNS:
         return float(text)
     return text
 

@@ -69,7 +69,7 @@ class Candidate:
 
     def feasible(self, max_roughness: float | None) -> bool:
         s = self.stats
-        if not s["certified"] or s["stable_fraction"] < 1 or not math.isfinite(self.median("peak_error_deg")):
+        if not s["certified"] or s["stable_fraction"] < 1 or not math.isfinite(self.median("peak_error")):
             return False
         return max_roughness is None or self.median("roughness") <= max_roughness
 
@@ -154,7 +154,7 @@ class Tuner:
 
     def best(self, pool: list[Candidate] | None = None) -> Candidate | None:
         feasible = [c for c in (pool or self.candidates) if c.feasible(self.settings.max_roughness)]
-        return min(feasible, key=lambda c: (c.median("peak_error_deg"), c.index)) if feasible else None
+        return min(feasible, key=lambda c: (c.median("peak_error"), c.index)) if feasible else None
 
     def run(self) -> TuneResult:
         s = self.settings
@@ -187,7 +187,7 @@ class Tuner:
     def _finish(self, original: Candidate, baseline: Candidate) -> TuneResult:
         s = self.settings
         k1 = _screen_realisations(s.realisations)
-        ranked = sorted((c for c in self.candidates if c.feasible(s.max_roughness) and c not in (original, baseline)), key=lambda c: c.median("peak_error_deg"))
+        ranked = sorted((c for c in self.candidates if c.feasible(s.max_roughness) and c not in (original, baseline)), key=lambda c: c.median("peak_error"))
         finalists = [*ranked[:FINALISTS], original, baseline]
         jobs: list[tuple[Candidate, PointSpec, list[int], bool]] = []
         for cand in finalists:
@@ -200,7 +200,7 @@ class Tuner:
         pool = [original, baseline, *ranked[:FINALISTS]]  # on a tie the original or the baseline stays
 
         def order(c: Candidate) -> tuple[bool, float]:
-            return (not (c.feasible(s.max_roughness) and c.bounded_over_gain), c.median("peak_error_deg"))
+            return (not (c.feasible(s.max_roughness) and c.bounded_over_gain), c.median("peak_error"))
 
         chosen = min(pool, key=order)
         return TuneResult(list(self.candidates), chosen, original, baseline, chosen in (original, baseline), s, self.runs, self.samples)

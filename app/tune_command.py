@@ -194,8 +194,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
     write_files(out, files, force=args.force)
     c = result.chosen
     print(
-        f"rftc tune: recommended {c.origin} candidate: median peak error {c.median('peak_error_deg'):.3g} deg, roughness {c.median('roughness'):.3g} "
-        f"(original {result.original.median('peak_error_deg'):.3g} deg, baseline {result.baseline.median('peak_error_deg'):.3g} deg); wrote {out / 'tuned.toml'}"
+        f"rftc tune: recommended {c.origin} candidate: median peak error {c.median('peak_error'):.3g} deg, roughness {c.median('roughness'):.3g} "
+        f"(original {result.original.median('peak_error'):.3g} deg, baseline {result.baseline.median('peak_error'):.3g} deg); wrote {out / 'tuned.toml'}"
     )
     return EXIT_OK
 

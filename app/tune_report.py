@@ -40,14 +40,14 @@ def label(cand: Candidate) -> str:
 
 def pareto(cands: list[Candidate]) -> list[Candidate]:
     """The candidates no other beats in both median peak error and median roughness."""
-    pts = [c for c in cands if math.isfinite(c.median("peak_error_deg")) and math.isfinite(c.median("roughness"))]
+    pts = [c for c in cands if math.isfinite(c.median("peak_error")) and math.isfinite(c.median("roughness"))]
     front = [
         c
         for c in pts
         if not any(
-            o.median("peak_error_deg") <= c.median("peak_error_deg")
+            o.median("peak_error") <= c.median("peak_error")
             and o.median("roughness") <= c.median("roughness")
-            and (o.median("peak_error_deg"), o.median("roughness")) != (c.median("peak_error_deg"), c.median("roughness"))
+            and (o.median("peak_error"), o.median("roughness")) != (c.median("peak_error"), c.median("roughness"))
             for o in pts
         )
     ]
@@ -56,13 +56,13 @@ def pareto(cands: list[Candidate]) -> list[Candidate]:
 
 def pareto_figure(result: TuneResult, floor_deg: float | None, sensor: str) -> bytes:
     fig, ax = plt.subplots(figsize=(7.5, 5))
-    cands = [c for c in result.candidates if math.isfinite(c.median("peak_error_deg"))]
-    ax.scatter([c.median("roughness") for c in cands], [c.median("peak_error_deg") for c in cands], s=14, color="0.6", label=f"candidates ({len(cands)})")
+    cands = [c for c in result.candidates if math.isfinite(c.median("peak_error"))]
+    ax.scatter([c.median("roughness") for c in cands], [c.median("peak_error") for c in cands], s=14, color="0.6", label=f"candidates ({len(cands)})")
     front = pareto(cands)
-    ax.plot([c.median("roughness") for c in front], [c.median("peak_error_deg") for c in front], "-", color="tab:blue", lw=1, label="Pareto front")
+    ax.plot([c.median("roughness") for c in front], [c.median("peak_error") for c in front], "-", color="tab:blue", lw=1, label="Pareto front")
     for cand, style, name in ((result.original, "r*", "original"), (result.baseline, "ks", "linear baseline"), (result.chosen, "go", "recommended")):
-        if math.isfinite(cand.median("peak_error_deg")):
-            ax.plot([cand.median("roughness")], [cand.median("peak_error_deg")], style, ms=10, mfc="none" if name == "recommended" else None, mew=2, label=name)
+        if math.isfinite(cand.median("peak_error")):
+            ax.plot([cand.median("roughness")], [cand.median("peak_error")], style, ms=10, mfc="none" if name == "recommended" else None, mew=2, label=name)
     if floor_deg:
         ax.axhline(floor_deg, color="tab:red", ls=":", lw=1, label=f"half a count = {floor_deg:.3g}°")
     if result.settings.max_roughness is not None:
@@ -84,7 +84,7 @@ def _ratio(a: float, b: float) -> str:
 
 def verdict_sentence(result: TuneResult) -> str:
     c, o, b = result.chosen, result.original, result.baseline
-    pe = "peak_error_deg"
+    pe = "peak_error"
     if result.fell_back:
         which = "the original" if c is o else "its linear baseline"
         return (
@@ -126,7 +126,7 @@ def tune_section(result: TuneResult, sensor: str, floor_deg: float | None, big_n
                 role,
                 label(cand),
                 len(cand.rows),
-                _spread(cand, "peak_error_deg"),
+                _spread(cand, "peak_error"),
                 _spread(cand, "roughness"),
                 f"{cand.stats['stable_fraction']:.0%}",
                 Cell("not run") if gain is None else verdict(gain, "yes", "NO"),
@@ -156,7 +156,7 @@ def tuned_toml(base: dict[str, Any], fixed: dict[str, object], result: TuneResul
             node = node.get(part) if isinstance(node, dict) else None
         comments[top] = f"tuned; was {value_text(node)}" if node is not None else "set by rftc tune"
     c, o, b = result.chosen, result.original, result.baseline
-    pe, ro = "peak_error_deg", "roughness"
+    pe, ro = "peak_error", "roughness"
     k = result.settings.realisations
     header = "\n".join(
         [

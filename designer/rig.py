@@ -38,6 +38,11 @@ class Rig(Protocol):
     @property
     def sensor(self) -> Sensor: ...
 
+    @property
+    def encoder_span(self) -> float:
+        """What an encoder's 2^bits counts cover, in output units."""
+        ...
+
 
 #: kind -> parser of the ``[rig]`` table, given the spec's n and m
 RIG_KINDS: dict[str, Callable[[Table, int, int], Rig]] = {"manipulator": parse_manipulator, "chain": parse_chain}

@@ -40,6 +40,7 @@ class ChainRig:
     sensor: Sensor
     load: Load | None = None
     kind: ClassVar[str] = "chain"
+    encoder_span: ClassVar[float] = 1.0  # an encoder on the chain counts 2^bits per unit of output
 
 
 def _polynomial(table: Table, m: int) -> tuple[Fraction, ...]:

@@ -8,6 +8,7 @@ gravity acts as K_g·sin q with K_g = m·g·L / (2·N_g).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import ClassVar
@@ -38,6 +39,7 @@ class ManipulatorRig:
     duration: Fraction
     sensor: Sensor
     kind: ClassVar[str] = "manipulator"
+    encoder_span: ClassVar[float] = 2 * math.pi  # rad: an encoder's counts are per revolution
 
     def link_inertia(self) -> Fraction:
         """J_link = m·L²/3, a uniform rod about its end."""

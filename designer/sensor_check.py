@@ -32,6 +32,7 @@ import math
 from dataclasses import dataclass
 
 from rftc.designer.design import Design
+from rftc.designer.spec import Spec
 
 GAIN = 1.5
 RATIO = 0.9
@@ -87,3 +88,17 @@ def coarse_sensor_warning(design: Design, delta: float | None, sensor_words: str
         f"{level.law_bandwidth:.0f} rad/s (ratio {level.ratio:.2f} > {RATIO}); expect a peak error of several counts and a rough torque: "
         "bring ι toward 0, lower the observer bandwidth or raise the controller's, or run rftc tune"
     )
+
+
+def sensor_resolution(spec: Spec) -> float | None:
+    """Δ of the spec's rig sensor (None without a rig or with an ideal sensor)."""
+    if spec.rig is None:
+        return None
+    sensor = spec.rig.sensor
+    return resolution(sensor.quantum(spec.rig.encoder_span), sensor.noise_sigma())
+
+
+def sensor_warning(design: Design) -> str | None:
+    """:func:`coarse_sensor_warning` for the design's own ``[rig]`` sensor."""
+    rig = design.spec.rig
+    return None if rig is None else coarse_sensor_warning(design, sensor_resolution(design.spec), rig.sensor.describe())

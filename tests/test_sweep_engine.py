@@ -80,9 +80,9 @@ def test_sweep_rows_and_statistics_equal_a_serial_loop_and_a_killed_worker_costs
     assert _strip(got) == serial
     # statistics, computed independently of the engine's own summary code, agree too
     for index, rows in by_point(got).items():
-        mine = [r["peak_error_deg"] for r in serial if r["point"] == index]
-        assert point_stats(rows)["peak_error_deg"]["median"] == float(np.median(mine))
-    design, baseline = (point_stats(r)["peak_error_deg"]["median"] for r in by_point(got).values())
+        mine = [r["peak_error"] for r in serial if r["point"] == index]
+        assert point_stats(rows)["peak_error"]["median"] == float(np.median(mine))
+    design, baseline = (point_stats(r)["peak_error"]["median"] for r in by_point(got).values())
     assert design > 2 * baseline  # the fact at 2^12: the design is worse than its baseline
 
 

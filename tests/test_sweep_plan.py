@@ -9,6 +9,7 @@ import pytest
 
 from rftc.cli import main
 from rftc.designer.errors import SpecError
+from rftc.designer.sensors import EncoderSensor
 from rftc.sweep_plan import build_point, parse_set, parse_vary, point_overrides
 
 
@@ -48,7 +49,7 @@ def test_point_specs_carry_the_override_and_the_variant(example_path):
     base = tomllib.loads(example_path.read_text())
     point = build_point(0, base, {"observer.iota": "-2/25", "rig.sensor.kind": "encoder", "rig.sensor.bits": 14})
     assert point.spec.observer.iota == Fraction(-2, 25)
-    assert point.spec.rig.encoder_bits == 14
+    assert point.spec.rig.sensor == EncoderSensor(14)
     assert base["observer"]["iota"] == "-2/15"  # the base data is not touched
     baseline = build_point(1, base, {"variant": "baseline"}).spec
     assert baseline.observer.iota == 0 and baseline.controller.rho == 1

@@ -76,10 +76,10 @@ def _row(point: int, k: int, peak: float, rough: float, stable: bool) -> dict[st
         "seed": k,
         "stable": stable,
         "diverged": False,
-        "peak_error_deg": peak,
+        "peak_error": peak,
         "roughness": rough,
-        "band_width_deg": peak,
-        "rms_error_deg": peak / 2,
+        "band_width": peak,
+        "rms_error": peak / 2,
         "max_abs_u": 1.0,
         "certified": True,
         "samples": 10,
@@ -113,7 +113,7 @@ def test_the_tuner_never_recommends_worse_than_the_original_or_the_baseline():
         return 0.01 + abs(float(spec.observer.iota) + 0.04), 0.1, True
 
     result = _fake_tuner(iota_near_zero_wins, settings).run()
-    assert not result.fell_back and result.chosen.median("peak_error_deg") < result.original.median("peak_error_deg")
+    assert not result.fell_back and result.chosen.median("peak_error") < result.original.median("peak_error")
     assert len(result.candidates) == 12
 
 
@@ -127,7 +127,7 @@ def test_roughness_cap_and_gain_interval_are_constraints():
 
     result = _fake_tuner(rough_when_rho_small, settings).run()
     assert not result.fell_back and result.chosen.median("roughness") <= 0.2
-    assert any(c.median("peak_error_deg") < result.chosen.median("peak_error_deg") for c in result.candidates)  # the cap cost something
+    assert any(c.median("peak_error") < result.chosen.median("peak_error") for c in result.candidates)  # the cap cost something
 
     def fragile_unless_linear_observer(spec, f):
         nonlinear = spec.observer.iota != 0
@@ -149,10 +149,10 @@ def test_a_small_tune_on_a_coarse_encoder_beats_the_bundled_design(tmp_path):
     chosen = next(c for c in doc["candidates"] if c["index"] == doc["chosen"])
     original = next(c for c in doc["candidates"] if c["origin"] == "original")
     baseline = next(c for c in doc["candidates"] if c["origin"] == "baseline")
-    assert chosen["peak_error_deg"]["median"] < original["peak_error_deg"]["median"]
-    assert chosen["peak_error_deg"]["median"] <= min(original["peak_error_deg"]["median"], baseline["peak_error_deg"]["median"])
+    assert chosen["peak_error"]["median"] < original["peak_error"]["median"]
+    assert chosen["peak_error"]["median"] <= min(original["peak_error"]["median"], baseline["peak_error"]["median"])
     tuned = load_spec(out / "tuned.toml")  # a valid spec, certified
-    assert derive(tuned).certified and tuned.rig.encoder_bits == 12
+    assert derive(tuned).certified and tuned.rig.sensor.bits == 12
     for key, value in chosen["overrides"].items():  # it holds what the tune chose
         node = tomllib.loads((out / "tuned.toml").read_text())
         for part in key.split("."):

@@ -87,17 +87,32 @@ def c_closed_loop(lib: CLibrary, plant: Plant, signals: Signals) -> Trajectory:
     if signals.r.shape[1] != lib.n + 1:
         raise ValueError(f"reference needs r..r^({lib.n}), got {signals.r.shape[1]} columns")
     x0, p = _c_array(np.asarray(plant.x0)), _c_array(np.asarray(plant.params))
-    t, r, load = _c_array(signals.t), _c_array(signals.r), _c_array(signals.load)
+    t, r, load, noise = _c_array(signals.t), _c_array(signals.r), _c_array(signals.load), _c_array(signals.nu)
     x, xhat = np.empty((samples, nx)), np.empty((samples, lib.nx))
     y, u = np.empty(samples), np.empty(samples)
     fn = lib.lib.rftc_closed_loop
     fn.restype = ctypes.c_int
     start = time.perf_counter()
-    status = fn(ctypes.c_long(samples), _ptr(x0), _ptr(t), _ptr(r), _ptr(load), _ptr(p), _ptr(x), _ptr(xhat), _ptr(y), _ptr(u))
+    status = fn(ctypes.c_long(samples), _ptr(x0), _ptr(t), _ptr(r), _ptr(load), _ptr(noise), _ptr(p), _ptr(x), _ptr(xhat), _ptr(y), _ptr(u))
     seconds = time.perf_counter() - start
     if status != 0:
         raise CheckFailed("C closed loop: the plant step failed or memory ran out")
     return Trajectory(t=signals.t, r=signals.r, x=x, xhat=xhat, y=y, u=u, output=plant.true_output(x), n=lib.n, seconds=seconds)
+
+
+def c_measure(lib: CLibrary, plant: Plant, x: np.ndarray, noise: np.ndarray) -> np.ndarray:
+    """The compiled sensor (with its delay line) on recorded states ``x`` (K, nx) and draws ``noise`` (K,)."""
+    if lib.plant != plant.model:
+        raise ValueError("c_measure: the library was built for another plant model")
+    samples = x.shape[0]
+    if x.shape != (samples, plant.model.nx) or noise.shape != (samples,):
+        raise ValueError("c_measure: x must be (K, nx) and noise (K,)")
+    y = np.empty(samples)
+    fn = lib.lib.rftc_measure
+    fn.restype = ctypes.c_int
+    if fn(ctypes.c_long(samples), _ptr(_c_array(x)), _ptr(_c_array(noise)), _ptr(_c_array(np.asarray(plant.params))), _ptr(y)) != 0:
+        raise CheckFailed("C sensor: the CasADi sensor failed or memory ran out")
+    return y
 
 
 def run_c_experiment(design: Design, c_dir: Path, exp: Experiment, substeps: int = SUBSTEPS) -> Trajectory:

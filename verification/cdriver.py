@@ -2,8 +2,9 @@
 
 A Python call per sample would cap C-in-the-loop at ~1e5 samples/s, so the loops run
 in C: ``rftc_replay`` feeds recorded (y_k, r_k) to the generated ``<name>_step``;
-``rftc_closed_loop`` closes the loop around the CasADi-generated plant step, in the
-same sample order as the reference (DESIGN.md §3). Both are called once per run.
+``rftc_closed_loop`` closes the loop around the CasADi-generated plant step and sensor
+(with the sensor's delay line), in the same sample order as the reference (DESIGN.md §3);
+``rftc_measure`` runs the sensor alone on recorded states. Each is called once per run.
 
 The driver is test harness, not product code: it may allocate, and it converts between
 the plant's double and the controller's ``<name>_real``.
@@ -73,39 +74,61 @@ void rftc_replay_sync(long samples, const double *y, const double *r, const doub
 #ifdef RFTC_WITH_PLANT
 #include "rftc_plant.h"
 #define PNX @PNX@
+#define DELAY @DELAY@ /* the sensor's delay, samples */
 
-/* Closed loop: y_k = sensor(x_k); u_k = step(y_k, r_k); x_{k+1} = plant(x_k, u_k, t_k, load_k).
-   Returns 0, or 1 when a CasADi function reports an error or memory runs out. */
-int rftc_closed_loop(long samples, const double *x0, const double *t, const double *r,
-                     const double *load, const double *p, double *x_out, double *xhat_out,
-                     double *y_out, double *u_out)
+static int rftc_work(casadi_int *na, casadi_int *nr, casadi_int *niw, casadi_int *nw)
 {
-    casadi_int na, nr, niw, nw, a2, r2, iw2, w2;
+    casadi_int a2, r2, iw2, w2;
+    rftc_plant_work(na, nr, niw, nw);
+    rftc_sensor_work(&a2, &r2, &iw2, &w2);
+    if (a2 > *na) *na = a2;
+    if (r2 > *nr) *nr = r2;
+    if (iw2 > *niw) *niw = iw2;
+    if (w2 > *nw) *nw = w2;
+    return 0;
+}
+
+/* Sensor with its delay line: m_k = sensor(x_k, nu_k) goes in at slot k mod (DELAY+1) and
+   the reading is m_{max(k-DELAY, 0)}, at slot (k+1) mod (DELAY+1); the line starts full
+   of m_0. Returns 0, or 1 when the CasADi sensor reports an error. */
+static int rftc_read(long k, const double *x, double nu, const double *p, double *line,
+                     const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, double *y)
+{
+    double m;
+    int j;
+    arg[0] = x; arg[1] = &nu; arg[2] = p; res[0] = &m;
+    if (rftc_sensor(arg, res, iw, w, 0)) return 1;
+    if (k == 0) for (j = 0; j <= DELAY; ++j) line[j] = m;
+    line[k % (DELAY + 1)] = m;
+    *y = line[(k + 1) % (DELAY + 1)];
+    return 0;
+}
+
+/* Closed loop: y_k = delayed sensor(x_k, nu_k); u_k = step(y_k, r_k);
+   x_{k+1} = plant(x_k, u_k, t_k, load_k). Returns 0, or 1 when a CasADi function reports an
+   error or memory runs out. */
+int rftc_closed_loop(long samples, const double *x0, const double *t, const double *r,
+                     const double *load, const double *noise, const double *p, double *x_out,
+                     double *xhat_out, double *y_out, double *u_out)
+{
+    casadi_int na, nr, niw, nw;
     const casadi_real **arg;
-    casadi_real **res, *w, x[PNX], xn[PNX], y, u, tk, lk;
+    casadi_real **res, *w, x[PNX], xn[PNX], y, u, tk, lk, line[DELAY + 1];
     casadi_int *iw;
     @P@_state s;
     @P@_real rk[@U@_N + 1];
     long k;
     int j, status = 0;
-    rftc_plant_work(&na, &nr, &niw, &nw);
-    rftc_sensor_work(&a2, &r2, &iw2, &w2);
-    if (a2 > na) na = a2;
-    if (r2 > nr) nr = r2;
-    if (iw2 > niw) niw = iw2;
-    if (w2 > nw) nw = w2;
+    rftc_work(&na, &nr, &niw, &nw);
     arg = malloc(sizeof(*arg) * (size_t)(na + 1));
     res = malloc(sizeof(*res) * (size_t)(nr + 1));
     iw = malloc(sizeof(*iw) * (size_t)(niw + 1));
     w = malloc(sizeof(*w) * (size_t)(nw + 1));
     if (!arg || !res || !iw || !w) { status = 1; goto done; }
     for (j = 0; j < PNX; ++j) x[j] = x0[j];
-    arg[0] = x; arg[1] = p; res[0] = &y;
-    if (rftc_sensor(arg, res, iw, w, 0)) { status = 1; goto done; }
-    @P@_init(&s, (@P@_real)y);
     for (k = 0; k < samples; ++k) {
-        arg[0] = x; arg[1] = p; res[0] = &y;
-        if (rftc_sensor(arg, res, iw, w, 0)) { status = 1; goto done; }
+        if (rftc_read(k, x, noise[k], p, line, arg, res, iw, w, &y)) { status = 1; goto done; }
+        if (k == 0) @P@_init(&s, (@P@_real)y);
         for (j = 0; j < PNX; ++j) x_out[k * PNX + j] = x[j];
         for (j = 0; j < @U@_NX; ++j) xhat_out[k * @U@_NX + j] = (double)s.xhat[j];
         for (j = 0; j <= @U@_N; ++j) rk[j] = (@P@_real)r[k * (@U@_N + 1) + j];
@@ -121,6 +144,29 @@ done:
     free(arg); free(res); free(iw); free(w);
     return status;
 }
+
+/* The sensor alone on recorded states x_k (samples, PNX) and draws nu_k: the readings the
+   loop would take, delay line included. Returns 0, or 1 on an error. */
+int rftc_measure(long samples, const double *x, const double *noise, const double *p, double *y_out)
+{
+    casadi_int na, nr, niw, nw;
+    const casadi_real **arg;
+    casadi_real **res, *w, line[DELAY + 1];
+    casadi_int *iw;
+    long k;
+    int status = 0;
+    rftc_work(&na, &nr, &niw, &nw);
+    arg = malloc(sizeof(*arg) * (size_t)(na + 1));
+    res = malloc(sizeof(*res) * (size_t)(nr + 1));
+    iw = malloc(sizeof(*iw) * (size_t)(niw + 1));
+    w = malloc(sizeof(*w) * (size_t)(nw + 1));
+    if (!arg || !res || !iw || !w) { status = 1; goto done; }
+    for (k = 0; k < samples; ++k)
+        if (rftc_read(k, x + k * PNX, noise[k], p, line, arg, res, iw, w, &y_out[k])) { status = 1; goto done; }
+done:
+    free(arg); free(res); free(iw); free(w);
+    return status;
+}
 #endif
 """
 
@@ -128,6 +174,7 @@ done:
 def driver_source(prefix: str, plant: PlantModel | None) -> str:
     """The driver for the generated controller ``prefix``; with the loop when ``plant``."""
     text = _DRIVER.replace("@P@", prefix).replace("@U@", prefix.upper())
+    text = text.replace("@DELAY@", str(plant.sensor.delay if plant is not None else 0))
     return text.replace("@PNX@", str(plant.nx if plant is not None else 1))
 
 

@@ -27,6 +27,7 @@ from rftc.verification.plant_kinds import rig_plant as _kind_plant
 from rftc.verification.plants import Channel, Plant
 from rftc.verification.reference import ReferenceController
 from rftc.verification.reference_loop import Signals, Trajectory, simulate
+from rftc.verification.sensors import noise_sequence
 
 SUBSTEPS = 4  # RK4 steps of the plant per sample; see README (verification) for the choice
 
@@ -100,13 +101,13 @@ def load_schedule(rig: Rig, ts: Fraction, samples: int) -> np.ndarray:
 
 
 def experiment_signals(spec: Spec, exp: Experiment) -> Signals:
-    """t_k = k·Ts, the sinusoid reference in model units, and the load schedule."""
+    """t_k = k·Ts, the sinusoid reference in model units, the load schedule, the sensor's draws."""
     rig = require_rig(spec)
     samples = sample_count(exp.duration, spec.ts)
     t = np.arange(samples) * float(spec.ts)
     r = sinusoid_reference(spec.n, exp.amplitude_model, float(exp.frequency), t)
     load = load_schedule(rig, spec.ts, samples) if exp.load else np.zeros(samples)
-    return Signals(t, r, load)
+    return Signals(t, r, load, noise_sequence(rig.sensor, samples))
 
 
 def rig_plant(spec: Spec, substeps: int = SUBSTEPS) -> Plant:

@@ -23,7 +23,6 @@ from rftc.designer.spec import Spec
 from rftc.verification.plants import PLAIN_INPUT, PLAIN_OUTPUT, Plant, PlantKind, PlantModel
 from rftc.verification.sensors import IdealModel, SensorModel, sensor_model
 
-ENCODER_SPAN = 1.0  # an encoder on the chain counts 2^bits per unit of output
 _SERIES_TOLERANCE = 2.0**-60
 
 
@@ -135,7 +134,7 @@ def _rig(spec: Spec) -> ChainRig:
 def _build(spec: Spec, _substeps: int) -> Plant:
     rig = _rig(spec)
     psi_true = spec.psi0 * rig.input_gain_ratio
-    return chain_plant(spec.n, spec.ts, psi_true, tuple(map(float, rig.polynomial)), None, rig.disturbance, sensor_model(rig.sensor, ENCODER_SPAN))
+    return chain_plant(spec.n, spec.ts, psi_true, tuple(map(float, rig.polynomial)), None, rig.disturbance, sensor_model(rig.sensor, rig.encoder_span))
 
 
 def _check(spec: Spec) -> None:

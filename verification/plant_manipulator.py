@@ -16,8 +16,6 @@ from rftc.verification.paper_facts import EXP3_AMPLITUDE_DEG
 from rftc.verification.plants import Channel, Plant, PlantKind, PlantModel
 from rftc.verification.sensors import SensorModel, sensor_model
 
-ENCODER_SPAN = 2 * math.pi  # an encoder's counts are per revolution
-
 
 @dataclass(frozen=True)
 class ManipulatorModel(PlantModel):
@@ -83,7 +81,7 @@ def manipulator_plant(rig: ManipulatorRig, m0: Fraction, ts: Fraction, substeps:
         ts: the sample period.
         substeps: RK4 steps per sample.
     """
-    sensor, sensor_params = sensor_model(rig.sensor, ENCODER_SPAN)
+    sensor, sensor_params = sensor_model(rig.sensor, rig.encoder_span)
     params = [
         float(ts),
         float(rig.inertia_ratio * m0),

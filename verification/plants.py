@@ -86,9 +86,9 @@ class Plant:
         if len(self.params) != self.model.n_params or len(self.x0) != self.model.nx:
             raise ValueError(f"plant {self.model}: expected {self.model.n_params} params and {self.model.nx} states")
 
-    def output(self, x: np.ndarray) -> float:
-        """The sensor reading for one state (used to initialise the observer)."""
-        return float(plant_functions(self.model)[1](x, np.asarray(self.params)))
+    def output(self, x: np.ndarray, nu: float = 0.0) -> float:
+        """The sensor's measurement of one state with the sample's normal draw ``nu`` (no delay)."""
+        return float(plant_functions(self.model)[1](x, nu, np.asarray(self.params)))
 
     def true_output(self, x: np.ndarray) -> np.ndarray:
         """h(x) of every row of ``x`` (K, nx): the controlled output, before the sensor."""
@@ -105,13 +105,15 @@ def _symbols(model: PlantModel) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
 def plant_functions(model: PlantModel) -> tuple[ca.Function, ca.Function]:
     """(step, sensor) CasADi functions for one plant structure, built once.
 
-    ``rftc_plant(x, u, t, load, p) -> x_next`` and ``rftc_sensor(x, p) -> y``; the
-    names are fixed because the C-in-the-loop driver calls their generated C.
+    ``rftc_plant(x, u, t, load, p) -> x_next`` and ``rftc_sensor(x, nu, p) -> y`` (ν the
+    sample's standard normal draw; the sensor's delay is the loops'); the names are fixed
+    because the C-in-the-loop driver calls their generated C.
     """
     x, u, t, load, p = _symbols(model)
     step = ca.Function("rftc_plant", [x, u, t, load, p], [model.step_expr(x, u, t, load, p)], ["x", "u", "t", "load", "p"], ["x_next"])
-    reading = model.sensor.measure(model.output_expr(x, p), p[len(model.param_names) :])
-    sensor = ca.Function("rftc_sensor", [x, p], [reading], ["x", "p"], ["y"])
+    nu = ca.SX.sym("nu")
+    reading = model.sensor.measure(model.output_expr(x, p), nu, p[len(model.param_names) :])
+    sensor = ca.Function("rftc_sensor", [x, nu, p], [reading], ["x", "nu", "p"], ["y"])
     return step, sensor
 
 

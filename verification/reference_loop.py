@@ -1,7 +1,8 @@
 """The sampled-data closed loop of DESIGN.md §3, the whole horizon as one CasADi function.
 
-One sample k: y_k = h(x_k); u_k = law(x̂_k, r_k) (saturated); x̂_{k+1} = Φ(x̂_k, y_k, u_k);
-x_{k+1} = plant step from x_k with u_k and load_k held over Ts. CHUNK samples are
+One sample k: m_k = sensor(h(x_k), ν_k); y_k = m_{max(k−d, 0)} (d the sensor's delay);
+u_k = law(x̂_k, r_k) (saturated); x̂_{k+1} = Φ(x̂_k, y_k, u_k); x_{k+1} = plant step from
+x_k with u_k and load_k held over Ts. CHUNK samples are
 unrolled into one SX block and ``mapaccum`` chains the blocks over the horizon; both
 are cached by structure (plant model, controller structure, number of blocks), so
 repeated runs only pay for the numeric evaluation.
@@ -22,16 +23,25 @@ from rftc.verification.reference import ControllerStructure, ReferenceController
 
 @dataclass(frozen=True)
 class Signals:
-    """Per-sample inputs: t_k (K,), r_k = r, ṙ, …, r^(n) (K, n+1), load_k (K,)."""
+    """Per-sample inputs: t_k (K,), r_k = r, ṙ, …, r^(n) (K, n+1), load_k (K,), and the
+    sensor's standard normal draws ν_k (K,; zeros when omitted or the sensor is noiseless)."""
 
     t: np.ndarray
     r: np.ndarray
     load: np.ndarray
+    noise: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         k = self.t.shape[0]
         if self.r.ndim != 2 or self.r.shape[0] != k or self.load.shape != (k,):
             raise ValueError("Signals: t, r and load must cover the same K samples")
+        if self.noise is not None and self.noise.shape != (k,):
+            raise ValueError("Signals: the noise must cover the same K samples")
+
+    @property
+    def nu(self) -> np.ndarray:
+        """ν_k, zeros when the signals carry none."""
+        return np.zeros(self.samples) if self.noise is None else self.noise
 
     @property
     def samples(self) -> int:
@@ -81,18 +91,22 @@ MAPACCUM_BASE = 4
 def loop_step(model: PlantModel, s: ControllerStructure) -> ca.Function:
     """One sample of the loop: (z_k, sig_k, p_plant, p_ctrl) -> (z_{k+1}, out_k).
 
-    z = [x; x̂]; sig_k = [r_k; t_k; load_k]; out_k = [x_k; x̂_k; y_k; u_k].
+    z = [x; x̂; m_{k−d}..m_{k−1}] (the sensor's delay line, d = its delay); sig_k =
+    [r_k; t_k; load_k; ν_k]; out_k = [x_k; x̂_k; y_k; u_k].
     """
     plant_step, sensor = plant_functions(model)
-    z = ca.SX.sym("z", model.nx + s.N)
-    sig_k = ca.SX.sym("sig", s.n + 3)
+    delay = model.sensor.delay
+    z = ca.SX.sym("z", model.nx + s.N + delay)
+    sig_k = ca.SX.sym("sig", s.n + 4)
     pp, pc = ca.SX.sym("pp", model.n_params), ca.SX.sym("pc", s.n_params)
-    x, xhat = z[: model.nx], z[model.nx :]
-    r, t, load = sig_k[: s.n + 1], sig_k[s.n + 1], sig_k[s.n + 2]
-    y = sensor(x, pp)
+    x, xhat, line = z[: model.nx], z[model.nx : model.nx + s.N], z[model.nx + s.N :]
+    r, t, load, nu = sig_k[: s.n + 1], sig_k[s.n + 1], sig_k[s.n + 2], sig_k[s.n + 3]
+    m = sensor(x, nu, pp)
+    y = line[0] if delay else m
     u, xhat_next = controller_functions(s)["step"](xhat, y, r, pc)
     x_next = plant_step(x, u, t, load, pp)
-    step = ca.Function("loop_step", [z, sig_k, pp, pc], [ca.vertcat(x_next, xhat_next), ca.vertcat(x, xhat, y, u)])
+    line_next = ca.vertcat(*(line[i] for i in range(1, delay)), m) if delay else ca.SX(0, 1)
+    step = ca.Function("loop_step", [z, sig_k, pp, pc], [ca.vertcat(x_next, xhat_next, line_next), ca.vertcat(x, xhat, y, u)])
     # Expand the calls into one flat SX graph: the VM then runs a single instruction list.
     return step.expand()
 
@@ -105,7 +119,7 @@ def loop_chunk(model: PlantModel, s: ControllerStructure) -> ca.Function:
     does not replicate them per column; S and O hold CHUNK samples each, sample-major.
     """
     step = loop_step(model, s)
-    nz, ns, no = model.nx + s.N, s.n + 3, model.nx + s.N + 2
+    nz, ns, no = model.nx + s.N + model.sensor.delay, s.n + 4, model.nx + s.N + 2
     w = ca.SX.sym("w", nz + model.n_params + s.n_params)
     sig = ca.SX.sym("S", ns * CHUNK)
     z, pp, pc = w[:nz], w[nz : nz + model.n_params], w[nz + model.n_params :]
@@ -134,11 +148,13 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals) ->
     s = controller.structure
     if signals.r.shape[1] != s.n + 1:
         raise ValueError(f"reference needs r..r^({s.n}), got {signals.r.shape[1]} columns")
-    y0 = plant.output(np.asarray(plant.x0))
-    w0 = np.array([*plant.x0, *controller.initial_state(y0), *plant.params, *controller.params])
+    nu = signals.nu
+    y0 = plant.output(np.asarray(plant.x0), float(nu[0]))  # m_0: the first reading, and the delay line's fill
+    line = [y0] * plant.model.sensor.delay
+    w0 = np.array([*plant.x0, *controller.initial_state(y0), *line, *plant.params, *controller.params])
     samples = signals.samples
     chunks = -(-samples // CHUNK)
-    rows = np.column_stack([signals.r, signals.t, signals.load])
+    rows = np.column_stack([signals.r, signals.t, signals.load, nu])
     # Pad to whole chunks by repeating the last sample; the padded outputs are dropped.
     rows = np.vstack([rows, np.repeat(rows[-1:], chunks * CHUNK - samples, axis=0)])
     columns = rows.reshape(chunks, CHUNK * rows.shape[1]).T

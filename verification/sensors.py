@@ -1,60 +1,100 @@
 """CasADi models of the rig's sensors, keyed like ``designer/sensors.py``'s SENSOR_KINDS.
 
-A sensor model maps the plant's true output y (model units) and its own parameters to
-the reading: ``measure(y, p) -> SX``. Its parameters sit at the end of the plant's
-parameter vector, so one compiled plant serves every value (``plants.plant_functions``).
-A stateful or random sensor (a delay, noise) would need a per-sample input of the loop
-(as the load is); that is for the entry that adds it.
+A sensor model maps the plant's true output y (model units), the sample's standard
+normal draw ν_k and its own parameters to the measurement: ``measure(y, nu, p) -> SX``.
+Its parameters sit at the end of the plant's parameter vector, so one compiled plant
+serves every value (``plants.plant_functions``); ν_k is a per-sample input of the loop
+(as the load is), drawn here by :func:`noise_sequence` from the sensor's seed, so the
+reference and the C loop read the same draws. ``delay`` is part of the structure: both
+loops keep a line of the last ``delay`` measurements (``reference_loop``, ``cdriver``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar, Protocol
+from typing import Protocol
 
 import casadi as ca
+import numpy as np
 
-from rftc.designer.sensors import EncoderSensor, Sensor
+from rftc.designer.sensors import EncoderSensor, NoiseSensor, Sensor
 
 
 class SensorModel(Protocol):
-    n_params: int
+    @property
+    def n_params(self) -> int: ...
 
-    def measure(self, y: ca.SX, p: ca.SX) -> ca.SX: ...
+    @property
+    def delay(self) -> int: ...
+
+    def measure(self, y: ca.SX, nu: ca.SX, p: ca.SX) -> ca.SX: ...
 
 
 @dataclass(frozen=True)
 class IdealModel:
-    n_params: ClassVar[int] = 0
+    """y, or y + σ·ν with ``noisy``. Params: [σ] when noisy."""
 
-    def measure(self, y: ca.SX, p: ca.SX) -> ca.SX:
-        return y
+    noisy: bool = False
+    delay: int = 0
+
+    @property
+    def n_params(self) -> int:
+        return int(self.noisy)
+
+    def measure(self, y: ca.SX, nu: ca.SX, p: ca.SX) -> ca.SX:
+        return y + p[0] * nu if self.noisy else y
 
 
 @dataclass(frozen=True)
 class EncoderModel:
-    """Δ·floor(y/Δ + 1/2), Δ = span/2^bits: the nearest count, ties toward +∞. Params: [Δ]."""
+    """Δ·(⌊v/Δ + 1/2 + o⌋ − o), v = y (+ σ·ν when noisy): the nearest count, ties up, of an
+    encoder whose zero is o counts off. Params: [Δ, o] (+ [σ] when noisy)."""
 
-    n_params: ClassVar[int] = 1
+    noisy: bool = False
+    delay: int = 0
 
-    def measure(self, y: ca.SX, p: ca.SX) -> ca.SX:
-        quantum = p[0]
-        return quantum * ca.floor(y / quantum + 0.5)
+    @property
+    def n_params(self) -> int:
+        return 2 + int(self.noisy)
+
+    def measure(self, y: ca.SX, nu: ca.SX, p: ca.SX) -> ca.SX:
+        quantum, offset = p[0], p[1]
+        v = y + p[2] * nu if self.noisy else y
+        return quantum * (ca.floor(v / quantum + 0.5 + offset) - offset)
+
+
+def _ideal(sensor: Sensor, span: float) -> tuple[SensorModel, tuple[float, ...]]:
+    return IdealModel(False, sensor.delay), ()
 
 
 def _encoder(sensor: Sensor, span: float) -> tuple[SensorModel, tuple[float, ...]]:
     assert isinstance(sensor, EncoderSensor)
-    return EncoderModel(), (span / 2**sensor.bits,)
+    sigma = sensor.noise_sigma()
+    params = (span / 2**sensor.bits, float(sensor.offset), *((sigma,) if sigma else ()))
+    return EncoderModel(sigma is not None, sensor.delay), params
+
+
+def _noise(sensor: Sensor, span: float) -> tuple[SensorModel, tuple[float, ...]]:
+    assert isinstance(sensor, NoiseSensor)
+    return IdealModel(True, sensor.delay), (float(sensor.sigma),)
 
 
 #: kind -> (sensor spec, encoder span of the plant kind) -> (model, its parameter values)
 SENSOR_MODELS: dict[str, Callable[[Sensor, float], tuple[SensorModel, tuple[float, ...]]]] = {
-    "ideal": lambda _sensor, _span: (IdealModel(), ()),
+    "ideal": _ideal,
     "encoder": _encoder,
+    "noise": _noise,
 }
 
 
 def sensor_model(sensor: Sensor, span: float) -> tuple[SensorModel, tuple[float, ...]]:
     """The CasADi model of the spec's sensor and its parameter values."""
     return SENSOR_MODELS[sensor.kind](sensor, span)
+
+
+def noise_sequence(sensor: Sensor, samples: int) -> np.ndarray:
+    """ν_0..ν_{K−1}: standard normal draws of ``default_rng(seed)`` for a noisy sensor, zeros otherwise."""
+    if sensor.noise_sigma() is None:
+        return np.zeros(samples)
+    return np.random.default_rng(getattr(sensor, "seed", 0)).standard_normal(samples)

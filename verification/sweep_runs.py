@@ -6,12 +6,17 @@ shared object's bytes, so a scheduler can ship it to any worker) and loaded once
 process (:func:`load_point`); :func:`run_batch` then runs many realisations of it, which
 is what a sweep's task is: one run costs tens of milliseconds, a task a few.
 
-Everything here is deterministic: a row is a function of (point, realisation) alone,
-whichever process computes it.
+A realisation k of a point draws what a real sensor leaves to chance, from
+``SeedSequence([base_seed, k])`` alone (the same draws for every point, so points are
+compared under common random numbers): the encoder's zero offset, uniform in [0, 1)
+counts, and the noise seed. A field the sweep fixes itself (``--set rig.sensor.offset=0``)
+is not drawn. Everything here is deterministic: a row is a function of (point,
+realisation) alone, whichever process computes it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import tempfile
@@ -24,19 +29,21 @@ import numpy as np
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
+from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import Spec
 from rftc.verification.c_loop import c_closed_loop
 from rftc.verification.cbuild import CLibrary, compile_shared
 from rftc.verification.cdriver import write_driver
-from rftc.verification.experiments import Experiment, detuned, experiment_signals, paper_experiment, rig_plant
+from rftc.verification.experiments import detuned, experiment_signals, paper_experiment, rig_plant, with_sensor
 from rftc.verification.metrics import run_metrics
-from rftc.verification.plants import Plant
-from rftc.verification.reference_loop import Signals
 
-#: Metric columns of a row, in order; angles in degrees over the band window t ∈ [2, T].
-METRICS = ("stable", "diverged", "peak_error_deg", "band_min_deg", "band_max_deg", "band_width_deg", "rms_error_deg", "roughness", "max_abs_u")
-#: Columns of what a realisation drew for the sensor (its zero offset, its noise seed).
-SENSOR_COLUMNS: tuple[str, ...] = ()
+#: Metric columns of a row, in order, over the band window t ∈ [2, T]; the error columns in
+#: the display unit of the rig's output (degrees for the manipulator), peak_error = max |e|.
+METRICS = ("stable", "diverged", "peak_error", "band_min", "band_max", "band_width", "rms_error", "roughness", "max_abs_u")
+#: Columns of what the run's sensor used: the encoder's zero offset in counts (nan without an
+#: encoder) and the noise seed (-1 without noise).
+SENSOR_COLUMNS = ("offset_counts", "noise_seed")
+DRAWS = ("offset", "seed")  # the sensor fields a realisation draws unless the sweep fixes them
 #: Columns that describe how the row was computed rather than what it measured.
 RUN_COLUMNS = ("certified", "samples", "seconds")
 
@@ -52,6 +59,7 @@ class Point:
     spec: Spec
     experiment: int = 1
     gain_factor: Fraction = field(default=Fraction(1))
+    draws: tuple[str, ...] = DRAWS  # which sensor fields realisations draw
 
     def design(self) -> Design:
         """The design the C is generated from (detuned by f)."""
@@ -61,6 +69,28 @@ class Point:
 def realisation_seed(base_seed: int, index: int) -> int:
     """The seed of realisation ``index``: independent streams for every (base, index)."""
     return int(np.random.SeedSequence([base_seed, index]).generate_state(1)[0])
+
+
+def realise(spec: Spec, draws: tuple[str, ...], base_seed: int, index: int) -> Spec:
+    """The spec with realisation ``index``'s encoder offset and noise seed in its sensor."""
+    assert spec.rig is not None
+    sensor = spec.rig.sensor
+    offset_draw, seed_draw = (int(v) for v in np.random.SeedSequence([base_seed, index, 1]).generate_state(2))
+    changes: dict[str, object] = {}
+    if "offset" in draws and isinstance(sensor, EncoderSensor):
+        changes["offset"] = Fraction(offset_draw, 2**32)  # uniform in [0, 1), exact in binary
+    if "seed" in draws and sensor.noise_sigma() is not None:
+        changes["seed"] = seed_draw
+    return with_sensor(spec, dataclasses.replace(sensor, **changes)) if changes else spec
+
+
+def sensor_columns(spec: Spec) -> dict[str, object]:
+    """What the run's sensor used, for the row (SENSOR_COLUMNS)."""
+    assert spec.rig is not None
+    sensor = spec.rig.sensor
+    offset = float(sensor.offset) if isinstance(sensor, EncoderSensor) else math.nan
+    seed = int(getattr(sensor, "seed", 0)) if sensor.noise_sigma() is not None else -1
+    return {"offset_counts": offset, "noise_seed": seed}
 
 
 def compile_point(point: Point) -> bytes | None:
@@ -95,55 +125,45 @@ def load_point(point: Point, shared_object: bytes) -> CLibrary:
     return lib
 
 
-@dataclass(frozen=True)
-class _Setting:
-    """What every realisation of a point shares: the experiment, the plant, the signals."""
-
-    experiment: Experiment
-    plant: Plant
-    signals: Signals
-
-    @classmethod
-    def of(cls, point: Point) -> _Setting:
-        exp = paper_experiment(point.spec, point.experiment, point.gain_factor)
-        return cls(exp, rig_plant(point.spec), experiment_signals(point.spec, exp))
-
-
-def _row(setting: _Setting, lib: CLibrary, realisation: int, seed: int) -> dict[str, object]:
-    exp, plant, signals = setting.experiment, setting.plant, setting.signals
+def _row(point: Point, lib: CLibrary, realisation: int, base_seed: int) -> dict[str, object]:
+    spec = realise(point.spec, point.draws, base_seed, realisation)
+    exp = paper_experiment(spec, point.experiment, point.gain_factor)
+    plant = rig_plant(spec)
+    signals = experiment_signals(spec, exp)
     start = time.perf_counter()
     traj = c_closed_loop(lib, plant, signals)
-    m = run_metrics(traj, exp.band_window, math.radians(float(exp.amplitude_deg)))
+    m = run_metrics(traj, exp.band_window, exp.amplitude_model, exp.channel)
     seconds = time.perf_counter() - start
-    peak = max(abs(m.band_min_deg), abs(m.band_max_deg)) if not m.diverged else math.nan
     values = {
         "stable": m.stable,
         "diverged": m.diverged,
-        "peak_error_deg": peak,
-        "band_min_deg": m.band_min_deg,
-        "band_max_deg": m.band_max_deg,
-        "band_width_deg": m.band_width_deg,
-        "rms_error_deg": m.rms_error_deg,
+        "peak_error": max(abs(m.band_min), abs(m.band_max)) if not m.diverged else math.nan,
+        "band_min": m.band_min,
+        "band_max": m.band_max,
+        "band_width": m.band_width,
+        "rms_error": m.rms_error,
         "roughness": m.roughness,
         "max_abs_u": m.max_abs_u,
     }
-    return {"realisation": realisation, "seed": seed, **values, "certified": True, "samples": signals.samples, "seconds": seconds}
+    head = {"realisation": realisation, "seed": realisation_seed(base_seed, realisation), **sensor_columns(spec)}
+    return {**head, **values, "certified": True, "samples": signals.samples, "seconds": seconds}
 
 
-def uncertified_row(realisation: int, seed: int) -> dict[str, object]:
+def uncertified_row(point: Point, realisation: int, base_seed: int) -> dict[str, object]:
     """The row of a design point that is not certified Hurwitz: nothing was run."""
     values: dict[str, object] = dict.fromkeys(METRICS, math.nan)
     values.update(stable=False, diverged=False)
-    return {"realisation": realisation, "seed": seed, **values, "certified": False, "samples": 0, "seconds": 0.0}
+    spec = realise(point.spec, point.draws, base_seed, realisation)
+    head = {"realisation": realisation, "seed": realisation_seed(base_seed, realisation), **sensor_columns(spec)}
+    return {**head, **values, "certified": False, "samples": 0, "seconds": 0.0}
 
 
 def run_batch(point: Point, shared_object: bytes | None, realisations: list[int], base_seed: int) -> list[dict[str, object]]:
     """Rows of ``realisations`` of ``point`` (one compiled C, loaded once per process)."""
     if shared_object is None:
-        return [uncertified_row(k, realisation_seed(base_seed, k)) for k in realisations]
+        return [uncertified_row(point, k, base_seed) for k in realisations]
     lib = load_point(point, shared_object)
-    setting = _Setting.of(point)
-    return [_row(setting, lib, k, realisation_seed(base_seed, k)) for k in realisations]
+    return [_row(point, lib, k, base_seed) for k in realisations]
 
 
 def evaluate(point: Point, realisation: int, base_seed: int) -> dict[str, object]:
