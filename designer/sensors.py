@@ -92,7 +92,7 @@ class EncoderSensor:
         return f"{self.bits}-bit encoder{noise}{_delay_words(self.delay)}"
 
     def quantum(self, span: float) -> float | None:
-        return span / 2**self.bits
+        return span / float(2**self.bits)
 
     def noise_sigma(self) -> float | None:
         return float(self.sigma) if self.sigma else None
