@@ -19,6 +19,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import shutil
+import subprocess
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -29,13 +31,17 @@ import numpy as np
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
+from rftc.designer.errors import CheckFailed
 from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import Spec
 from rftc.verification.c_loop import c_closed_loop
-from rftc.verification.cbuild import CLibrary, compile_shared
+from rftc.verification.cbuild import CC_FLAGS, CLibrary, compile_shared
 from rftc.verification.cdriver import write_driver
 from rftc.verification.experiments import detuned, experiment_signals, paper_experiment, rig_plant, with_sensor
 from rftc.verification.metrics import run_metrics
+from rftc.verification.plants import PlantModel
+from rftc.verification.reference_loop import Signals
+from rftc.verification.sensors import noise_sequence
 
 #: Metric columns of a row, in order, over the band window t ∈ [2, T]; the error columns in
 #: the display unit of the rig's output (degrees for the manipulator), peak_error = max |e|.
@@ -104,9 +110,29 @@ def compile_point(point: Point) -> bytes | None:
         work = Path(tmp)
         for name, text in generate_files(design).items():
             (work / name).write_text(text)
-        extra = write_driver(design.name, plant.model, work)
-        out = compile_shared([work / f"{design.name}.c", *extra], [work], work / f"lib{design.name}.so", ("RFTC_WITH_PLANT",))
+        driver, plant_c = write_driver(design.name, plant.model, work)
+        plant_o = work / "rftc_plant.o"
+        plant_o.write_bytes(_plant_object(plant.model, plant_c))
+        out = compile_shared([work / f"{design.name}.c", driver, plant_o], [work], work / f"lib{design.name}.so", ("RFTC_WITH_PLANT",))
         return out.read_bytes()
+
+
+_PLANT_OBJECTS: dict[PlantModel, bytes] = {}  # per process: the plant's object code by structure
+
+
+def _plant_object(model: PlantModel, source: Path) -> bytes:
+    """The CasADi plant compiled once per structure and process (most of a point's compile time)."""
+    if model not in _PLANT_OBJECTS:
+        cc = shutil.which("cc") or shutil.which("gcc")
+        if cc is None:
+            raise CheckFailed("no C compiler (cc) found on PATH")
+        out = source.with_suffix(".o")
+        flags = [f for f in CC_FLAGS if f != "-shared"]
+        proc = subprocess.run([cc, *flags, "-c", "-o", str(out), str(source)], capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            raise CheckFailed(f"the plant C does not compile: {(proc.stderr.splitlines() or ['(no output)'])[0]}")
+        _PLANT_OBJECTS[model] = out.read_bytes()
+    return _PLANT_OBJECTS[model]
 
 
 _LOADED: dict[str, CLibrary] = {}  # per process: sha256 of the shared object -> library
@@ -125,11 +151,12 @@ def load_point(point: Point, shared_object: bytes) -> CLibrary:
     return lib
 
 
-def _row(point: Point, lib: CLibrary, realisation: int, base_seed: int) -> dict[str, object]:
+def _row(point: Point, lib: CLibrary, realisation: int, base_seed: int, shared: Signals) -> dict[str, object]:
     spec = realise(point.spec, point.draws, base_seed, realisation)
+    assert spec.rig is not None
     exp = paper_experiment(spec, point.experiment, point.gain_factor)
     plant = rig_plant(spec)
-    signals = experiment_signals(spec, exp)
+    signals = dataclasses.replace(shared, noise=noise_sequence(spec.rig.sensor, shared.samples))  # only the draws differ
     start = time.perf_counter()
     traj = c_closed_loop(lib, plant, signals)
     m = run_metrics(traj, exp.band_window, exp.amplitude_model, exp.channel)
@@ -163,7 +190,8 @@ def run_batch(point: Point, shared_object: bytes | None, realisations: list[int]
     if shared_object is None:
         return [uncertified_row(point, k, base_seed) for k in realisations]
     lib = load_point(point, shared_object)
-    return [_row(point, lib, k, base_seed) for k in realisations]
+    shared = experiment_signals(point.spec, paper_experiment(point.spec, point.experiment, point.gain_factor))
+    return [_row(point, lib, k, base_seed, shared) for k in realisations]
 
 
 def evaluate(point: Point, realisation: int, base_seed: int) -> dict[str, object]:
