@@ -175,7 +175,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         result = tuner.run()
     floor = sensor.floor_deg
     digest = hashlib.sha256(text.encode()).hexdigest()
-    section = tune_section(result, sensor.words, floor, tuner.big_n)
+    section = tune_section(result, sensor.words, floor, tuner.big_n, base)
     context = {
         "title": f"rftc tune: {base.get('name', 'design')} for a {sensor.words}",
         "intro": [f"Spec {args.spec} (sha256 {digest[:12]}…); the tuned spec is tuned.toml."],

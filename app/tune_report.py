@@ -10,6 +10,8 @@ import copy
 import math
 from typing import Any
 
+from rftc.designer.errors import SpecError
+from rftc.designer.numbers import parse_number
 from rftc.document import Cell, Section, verdict
 from rftc.figures import _png, plt
 from rftc.sweep_plan import put
@@ -31,11 +33,31 @@ def _spread(cand: Candidate, metric: str) -> str:
     return f"{_g(s['median'])} [{_g(s['q1'])}, {_g(s['q3'])}]"
 
 
-def label(cand: Candidate) -> str:
-    """A candidate by its overrides, in the spec's own keys."""
-    if not cand.overrides:
+def same(a: Any, b: Any) -> bool:
+    """Equal as spec values: numbers by value ("7/10" is 0.7), tables and lists item by item."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+    try:
+        return bool(parse_number(a, "value") == parse_number(b, "value"))
+    except SpecError:
+        return bool(a == b)
+
+
+def label(cand: Candidate, base: dict[str, Any] | None = None) -> str:
+    """A candidate by its overrides that change the spec, in the spec's own keys."""
+
+    def original(key: str) -> Any:
+        node: Any = base
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        return node
+
+    changed = {k: v for k, v in cand.overrides.items() if base is None or not same(original(k), v)}
+    if not changed:
         return "the original spec"
-    return ", ".join(f"{k} = {v}" for k, v in sorted(cand.overrides.items()))
+    return ", ".join(f"{k} = {v}" for k, v in sorted(changed.items()))
 
 
 def pareto(cands: list[Candidate]) -> list[Candidate]:
@@ -98,7 +120,7 @@ def verdict_sentence(result: TuneResult) -> str:
     )
 
 
-def tune_section(result: TuneResult, sensor: str, floor_deg: float | None, big_n: int) -> Section:
+def tune_section(result: TuneResult, sensor: str, floor_deg: float | None, big_n: int, base: dict[str, Any]) -> Section:
     s = result.settings
     sec = Section(f"Tuning for a {sensor}", "tune")
     cap = f"median roughness ≤ {s.max_roughness:g}, " if s.max_roughness is not None else ""
@@ -124,7 +146,7 @@ def tune_section(result: TuneResult, sensor: str, floor_deg: float | None, big_n
         rows.append(
             [
                 role,
-                label(cand),
+                label(cand, base),
                 len(cand.rows),
                 _spread(cand, "peak_error"),
                 _spread(cand, "roughness"),
@@ -150,11 +172,16 @@ def tuned_toml(base: dict[str, Any], fixed: dict[str, object], result: TuneResul
     comments = {}
     for key, value in overrides.items():
         put(data, key, value)
+    for key in overrides:
         top = ".".join(key.split(".")[:2])
         node: Any = base
+        new: Any = data
         for part in top.split("."):
             node = node.get(part) if isinstance(node, dict) else None
-        comments[top] = f"tuned; was {value_text(node)}" if node is not None else "set by rftc tune"
+            new = new.get(part) if isinstance(new, dict) else None
+        if not same(node, new):
+            what = "the sensor tuned for" if top == "rig.sensor" else "tuned"
+            comments[top] = f"{what}; was {value_text(node)}" if node is not None else f"{what}; not in the original"
     c, o, b = result.chosen, result.original, result.baseline
     pe, ro = "peak_error", "roughness"
     k = result.settings.realisations

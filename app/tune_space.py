@@ -103,12 +103,24 @@ def neighbours(base: dict[str, Any], best: dict[str, object], big_n: int, rng: n
         out["controller.rho"] = _text(RHOS[min(max(i + int(rng.choice((-1, 1))), 0), len(RHOS) - 1)])
     else:
         where = "observer" if move == 1 else "controller"
-        step = round_factor(1.2 if rng.random() < 0.5 else 1 / 1.2)
+        step = 1.2 if rng.random() < 0.5 else 1 / 1.2
         current = dict(base[where])
-        for key, value in best.items():  # apply best's own scaling first, then step from it
+        for key, value in best.items():  # best's own scaling, then one step from it
             if key.startswith(f"{where}.poles.") and isinstance(current.get("poles"), dict):
                 current["poles"] = {**current["poles"], key.split(".")[-1]: value}
             elif key in (f"{where}.poles", f"{where}.gains"):
                 current[key.split(".")[-1]] = value
-        out.update(scaled(current, step, where))
+        # the new factor is taken against the spec's own polynomial, so values stay short
+        out.update(scaled(base[where], round_factor(float(factor_of(base[where], current, where)) * step), where))
     return out
+
+
+def factor_of(base: dict[str, Any], current: dict[str, Any], where: str) -> Fraction:
+    """The factor by which ``current``'s polynomial scales ``base``'s (first gain, bandwidth or first pole)."""
+    if "gains" in base:
+        return parse_number(current["gains"][0], where) / parse_number(base["gains"][0], where)
+    if isinstance(base["poles"], dict):
+        return parse_number(current["poles"]["bandwidth"], where) / parse_number(base["poles"]["bandwidth"], where)
+    re_b, im_b = parse_pole(base["poles"][0], where)
+    re_c, im_c = parse_pole(current["poles"][0], where)
+    return re_c / re_b if re_b else im_c / im_b
