@@ -18,7 +18,7 @@ from rftc.figures import _png, plt
 from rftc.sweep_plan import Axis
 from rftc.sweep_stats import spread
 
-PANELS = (("peak_error", "peak |e| over the band window [deg]"), ("roughness", "roughness rms(Δu)/rms(u)"))
+PANELS = (("peak_error", "peak |e| over the band window (output unit: deg for an angle)"), ("roughness", "roughness rms(Δu)/rms(u)"))
 _MAX_LINES = 6
 
 

@@ -152,7 +152,7 @@ def test_report_for_another_spec_states_its_own_values(tmp_path):
     spec = tmp_path / "other.toml"
     spec.write_text(text)
     out = tmp_path / "out"
-    assert main(["report", str(spec), "-o", str(out)]) == 0
+    assert main(["report", str(spec), "-o", str(out), "--sensor-realisations", "2"]) == 0
     md = (out / "report.md").read_text()
     assert "Experiment 1: offload (10°, 1 Hz, 6 s), ideal sensor" in md
     assert "not the paper's design" in md and "hardware bands" not in md
@@ -171,3 +171,21 @@ def test_the_symbolic_section_typesets_the_formulas(built):
     assert r"$$ l_{1} = \kappa_{o} + 4 \omega_{o} \zeta_{o} $$" in md
     row = next(line for line in md.splitlines() if line.startswith("| l_0 |"))
     assert "NO" in row and "ω_o·ζ_o" in row  # printed − expansion = (5 − 4)·ζ_o·ω_o
+
+
+def test_sensor_robustness_section_shows_the_encoder_trap(built):
+    """The issue's measured facts: with 2^12 and 2^14 counts the bundled design is worse
+    than its baseline, with 2^16 better; the half-count floor is below every median; the
+    criterion flags the coarse encoders only."""
+    doc = json.loads((built / "results.json").read_text())["sensor_robustness"]
+    rows = {r["bits"]: r for r in doc["rows"]}
+    assert sorted(rows) == list(range(12, 21)) and doc["realisations"] == 8
+    design = {b: r["design"]["peak_error"]["median"] for b, r in rows.items()}
+    baseline = {b: r["baseline"]["peak_error"]["median"] for b, r in rows.items()}
+    assert design[12] > baseline[12] and design[14] > baseline[14] and design[16] < baseline[16] / 3
+    assert all(design[b] >= rows[b]["half_count_deg"] for b in rows)
+    assert [b for b, r in rows.items() if r["criterion_coarse"]] == [12, 13, 14]
+    md = (built / "report.md").read_text()
+    assert "## Sensor robustness" in md and "figures/sensor_robustness.png" in md
+    assert (built / "figures" / "sensor_robustness.png").is_file()
+    assert "worse than the linear one" in md
