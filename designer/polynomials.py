@@ -16,6 +16,9 @@ from rftc.designer.numbers import format_pole
 
 Pole = tuple[Fraction, Fraction]  # (real part, imaginary part)
 
+SYMBOLIC_PATH = "symbolic (bandwidth form)"
+NUMERIC_PATH = "numeric (stated by poles or gains)"
+
 
 @dataclass(frozen=True)
 class Characteristic:
@@ -29,6 +32,11 @@ class Characteristic:
     gains: tuple[Fraction, ...] = ()
     #: bandwidth form: κ was written in the spec (a parameter of its own); else κ = ω
     kappa_stated: bool = False
+
+    @property
+    def path(self) -> str:
+        """Which derivation explains the gains: a bandwidth form is a family (sympy)."""
+        return SYMBOLIC_PATH if self.form == "bandwidth" else NUMERIC_PATH
 
     @property
     def form(self) -> str:

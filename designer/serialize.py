@@ -42,11 +42,14 @@ def _statement(char: Characteristic) -> dict[str, Any]:
 
 
 def _symbolic(design: Design) -> dict[str, Any]:
-    from rftc.designer import symbolic  # sympy loads only here
+    chars = {"controller": design.spec.controller.poles, "observer": design.spec.observer.poles}
+    out: dict[str, Any] = {which: {"path": char.path} for which, char in chars.items()}
+    if any(char.form == "bandwidth" for char in chars.values()):
+        from rftc.designer import symbolic  # sympy loads only for designs that need it
 
-    out = {}
-    for which, entry in symbolic.with_printed(design.spec.controller.poles, design.spec.observer.poles).items():
-        out[which] = symbolic.family_to_dict(*entry) if entry is not None else symbolic.family_to_dict(None, [])
+        for which, entry in symbolic.with_printed(chars["controller"], chars["observer"]).items():
+            if entry is not None:
+                out[which] = symbolic.family_to_dict(*entry)
     return out
 
 

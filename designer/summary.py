@@ -24,15 +24,20 @@ def _cert(label: str, cert: Certificate, confirmed: bool | None) -> list[str]:
 
 
 def _symbolic_lines(design: Design) -> list[str]:
-    """Formulas and family certificates for polynomials stated in bandwidth form (sympy)."""
-    from rftc.designer import symbolic  # sympy loads only for designs that need it
+    """Which path made each polynomial; formulas and family certificates for bandwidth forms."""
+    chars = {"controller": design.spec.controller.poles, "observer": design.spec.observer.poles}
+    entries = dict.fromkeys(chars)
+    if any(char.form == "bandwidth" for char in chars.values()):
+        from rftc.designer import symbolic  # sympy loads only for designs that need it
 
+        entries = symbolic.with_printed(chars["controller"], chars["observer"])
     lines = []
-    for which, entry in symbolic.with_printed(design.spec.controller.poles, design.spec.observer.poles).items():
-        if entry is None:
-            lines.append(f"{which + ':':<12}numeric path (stated by poles or gains)")
-        else:
-            lines.append(f"{which + ':':<12}symbolic path (bandwidth form), gains expanded by sympy")
+    for which, char in chars.items():
+        lines.append(f"{which + ':':<12}{char.path} path")
+        entry = entries[which]
+        if entry is not None:
+            from rftc.designer import symbolic
+
             lines += symbolic.summary_lines(*entry)
     return lines
 

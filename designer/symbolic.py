@@ -23,7 +23,7 @@ from typing import Any
 
 import sympy
 
-from rftc.designer.polynomials import Characteristic
+from rftc.designer.polynomials import SYMBOLIC_PATH, Characteristic
 
 #: suffix of the parameter symbols of each polynomial (the paper's ω_o, ω_c)
 SUFFIX = {"controller": "c", "observer": "o"}
@@ -86,7 +86,8 @@ def evaluate(expr: sympy.Expr, values: dict[sympy.Symbol, Fraction]) -> Fraction
     return Fraction(int(exact.p), int(exact.q))
 
 
-def _fraction_free_column(coeffs: list[sympy.Poly], zero: sympy.Poly, one: sympy.Poly) -> list[sympy.Poly]:
+def _fraction_free_column(coeffs: list[Any], zero: Any, one: Any) -> list[Any]:
+    """f_0..f_N of the fraction-free Routh array over a sparse polynomial ring (exact division)."""
     degree = len(coeffs) - 1
     width = degree // 2 + 1
     rows = [coeffs[0::2], coeffs[1::2]]
@@ -95,14 +96,10 @@ def _fraction_free_column(coeffs: list[sympy.Poly], zero: sympy.Poly, one: sympy
     pivot_two_up = one
     for _ in range(degree - 1):
         upper, lower = rows[-2], rows[-1]
-        if lower[0].is_zero:
+        if lower[0] == zero:
             break  # the family is not Hurwitz at any value where this holds identically
-        new = []
-        for j in range(width - 1):
-            quotient, remainder = sympy.div(lower[0] * upper[j + 1] - upper[0] * lower[j + 1], pivot_two_up)
-            if not remainder.is_zero:
-                raise ArithmeticError("fraction-free Routh step was not exact")
-            new.append(quotient)
+        # exquo raises ExactQuotientFailed if a step were not exact: it always is (Bareiss).
+        new = [(lower[0] * upper[j + 1] - upper[0] * lower[j + 1]).exquo(pivot_two_up) for j in range(width - 1)]
         new.append(zero)
         pivot_two_up = upper[0]
         rows.append(new)
@@ -116,7 +113,7 @@ def family(char: Characteristic, which: str) -> Family | None:
     Examples
     --------
     >>> from fractions import Fraction
-    >>> from rftc.designer.polynomials import Characteristic
+    >>> from rftc.designer.polynomials import SYMBOLIC_PATH, Characteristic
     >>> f = family(Characteristic(2, bandwidth=Fraction(60), damping=Fraction(1), kappa=Fraction(60)), "controller")
     >>> [str(g) for g in f.gains]
     ['omega_c**2', '2*omega_c*zeta_c']
@@ -141,11 +138,12 @@ def family(char: Characteristic, which: str) -> Family | None:
     coeffs = [sympy.expand(c) for c in poly.all_coeffs()]
     lower = tuple(coeffs[1:])
     gains = lower if which == "observer" else tuple(reversed(lower))
-    polys = [sympy.Poly(c, *symbols) for c in coeffs]
-    column = _fraction_free_column(polys, sympy.Poly(0, *symbols), sympy.Poly(1, *symbols))
-    routh = [column[0].as_expr()] + [sympy.cancel(column[k].as_expr() / column[k - 1].as_expr()) for k in range(1, len(column))]
-    proved = tuple(not f.is_zero and all(c > 0 for c in f.coeffs()) for f in column)
-    return Family(which, char.degree, symbols, values, not (odd and char.kappa_stated), tuple(coeffs), gains, tuple(column), tuple(routh), proved)
+    ring, *_ = sympy.ring(symbols, sympy.ZZ)
+    column = [f.as_expr() for f in _fraction_free_column([ring.from_expr(c) for c in coeffs], ring.zero, ring.one)]
+    routh = [column[0]] + [column[k] / column[k - 1] for k in range(1, len(column))]
+    proved = tuple(f != 0 and all(c > 0 for c in sympy.Poly(f, *symbols).coeffs()) for f in column)
+    polys = tuple(sympy.Poly(f, *symbols) for f in column)
+    return Family(which, char.degree, symbols, values, not (odd and char.kappa_stated), tuple(coeffs), gains, polys, tuple(routh), proved)
 
 
 def printable(expr: Any) -> str:
@@ -194,12 +192,10 @@ def families(controller: Characteristic, observer: Characteristic) -> dict[str, 
     return {"controller": family(controller, "controller"), "observer": family(observer, "observer")}
 
 
-def family_to_dict(fam: Family | None, printed: list[PrintedFormula]) -> dict[str, Any]:
+def family_to_dict(fam: Family, printed: list[PrintedFormula]) -> dict[str, Any]:
     """JSON of a family; every formula is a string ``sympy.parse_expr`` reads back."""
-    if fam is None:
-        return {"path": "numeric (stated by poles or gains)"}
     return {
-        "path": "symbolic (bandwidth form)",
+        "path": SYMBOLIC_PATH,
         "parameters": {printable(s): str(v) for s, v in fam.values.items()},
         "gains": [printable(g) for g in fam.gains],
         "routh_first_column": [printable(r) for r in fam.routh],
