@@ -66,7 +66,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from rftc.sweep import SweepProgress, Work, batch_size, dask_client, run_work
     from rftc.sweep_figures import sweep_figures
     from rftc.sweep_store import SUMMARY_FILE, RunStore, prepare_folder
-    from rftc.verification.experiments import experiment_signals, paper_experiment
+    from rftc.verification.experiments import paper_experiment, sample_count
 
     if args.realisations < 1:
         raise SpecError("--realisations", "must be >= 1", args.realisations)
@@ -106,7 +106,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         store.append([{**{k: overrides[int(r["point"])].get(k, "") for k in keys}, **r} for r in rows])  # type: ignore[call-overload]
         progress.update(rows)
 
-    samples = max(experiment_signals(p.spec, paper_experiment(p.spec, args.experiment)).samples for p in points)
+    samples = max(sample_count(paper_experiment(p.spec, args.experiment).duration, p.spec.ts) for p in points)
     try:
         if work.runs:
             with dask_client(args.scheduler, args.workers) as client:

@@ -77,7 +77,7 @@ def test_results_json_schema(built):
 def test_every_image_the_html_references_exists(built):
     parser = _Refs()
     parser.feed((built / "report.html").read_text())
-    assert len(parser.refs) == 5  # three experiments and two f-sweeps
+    assert len(parser.refs) == 6  # three experiments, two f-sweeps and the sensor robustness
     for ref in parser.refs:
         assert not ref.startswith(("/", "http")), ref  # relative: the folder can be moved or mailed
         assert (built / ref).is_file(), ref
