@@ -5,6 +5,7 @@ run writes. Horizons are short (2.2 s, the band window [2, 2.2] s) and runs few.
 from __future__ import annotations
 
 import csv
+import json
 import logging
 import os
 import signal
@@ -119,3 +120,26 @@ def test_a_sweep_killed_and_resumed_writes_the_uninterrupted_table(tmp_path):
     assert done.returncode == 0, done.stderr
     assert f"{6 - before} to do" in done.stderr  # finished rows were not computed again
     assert _table(runs) == _table(whole / "runs.csv")
+
+
+def test_the_cli_runs_on_an_existing_scheduler_and_writes_the_summary(cluster, tmp_path):
+    from rftc.cli import main
+
+    spec, out = short_spec(tmp_path), tmp_path / "on-scheduler"
+    args = ["sweep", str(spec), "--vary", "variant=design,baseline", "--realisations", "2", "--seed", str(SEED), "--scheduler", cluster.scheduler.address]
+    assert main([*args, "-o", str(out)]) == 0
+    serial = serial_rows(points(), 2)
+    table = _table(out / "runs.csv")
+    assert [r.pop("variant") for r in table] == ["design", "design", "baseline", "baseline"]
+    assert table == [{k: _text(v) for k, v in r.items()} for r in serial]
+    summary = json.loads((out / "summary.json").read_text())
+    for p in summary["points"]:  # the summary's median is the median of the point's rows
+        mine = [r["peak_error"] for r in serial if r["point"] == p["point"]]
+        assert p["peak_error"]["median"] == float(np.median(mine)) and p["runs"] == 2
+    assert (out / "figures" / "sweep_variant.png").is_file()
+
+
+def _text(value):
+    from rftc.sweep_store import format_value
+
+    return format_value(value)
