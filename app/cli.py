@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import sys
 import traceback
 from collections.abc import Callable, Sequence
@@ -18,6 +17,7 @@ from pathlib import Path
 from rftc.build_command import add_parsers as add_report_parsers
 from rftc.designer.design import derive
 from rftc.designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
+from rftc.designer.names import check_name, name_from
 from rftc.designer.serialize import design_to_dict
 from rftc.designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
 from rftc.designer.summary import format_summary
@@ -47,9 +47,7 @@ def cmd_design(args: argparse.Namespace) -> int:
 
 def cmd_new(args: argparse.Namespace) -> int:
     path = Path(args.path)
-    name = args.name or re.sub(r"\W", "_", path.stem).strip("_") or "design"
-    if not name[0].isalpha():
-        name = f"d_{name}"
+    name = check_name(args.name, "--name") if args.name is not None else name_from(path.stem)
     text = render("spec/starter.toml.jinja", name=name, path=str(path))
     parse_spec_text(text, "starter")  # the starter must always be a valid spec
     write_new(path, text, args.force)

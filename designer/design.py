@@ -7,6 +7,7 @@ from fractions import Fraction
 
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.hurwitz import Certificate, routh
+from rftc.designer.numbers import MAX_EXACT_DIGITS, decimal_exponent, printable
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.polynomials import Characteristic, coefficients, roots_match
 from rftc.designer.powers import (
@@ -99,24 +100,32 @@ def _warnings(spec: Spec, rho: Fraction, ell: tuple[Fraction, ...]) -> list[str]
     return out
 
 
-_DOUBLE_RANGE = Fraction(10) ** 300
+_DOUBLE_HIGH, _DOUBLE_LOW = Fraction(10) ** 300, Fraction(10) ** -300
 
 
-def _representable(coeffs: tuple[Fraction, ...], field: str, symbol: str) -> None:
-    """Gains go into double arithmetic downstream: refuse ones a double cannot hold."""
-    for k, value in enumerate(coeffs, 1):
-        if abs(value) > _DOUBLE_RANGE:
-            raise SpecError(
-                field, f"gives a gain {symbol}_{k} beyond the range of a double (> 1e300)", f"about 1e{len(str(abs(value.numerator) // value.denominator)) - 1}"
-            )
+def _stated(section: str, char: Characteristic) -> str:
+    return f"{section}.{'gains' if char.form == 'gains' else 'poles'}"
+
+
+def _representable(gains: tuple[Fraction, ...], field: str, symbol: str) -> None:
+    """Gains go into double arithmetic downstream: refuse ones a double cannot hold, and
+    ones whose exact form is too long to print (both before the Routh array runs on them)."""
+    for k, value in enumerate(gains, 1):
+        if value != 0 and not _DOUBLE_LOW <= abs(value) <= _DOUBLE_HIGH:
+            side = "beyond the range of a double (> 1e300)" if abs(value) > 1 else "below the range of a double (< 1e-300)"
+            raise SpecError(field, f"gives a gain {symbol}_{k} {side}", f"about 1e{decimal_exponent(value)}")
+        if not printable(value):
+            raise SpecError(field, f"gives a gain {symbol}_{k} whose exact value needs more than {MAX_EXACT_DIGITS} digits; use fewer digits")
 
 
 def derive(spec: Spec) -> Design:
     """Derive gains, powers and certificates; every quantity is an exact Fraction."""
     pc = coefficients(spec.controller.poles)
     po = coefficients(spec.observer.poles)
-    _representable(pc, "controller.poles", "c")
-    _representable(po, "observer.poles", "l")
+    ctrl_field, obs_field = _stated("controller", spec.controller.poles), _stated("observer", spec.observer.poles)
+    _representable(tuple(reversed(pc)), ctrl_field, "c")
+    _representable(po, obs_field, "l")
+    hurwitz_controller, hurwitz_observer = routh(pc, ctrl_field), routh(po, obs_field)
     rho = controller_powers(spec.controller.rho, spec.n)
     conditions = [
         *rho_conditions(spec.controller.rho),
@@ -129,8 +138,8 @@ def derive(spec: Spec) -> Design:
         rho=rho,
         ell=po,
         varrho=observer_powers(spec.observer.iota, spec.N),
-        hurwitz_controller=routh(pc),
-        hurwitz_observer=routh(po),
+        hurwitz_controller=hurwitz_controller,
+        hurwitz_observer=hurwitz_observer,
         roots_confirmed_controller=_confirm(spec.controller.poles, pc),
         roots_confirmed_observer=_confirm(spec.observer.poles, po),
         conditions=tuple(conditions),

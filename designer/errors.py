@@ -38,6 +38,8 @@ class CheckFailed(RftcError):
 
 
 def _show(value: object) -> str:
-    text = value if isinstance(value, str) else repr(value)
-    text = " ".join(str(text).split())
+    """The value as the user can see it: a string as typed unless blanks at its ends or
+    characters that do not print would hide something; then quoted with escapes."""
+    plain = isinstance(value, str) and value != "" and value == value.strip() and value.isprintable()
+    text = value if plain and isinstance(value, str) else repr(value)
     return text if len(text) <= 80 else text[:77] + "..."

@@ -5,6 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
+from rftc.designer.errors import SpecError
+from rftc.designer.numbers import MAX_EXACT_DIGITS, printable
+
 
 @dataclass(frozen=True)
 class Certificate:
@@ -21,8 +24,13 @@ class Certificate:
     reason: str
 
 
-def routh(coeffs: tuple[Fraction, ...]) -> Certificate:
-    """Routh array of the monic polynomial with lower coefficients ``coeffs`` (exact)."""
+def routh(coeffs: tuple[Fraction, ...], field: str = "polynomial") -> Certificate:
+    """Routh array of the monic polynomial with lower coefficients ``coeffs`` (exact).
+
+    Entries can grow quickly with long inputs; a row holding a number beyond the bound
+    of what rftc prints (MAX_EXACT_DIGITS) stops the array with a SpecError on ``field``
+    before the next, costlier row is formed.
+    """
     full = [Fraction(1), *coeffs]
     rows = [full[0::2], full[1::2]]
     width = len(rows[0])
@@ -35,6 +43,8 @@ def routh(coeffs: tuple[Fraction, ...]) -> Certificate:
         if pivot == 0:
             return Certificate(False, tuple(column), f"zero in the first column at row {len(column) - 1}")
         nxt = [(pivot * upper[j + 1] - upper[0] * lower[j + 1]) / pivot for j in range(width - 1)]
+        if not all(printable(v) for v in nxt):
+            raise SpecError(field, f"gives a Routh array entry (row {len(rows)}) whose exact value needs more than {MAX_EXACT_DIGITS} digits; use fewer digits")
         rows.append(nxt + [Fraction(0)])
     changes = sum(1 for a, b in zip(column, column[1:]) if (a > 0) != (b > 0))
     if changes == 0:

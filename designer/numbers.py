@@ -19,14 +19,41 @@ _DECIMAL = re.compile(rf"[+-]?{_UNSIGNED}")
 _RATIO = re.compile(rf"(?P<num>[+-]?{_UNSIGNED})/(?P<den>[+-]?{_UNSIGNED})")
 _COMPLEX = re.compile(rf"(?P<re>[+-]?{_UNSIGNED})?(?P<im>[+-](?:{_UNSIGNED})?|{_UNSIGNED})[jJ]")
 _MAX_EXPONENT = 400  # keeps "1e999999999" from building a huge integer
+#: digits of a typed mantissa: a double carries 17, an exact decimal rarely more than 20
+MAX_TYPED_DIGITS = 100
+#: digits of the numerator or denominator of any exact number rftc derives and prints;
+#: below Python's 4300-digit limit on int <-> str conversion, the real ceiling
+MAX_EXACT_DIGITS = 4000
 _LARGEST, _SMALLEST = Fraction(10) ** 300, Fraction(10) ** -300  # well inside a double's range
+_EXACT_LIMIT = 10**MAX_EXACT_DIGITS
 
 
 def _decimal(text: str, field: str) -> Fraction:
     mantissa, _, exponent = text.lower().partition("e")
-    if exponent and abs(int(exponent)) > _MAX_EXPONENT:
+    if sum(ch.isdigit() for ch in mantissa) > MAX_TYPED_DIGITS:
+        raise SpecError(field, f"must have at most {MAX_TYPED_DIGITS} digits before the exponent", text)
+    if exponent and (len(exponent.lstrip("+-").lstrip("0")) > 3 or abs(int(exponent)) > _MAX_EXPONENT):
         raise SpecError(field, f"exponent must be within ±{_MAX_EXPONENT}", text)
     return Fraction(text)
+
+
+def _in_range(number: Fraction, field: str, value: object) -> Fraction:
+    if number != 0 and not _SMALLEST <= abs(number) <= _LARGEST:
+        raise SpecError(field, "must be 0 or of magnitude within [1e-300, 1e300]", value)
+    return number
+
+
+def printable(value: Fraction) -> bool:
+    """True when numerator and denominator have at most MAX_EXACT_DIGITS digits each."""
+    return bool(abs(value.numerator) < _EXACT_LIMIT and value.denominator < _EXACT_LIMIT)
+
+
+def decimal_exponent(value: Fraction) -> int:
+    """About log10|value| (within 1), from bit lengths: safe for numbers too long to print."""
+    if value == 0:
+        return 0
+    bits = abs(value.numerator).bit_length() - value.denominator.bit_length()
+    return math.floor(bits * math.log10(2))
 
 
 def parse_number(value: object, field: str) -> Fraction:
@@ -35,10 +62,7 @@ def parse_number(value: object, field: str) -> Fraction:
     Every number ends up in double arithmetic (the reference, the C), so magnitudes must
     lie in [1e-300, 1e300] (or be 0).
     """
-    number = _parse(value, field)
-    if number != 0 and not _SMALLEST <= abs(number) <= _LARGEST:
-        raise SpecError(field, "must be 0 or of magnitude within [1e-300, 1e300]", value)
-    return number
+    return _in_range(_parse(value, field), field, value)
 
 
 def _parse(value: object, field: str) -> Fraction:
@@ -65,7 +89,8 @@ def _parse(value: object, field: str) -> Fraction:
 
 
 def parse_pole(value: object, field: str) -> tuple[Fraction, Fraction]:
-    """Return a pole as (real part, imaginary part), both exact."""
+    """Return a pole as (real part, imaginary part), both exact and each within the range
+    of :func:`parse_number`."""
     if isinstance(value, str) and value.strip().lower().endswith("j"):
         text = "".join(value.split())
         match = _COMPLEX.fullmatch(text)
@@ -74,7 +99,7 @@ def parse_pole(value: object, field: str) -> tuple[Fraction, Fraction]:
         re_part = _decimal(match["re"], field) if match["re"] else Fraction(0)
         im_text = match["im"]
         im_part = Fraction(f"{im_text}1") if im_text in "+-" else _decimal(im_text, field)
-        return re_part, im_part
+        return _in_range(re_part, field, value), _in_range(im_part, field, value)
     return parse_number(value, field), Fraction(0)
 
 

@@ -9,34 +9,20 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import keyword
-import re
-import tomllib
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 from rftc.designer.errors import SpecError
+from rftc.designer.names import BASELINE_SUFFIX, check_name
 from rftc.designer.numbers import format_fraction, parse_number, parse_pole
 from rftc.designer.polynomials import Characteristic, validate_poles
 from rftc.designer.powers import iota_conditions, require, rho_conditions
 from rftc.designer.rig import RigSpec, parse_rig
+from rftc.designer.spec_text import parse_toml, read_spec_text
 from rftc.designer.table import Table
 
-# C99 keywords and macros of <math.h>/<stdbool.h> a header must not collide with, plus
-# C++ keywords: the generated header is also compiled as C++.
-C_KEYWORDS = frozenset(
-    "auto break case char const continue default do double else enum extern float for goto if "
-    "inline int long register restrict return short signed sizeof static struct switch typedef "
-    "union unsigned void volatile while _Bool _Complex _Imaginary bool true false asm main errno "
-    "alignas alignof and and_eq bitand bitor catch char16_t char32_t class compl constexpr "
-    "const_cast decltype delete dynamic_cast explicit export friend mutable namespace new noexcept "
-    "not not_eq nullptr operator or or_eq private protected public reinterpret_cast static_assert "
-    "static_cast template this thread_local throw try typeid typename using virtual wchar_t xor xor_eq "
-    "isfinite isnan isinf signbit fpclassify".split()
-)
-_IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,39}")
 MAX_ORDER = 32  # N = n + m; far beyond practice, it bounds the work of a malformed spec
 SCALARS = ("double", "float")
 SCHEMES = ("euler", "rk4")
@@ -86,18 +72,10 @@ class Spec:
         """The same poles with ι = 0 and ρ = 1: the GPIO observer and GPI law (eq. 21)."""
         return dataclasses.replace(
             self,
-            name=self.name if self.name.endswith("_gpic") else f"{self.name}_gpic",
+            name=self.name if self.name.endswith(BASELINE_SUFFIX) else f"{self.name}{BASELINE_SUFFIX}",
             controller=dataclasses.replace(self.controller, rho=Fraction(1)),
             observer=dataclasses.replace(self.observer, iota=Fraction(0)),
         )
-
-
-def _name(value: object) -> str:
-    if not isinstance(value, str) or not _IDENTIFIER.fullmatch(value):
-        raise SpecError("name", "must be a C identifier: a letter, then up to 39 letters, digits or _", value)
-    if value in C_KEYWORDS or keyword.iskeyword(value):
-        raise SpecError("name", "must not be a C keyword or reserved name", value)
-    return value
 
 
 def _characteristic(table: Table, degree: int) -> Characteristic:
@@ -139,7 +117,7 @@ def _saturation(table: Table) -> tuple[Fraction | None, Fraction | None]:
 def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
     """Validate a parsed TOML document; raise SpecError on the first broken rule."""
     top = Table(data, "")
-    name = _name(top.raw("name"))
+    name = check_name(top.raw("name"))
     plant = top.table("plant")
     n = plant.integer("order", minimum=1, maximum=MAX_ORDER)
     psi0 = plant.number("input_gain")
@@ -191,24 +169,9 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
 
 
 def parse_spec_text(text: str, where: str = "spec") -> Spec:
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(where, "is not valid TOML", str(exc)) from None
-    return parse_spec(data, hashlib.sha256(text.encode()).hexdigest())
+    return parse_spec(parse_toml(text, where), hashlib.sha256(text.encode()).hexdigest())
 
 
 def load_spec(path: str | Path) -> Spec:
-    """Read and validate a spec file; a missing or unreadable file is a SpecError too."""
-    p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise SpecError("SPEC", "file does not exist", str(p)) from None
-    except OSError as exc:
-        raise SpecError("SPEC", "cannot be read", f"{p}: {exc.strerror}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise SpecError("SPEC", "must be UTF-8 text", str(p)) from None
-    return parse_spec_text(text, str(p))
+    """Read and validate a spec file; a missing, unreadable or oversized file is a SpecError too."""
+    return parse_spec_text(read_spec_text(path), str(path))

@@ -56,7 +56,7 @@ def test_bad_new_name_is_rejected_and_nothing_written(tmp_path, capsys):
     path = tmp_path / "x.toml"
     assert main(["new", str(path), "--name", "int"]) == 2
     assert not path.exists()
-    assert capsys.readouterr().err.startswith("rftc new: name: must not be a C keyword")
+    assert capsys.readouterr().err.startswith("rftc new: --name: must not be a C keyword")
 
 
 def test_new_needs_an_existing_folder(tmp_path, capsys):

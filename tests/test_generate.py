@@ -68,7 +68,7 @@ def test_refuses_to_overwrite_foreign_files(tmp_path, capsys):
     ("mutate", "message"),
     [
         (lambda d: d.__setitem__("name", "int"), "name: must not be a C keyword"),
-        (lambda d: d.__setitem__("name", "a-b"), "name: must be a C identifier"),
+        (lambda d: d.__setitem__("name", "a-b"), "name: must be a lower-case C identifier"),
         (lambda d: d["observer"].__setitem__("iota", "1/2"), "observer.iota"),
     ],
 )

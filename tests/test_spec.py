@@ -25,7 +25,7 @@ def _set(doc: dict, dotted: str, value: object) -> dict:
 _DELETE = object()
 
 BAD = [
-    ("name", "2fast", "name: must be a C identifier"),
+    ("name", "2fast", "name: must be a lower-case C identifier"),
     ("name", "static", "name: must not be a C keyword"),
     ("name", "class", "name: must not be a C keyword"),
     ("name", _DELETE, "name: is required"),

@@ -1,0 +1,97 @@
+"""Design names that would break the output are refused (exit 2, the rule named); names
+next to each rule still generate C that builds with make and CMake."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from spec_docs import minimal_doc, write
+
+from rftc.cli import main
+from rftc.designer.errors import SpecError
+
+# Each name broke something on the issue's list (issue 14, item 5); the expected words name the rule.
+BROKEN = [
+    ("example_main", "writes example_main.c"),  # example_main.c would be the controller and the example
+    ("paper_gpic", "must not end in _gpic"),  # the baseline of paper_gpic would be paper_gpic itself
+    ("all", "CMake reserves"),
+    ("clean", "CMake reserves"),
+    ("help", "CMake reserves"),
+    ("install", "CMake reserves"),
+    ("test", "CMake reserves"),
+    ("math", "<math.h>"),  # CMake puts the folder on the include path: math.h replaces <math.h>
+    ("stdio", "<stdio.h>"),
+    ("unistd", "<unistd.h>"),
+    ("Paper", "lower-case"),  # Paper and paper share PAPER_H and every PAPER_* macro
+    ("PAPER", "lower-case"),
+    ("paper__x", "single underscores"),  # PAPER__X_N: C++ reserves names holding __
+    ("paper_", "not ending in _"),  # PAPER__N
+]
+
+
+@pytest.mark.parametrize(("name", "rule"), BROKEN)
+def test_names_that_break_the_output_exit_2_and_write_nothing(tmp_path, capsys, name, rule):
+    doc = minimal_doc()
+    doc["name"] = name
+    out = tmp_path / "out"
+    assert main(["generate", str(write(doc, tmp_path / "s.toml")), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("rftc generate: name: ") and rule in err, err
+    assert not out.exists()
+
+
+def test_every_listed_reserved_name_is_refused():
+    from rftc.designer.names import CMAKE_RESERVED, SYSTEM_HEADERS, check_name
+
+    for name in sorted(CMAKE_RESERVED | SYSTEM_HEADERS):
+        with pytest.raises(SpecError, match=r"^name: "):
+            check_name(name)
+
+
+@pytest.mark.parametrize("name", ["example", "gpic", "mathx", "all2", "x_gpicx", "p9", "a_b_c"])
+def test_names_next_to_the_rules_build_with_make_and_cmake(tmp_path, name):
+    doc = minimal_doc()
+    doc["name"] = name
+    out = tmp_path / "out"
+    assert main(["generate", str(write(doc, tmp_path / "s.toml")), "-o", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(["CMakeLists.txt", "Makefile", "example_main.c", f"{name}.c", f"{name}.h"])
+    make = subprocess.run(["make", "-s"], cwd=out, capture_output=True, text=True)
+    assert make.returncode == 0, make.stderr
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed: the make build passed, the CMake build was not tried")
+    for cmd in (["cmake", "-S", ".", "-B", "build"], ["cmake", "--build", "build"]):
+        done = subprocess.run(cmd, cwd=out, capture_output=True, text=True)
+        assert done.returncode == 0 and "CMake Error" not in done.stderr, done.stderr
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(max_size=80))
+def test_a_name_made_from_any_file_name_is_valid(text):
+    from rftc.designer.names import check_name, name_from
+
+    name = name_from(text)
+    assert check_name(name) == name
+    assert name.isascii() and len(name) <= 40
+
+
+@pytest.mark.parametrize(
+    ("stem", "name"),
+    [
+        ("été", "ete"),
+        ("设计", "design"),
+        ("a" * 60, "a" * 40),
+        ("math", "math_design"),
+        ("x_gpic", "x_gpic_design"),
+        ("My-Design", "my_design"),
+        ("2fast", "d_2fast"),
+    ],
+)
+def test_rftc_new_derives_a_name_the_user_never_has_to_fix(tmp_path, capsys, stem, name):
+    path = tmp_path / f"{stem}.toml"
+    assert main(["new", str(path)]) == 0, capsys.readouterr().err
+    assert f'name = "{name}"' in path.read_text(encoding="utf-8")
+    assert main(["design", str(path)]) == 0
