@@ -15,6 +15,7 @@ from pathlib import Path
 from rftc.designer.codegen import BANNER_MARK, generate_files
 from rftc.designer.design import Design
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.designer.spec_text import read_spec_text
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
 from rftc.pipeline import certified_design, generate, verify
@@ -102,7 +103,7 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     return files, passed, c_files
 
 
-def _precheck(out: Path, design: Design, force: bool, with_c: bool) -> None:
+def _precheck(out: str, design: Design, force: bool, with_c: bool) -> None:
     """Refuse a DIR holding foreign files where rftc will write, before the long steps run."""
     from rftc.report_sections import figure_paths
 
@@ -114,15 +115,15 @@ def _precheck(out: Path, design: Design, force: bool, with_c: bool) -> None:
 
 def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     design = _certified(args.spec)
-    spec_text = Path(args.spec).read_text(encoding="utf-8")
-    _precheck(Path(args.output), design, args.force, with_c)
+    spec_text = read_spec_text(args.spec)
+    _precheck(args.output, design, args.force, with_c)
     progress = Progress(command, 4)
     files, passed, c_files = produce(design, spec_text, progress)
     if with_c:
         for name, generated in c_files.items():
             files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
     out = Path(args.output)
-    write_files(out, files, force=args.force)
+    write_files(args.output, files, force=args.force)
     total = time.perf_counter() - progress.start
     print(
         f"rftc {command}: wrote {len(files)} files to {out} in {total:.1f} s; open {out / 'report.html'} in a browser"

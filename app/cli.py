@@ -7,6 +7,7 @@ Errors are one line on stderr; set RFTC_DEBUG=1 to see the traceback of an inter
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -24,6 +25,7 @@ from rftc.designer.summary import format_summary
 from rftc.designer.templating import render
 from rftc.output import write_files, write_new
 from rftc.pipeline import certified_design, generate
+from rftc.streams import GuardedStdout
 from rftc.verify_command import add_parser as add_verify_parser
 
 Command = Callable[[argparse.Namespace], int]
@@ -58,7 +60,7 @@ def cmd_new(args: argparse.Namespace) -> int:
 def cmd_generate(args: argparse.Namespace) -> int:
     design = certified_design(args.spec, linear=args.linear, scalar=args.scalar, scheme=args.scheme)
     files = generate(design)
-    written = write_files(Path(args.output), files, force=args.force)
+    written = write_files(args.output, files, force=args.force)
     print(f"wrote {len(written)} files for {design.name} to {args.output}: {', '.join(p.name for p in written)}")
     return EXIT_OK
 
@@ -122,21 +124,35 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    out = GuardedStdout(sys.stdout)
+    command = "rftc"
+    try:
+        with contextlib.redirect_stdout(out):
+            args = build_parser().parse_args(argv)
+            command = f"rftc {args.command}"
+            code = _dispatch(args, command)
+    finally:
+        out.flush()
+    if out.error is not None:
+        print(f"{command}: stdout: cannot be written ({out.error.strerror or out.error})", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return code
+
+
+def _dispatch(args: argparse.Namespace, command: str) -> int:
     func: Command = args.func
     try:
         return func(args)
     except RftcError as exc:
-        print(f"rftc {args.command}: {exc}", file=sys.stderr)
+        print(f"{command}: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
-        print(f"rftc {args.command}: interrupted", file=sys.stderr)
+        print(f"{command}: interrupted", file=sys.stderr)
         return EXIT_INTERNAL
     except Exception as exc:  # noqa: BLE001 - the last line of defence: one line, exit 3
         if os.environ.get("RFTC_DEBUG"):
             traceback.print_exc()
-        print(f"rftc {args.command}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"{command}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_INTERNAL
 
 

@@ -1,28 +1,26 @@
 """Writing files for the CLI: all or nothing, never over files rftc did not write.
 
-Everything is computed and rendered before anything here runs; files go to a temporary
-folder beside the target first and are then renamed into place. A file already in the
-target that does not carry rftc's banner is the user's: it is never overwritten
-without ``force``. Modes follow the umask (mkstemp/mkdtemp alone would make them private).
+Everything is computed and rendered before anything here runs. ``-o DIR`` may be any
+folder the user can write (``.``, a mount point, a symlink to a folder); DIR's parent is
+never written. The set is switched into DIR as ``file_set`` describes, so a failure or a
+kill leaves DIR with the complete old or the complete new set. A file already in DIR that
+does not carry rftc's banner is the user's: it is never overwritten without ``force``.
+Every way DIR can be unusable is a SpecError (exit 2) naming DIR and the reason, raised
+before anything is created. Modes follow the umask.
 """
 
 from __future__ import annotations
 
 import os
-import shutil
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from rftc.designer.codegen import BANNER_MARK
 from rftc.designer.errors import SpecError
+from rftc.file_set import Busy, install, is_switch_link, locked, recover_stale
 
 _HEAD_BYTES = 512
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def is_generated(path: Path) -> bool:
@@ -33,50 +31,128 @@ def is_generated(path: Path) -> bool:
         return False
 
 
-def check_target(out_dir: Path, names: list[str], force: bool, field: str = "--output") -> None:
-    """Raise SpecError, before anything is written, if writing would clobber foreign files."""
-    if out_dir.exists() and not out_dir.is_dir():
-        raise SpecError(field, "must be a folder, not a file", str(out_dir))
+@dataclass(frozen=True)
+class Target:
+    """Where ``-o`` points: the real folder, and the folders to create for it (parents first)."""
+
+    given: str
+    real: Path
+    missing: tuple[Path, ...]
+
+
+def _unwritable(folder: Path) -> str | None:
+    """Why rftc cannot create entries in ``folder``, or None when it can."""
+    if os.access(folder, os.W_OK | os.X_OK):
+        return None
+    try:
+        if os.statvfs(folder).f_flag & os.ST_RDONLY:
+            return "it is on a read-only file system"
+    except OSError:
+        pass
+    return "it is not writable by this user (permissions, or an immutable folder)"
+
+
+def resolve_target(out_dir: str | Path, field: str = "--output") -> Target:
+    """Check ``-o`` without touching anything: SpecError for every unusable DIR."""
+    given = str(out_dir)
+    if given == "":
+        raise SpecError(field, "must not be empty (use . for the current folder)")
+    path = Path(given)
+    existing, missing = path, []
+    while not os.path.lexists(existing):
+        if existing.name == "..":
+            raise SpecError(field, "must not go up (..) from a folder that does not exist", given)
+        missing.append(existing)
+        existing = existing.parent
+    if existing.is_symlink() and not existing.exists():
+        raise SpecError(field, f"holds a symbolic link to a missing folder ({existing} -> {os.readlink(existing)}); create that folder first", given)
+    if not existing.is_dir():
+        where = "must be a folder, not a file" if not missing else f"is inside {existing}, which is a file, not a folder"
+        raise SpecError(field, where, given)
+    reason = _unwritable(existing)
+    if reason:
+        action = "cannot be written" if not missing else f"cannot be created in {existing}"
+        raise SpecError(field, f"{action}: {reason}", given)
+    real = existing.resolve()
+    made = tuple(real / m.relative_to(existing) for m in reversed(missing))
+    return Target(given, made[-1] if made else real, made)
+
+
+def check_target(out_dir: str | Path, names: list[str], force: bool, field: str = "--output") -> Target:
+    """Raise SpecError, before anything is written, if DIR cannot take ``names``."""
+    target = resolve_target(out_dir, field)
+    root = target.real
+    if target.missing:
+        return target
     for name in names:
-        target = out_dir / name
-        for parent in list(target.relative_to(out_dir).parents)[:-1]:
-            if (out_dir / parent).exists() and not (out_dir / parent).is_dir():
-                raise SpecError(field, "holds a file where rftc needs a folder", str(out_dir / parent))
-        if target.is_dir():
-            raise SpecError(field, "holds a folder where rftc writes a file", str(target))
-        if not force and target.exists() and not is_generated(target):
-            raise SpecError(field, "holds a file rftc did not generate; pass --force to overwrite it", str(target))
+        path = root / name
+        for parent in reversed(Path(name).parents[:-1]):
+            folder = root / parent
+            if folder.is_symlink():
+                raise SpecError(field, "holds a symbolic link where rftc writes a folder", str(folder))
+            if folder.exists() and not folder.is_dir():
+                raise SpecError(field, "holds a file where rftc needs a folder", str(folder))
+        if path.is_dir() and not path.is_symlink():
+            raise SpecError(field, "holds a folder where rftc writes a file", str(path))
+        if not force and os.path.lexists(path) and not (is_generated(path) or is_switch_link(path)):
+            raise SpecError(field, "holds a file rftc did not generate; pass --force to overwrite it", str(path))
+    return target
 
 
-def write_files(out_dir: Path, files: dict[str, str | bytes], force: bool = False) -> list[Path]:
+def _make(folders: tuple[Path, ...]) -> list[Path]:
+    made: list[Path] = []
+    try:
+        for folder in folders:
+            try:
+                os.mkdir(folder)
+                made.append(folder)
+            except FileExistsError:
+                pass  # another rftc made it first: the lock sorts out the rest
+    except BaseException:
+        _unmake(made)
+        raise
+    return made
+
+
+def _unmake(made: list[Path]) -> None:
+    for folder in reversed(made):
+        try:
+            os.rmdir(folder)
+        except OSError:
+            break
+
+
+def write_files(out_dir: str | Path, files: dict[str, str | bytes], force: bool = False, field: str = "--output") -> list[Path]:
     """Write ``files`` (relative paths, text or bytes) into ``out_dir``; return the paths.
 
-    ``out_dir`` is created if missing (then it appears whole, by one rename); otherwise
-    each file is renamed into place, after every check has passed.
+    ``out_dir`` and its missing parents are created. Another rftc writing to the same
+    folder is waited for (up to ``file_set.LOCK_WAIT_S``); what a killed run left there
+    is recovered first. Raises SpecError (exit 2) when DIR cannot take the files.
     """
-    check_target(out_dir, sorted(files), force)
-    parent = out_dir.resolve().parent
-    parent.mkdir(parents=True, exist_ok=True)
-    mask = _umask()
-    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=parent))
-    try:
-        for name in sorted(files):
-            target = staging / name
-            target.parent.mkdir(parents=True, exist_ok=True)
-            content = files[name]
-            target.write_bytes(content if isinstance(content, bytes) else content.encode("utf-8"))
-            target.chmod(0o666 & ~mask)
-        for folder in [staging, *(p for p in staging.rglob("*") if p.is_dir())]:
-            folder.chmod(0o777 & ~mask)
-        if not out_dir.exists():
-            os.replace(staging, out_dir)
-        else:
-            for name in sorted(files):
-                (out_dir / name).parent.mkdir(parents=True, exist_ok=True)
-                os.replace(staging / name, out_dir / name)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
-    return [out_dir / name for name in sorted(files)]
+    names = sorted(files)
+    blobs = {n: c if isinstance(c, bytes) else c.encode("utf-8") for n, c in files.items()}
+    for _attempt in range(5):
+        target = check_target(out_dir, names, force, field)
+        made: list[Path] = []
+        try:
+            made = _make(target.missing)
+            with locked(target.real) as held:
+                if held:
+                    try:
+                        recover_stale(target.real)
+                        check_target(out_dir, names, force, field)
+                        install(target.real, blobs)
+                    except BaseException:
+                        _unmake(made)  # still under the lock: no other writer is inside yet
+                        raise
+                    return [Path(out_dir) / name for name in names]
+            # the folder went away while we waited (its maker failed and removed it): again
+        except Busy as busy:
+            raise SpecError(field, f"is being written by {busy.holder}; try again when it has finished", target.given) from None
+        except OSError as exc:
+            _unmake(made)
+            raise SpecError(field, f"cannot be written ({exc.strerror or exc})", target.given) from None
+    raise SpecError(field, "keeps being removed by another process while rftc waits to write it", str(out_dir))
 
 
 def write_new(path: Path, text: str, force: bool, field: str = "PATH") -> None:
@@ -85,14 +161,22 @@ def write_new(path: Path, text: str, force: bool, field: str = "PATH") -> None:
         raise SpecError(field, "must be in an existing folder", str(path.parent))
     if path.is_dir():
         raise SpecError(field, "is a folder", str(path))
-    if path.exists() and not force:
+    if os.path.lexists(path) and not force:
         raise SpecError(field, "exists already; pass --force to overwrite", str(path))
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
             handle.write(text)
-        os.chmod(tmp, 0o666 & ~_umask())
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private
         os.replace(tmp, path)
+    except OSError as exc:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+        raise SpecError(field, f"cannot be written ({exc.strerror or exc})", str(path)) from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
         raise
