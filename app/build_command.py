@@ -12,10 +12,11 @@ import sys
 import time
 from pathlib import Path
 
-from rftc.designer.codegen import BANNER_MARK, generate_files
+from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from rftc.designer.spec_text import read_spec_text
+from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
 from rftc.pipeline import certified_design, generate, verify
@@ -107,7 +108,7 @@ def _precheck(out: str, design: Design, force: bool, with_c: bool) -> None:
     """Refuse a DIR holding foreign files where rftc will write, before the long steps run."""
     from rftc.report_sections import figure_paths
 
-    names = ["report.html", "report.md", "results.json", *figure_paths()]
+    names = ["report.html", "report.md", "results.json", *figure_paths(design.spec)]
     if with_c:
         names += [f"c/{d.name}/{f}" for d in (design, design.baseline()) for f in generate_files(d)]
     check_target(out, names, force)

@@ -39,6 +39,8 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
+from rftc.verification.files import write_tree
+
 STAGING_PREFIX = ".rftc-staging-"
 #: Tests only: SIGKILL this process just before its K-th rename (K = 1, 2, ...).
 FAULT_ENV = "RFTC_TEST_KILL_BEFORE_RENAME"
@@ -112,13 +114,6 @@ def is_switch_link(path: Path) -> bool:
     return len(parts) > 2 and parts[0].startswith(STAGING_PREFIX) and parts[1] == "current"
 
 
-def _write_new(path: Path, content: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
-    with os.fdopen(fd, "wb") as handle:
-        handle.write(content)
-
-
 def _keep_old(src: Path, dst: Path) -> None:
     dst.parent.mkdir(parents=True, exist_ok=True)
     try:
@@ -142,8 +137,7 @@ def install(root: Path, files: Mapping[str, bytes]) -> None:
     staging = root / f"{STAGING_PREFIX}{os.getpid()}-{secrets.token_hex(4)}"
     os.mkdir(staging)
     try:
-        for name in names:
-            _write_new(staging / "new" / name, files[name])
+        write_tree(staging / "new", files)  # modes follow the umask
         for name in names:
             if os.path.lexists(root / name):
                 _keep_old(root / name, staging / "old" / name)

@@ -16,9 +16,9 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from rftc.designer.codegen import BANNER_MARK
 from rftc.designer.errors import SpecError
-from rftc.file_set import Busy, install, is_switch_link, locked, recover_stale
+from rftc.designer.targets import BANNER_MARK
+from rftc.file_set import is_switch_link
 
 _HEAD_BYTES = 512
 
@@ -129,30 +129,6 @@ def write_files(out_dir: str | Path, files: dict[str, str | bytes], force: bool 
     folder is waited for (up to ``file_set.LOCK_WAIT_S``); what a killed run left there
     is recovered first. Raises SpecError (exit 2) when DIR cannot take the files.
     """
-    names = sorted(files)
-    blobs = {n: c if isinstance(c, bytes) else c.encode("utf-8") for n, c in files.items()}
-    for _attempt in range(5):
-        target = check_target(out_dir, names, force, field)
-        made: list[Path] = []
-        try:
-            made = _make(target.missing)
-            with locked(target.real) as held:
-                if held:
-                    try:
-                        recover_stale(target.real)
-                        check_target(out_dir, names, force, field)
-                        install(target.real, blobs)
-                    except BaseException:
-                        _unmake(made)  # still under the lock: no other writer is inside yet
-                        raise
-                    return [Path(out_dir) / name for name in names]
-            # the folder went away while we waited (its maker failed and removed it): again
-        except Busy as busy:
-            raise SpecError(field, f"is being written by {busy.holder}; try again when it has finished", target.given) from None
-        except OSError as exc:
-            _unmake(made)
-            raise SpecError(field, f"cannot be written ({exc.strerror or exc})", target.given) from None
-    raise SpecError(field, "keeps being removed by another process while rftc waits to write it", str(out_dir))
 
 
 def write_new(path: Path, text: str, force: bool, field: str = "PATH") -> None:

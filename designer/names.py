@@ -47,7 +47,8 @@ SYSTEM_HEADERS = frozenset(
 )
 # Lower-case target names CMake reserves (CMP0037: cmGlobalGenerator::IsReservedTarget).
 CMAKE_RESERVED = frozenset("all help install preinstall clean edit_cache rebuild_cache test package package_source".split())
-#: Files ``rftc generate`` writes besides NAME.h and NAME.c (codegen.ARTIFACTS).
+#: Stems of the fixed files a target writes beside NAME.h and NAME.c (targets/c99.py:
+#: example_main.c); tests/test_names.py checks every registered target against this.
 OTHER_FILES = frozenset({"example_main"})
 
 

@@ -19,13 +19,14 @@ from rftc.designer.names import BASELINE_SUFFIX, check_name
 from rftc.designer.numbers import format_fraction, parse_number, parse_pole
 from rftc.designer.polynomials import Characteristic, validate_poles
 from rftc.designer.powers import iota_conditions, require, rho_conditions
-from rftc.designer.rig import RigSpec, parse_rig
+from rftc.designer.rig import Rig, parse_rig
+from rftc.designer.schemes import SCHEMES as SCHEME_REGISTRY
 from rftc.designer.spec_text import parse_toml, read_spec_text
 from rftc.designer.table import Table
 
 MAX_ORDER = 32  # N = n + m; far beyond practice, it bounds the work of a malformed spec
 SCALARS = ("double", "float")
-SCHEMES = ("euler", "rk4")
+SCHEMES = tuple(SCHEME_REGISTRY)  # the registry decides; the CLI's --scheme choices are these too
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,13 @@ class CodegenSpec:
     scalar: str = "double"
     scheme: str = "euler"
 
+    def __post_init__(self) -> None:
+        # dataclasses.replace runs this too, so an override (rftc generate --scheme, the
+        # API's certified_design(scheme=...)) is held to the same rule as the TOML
+        for key, value, choices in (("scalar", self.scalar, SCALARS), ("scheme", self.scheme, SCHEMES)):
+            if value not in choices:
+                raise SpecError(f"codegen.{key}", f"must be one of {', '.join(choices)}", value)
+
 
 @dataclass(frozen=True)
 class Spec:
@@ -61,7 +69,7 @@ class Spec:
     observer: ObserverSpec
     ts: Fraction
     codegen: CodegenSpec
-    rig: RigSpec | None
+    rig: Rig | None
     source_sha256: str
 
     @property
@@ -152,7 +160,7 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
         codegen = CodegenSpec(gen.string("scalar", "double", choices=SCALARS), gen.string("scheme", "euler", choices=SCHEMES))
         gen.finish()
     rig_table = top.table("rig", required=False)
-    rig = parse_rig(rig_table) if rig_table is not None else None
+    rig = parse_rig(rig_table, n, m) if rig_table is not None else None
     top.finish()
     return Spec(
         name=name,

@@ -10,7 +10,14 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Modules whose docstrings carry runnable examples; every one must hold at least one.
-MODULES = ["rftc.pipeline"]
+MODULES = [
+    "rftc.pipeline",
+    "rftc.designer.codegen",
+    "rftc.designer.schemes",
+    "rftc.designer.targets",
+    "rftc.designer.targets.c99",
+    "rftc.designer.targets.c99_print",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -95,3 +95,17 @@ def test_rftc_new_derives_a_name_the_user_never_has_to_fix(tmp_path, capsys, ste
     assert main(["new", str(path)]) == 0, capsys.readouterr().err
     assert f'name = "{name}"' in path.read_text(encoding="utf-8")
     assert main(["design", str(path)]) == 0
+
+
+def test_no_target_writes_a_file_a_valid_name_could_collide_with():
+    """OTHER_FILES must hold the stem of every fixed file a target writes beside NAME.*."""
+    from rftc.designer.names import OTHER_FILES
+    from rftc.designer.targets import get_target, target_names
+
+    for target in map(get_target, target_names()):
+        named = [out for _, out in target.artifacts if "{name}" in out]
+        suffixes = {out.replace("{name}", "") for out in named}
+        for _, out in target.artifacts:
+            for suffix in suffixes:
+                if "{name}" not in out and out.endswith(suffix):
+                    assert out[: -len(suffix)] in OTHER_FILES, f"a design named {out[: -len(suffix)]} would overwrite {out}"
