@@ -18,7 +18,7 @@ from pathlib import Path
 
 from rftc.designer.errors import SpecError
 from rftc.designer.targets import BANNER_MARK
-from rftc.file_set import is_switch_link
+from rftc.file_set import Busy, install, is_switch_link, locked, recover_stale
 
 _HEAD_BYTES = 512
 
@@ -61,18 +61,18 @@ def resolve_target(out_dir: str | Path, field: str = "--output") -> Target:
     existing, missing = path, []
     while not os.path.lexists(existing):
         if existing.name == "..":
-            raise SpecError(field, "must not go up (..) from a folder that does not exist", given)
+            raise SpecError(field, "must not go up (..) from a folder that does not exist", Path(given))
         missing.append(existing)
         existing = existing.parent
     if existing.is_symlink() and not existing.exists():
-        raise SpecError(field, f"holds a symbolic link to a missing folder ({existing} -> {os.readlink(existing)}); create that folder first", given)
+        raise SpecError(field, f"holds a symbolic link to a missing folder ({existing} -> {os.readlink(existing)}); create that folder first", Path(given))
     if not existing.is_dir():
         where = "must be a folder, not a file" if not missing else f"is inside {existing}, which is a file, not a folder"
-        raise SpecError(field, where, given)
+        raise SpecError(field, where, Path(given))
     reason = _unwritable(existing)
     if reason:
         action = "cannot be written" if not missing else f"cannot be created in {existing}"
-        raise SpecError(field, f"{action}: {reason}", given)
+        raise SpecError(field, f"{action}: {reason}", Path(given))
     real = existing.resolve()
     made = tuple(real / m.relative_to(existing) for m in reversed(missing))
     return Target(given, made[-1] if made else real, made)
@@ -89,13 +89,13 @@ def check_target(out_dir: str | Path, names: list[str], force: bool, field: str 
         for parent in reversed(Path(name).parents[:-1]):
             folder = root / parent
             if folder.is_symlink():
-                raise SpecError(field, "holds a symbolic link where rftc writes a folder", str(folder))
+                raise SpecError(field, "holds a symbolic link where rftc writes a folder", folder)
             if folder.exists() and not folder.is_dir():
-                raise SpecError(field, "holds a file where rftc needs a folder", str(folder))
+                raise SpecError(field, "holds a file where rftc needs a folder", folder)
         if path.is_dir() and not path.is_symlink():
-            raise SpecError(field, "holds a folder where rftc writes a file", str(path))
+            raise SpecError(field, "holds a folder where rftc writes a file", path)
         if not force and os.path.lexists(path) and not (is_generated(path) or is_switch_link(path)):
-            raise SpecError(field, "holds a file rftc did not generate; pass --force to overwrite it", str(path))
+            raise SpecError(field, "holds a file rftc did not generate; pass --force to overwrite it", path)
     return target
 
 
@@ -129,16 +129,40 @@ def write_files(out_dir: str | Path, files: dict[str, str | bytes], force: bool 
     folder is waited for (up to ``file_set.LOCK_WAIT_S``); what a killed run left there
     is recovered first. Raises SpecError (exit 2) when DIR cannot take the files.
     """
+    names = sorted(files)
+    blobs = {n: c if isinstance(c, bytes) else c.encode("utf-8") for n, c in files.items()}
+    for _attempt in range(5):
+        target = check_target(out_dir, names, force, field)
+        made: list[Path] = []
+        try:
+            made = _make(target.missing)
+            with locked(target.real) as held:
+                if held:
+                    try:
+                        recover_stale(target.real)
+                        check_target(out_dir, names, force, field)
+                        install(target.real, blobs)
+                    except BaseException:
+                        _unmake(made)  # still under the lock: no other writer is inside yet
+                        raise
+                    return [Path(out_dir) / name for name in names]
+            # the folder went away while we waited (its maker failed and removed it): again
+        except Busy as busy:
+            raise SpecError(field, f"is being written by {busy.holder}; try again when it has finished", Path(target.given)) from None
+        except OSError as exc:
+            _unmake(made)
+            raise SpecError(field, f"cannot be written ({exc.strerror or exc})", Path(target.given)) from None
+    raise SpecError(field, "keeps being removed by another process while rftc waits to write it", Path(out_dir))
 
 
 def write_new(path: Path, text: str, force: bool, field: str = "PATH") -> None:
     """Write one new file via a temporary file and a rename; its folder must exist."""
     if not path.parent.is_dir():
-        raise SpecError(field, "must be in an existing folder", str(path.parent))
+        raise SpecError(field, "must be in an existing folder", path.parent)
     if path.is_dir():
-        raise SpecError(field, "is a folder", str(path))
+        raise SpecError(field, "is a folder", path)
     if os.path.lexists(path) and not force:
-        raise SpecError(field, "exists already; pass --force to overwrite", str(path))
+        raise SpecError(field, "exists already; pass --force to overwrite", path)
     tmp = None
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -151,7 +175,7 @@ def write_new(path: Path, text: str, force: bool, field: str = "PATH") -> None:
     except OSError as exc:
         if tmp is not None:
             Path(tmp).unlink(missing_ok=True)
-        raise SpecError(field, f"cannot be written ({exc.strerror or exc})", str(path)) from None
+        raise SpecError(field, f"cannot be written ({exc.strerror or exc})", path) from None
     except BaseException:
         if tmp is not None:
             Path(tmp).unlink(missing_ok=True)

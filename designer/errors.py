@@ -6,6 +6,8 @@ line on stderr and the exit code below, never a traceback.
 
 from __future__ import annotations
 
+from pathlib import PurePath
+
 EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
 EXIT_BAD_INPUT = 2
@@ -39,7 +41,13 @@ class CheckFailed(RftcError):
 
 def _show(value: object) -> str:
     """The value as the user can see it: a string as typed unless blanks at its ends or
-    characters that do not print would hide something; then quoted with escapes."""
-    plain = isinstance(value, str) and value != "" and value == value.strip() and value.isprintable()
-    text = value if plain and isinstance(value, str) else repr(value)
+    characters that do not print would hide something; then quoted with escapes. Long
+    values are cut, except paths: a cut path would hide which file is meant."""
+    if isinstance(value, PurePath):
+        return str(value) if _plain(str(value)) else repr(str(value))
+    text = value if isinstance(value, str) and _plain(value) else repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _plain(text: str) -> bool:
+    return text != "" and text == text.strip() and text.isprintable()
