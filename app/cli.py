@@ -101,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Write a commented starter spec to PATH (never overwrites without --force).",
     )
     new.add_argument("path", metavar="PATH", help="where to write the spec (e.g. my-design.toml)")
-    new.add_argument("--name", help="design name, a C identifier (default: from the file name)")
+    new.add_argument("--name", help="design name, a lower-case C identifier (default: made from the file name)")
     new.add_argument("--force", action="store_true", help="overwrite PATH if it exists")
     new.set_defaults(func=cmd_new)
     gen = sub.add_parser(
