@@ -28,7 +28,6 @@ stale staging folders are recovered only while holding that lock.
 from __future__ import annotations
 
 import errno
-import fcntl
 import json
 import os
 import secrets
@@ -78,7 +77,9 @@ def _holder(folder: Path) -> str:
 @contextmanager
 def locked(folder: Path) -> Iterator[bool]:
     """Hold an exclusive flock on ``folder``; yield False if the folder was replaced meanwhile."""
-    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    import fcntl  # POSIX only: imported here so that rftc's other commands load anywhere
+
+    fd = os.open(folder, os.O_RDONLY)
     try:
         deadline = time.monotonic() + LOCK_WAIT_S
         while True:
@@ -167,8 +168,14 @@ def recover(root: Path, staging: Path, rename: _Renamer | None = None) -> None:
     move = rename or _Renamer()
     journal = staging / "journal.json"
     if journal.is_file():
-        record = json.loads(journal.read_text())
-        side = os.readlink(staging / "current")
+        try:
+            record = json.loads(journal.read_text())
+            side = os.readlink(staging / "current")
+            trusted = side in ("old", "new") and all(_inside(name) for name in [*record["files"], *record["folders"]])
+        except (OSError, ValueError, KeyError, TypeError):
+            trusted = False
+        if not trusted:
+            return  # not a journal this code wrote: touch nothing, not even the staging folder
         for name in record["files"]:
             target = root / name
             if os.path.islink(target) and os.readlink(target) == _link_text(staging, name):
@@ -184,6 +191,11 @@ def recover(root: Path, staging: Path, rename: _Renamer | None = None) -> None:
                 except OSError:
                     pass  # not empty: something else lives there now
     shutil.rmtree(staging, ignore_errors=True)
+
+
+def _inside(name: object) -> bool:
+    """A relative path that stays inside the folder (what write_tree accepts)."""
+    return isinstance(name, str) and name != "" and not name.startswith("/") and ".." not in name.split("/")
 
 
 def recover_stale(root: Path) -> int:

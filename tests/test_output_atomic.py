@@ -181,3 +181,26 @@ def test_concurrent_runs_on_one_new_dir_end_with_one_complete_set(tmp_path):
         assert codes == [0, 0], [p.stderr.read() for p in procs if p.stderr]
         assert snapshot(out) in (a, b), f"trial {trial}: a mix of both runs"
         assert leftovers(out) == []
+
+
+def test_a_foreign_staging_folder_is_left_alone(tmp_path):
+    """A journal that names paths outside DIR (planted, or damaged) must not move anything."""
+    import json
+
+    spec = _spec(tmp_path, "paper", 40)
+    out = tmp_path / "out"
+    old = _made(spec, out)
+    planted = out / f"{STAGING}1-dead"
+    (planted / "old").mkdir(parents=True)
+    (planted / "victim.txt").write_text("planted")  # what old/../victim.txt resolves to
+    os.symlink("old", planted / "current")
+    victim = tmp_path / "victim.txt"  # out/../victim.txt, shaped like a link of that switch
+    os.symlink(f"../{STAGING}1-dead/current/../victim.txt", victim)
+    (planted / "journal.json").write_text(json.dumps({"files": ["../victim.txt"], "folders": []}))
+    damaged = out / f"{STAGING}2-dead"
+    damaged.mkdir()
+    (damaged / "journal.json").write_text("{not json")
+    assert main(["generate", str(_spec(tmp_path, "paper", 50)), "-o", str(out)]) == 0
+    assert victim.is_symlink() and (planted / "victim.txt").read_text() == "planted"
+    assert planted.is_dir() and damaged.is_dir()
+    assert snapshot(out) != old and snapshot(out) == _made(_spec(tmp_path, "paper", 50), tmp_path / "ref")
