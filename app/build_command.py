@@ -15,6 +15,7 @@ from pathlib import Path
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.designer.spec_text import read_spec_text
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
@@ -128,7 +129,7 @@ def produce(design: Design, spec_text: str, progress: Progress, sensor_realisati
     return files, passed, c_files
 
 
-def _precheck(out: Path, design: Design, force: bool, with_c: bool) -> None:
+def _precheck(out: str, design: Design, force: bool, with_c: bool) -> None:
     """Refuse a DIR holding foreign files where rftc will write, before the long steps run."""
     from rftc.report_sections import figure_paths
     from rftc.robustness import FIGURE as ROBUSTNESS_FIGURE
@@ -146,8 +147,8 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     warning = sensor_warning(design)
     if warning:
         print(f"rftc {command}: warning: {warning}", file=sys.stderr)
-    spec_text = Path(args.spec).read_text(encoding="utf-8")
-    _precheck(Path(args.output), design, args.force, with_c)
+    spec_text = read_spec_text(args.spec)
+    _precheck(args.output, design, args.force, with_c)
     if args.sensor_realisations < 0:
         raise SpecError("--sensor-realisations", "must be >= 0", args.sensor_realisations)
     progress = Progress(command, 5 if args.sensor_realisations else 4)
@@ -156,7 +157,7 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
         for name, generated in c_files.items():
             files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
     out = Path(args.output)
-    write_files(out, files, force=args.force)
+    write_files(args.output, files, force=args.force)
     total = time.perf_counter() - progress.start
     print(
         f"rftc {command}: wrote {len(files)} files to {out} in {total:.1f} s; open {out / 'report.html'} in a browser"

@@ -11,12 +11,12 @@ import argparse
 import hashlib
 import json
 import sys
-import tomllib
 from pathlib import Path
 from typing import Any
 
 from rftc.designer.errors import EXIT_OK, SpecError
 from rftc.designer.spec import parse_spec_text
+from rftc.designer.spec_text import parse_toml, read_spec_text
 from rftc.designer.targets import BANNER_MARK
 from rftc.output import write_files
 from rftc.sweep_plan import Axis, PointSpec, build_point, parse_set, parse_vary, point_overrides
@@ -27,15 +27,9 @@ ROW_TAIL = ("realisation", "seed")
 
 def read_spec_data(path: str) -> tuple[str, dict[str, Any]]:
     """The spec's text and TOML data; SpecError when it cannot be read or is not a valid spec."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecError("SPEC", "file does not exist", str(p)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError("SPEC", "cannot be read as UTF-8 text", f"{p}: {exc}") from None
-    parse_spec_text(text, str(p))  # the spec itself must be valid before any point is made
-    return text, tomllib.loads(text)
+    text = read_spec_text(path)
+    parse_spec_text(text, str(path))  # the spec itself must be valid before any point is made
+    return text, parse_toml(text, str(path))
 
 
 def plan_points(base: dict[str, Any], axes: list[Axis], sets: list[tuple[str, object]], samples: int, seed: int) -> list[PointSpec]:
