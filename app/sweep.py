@@ -58,7 +58,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
             threads_per_worker=1,
             processes=True,
             local_directory=scratch,
-            dashboard_address=None,
+            dashboard_address=":0",  # a free port: None still serves on 8787, which another cluster may hold
             silence_logs=logging.ERROR,
         )
         try:
