@@ -7,9 +7,9 @@ Errors are one line on stderr; set RFTC_DEBUG=1 to see the traceback of an inter
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
-import re
 import sys
 import traceback
 from collections.abc import Callable, Sequence
@@ -18,12 +18,17 @@ from pathlib import Path
 from rftc.build_command import add_parsers as add_report_parsers
 from rftc.designer.design import derive
 from rftc.designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
+from rftc.designer.names import check_name, name_from
+from rftc.designer.sensor_check import sensor_warning
 from rftc.designer.serialize import design_to_dict
 from rftc.designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
 from rftc.designer.summary import format_summary
 from rftc.designer.templating import render
 from rftc.output import write_files, write_new
 from rftc.pipeline import certified_design, generate
+from rftc.streams import GuardedStdout
+from rftc.sweep_command import add_parser as add_sweep_parser
+from rftc.tune_command import add_parser as add_tune_parser
 from rftc.verify_command import add_parser as add_verify_parser
 
 Command = Callable[[argparse.Namespace], int]
@@ -38,18 +43,19 @@ class _Parser(argparse.ArgumentParser):
 
 def cmd_design(args: argparse.Namespace) -> int:
     design = derive(load_spec(args.spec))
+    warning = sensor_warning(design) if design.certified else None
     if args.json:
-        print(json.dumps(design_to_dict(design), indent=2, ensure_ascii=False))
+        print(json.dumps({**design_to_dict(design), "sensor_warning": warning}, indent=2, ensure_ascii=False))
     else:
         print(format_summary(design))
+        if warning:
+            print(f"warning: {warning}")
     return EXIT_OK if design.certified else EXIT_CHECK_FAILED
 
 
 def cmd_new(args: argparse.Namespace) -> int:
     path = Path(args.path)
-    name = args.name or re.sub(r"\W", "_", path.stem).strip("_") or "design"
-    if not name[0].isalpha():
-        name = f"d_{name}"
+    name = check_name(args.name, "--name") if args.name is not None else name_from(path.stem)
     text = render("spec/starter.toml.jinja", name=name, path=str(path))
     parse_spec_text(text, "starter")  # the starter must always be a valid spec
     write_new(path, text, args.force)
@@ -60,7 +66,7 @@ def cmd_new(args: argparse.Namespace) -> int:
 def cmd_generate(args: argparse.Namespace) -> int:
     design = certified_design(args.spec, linear=args.linear, scalar=args.scalar, scheme=args.scheme)
     files = generate(design)
-    written = write_files(Path(args.output), files, force=args.force)
+    written = write_files(args.output, files, force=args.force)
     print(f"wrote {len(written)} files for {design.name} to {args.output}: {', '.join(p.name for p in written)}")
     return EXIT_OK
 
@@ -101,7 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Write a commented starter spec to PATH (never overwrites without --force).",
     )
     new.add_argument("path", metavar="PATH", help="where to write the spec (e.g. my-design.toml)")
-    new.add_argument("--name", help="design name, a C identifier (default: from the file name)")
+    new.add_argument("--name", help="design name, a lower-case C identifier (default: made from the file name)")
     new.add_argument("--force", action="store_true", help="overwrite PATH if it exists")
     new.set_defaults(func=cmd_new)
     gen = sub.add_parser(
@@ -120,6 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen.set_defaults(func=cmd_generate)
     add_verify_parser(sub)
     add_report_parsers(sub)
+    add_sweep_parser(sub)
+    add_tune_parser(sub)
     return parser
 
 
@@ -131,21 +139,35 @@ SINGLE_THREADED_BLAS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THRE
 def main(argv: Sequence[str] | None = None) -> int:
     for name in SINGLE_THREADED_BLAS:
         os.environ.setdefault(name, "1")
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    out = GuardedStdout(sys.stdout)
+    command = "rftc"
+    try:
+        with contextlib.redirect_stdout(out):
+            args = build_parser().parse_args(argv)
+            command = f"rftc {args.command}"
+            code = _dispatch(args, command)
+    finally:
+        out.flush()
+    if out.error is not None:
+        print(f"{command}: stdout: cannot be written ({out.error.strerror or out.error})", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return code
+
+
+def _dispatch(args: argparse.Namespace, command: str) -> int:
     func: Command = args.func
     try:
         return func(args)
     except RftcError as exc:
-        print(f"rftc {args.command}: {exc}", file=sys.stderr)
+        print(f"{command}: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
-        print(f"rftc {args.command}: interrupted", file=sys.stderr)
+        print(f"{command}: interrupted", file=sys.stderr)
         return EXIT_INTERNAL
     except Exception as exc:  # noqa: BLE001 - the last line of defence: one line, exit 3
         if os.environ.get("RFTC_DEBUG"):
             traceback.print_exc()
-        print(f"rftc {args.command}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"{command}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_INTERNAL
 
 

@@ -105,10 +105,10 @@ def _step_by_step(ref: ReferenceController, plant, signals: Signals) -> np.ndarr
     """The loop one sample per CasADi call with plain arguments: no chunks, no buffers."""
     step = loop_step(plant.model, ref.structure)
     y0 = plant.output(np.asarray(plant.x0))
-    z = np.array([*plant.x0, *ref.initial_state(y0)])
+    z = np.array([*plant.x0, *ref.initial_state(y0)])  # an ideal sensor: no delay line
     rows = []
     for k in range(signals.samples):
-        sig_k = np.array([*signals.r[k], signals.t[k], signals.load[k]])
+        sig_k = np.array([*signals.r[k], signals.t[k], signals.load[k], 0.0])  # ν_k = 0: no noise
         z_next, out = step(z, sig_k, np.asarray(plant.params), np.asarray(ref.params))
         rows.append(np.asarray(out).ravel())
         z = np.asarray(z_next).ravel()
