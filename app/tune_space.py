@@ -61,7 +61,9 @@ def scaled(table: dict[str, Any], factor: Fraction, where: str) -> dict[str, obj
     """Overrides that scale the polynomial stated in ``table`` (``where`` = its dotted path)."""
     if "gains" in table:
         gains = [parse_number(g, f"{where}.gains") for g in table["gains"]]
-        return {f"{where}.gains": [_text(g * factor ** (k + 1)) for k, g in enumerate(gains)]}
+        # the coefficient of s^(N-k) scales by factor^k; the controller lists c_1 (of s^0) first
+        powers = range(len(gains), 0, -1) if where == "controller" else range(1, len(gains) + 1)
+        return {f"{where}.gains": [_text(g * factor**k) for k, g in zip(powers, gains, strict=True)]}
     poles = table["poles"]
     if isinstance(poles, dict):
         out: dict[str, object] = {f"{where}.poles.bandwidth": _text(parse_number(poles["bandwidth"], where) * factor)}
@@ -117,8 +119,9 @@ def neighbours(base: dict[str, Any], best: dict[str, object], big_n: int, rng: n
 
 def factor_of(base: dict[str, Any], current: dict[str, Any], where: str) -> Fraction:
     """The factor by which ``current``'s polynomial scales ``base``'s (first gain, bandwidth or first pole)."""
-    if "gains" in base:
-        return parse_number(current["gains"][0], where) / parse_number(base["gains"][0], where)
+    if "gains" in base:  # the first listed gain scales by factor^N (controller) or factor (observer)
+        ratio = parse_number(current["gains"][0], where) / parse_number(base["gains"][0], where)
+        return Fraction(float(ratio) ** (1 / len(base["gains"]))) if where == "controller" else ratio
     if isinstance(base["poles"], dict):
         return parse_number(current["poles"]["bandwidth"], where) / parse_number(base["poles"]["bandwidth"], where)
     re_b, im_b = parse_pole(base["poles"][0], where)

@@ -86,7 +86,9 @@ class Spec:
         )
 
 
-def _characteristic(table: Table, degree: int) -> Characteristic:
+def _characteristic(table: Table, degree: int, *, constant_first: bool = False) -> Characteristic:
+    """``constant_first``: the spec lists the gains from the constant term up (the controller's
+    c_1..c_n, as rftc prints them); Characteristic holds them highest power first."""
     if table.has("poles") == table.has("gains"):
         raise SpecError(table.field("poles"), "give exactly one of poles (list or bandwidth table) and gains")
     if table.has("gains"):
@@ -94,7 +96,7 @@ def _characteristic(table: Table, degree: int) -> Characteristic:
         if len(raw) != degree:
             raise SpecError(table.field("gains"), f"must list exactly {degree} gains", len(raw))
         gains = tuple(parse_number(v, f"{table.field('gains')}[{i}]") for i, v in enumerate(raw))
-        return Characteristic(degree, gains=gains)
+        return Characteristic(degree, gains=tuple(reversed(gains)) if constant_first else gains)
     raw_poles = table.raw("poles")
     field = table.field("poles")
     if isinstance(raw_poles, dict):
@@ -140,7 +142,7 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
     ctrl = top.table("controller")
     rho = ctrl.number("rho")
     require(rho_conditions(rho))
-    ctrl_poles = _characteristic(ctrl, n)
+    ctrl_poles = _characteristic(ctrl, n, constant_first=True)
     u_min, u_max = _saturation(ctrl)
     ctrl.finish()
     obs = top.table("observer")

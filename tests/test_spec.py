@@ -103,3 +103,15 @@ def test_float_toml_values_read_as_their_decimal():
     doc = minimal_doc()
     doc["sampling"]["period"] = 1e-4
     assert parse_spec(doc).ts == F(1, 10000)
+
+
+def test_controller_gains_are_read_as_c1_to_cn_as_printed():
+    """README: gains = [3600, 120] is c_1 = 3600 (the constant term), c_2 = 120; p_c = s^2 + 120 s + 3600."""
+    doc = minimal_doc(2, 3)
+    doc["controller"] = {"rho": "9/10", "gains": [3600, 120]}
+    doc["observer"]["gains"] = [600, 144000, 17280000, 1036800000, 24883200000]
+    del doc["observer"]["poles"]
+    design = derive(parse_spec(doc))
+    assert design.c == (F(3600), F(120))
+    assert design.ell[0] == F(600)  # the observer lists l_1 (of s^(N-1)) first
+    assert design.hurwitz_controller.first_column == (F(1), F(120), F(3600))  # Routh of s^2 + 120 s + 3600, by hand
