@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -20,12 +21,12 @@ from rftc.designer.spec_text import read_spec_text
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
-from rftc.pipeline import certified_design, generate, prepare_verify, verify
+from rftc.pipeline import certified_design, generate, prepare_verify, verify_tasks
 
 if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
+    from rftc.document import Section
     from rftc.robustness import Robustness
     from rftc.verification.checks import VerificationReport
-    from rftc.verification.pool import Pool
     from rftc.verification.suite import Suite
 
 
@@ -63,34 +64,60 @@ def produce(design: Design, spec_text: str, progress: Progress, sensor_realisati
     """The report's files, whether every verification check passed, and the C per design.
 
     ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no
-    section). One pool serves the whole build: the two verifications, the suite's tasks,
-    the sensor-robustness runs, the figures.
+    section). Everything independent shares one pool and is queued before anything is
+    awaited, so that no worker idles at a step's end while there is work: the bisections
+    and the linear prediction first (the longest tasks), the robustness compiles, the
+    verifications, the experiments, then the robustness runs and the figures as soon as
+    what they need is there. The steps' timings are when each step's results were in.
     """
     prepare_verify(design)  # the plant's C compiles while the report's modules load
     from rftc.results import dumps, results_document
-    from rftc.verification.pool import Pool
-    from rftc.verification.suite import run_suite
+    from rftc.verification.pool import Pool, call
+    from rftc.verification.suite import assemble_suite, suite_tasks
 
     designs = [design, design.baseline()]
     progress.step("generate C for the design and its baseline")
     c_files = {d.name: generate(d) for d in designs}
     progress.finish_step()
-    with Pool() as pool:
+    robustness = plan = None
+    if sensor_realisations:
+        from rftc.robustness import plan as robustness_plan
+        from rftc.sweep import PoolWork, with_point
+
+        plan = robustness_plan(design, spec_text, sensor_realisations)
+        sweep = PoolWork(plan.work, plan.batch)
+    tasks = suite_tasks(design)
+    order = tasks.longest_first()
+    with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp, Pool() as pool:
+        checks = verify_tasks(design, Path(tmp), c_files)  # before the workers fork: compiles the plant's C once
+        suite_futures = [pool.submit(call, t) for t in order[:3]]
+        compiles = [pool.submit(call, t) for t in sweep.compile_tasks()] if plan is not None else []
+        verify_futures = [pool.submit(call, t) for t in checks]
+        suite_futures += [pool.submit(call, t) for t in order[3:]]
         progress.step("verify the C against the CasADi reference (experiment 1)")
-        reports = verify(design, c_files=c_files, pool=pool)
+        progress(f"{len(order) + len(checks) + len(compiles)} tasks queued on {pool.workers} worker(s)")
+        runs = [(i, pool.submit(call, t)) for i, t in sweep.batch_tasks([f.result() for f in compiles])] if plan is not None else []
+        reports = [f.result() for f in verify_futures]
         progress.finish_step()
         progress.step("run the paper's experiments on the simulated rig")
-        suite = run_suite(design, progress, pool)
+        suite = assemble_suite(design, tasks, [f.result() for f in suite_futures], time.perf_counter() - progress.start)
         progress.finish_step()
-        robustness = None
-        if sensor_realisations:
-            from rftc.robustness import BITS, sensor_robustness
+        from rftc.report_sections import experiment_sections
+
+        exp_sections, figure_jobs = experiment_sections(suite)
+        drawn = {path: pool.submit(call, job) for path, job in figure_jobs.items()}
+        if plan is not None:
+            from rftc.robustness import BITS
+            from rftc.robustness import table as robustness_table
 
             progress.step(f"sensor robustness: experiment 1 with encoders of 2^{BITS[0]}…2^{BITS[-1]} counts, C in the loop")
-            robustness = sensor_robustness(design, spec_text, sensor_realisations, progress=progress, pool=pool)
+            rows = [row for i, f in runs for row in with_point(i, f.result())]
+            robustness = robustness_table(design, plan, rows, time.perf_counter() - progress.last)
+            progress(f"{len(rows)} runs")
             progress.finish_step()
         progress.step("figures, report.html, report.md, results.json")
-        files, passed, facts = documents(design, spec_text, c_files, reports, suite, robustness, pool)
+        figures = {path: f.result() for path, f in drawn.items()}
+        files, passed, facts = documents(design, spec_text, c_files, reports, suite, robustness, exp_sections, figures)
     progress.finish_step()
     document = results_document(suite, reports, facts, dict(progress.timings))
     if robustness is not None:
@@ -108,18 +135,16 @@ def documents(
     reports: list[VerificationReport],
     suite: Suite,
     robustness: Robustness | None,
-    pool: Pool,
+    exp_sections: list[Section],
+    figures: dict[str, bytes],
 ) -> tuple[dict[str, str | bytes], bool, dict[str, dict]]:
-    """The figures (drawn on ``pool``), report.html and report.md; whether every check
-    passed; the facts of the C for results.json."""
+    """report.html and report.md around ``exp_sections`` (and the ``figures`` they show);
+    whether every check passed; the facts of the C for results.json."""
     from rftc.document import as_context
-    from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
+    from rftc.report_sections import c_facts, c_section, design_section, discussion_section, verify_section
     from rftc.symbolic_section import symbolic_section
-    from rftc.verification.pool import call
 
     designs = [design, design.baseline()]
-    exp_sections, figure_jobs = experiment_sections(suite)
-    figures: dict[str, bytes] = dict(zip(figure_jobs, pool.map(call, figure_jobs.values())))
     facts = c_facts(designs, c_files)
     sections = [
         *design_section(design, spec_text),

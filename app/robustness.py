@@ -64,6 +64,39 @@ def _points(spec_text: str, bits: tuple[int, ...]) -> list[tuple[int, str, Point
     return out
 
 
+@dataclass(frozen=True)
+class Plan:
+    """The table's runs: the points (bits, variant, point) and the sweep's work over them."""
+
+    points: list[tuple[int, str, PointSpec]]
+    work: Work
+    batch: int
+    realisations: int
+
+
+def plan(design: Design, spec_text: str, realisations: int = REALISATIONS, bits: tuple[int, ...] = BITS) -> Plan:
+    from rftc.verification.experiments import paper_experiment, sample_count
+
+    points = _points(spec_text, bits)
+    specs = [p for _, _, p in points]
+    work = Work(specs, {p.index: list(range(realisations)) for p in specs}, 1, SEED)
+    samples = sample_count(paper_experiment(design.spec, 1).duration, design.spec.ts)
+    return Plan(points, work, batch_size(samples, realisations), realisations)
+
+
+def table(design: Design, plan: Plan, rows: list[dict[str, object]], seconds: float) -> Robustness:
+    """The table from every run's row (any order)."""
+    groups = by_point(rows)
+    out = []
+    for i in range(0, len(plan.points), 2):
+        b = plan.points[i][0]
+        delta = sensor_resolution(plan.points[i][2].spec)
+        assert delta is not None
+        level = count_level(design, delta)
+        out.append(BitsRow(b, point_stats(groups[i]), point_stats(groups[i + 1]), level.coarse, level.ratio))
+    return Robustness(tuple(out), plan.realisations, seconds, len(rows))
+
+
 def sensor_robustness(
     design: Design,
     spec_text: str,
@@ -73,35 +106,23 @@ def sensor_robustness(
     progress: Callable[[str], None] = lambda _m: None,
     pool: Pool | None = None,
 ) -> Robustness:
-    """Run the table's experiment and gather its statistics: on ``pool`` when given (what
-    ``rftc build`` does: no cluster to start), else on Dask (``scheduler`` or a local cluster)."""
-    from rftc.verification.experiments import paper_experiment, sample_count
-
-    points = _points(spec_text, bits)
-    specs = [p for _, _, p in points]
-    work = Work(specs, {p.index: list(range(realisations)) for p in specs}, 1, SEED)
-    samples = sample_count(paper_experiment(design.spec, 1).duration, design.spec.ts)
+    """Run the table's experiment and gather its statistics: on ``pool`` when given, else on
+    Dask (``scheduler`` or a local cluster). ``rftc build`` interleaves the same plan with
+    its other tasks on its pool instead (build_command.produce)."""
+    runs = plan(design, spec_text, realisations, bits)
     rows_out: list[dict[str, object]] = []
-    bar = SweepProgress(work.runs, 0, "sensor robustness", stream=_Forward(progress))  # type: ignore[arg-type]
+    bar = SweepProgress(runs.work.runs, 0, "sensor robustness", stream=_Forward(progress))  # type: ignore[arg-type]
 
     def take(rows: list[dict[str, object]]) -> None:
         rows_out.extend(rows)
         bar.update(rows)
 
     if pool is not None:
-        run_work_on_pool(pool, work, take, batch_size(samples, realisations))
+        run_work_on_pool(pool, runs.work, take, runs.batch)
     else:
         with dask_client(scheduler) as client:
-            run_work(client, work, take, batch_size(samples, realisations))
-    groups = by_point(rows_out)
-    table = []
-    for i in range(0, len(points), 2):
-        b = points[i][0]
-        delta = sensor_resolution(points[i][2].spec)
-        assert delta is not None
-        level = count_level(design, delta)
-        table.append(BitsRow(b, point_stats(groups[i]), point_stats(groups[i + 1]), level.coarse, level.ratio))
-    return Robustness(tuple(table), realisations, bar.seconds, len(rows_out))
+            run_work(client, runs.work, take, runs.batch)
+    return table(design, runs, rows_out, bar.seconds)
 
 
 def robustness_results(rob: Robustness) -> dict[str, Any]:

@@ -131,25 +131,46 @@ def _points(work: Work) -> dict[int, Point]:
     return points
 
 
-def run_work_on_pool(pool: Pool, work: Work, on_rows: Callable[[Rows], None], batch: int) -> None:
-    """:func:`run_work` on rftc's own process pool (``verification/pool.py``) instead of Dask:
-    for a run on this machine that cannot afford a cluster's start-up (``rftc build``).
+class PoolWork:
+    """:func:`run_work` on rftc's own process pool (``verification/pool.py``) instead of Dask,
+    for a run on this machine that cannot afford a cluster's start-up (``rftc build``), in
+    two rounds a caller can interleave with other tasks: the compiles, then the batches.
 
-    Points whose compile would be the same (``compile_key``) share one compile. Rows reach
-    ``on_rows`` task by task in submission order; each row is a function of its (point,
-    realisation) alone, so they are the rows Dask would give, in another order.
+    Points whose compile would be the same (``compile_key``) share one compile. Each row is
+    a function of its (point, realisation) alone, so the rows are those Dask would give.
     """
-    points = _points(work)
-    keys = {index: compile_key(point) for index, point in points.items()}
-    first = {key: index for index, key in reversed(list(keys.items()))}  # the first point of each key
-    compiled = dict(zip(first, pool.map(call, [partial(compile_point, points[i]) for i in first.values()])))
-    owners, futures = [], []
-    for index, realisations in sorted(work.pending.items()):
-        for start in range(0, len(realisations), batch):
-            owners.append(index)
-            futures.append(pool.submit(run_batch, points[index], compiled[keys[index]], realisations[start : start + batch], work.seed))
-    for index, fut in zip(owners, futures):
-        on_rows([{"point": index, **row} for row in fut.result()])
+
+    def __init__(self, work: Work, batch: int) -> None:
+        self.work, self.batch = work, batch
+        self.points = _points(work)
+        self.keys = {index: compile_key(point) for index, point in self.points.items()}
+        self._first = {key: index for index, key in reversed(list(self.keys.items()))}  # the first point of each key
+
+    def compile_tasks(self) -> list[Callable[[], bytes | None]]:
+        return [partial(compile_point, self.points[i]) for i in self._first.values()]
+
+    def batch_tasks(self, compiled: Sequence[bytes | None]) -> list[tuple[int, Callable[[], Rows]]]:
+        """(point index, task) per batch, given the compile tasks' results in their order."""
+        objects = dict(zip(self._first, compiled))
+        out = []
+        for index, realisations in sorted(self.work.pending.items()):
+            for start in range(0, len(realisations), self.batch):
+                chunk = realisations[start : start + self.batch]
+                out.append((index, partial(run_batch, self.points[index], objects[self.keys[index]], chunk, self.work.seed)))
+        return out
+
+
+def with_point(index: int, rows: Rows) -> Rows:
+    return [{"point": index, **row} for row in rows]
+
+
+def run_work_on_pool(pool: Pool, work: Work, on_rows: Callable[[Rows], None], batch: int) -> None:
+    """:func:`run_work` on ``pool`` (see :class:`PoolWork`); rows reach ``on_rows`` task by task."""
+    plan = PoolWork(work, batch)
+    tasks = plan.batch_tasks(pool.map(call, plan.compile_tasks()))
+    futures = [(index, pool.submit(call, task)) for index, task in tasks]
+    for index, fut in futures:
+        on_rows(with_point(index, fut.result()))
 
 
 def run_work(client: object, work: Work, on_rows: Callable[[Rows], None], batch: int) -> None:

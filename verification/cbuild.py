@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import os
 import shutil
 import subprocess
 import tempfile
@@ -63,7 +64,7 @@ class _PlantObject:
     """The plant's C of one model, compiled (or compiling) into ``folder/rftc_plant.o``."""
 
     def __init__(self, model: PlantModel, folder: Path) -> None:
-        self.folder = folder
+        self.folder, self.owner = folder, os.getpid()
         source = write_plant_c(model, folder)
         self.path = folder / "rftc_plant.o"
         cmd = [_compiler(), "-O2", "-std=c99", "-fPIC", "-c", "-o", str(self.path), str(source)]
@@ -93,13 +94,15 @@ def _plant_root() -> Path:
 def start_plant_object(model: PlantModel) -> None:
     """Start compiling the plant's C of ``model`` in the background (once per process)."""
     if model not in _PLANTS:
-        folder = _plant_root() / f"plant{len(_PLANTS)}"
-        folder.mkdir()
+        folder = Path(tempfile.mkdtemp(prefix="plant-", dir=_plant_root()))
         _PLANTS[model] = _PlantObject(model, folder)
 
 
 def plant_object(model: PlantModel) -> tuple[Path, Path]:
     """(object file, folder of ``rftc_plant.h``) of ``model``'s plant, compiled once per process."""
+    held = _PLANTS.get(model)
+    if held is not None and held.owner != os.getpid() and held._proc is not None:
+        del _PLANTS[model]  # forked while another process's compile ran: that compile is not ours to wait for
     start_plant_object(model)
     try:
         return _PLANTS[model].wait(), _PLANTS[model].folder

@@ -190,7 +190,13 @@ def run_suite(design: Design, progress: Progress = lambda _msg: None, pool: Pool
             f"experiments 1, 1 with a 2^{ENCODER_BITS}-count encoder{', 2' if len(tasks.comparisons) > 2 else ''}, 3 (gain factor f), "
             f"the bisections of the stable f-interval and the linear prediction: {len(order)} tasks on {p.workers} worker(s)"
         )
-        design_interval, baseline_interval, (linear, margins), *runs = p.map(call, order)
+        results = p.map(call, order)
+    return assemble_suite(design, tasks, results, time.perf_counter() - start)
+
+
+def assemble_suite(design: Design, tasks: SuiteTasks, results: list[object], seconds: float) -> Suite:
+    """The Suite from the results of ``tasks.longest_first()``, in that order."""
+    design_interval, baseline_interval, (linear, margins), *runs = results  # type: ignore[misc]
     comparisons, sweep_runs = runs[: len(tasks.comparisons)], runs[len(tasks.comparisons) :]
-    sweep = Sweep(tuple(sweep_runs), design_interval, baseline_interval, linear, margins)
-    return Suite(design, design.baseline(), plant_kind(design.spec), tuple(comparisons), sweep, time.perf_counter() - start)
+    sweep = Sweep(tuple(sweep_runs), design_interval, baseline_interval, linear, margins)  # type: ignore[arg-type]
+    return Suite(design, design.baseline(), plant_kind(design.spec), tuple(comparisons), sweep, seconds)  # type: ignore[arg-type]

@@ -105,7 +105,11 @@ def compile_key(point: Point) -> tuple[object, ...]:
     so an encoder sweep is a handful of compiles, not one per point)."""
     if not derive(point.spec).certified:
         return (None,)
-    return (tuple(sorted(generate_files(point.design()).items())), rig_plant(point.spec).model)
+    design = point.design()
+    # The spec's hash is in the files' banner comments alone, and a point's spec differs
+    # from the next in its sensor: the compiled code does not depend on it.
+    files = {name: text.replace(design.spec.source_sha256, "") for name, text in generate_files(design).items()}
+    return (tuple(sorted(files.items())), rig_plant(point.spec).model)
 
 
 def compile_point(point: Point) -> bytes | None:
