@@ -57,6 +57,9 @@ def _certified(spec_path: str) -> Design:
         raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
     if design.spec.rig is None:
         raise SpecError("rig", "is required for the report's experiments (DESIGN.md §4); add a [rig] section")
+    from rftc.verification.experiments import require_band_window
+
+    require_band_window(design.spec)  # before anything runs
     return design
 
 

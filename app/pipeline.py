@@ -130,9 +130,10 @@ def verify_tasks(
     outlive them). The plant's C is compiled here, before a pool's workers fork."""
     from rftc.verification.cbuild import plant_object
     from rftc.verification.checks import verify_design
-    from rftc.verification.experiments import paper_experiment
+    from rftc.verification.experiments import paper_experiment, require_band_window
     from rftc.verification.files import write_tree
 
+    require_band_window(design.spec)
     for d in designs_to_verify(design):
         plant_object(verified_plant(d))
     tasks = []

@@ -71,13 +71,6 @@ def paper_experiment(spec: Spec, number: int, gain_factor: Fraction = Fraction(1
     kind = plant_kind(spec)
     assert spec.rig is not None
     rig, ref = spec.rig, spec.rig.reference
-    # the window's samples as experiment_signals makes them: t_k = k·Ts in floating point
-    if (sample_count(rig.duration, spec.ts) - 1) * float(spec.ts) < float(BAND_START):
-        raise SpecError(
-            "rig.duration",
-            f"must leave a sample at or after {float(BAND_START):g} s: the error band and the stability verdict are measured over t in [{float(BAND_START):g} s, duration]",
-            f"{float(rig.duration):g}",
-        )
     if number == 1:
         return Experiment(1, kind.key, ref.amplitude, ref.frequency, rig.duration)
     if number == 2:
@@ -85,6 +78,19 @@ def paper_experiment(spec: Spec, number: int, gain_factor: Fraction = Fraction(1
     if number == 3:
         return Experiment(3, kind.key, kind.gain_experiment_amplitude(rig), ref.frequency, rig.duration, gain_factor=gain_factor)
     raise SpecError("experiment", "must be 1, 2 or 3", number)
+
+
+def require_band_window(spec: Spec) -> None:
+    """A SpecError unless the rig's horizon leaves a sample in the band window [2 s, duration]
+    (``rftc verify`` and the report measure the error band and the stability verdict there)."""
+    rig = require_rig(spec)
+    # the window's samples as experiment_signals makes them: t_k = k·Ts in floating point
+    if (sample_count(rig.duration, spec.ts) - 1) * float(spec.ts) < float(BAND_START):
+        raise SpecError(
+            "rig.duration",
+            f"must leave a sample at or after {float(BAND_START):g} s: the error band and the stability verdict are measured over t in [{float(BAND_START):g} s, duration]",
+            f"{float(rig.duration):g}",
+        )
 
 
 def sample_count(duration: Fraction, ts: Fraction) -> int:
