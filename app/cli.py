@@ -21,6 +21,7 @@ from rftc.designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNA
 from rftc.designer.serialize import design_to_dict
 from rftc.designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
 from rftc.designer.summary import format_summary
+from rftc.designer.targets import target_names
 from rftc.designer.templating import render
 from rftc.output import write_files, write_new
 from rftc.pipeline import certified_design, generate
@@ -59,7 +60,7 @@ def cmd_new(args: argparse.Namespace) -> int:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     design = certified_design(args.spec, linear=args.linear, scalar=args.scalar, scheme=args.scheme)
-    files = generate(design)
+    files = generate(design, args.target)
     written = write_files(Path(args.output), files, force=args.force)
     print(f"wrote {len(written)} files for {design.name} to {args.output}: {', '.join(p.name for p in written)}")
     return EXIT_OK
@@ -106,8 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     new.set_defaults(func=cmd_new)
     gen = sub.add_parser(
         "generate",
-        help="write the standalone C99 controller (NAME.h, NAME.c), an example, a Makefile and a CMakeLists.txt",
-        description="Generate the C of the design (or of its linear baseline with --linear) into DIR. "
+        help="write the controller for a target: standalone C99 (default), a Python module, an FMI 2.0 FMU or a Cortex-M4F build",
+        description="Generate the code of the design (or of its linear baseline with --linear) into DIR. "
         "Everything is rendered first, then moved into place; files rftc did not generate are never "
         "overwritten without --force.",
     )
@@ -116,6 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--linear", action="store_true", help="generate the linear GPIO/GPI baseline (iota = 0, rho = 1)")
     gen.add_argument("--scalar", choices=SCALARS, help="override codegen.scalar of the spec")
     gen.add_argument("--scheme", choices=SCHEMES, help="override codegen.scheme of the spec")
+    gen.add_argument(
+        "--target",
+        default="c99",
+        metavar="TARGET",
+        help=f"what to write: {', '.join(target_names())} (default c99: NAME.h, NAME.c, an example, a Makefile, a CMakeLists.txt)",
+    )
     gen.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not generate")
     gen.set_defaults(func=cmd_generate)
     add_verify_parser(sub)

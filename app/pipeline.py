@@ -65,17 +65,34 @@ def certified_design(
     return derive(parsed).require_certified(where)
 
 
-def generate(design: Design) -> dict[str, str]:
-    """The generated C of ``design``: {file name: text}, deterministic.
+def generate(design: Design, target: str = "c99") -> dict[str, str | bytes]:
+    """The generated code of ``design`` for ``target``: {file name: text or bytes}.
+
+    Parameters
+    ----------
+    design : Design
+        A certified design.
+    target : str
+        ``c99`` (the standalone C, default), ``python``, ``fmu`` or ``cortex-m4f``
+        (``rftc.designer.targets.target_names()``); another name is a SpecError (exit 2).
+        Every target but ``fmu`` is text and deterministic; ``fmu`` compiles the binary
+        for this platform and returns the packed ``NAME.fmu`` (needs a C compiler).
 
     Examples
     --------
     >>> import rftc
-    >>> files = rftc.generate(rftc.certified_design("examples/paper-manipulator.toml"))
-    >>> sorted(files)
+    >>> design = rftc.certified_design("examples/paper-manipulator.toml")
+    >>> sorted(rftc.generate(design))
     ['CMakeLists.txt', 'Makefile', 'example_main.c', 'paper.c', 'paper.h']
+    >>> sorted(rftc.generate(design, "python"))
+    ['paper.c', 'paper.h', 'paper.py']
     """
-    return generate_files(design)
+    files: dict[str, str | bytes] = dict(generate_files(design, target))
+    if target == "fmu":
+        from rftc.fmu_package import package_fmu
+
+        return package_fmu(design, files)
+    return files
 
 
 def designs_to_verify(design: Design) -> list[Design]:

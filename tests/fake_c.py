@@ -25,6 +25,7 @@ void @P@_init(@P@_state *s, @P@_real y0);
 @P@_real @P@_law(const @P@_state *s, const @P@_real r[@U@_N + 1]);
 void @P@_observe(@P@_state *s, @P@_real y, @P@_real u);
 @P@_real @P@_step(@P@_state *s, @P@_real y, const @P@_real r[@U@_N + 1]);
+void @P@_run(@P@_state *s, long K, const @P@_real *y, const @P@_real *r, @P@_real *u);
 #endif
 """
 
@@ -83,6 +84,10 @@ void @P@_observe(@P@_state *s, @P@_real y, @P@_real u) {
     if (!isfinite(y) || i <= @U@_N) { s->fault = 1; s->faults++; return s->u; }
 @ORDER@    s->u = u; s->fault = 0;
     return u;
+}
+void @P@_run(@P@_state *s, long K, const @P@_real *y, const @P@_real *r, @P@_real *u) {
+    long k;
+    for (k = 0; k < K; ++k) u[k] = @P@_step(s, y[k], &r[k * (@U@_N + 1)]);
 }
 """
 

@@ -78,3 +78,25 @@ def test_layout_mismatch_is_detected(tmp_path, example_path):
     assert not lib.layout_ok
     with pytest.raises(CheckFailed, match="layout"):
         lib.init(0.0)
+
+
+def _run_check(lib, ref):
+    from rftc.verification.checks import api_checks
+
+    return next(c for c in api_checks(lib.prefix, lib, ref) if c.name == "run = K steps")
+
+
+def test_the_run_check_passes_k_steps_and_fails_a_wrong_or_missing_run(chain_case, tmp_path):
+    design, *_, ref, lib = chain_case
+    assert _run_check(lib, ref).passed
+    # a run that skips the first sample's step is not K steps
+    skip = write_fake_c(design, tmp_path / "skip")
+    source = skip / f"{design.name}.c"
+    source.write_text(source.read_text().replace("for (k = 0; k < K; ++k)", "for (k = 1; k < K; ++k)"))
+    assert not _run_check(build_library(skip, design.name), ref).passed
+    gone = write_fake_c(design, tmp_path / "gone")
+    source = gone / f"{design.name}.c"
+    text = source.read_text()
+    source.write_text(text[: text.index(f"void {design.name}_run(")])
+    check = _run_check(build_library(gone, design.name), ref)
+    assert not check.passed and "missing" in check.note

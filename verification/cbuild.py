@@ -2,7 +2,7 @@
 
 The C API (DESIGN.md §5, design ``paper``): ``paper_real``, ``PAPER_N/M/NX``,
 ``paper_state`` (members as ``rftc.designer.targets.c99.STATE_LAYOUT`` lists them),
-``paper_init``, ``paper_step``, ``paper_law``, ``paper_observe``. The struct is mirrored
+``paper_init``, ``paper_step``, ``paper_law``, ``paper_observe``, ``paper_run``. The struct is mirrored
 by a ctypes Structure built from that layout and N at run time, and checked against
 ``sizeof`` from the compiler.
 Everything compiled goes into a temporary folder, never beside the sources.
@@ -81,6 +81,7 @@ class CLibrary:
         self._step = self._fn("step", real, [state_p, real, rvec])
         self._law = self._fn("law", real, [state_p, rvec])
         self._observe = self._fn("observe", None, [state_p, real, real])
+        self._run = self._fn("run", None, [state_p, ctypes.c_long, rvec, rvec, rvec])
 
     def _fn(self, name: str, restype: object, argtypes: list[object]) -> ctypes._CFuncPtr | None:
         fn = getattr(self.lib, f"{self.prefix}_{name}", None)
@@ -115,6 +116,17 @@ class CLibrary:
     def observe(self, state: ctypes.Structure, y: float, u: float) -> None:
         self._need(self._observe, "observe")
         self._observe(ctypes.byref(state), y, u)
+
+    def run(self, state: ctypes.Structure, y: list[float], r: list[list[float]]) -> list[float]:
+        """K samples in one ``<prefix>_run`` call; r is K rows of n + 1."""
+        self._need(self._run, "run")
+        samples = len(y)
+        flat = [v for row in r for v in row]
+        if len(flat) != samples * (self.n + 1):
+            raise ValueError(f"run: r must be {samples} rows of {self.n + 1}")
+        u = (self.real * samples)()
+        self._run(ctypes.byref(state), samples, (self.real * samples)(*y), (self.real * len(flat))(*flat), u)
+        return [float(v) for v in u]
 
 
 def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = ()) -> CLibrary:

@@ -22,6 +22,7 @@ Tolerances and what they mean (README, "rftc verify"):
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import time
 from dataclasses import dataclass, field
@@ -131,20 +132,32 @@ def _band_dev(ref: tuple[float, float], got: tuple[float, float]) -> float:
     return dev if np.isfinite(dev) else float("inf")
 
 
+def _run_matches(lib: CLibrary, ref: Trajectory, u_steps: list[float], stepped: ctypes.Structure) -> tuple[bool, str]:
+    """``<prefix>_run`` over the samples ``u_steps`` came from: the same u bits and final state."""
+    if not hasattr(lib.lib, f"{lib.prefix}_run"):
+        return False, f"{lib.prefix}_run is missing from the C"
+    count = len(u_steps)
+    batch = lib.init(ref.y[0])
+    u_run = lib.run(batch, list(ref.y[:count]), [list(row) for row in ref.r[:count]])
+    return u_run == u_steps and bytes(batch) == bytes(stepped), f"the same u and state bits, first {count} samples"
+
+
 def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) -> list[Check]:
-    """init, law + observe = step, and a non-finite y or r: hold x̂, return the last u, flag."""
+    """init, law + observe = step, run = K steps, and a non-finite y or r: hold x̂, return the last u, flag."""
     if not lib.layout_ok:
         return [Check(name, "C API (state layout)", None, None, False, f"sizeof({lib.prefix}_state) differs from the documented struct")]
     a, b = lib.init(ref.y[0]), lib.init(ref.y[0])
     init_ok = list(a.xhat) == [ref.y[0]] + [0.0] * (lib.nx - 1) and a.u == 0 and a.faults == 0 and a.fault == 0
-    worst = 0.0
+    worst, u_steps = 0.0, []
     u_max = max(float(np.abs(ref.u).max()), np.finfo(float).tiny)
     for k in range(min(samples, ref.y.size)):
         r = list(ref.r[k])
         u_law = lib.law(a, r)
         lib.observe(a, ref.y[k], u_law)
         u_step = lib.step(b, ref.y[k], r)
+        u_steps.append(u_step)
         worst = max(worst, abs(u_law - u_step) / u_max, *(abs(p - q) / max(abs(q), 1e-300) for p, q in zip(a.xhat, b.xhat)))
+    run_ok, run_note = _run_matches(lib, ref, u_steps, b)
     held, last_u = list(b.xhat), b.u
     k = min(samples, ref.y.size - 1)
     ok = lib.step(b, float("nan"), list(ref.r[k])) == last_u and list(b.xhat) == held and b.fault == 1 and b.faults == 1
@@ -154,6 +167,7 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
     return [
         Check(name, "init: x^ = (y0, 0, ...), u = 0", None, None, bool(init_ok), "no faults"),
         _row(name, "law + observe = step", worst, DOUBLE.replay, f"first {samples} samples"),
+        Check(name, "run = K steps", None, None, run_ok, run_note),
         Check(name, "non-finite y or r: hold, last u, flag", None, None, bool(ok), "fault = 1, faults counted"),
     ]
 

@@ -113,3 +113,9 @@ paper_real paper_step(paper_state *s, paper_real y, const paper_real r[PAPER_N +
     s->fault = 0;
     return u;
 }
+
+void paper_run(paper_state *s, long K, const paper_real *y, const paper_real *r, paper_real *u)
+{
+    long k;
+    for (k = 0; k < K; ++k) u[k] = paper_step(s, y[k], r + k * (PAPER_N + 1));
+}

@@ -13,6 +13,7 @@
  * Call order, once per sample period PAPER_TS = 1/10000 s:
  *   paper_init(&s, y0);                     once, with the first measurement
  *   u = paper_step(&s, y, r);               each sample: r = {r, r', ..., r^(2)}
+ *   paper_run(&s, K, y, r, u);              or K recorded samples at once (simulation, replay)
  * paper_step computes u_k from x^_k (eq. 12), saturates it (none), then
  * advances the observer over one period with y_k and the applied u_k held
  * (euler, eq. 11). Apply the returned u until the next sample.
@@ -83,6 +84,10 @@ void paper_observe(paper_state *s, paper_real y, paper_real u);
 
 /* One sample: u = law(x^), then observe(y, u); returns u. See the notes above. */
 paper_real paper_step(paper_state *s, paper_real y, const paper_real r[PAPER_N + 1]);
+
+/* K samples in one call, exactly K calls of paper_step: u[k] = paper_step(s, y[k], r + k*(PAPER_N + 1)).
+ * r is row-major, K rows of PAPER_N + 1 (r, r', ..., r^(2)); u may not alias y or r. */
+void paper_run(paper_state *s, long K, const paper_real *y, const paper_real *r, paper_real *u);
 
 #ifdef __cplusplus
 }

@@ -103,3 +103,9 @@ paper_gpic_real paper_gpic_step(paper_gpic_state *s, paper_gpic_real y, const pa
     s->fault = 0;
     return u;
 }
+
+void paper_gpic_run(paper_gpic_state *s, long K, const paper_gpic_real *y, const paper_gpic_real *r, paper_gpic_real *u)
+{
+    long k;
+    for (k = 0; k < K; ++k) u[k] = paper_gpic_step(s, y[k], r + k * (PAPER_GPIC_N + 1));
+}

@@ -13,6 +13,7 @@
  * Call order, once per sample period PAPER_GPIC_TS = 1/10000 s:
  *   paper_gpic_init(&s, y0);                     once, with the first measurement
  *   u = paper_gpic_step(&s, y, r);               each sample: r = {r, r', ..., r^(2)}
+ *   paper_gpic_run(&s, K, y, r, u);              or K recorded samples at once (simulation, replay)
  * paper_gpic_step computes u_k from x^_k (eq. 12), saturates it (none), then
  * advances the observer over one period with y_k and the applied u_k held
  * (euler, eq. 11). Apply the returned u until the next sample.
@@ -83,6 +84,10 @@ void paper_gpic_observe(paper_gpic_state *s, paper_gpic_real y, paper_gpic_real 
 
 /* One sample: u = law(x^), then observe(y, u); returns u. See the notes above. */
 paper_gpic_real paper_gpic_step(paper_gpic_state *s, paper_gpic_real y, const paper_gpic_real r[PAPER_GPIC_N + 1]);
+
+/* K samples in one call, exactly K calls of paper_gpic_step: u[k] = paper_gpic_step(s, y[k], r + k*(PAPER_GPIC_N + 1)).
+ * r is row-major, K rows of PAPER_GPIC_N + 1 (r, r', ..., r^(2)); u may not alias y or r. */
+void paper_gpic_run(paper_gpic_state *s, long K, const paper_gpic_real *y, const paper_gpic_real *r, paper_gpic_real *u);
 
 #ifdef __cplusplus
 }

@@ -1,0 +1,61 @@
+"""The Python target: the C99 controller plus ``NAME.py``, a ctypes binding with numpy I/O.
+
+The module compiles ``NAME.c`` on first use (``cc``, or ``$CC``) into a shared library
+next to itself, keyed by a hash of the sources and flags, and loads it with ctypes; it
+needs numpy and a C compiler, never rftc. ``Controller.run`` hands K samples to
+``NAME_run`` in one call, so the Python cost is paid once per batch, not per sample
+(bench/python_binding.py measures both paths). ctypes rather than a compiled extension
+(cffi's API mode, nanobind): it needs no Python headers and no build step of its own,
+and the batch path makes the per-call cost immaterial for simulation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict
+
+from rftc.designer.design import Design
+from rftc.designer.targets import StateField, Target
+from rftc.designer.targets.c99 import STATE_LAYOUT, STRICT_CFLAGS, render_context
+from rftc.designer.targets.c99_print import C99Printer
+
+#: ctypes spelling of the C types ``STATE_LAYOUT`` uses ("real" is the design's scalar)
+_CTYPES = {"real": "_REAL", "unsigned long": "ctypes.c_ulong", "int": "ctypes.c_int"}
+
+
+def state_fields(layout: tuple[StateField, ...] = STATE_LAYOUT) -> list[tuple[str, str]]:
+    """(member, ctypes type expression) of ``NAME_state``, in declaration order.
+
+    Examples
+    --------
+    >>> state_fields()[:2]
+    [('xhat', '_REAL * NX'), ('u', '_REAL')]
+    """
+    return [(f.name, _CTYPES[f.ctype] + ("" if f.length is None else f" * {f.length}")) for f in layout]
+
+
+def _context(design: Design) -> Mapping[str, object]:
+    single = design.spec.codegen.scalar == "float"
+    return {
+        **asdict(render_context(design)),
+        "state_fields": state_fields(),
+        "real_ctype": "ctypes.c_float" if single else "ctypes.c_double",
+        "dtype": "np.float32" if single else "np.float64",
+        "ts_python": repr(float(design.spec.ts)),
+        "r_targets": ", ".join(f"b[{i}]" for i in range(design.n + 1)),
+    }
+
+
+TARGET = Target(
+    name="python",
+    templates="python",
+    artifacts=(
+        ("controller.h.jinja", "{name}.h"),
+        ("controller.c.jinja", "{name}.c"),
+        ("module.py.jinja", "{name}.py"),
+    ),
+    context=_context,
+    printer=C99Printer,
+    strict_flags=STRICT_CFLAGS,
+    state_layout=STATE_LAYOUT,
+)
