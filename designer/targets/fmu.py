@@ -1,0 +1,166 @@
+"""The FMU target: the C99 controller wrapped as an FMI 2.0 Co-Simulation FMU.
+
+This module renders the FMU's text: ``modelDescription.xml`` and ``sources/`` (the
+controller and ``NAME_fmi2.c``, the fmi2 functions). Compiling the binary for this
+platform and packing the zip are the application's job (``rftc.fmu_package``).
+
+What the FMU does (DESIGN.md §7): inputs y, r, r_d1..r_d{n} (discrete Reals, held between
+communication points); outputs u, the estimates x̂ and fault/faults, which are
+``NAME_state`` after the last sample (u is the u applied over the step just taken);
+the gains, powers, ψ0 and Ts are fixed parameters whose values are compiled in. Every
+sample instant t0 + k·Ts in [t, t + h) of ``fmi2DoStep(t, h)`` is one ``NAME_step``
+with the inputs set before the call, so a master stepping by Ts sees the C's sequence.
+The wrapper defines the FMI 2.0 types itself, so building it needs no FMI headers;
+compiled with ``-DRFTC_FMI2_OFFICIAL_HEADERS`` it includes ``fmi2Functions.h`` instead
+(the tests do, against FMPy's copy, to check every signature).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, replace
+from fractions import Fraction
+from xml.sax.saxutils import quoteattr
+
+from rftc.designer.design import Design
+from rftc.designer.numbers import format_fraction as ff
+from rftc.designer.targets import Target
+from rftc.designer.targets.c99 import STATE_LAYOUT, STRICT_CFLAGS, render_context
+from rftc.designer.targets.c99_print import C99Printer
+from rftc.designer.templating import environment, render
+
+#: What an FMI 2.0 FMU names this platform's binaries folder, and the library suffix
+#: (only the platform the tests run on: another needs ``fmpy compile`` on it).
+PLATFORM, LIBRARY_SUFFIX = "linux64", ".so"
+
+#: Templates whose text decides the FMU's behaviour: the GUID hashes them with the C.
+_WRAPPER_TEMPLATES = ("fmu/fmi2.c.jinja", "fmu/model_description.xml.jinja")
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One ScalarVariable; ``get``/``set`` are the C the wrapper reads/writes it with."""
+
+    name: str
+    vr: int
+    kind: str  # "Real" or "Integer"
+    causality: str
+    variability: str
+    initial: str
+    start: str
+    description: str
+    get: str
+    set: str  # "input j", "fixed j" or "" (not settable)
+    literal: str = ""  # a fixed parameter's C literal, as the controller has it
+    depends: str = ""  # 1-based indices of the initial unknown's dependencies
+
+    @property
+    def attributes(self) -> str:
+        """The XML attributes, quoted."""
+        parts = [f"name={quoteattr(self.name)}", f'valueReference="{self.vr}"', f"description={quoteattr(self.description)}"]
+        parts += [f'causality="{self.causality}"', f'variability="{self.variability}"']
+        if self.initial:
+            parts.append(f'initial="{self.initial}"')
+        return " ".join(parts)
+
+
+def _double(value: float) -> str:
+    return format(value, ".17g")
+
+
+def variables(design: Design) -> list[Variable]:
+    """Every ScalarVariable of the FMU in modelDescription order (value reference = index)."""
+    pr = C99Printer(design)
+    n, spec = design.n, design.spec
+    out: list[Variable] = []
+
+    def add(name: str, kind: str, causality: str, variability: str, initial: str, start: str, doc: str, get: str, set_: str = "", literal: str = "") -> None:
+        out.append(Variable(name, len(out), kind, causality, variability, initial, start, doc, get, set_, literal))
+
+    add("y", "Real", "input", "discrete", "", "0", "measurement y, sampled at each sample instant", "c->d.in[0]", "input 0")
+    for i in range(n + 1):
+        name = "r" if i == 0 else f"r_d{i}"
+        what = "reference r" if i == 0 else f"derivative {i} of the reference, r^({i})"
+        add(name, "Real", "input", "discrete", "", "0", what, f"c->d.in[{i + 1}]", f"input {i + 1}")
+    add("u", "Real", "output", "discrete", "calculated", "", "the u applied from the last sample on (0 before the first)", "(fmi2Real)c->d.s.u")
+    names = [f"x_hat_{i}" for i in range(n)] + [f"xi_hat_{j}" for j in range(design.m)]
+    for j, name in enumerate(names):
+        what = f"estimate of y^({j})" if j < n else f"estimate of the lumped disturbance's derivative {j - n}"
+        add(name, "Real", "output", "discrete", "calculated", "", f"{what} after the last sample", f"(fmi2Real)c->d.s.xhat[{j}]")
+    fixed: list[tuple[str, Fraction, str]] = [("Ts", spec.ts, "sampling period, s"), ("psi0", spec.psi0, "nominal input gain")]
+    fixed += [(f"c_{i}", v, f"controller gain c_{i}") for i, v in enumerate(design.c, 1)]
+    fixed += [(f"rho_{i}", v, f"controller power rho_{i}") for i, v in enumerate(design.rho, 1)]
+    fixed += [(f"l_{k}", v, f"observer gain l_{k}") for k, v in enumerate(design.ell, 1)]
+    fixed.append(("iota", spec.observer.iota, "observer power step iota: equation k has power k*iota + 1"))
+    for key in ("u_min", "u_max"):
+        bound = getattr(spec.controller, key)
+        if bound is not None:
+            fixed.append((key, bound, f"saturation bound {key}"))
+    for j, (name, value, what) in enumerate(fixed):
+        # the value the C computes with: the scalar type's literal, read back as a double
+        literal = pr.literal(value, name)
+        doc = f"{what} = {ff(value)} exactly; compiled into the controller (regenerate to change it)"
+        add(name, "Real", "parameter", "fixed", "exact", _double(float(literal.rstrip("f"))), doc, f"RFTC_FIXED_[{j}]", f"fixed {j}", literal)
+    y_index = "1"
+    add(
+        "fault",
+        "Integer",
+        "output",
+        "discrete",
+        "calculated",
+        "",
+        "0 after a good sample, 1 after a non-finite y or r, 2 after a non-finite u",
+        "(fmi2Integer)c->d.s.fault",
+    )
+    add("faults", "Integer", "output", "discrete", "calculated", "", "faulty samples since initialization (saturates at 2^31 - 1)", "rftc_faults_(c)")
+    # after initialization x̂_0 = y and fault flags a non-finite y; nothing else depends on an input
+    return [replace(v, depends=y_index) if v.name in ("x_hat_0", "fault") else v for v in out]
+
+
+def _guid(design: Design, context: Mapping[str, object]) -> str:
+    """A GUID that changes with the controller's C and the wrapper's templates, and nothing else."""
+    digest = hashlib.sha256()
+    for tpl in ("controller.h.jinja", "controller.c.jinja"):
+        digest.update(render(f"c99/{tpl}", template=tpl, **context).encode())
+    loader = environment().loader
+    assert loader is not None
+    for name in _WRAPPER_TEMPLATES:
+        digest.update(loader.get_source(environment(), name)[0].encode())
+    h = digest.hexdigest()
+    return f"{{{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}}}"
+
+
+def _context(design: Design) -> Mapping[str, object]:
+    base = asdict(render_context(design))
+    found = variables(design)
+    return {
+        **base,
+        "guid": _guid(design, base),
+        "variables": found,
+        "reals": [v for v in found if v.kind == "Real"],
+        "integers": [v for v in found if v.kind == "Integer"],
+        "outputs": [(i, v) for i, v in enumerate(found, 1) if v.causality == "output"],
+        "fixed": [v for v in found if v.causality == "parameter"],
+        "inputs": design.n + 2,
+        "ts_double": _double(float(design.spec.ts)),
+        "ts_c": f"{float(design.spec.ts)!r}",
+        "description": quoteattr(f"{base['kind']}, n = {design.n}, m = {design.m}, Ts = {ff(design.spec.ts)} s, {base['ctype']}; generated by rftc"),
+        "state_members": [f.name for f in STATE_LAYOUT],
+    }
+
+
+TARGET = Target(
+    name="fmu",
+    templates="fmu",
+    artifacts=(
+        ("model_description.xml.jinja", "modelDescription.xml"),
+        ("controller.h.jinja", "sources/{name}.h"),
+        ("controller.c.jinja", "sources/{name}.c"),
+        ("fmi2.c.jinja", "sources/{name}_fmi2.c"),
+    ),
+    context=_context,
+    printer=C99Printer,
+    strict_flags=STRICT_CFLAGS,
+    state_layout=STATE_LAYOUT,
+)
