@@ -18,11 +18,11 @@ from pathlib import Path
 import fmpy  # a test dependency ('.[test]'): missing, these tests fail rather than skip
 import numpy as np
 import pytest
+from c_harness import STRICT, build_shared, run
+from conftest import EXAMPLE
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
-from c_harness import STRICT, build_shared, run
-from conftest import EXAMPLE
 from recorded import nominal_loop, with_faults
 
 from rftc.cli import main
@@ -30,7 +30,6 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
 from rftc.designer.spec import load_spec
 from rftc.pipeline import generate
-
 
 SAMPLES = 1500
 FMPY_HEADERS = Path(fmpy.__file__).parent / "c-code"
