@@ -77,13 +77,13 @@ def naive_source(design: Design) -> str:
     )
 
 
-_DRIVER = """\
-#define _POSIX_C_SOURCE 199309L
+#: The inputs and the three runners: shared by the host driver and the Cortex-M4F one
+#: (bench/cortex_m4f.py), so both measure the same work.
+_BODY = """\
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "{name}.h"
 #include "cas_step.h"
@@ -172,6 +172,12 @@ typedef double (*runner)(long);
 static const char *const NAMES[3] = {{"rftc", "casadi", "naive"}};
 static const runner RUNNERS[3] = {{run_rftc, run_casadi, run_naive}};
 
+"""
+
+_DRIVER = """\
+#define _POSIX_C_SOURCE 199309L
+#include <time.h>
+{body}
 static double now_ns(void)
 {{
     struct timespec t;
@@ -208,9 +214,9 @@ int main(int argc, char **argv)
 """
 
 
-def driver_source(design: Design) -> str:
-    """The driver for ``design`` (its name and scalar type)."""
-    return _DRIVER.format(
+def driver_body(design: Design) -> str:
+    """The inputs and runners (``run_rftc``, ``run_casadi``, ``run_naive``, ``RUNNERS``) for ``design``."""
+    return _BODY.format(
         name=design.name,
         ctype=SCALARS[design.spec.codegen.scalar].ctype,
         N=design.N,
@@ -219,3 +225,8 @@ def driver_source(design: Design) -> str:
         naive=NAIVE_FUNCTION,
         ts=repr(float(design.spec.ts)),
     )
+
+
+def driver_source(design: Design) -> str:
+    """The host driver for ``design`` (its name and scalar type)."""
+    return _DRIVER.format(body=driver_body(design))

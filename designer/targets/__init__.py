@@ -100,7 +100,7 @@ def target_names() -> tuple[str, ...]:
     Examples
     --------
     >>> target_names()
-    ('c99',)
+    ('c99', 'cortex-m4f', 'fmu', 'python')
     """
     return tuple(_registry())
 
@@ -118,7 +118,7 @@ def get_target(name: str) -> Target:
     >>> get_target("fortran")
     Traceback (most recent call last):
     ...
-    rftc.designer.errors.SpecError: target: must be one of c99, got fortran
+    rftc.designer.errors.SpecError: target: must be one of c99, cortex-m4f, fmu, python, got fortran
     """
     try:
         return _registry()[name]

@@ -1,0 +1,65 @@
+"""The Cortex-M4F target: the C99 controller plus a cross build and a QEMU board to run it on.
+
+``NAME.h``/``NAME.c`` are the C99 target's, unchanged; the Makefile compiles them with
+``arm-none-eabi-gcc`` for a Cortex-M4 with its single-precision FPU (hard float ABI)
+into ``NAME.o``, the object to link into firmware, and prints its size. For running
+without hardware it adds a minimal startup (vector table at 0 whose reset handler turns
+the FPU on), a linker script for QEMU's ``mps2-an386`` board (a Cortex-M4F) and the
+C99 example, linked with newlib's semihosting (``rdimon``) so that printf reaches the
+host. ``-std=c99`` matters: it turns off floating-point contraction, so the FPU's
+fused multiply-add is never used where the host build rounds twice.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict
+
+from rftc.designer.design import Design
+from rftc.designer.targets import Target
+from rftc.designer.targets.c99 import STATE_LAYOUT, render_context
+from rftc.designer.targets.c99_print import C99Printer
+
+#: The cross compiler and the size tool (Debian: gcc-arm-none-eabi, libnewlib-arm-none-eabi).
+CC, SIZE = "arm-none-eabi-gcc", "arm-none-eabi-size"
+#: The core: Cortex-M4, Thumb-2, FPv4-SP single-precision FPU, floats passed in FPU registers.
+CPU_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16")
+#: How NAME.c is compiled for the target; the tests add -Werror. One section per function,
+#: so that a firmware linked with --gc-sections keeps only the functions it calls.
+CFLAGS = ("-O2", "-std=c99", "-ffunction-sections", "-fdata-sections", "-Wall", "-Wextra", "-Wpedantic")
+#: Linking a program for QEMU: the board's memory map, newlib-nano with semihosting, printf of floats.
+LINKER_SCRIPT = "mps2_an386.ld"
+LDFLAGS = ("-T", LINKER_SCRIPT, "--specs=nano.specs", "--specs=rdimon.specs", "-u", "_printf_float")
+#: The board (Arm MPS2 with the AN386 Cortex-M4 image); append the .elf to run.
+QEMU = ("qemu-system-arm", "-M", "mps2-an386", "-nographic", "-semihosting", "-kernel")
+
+
+def _context(design: Design) -> Mapping[str, object]:
+    return {
+        **asdict(render_context(design)),
+        "cc": CC,
+        "size": SIZE,
+        "cpu_flags": " ".join(CPU_FLAGS),
+        "cflags": " ".join(CFLAGS),
+        "ldflags": " ".join(LDFLAGS),
+        "linker_script": LINKER_SCRIPT,
+        "qemu": " ".join(QEMU),
+    }
+
+
+TARGET = Target(
+    name="cortex-m4f",
+    templates="cortex_m4f",
+    artifacts=(
+        ("controller.h.jinja", "{name}.h"),
+        ("controller.c.jinja", "{name}.c"),
+        ("example_main.c.jinja", "example_main.c"),
+        ("startup.c.jinja", "startup.c"),
+        ("linker_script.ld.jinja", LINKER_SCRIPT),
+        ("makefile.mk.jinja", "Makefile"),
+    ),
+    context=_context,
+    printer=C99Printer,
+    strict_flags=(*CPU_FLAGS, *CFLAGS, "-Werror"),
+    state_layout=STATE_LAYOUT,
+)
