@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from test_target_cortex import MISSING
 
-from rftc.designer.targets.cortex_m4f import CC, QEMU, SIZE
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -54,10 +53,7 @@ def test_python_binding_bench_prints_both_tables():
     assert "Controller.run >= 1e+07 steps/s" in out
 
 
-@pytest.mark.skipif(
-    any(shutil.which(t) is None for t in (CC, SIZE, QEMU[0])) and not os.environ.get("RFTC_REQUIRE_ARM"),
-    reason="needs the ARM toolchain and qemu-system-arm (.ci/run installs them)",
-)
+@pytest.mark.skipif(bool(MISSING) and not os.environ.get("RFTC_REQUIRE_ARM"), reason="needs the ARM toolchain and qemu-system-arm (.ci/run installs them)")
 def test_cortex_m4f_bench_prints_sizes_and_instruction_counts():
     out = _bench("cortex_m4f.py")
     sizes = _rows(out, "## 1. flash")

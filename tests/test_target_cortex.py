@@ -39,8 +39,18 @@ from rftc.designer.design import derive
 from rftc.designer.spec import load_spec
 from rftc.designer.targets.cortex_m4f import CC, CFLAGS, QEMU, SIZE
 
-TOOLS = (CC, SIZE, QEMU[0])
-MISSING = [tool for tool in TOOLS if shutil.which(tool) is None]
+
+def _missing() -> list[str]:
+    """What of the toolchain is not installed: the programs, and newlib (its specs files)."""
+    missing = [tool for tool in (CC, SIZE, QEMU[0]) if shutil.which(tool) is None]
+    if CC not in missing:
+        found = subprocess.run([CC, "-print-file-name=rdimon.specs"], capture_output=True, text=True).stdout.strip()
+        if not Path(found).is_absolute():
+            missing.append("newlib (libnewlib-arm-none-eabi)")
+    return missing
+
+
+MISSING = _missing()
 pytestmark = pytest.mark.skipif(
     bool(MISSING) and not os.environ.get("RFTC_REQUIRE_ARM"),
     reason=f"needs {', '.join(MISSING)} (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)",
