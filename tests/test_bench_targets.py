@@ -12,7 +12,6 @@ from pathlib import Path
 import pytest
 from test_target_cortex import MISSING
 
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
