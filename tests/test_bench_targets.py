@@ -48,7 +48,7 @@ def test_python_binding_bench_prints_both_tables():
             continue  # cffi is not installed: the row says so
         assert all(_positive(c) for c in cells[::2]), row  # the ns columns
     runs = _rows(out, "## 2. Controller.run")
-    assert len(runs) == 2 and all(_positive(c) for row in runs for c in row[1:])
+    assert len(runs) == 2 and all(_positive(c) for row in runs for c in row[1:]) and len(runs[0]) == 7
     assert "Controller.run >= 1e+07 steps/s" in out
 
 
