@@ -236,3 +236,17 @@ def test_replay_with_each_platforms_libm_agrees_within_the_bound(tmp_path, recor
     scale = np.abs(h).max(axis=0)
     deviation = np.abs(a - h).max(axis=0) / np.where(scale > 0, scale, 1)
     assert np.isfinite(a).all() and deviation.max() <= bound, deviation
+
+
+@pytest.mark.parametrize(("n", "m", "scheme"), [(1, 1, "euler"), (4, 4, "rk4")])
+def test_other_orders_cross_compile_warning_free(tmp_path, n, m, scheme):
+    from spec_docs import minimal_doc
+
+    from rftc.designer.spec import parse_spec
+
+    doc = minimal_doc(n, m)
+    doc["name"], doc["codegen"] = f"o{n}{m}", {"scalar": "float", "scheme": scheme}
+    for name, text in generate_files(derive(parse_spec(doc)), "cortex-m4f").items():
+        (tmp_path / name).write_text(text)
+    run(["make", "-C", str(tmp_path), f"CFLAGS={STRICT_ARM}", f"o{n}{m}.o", "example.elf"])
+    assert "faults 0" in _qemu(tmp_path / "example.elf")

@@ -308,3 +308,27 @@ def test_no_compiler_is_exit_1_and_nothing_written(tmp_path, monkeypatch, capsys
 def test_generate_returns_the_fmu_bytes():
     files = generate(_design(), "fmu")
     assert list(files) == ["paper.fmu"] and isinstance(files["paper.fmu"], bytes) and files["paper.fmu"][:2] == b"PK"
+
+
+def test_another_design_validates_and_simulates_exactly(tmp_path):
+    from spec_docs import minimal_doc
+
+    from rftc.designer.spec import parse_spec
+
+    doc = minimal_doc(1, 2)
+    doc["name"], doc["codegen"] = "other", {"scalar": "float", "scheme": "rk4"}
+    doc["controller"].update(u_min="-1/2", u_max=2)
+    design = derive(parse_spec(doc))
+    path = tmp_path / "other.fmu"
+    path.write_bytes(generate(design, "fmu")["other.fmu"])
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    assert [v.name for v in md.modelVariables if v.causality == "input"] == ["y", "r", "r_d1"]
+    assert {"u_min", "u_max"} <= {v.name for v in md.modelVariables if v.causality == "parameter"}
+    ref = build_shared(derive(parse_spec({**doc, "codegen": {"scheme": "rk4"}})), tmp_path / "recorder")
+    ts = float(design.spec.ts)
+    y, r = with_faults(*nominal_loop(ref, 1.0, ts, 600))
+    u, xhat, fault, _ = _reference(design, y, r, tmp_path / "ref")
+    res = fmpy.simulate_fmu(str(path), stop_time=y.size * ts, output_interval=ts, input=_signals(ts, y, r), output=["u", "x_hat_0", "xi_hat_1", "fault"])
+    assert np.array_equal(res["u"][1:], u) and np.array_equal(res["x_hat_0"][1:], xhat[:, 0]) and np.array_equal(res["xi_hat_1"][1:], xhat[:, 2])
+    assert np.array_equal(res["fault"][1:], fault) and (u == -0.5).any()  # the saturation path ran

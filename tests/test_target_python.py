@@ -156,3 +156,27 @@ def test_no_compiler_is_a_clear_error(tmp_path, example_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("paper: no C compiler found (looked for $CC, cc, gcc, clang)")
     assert not (tmp_path / "_build").exists()
+
+
+@pytest.mark.parametrize(("n", "m", "scalar"), [(1, 1, "double"), (3, 2, "float")])
+def test_other_orders_run_as_their_c(tmp_path, n, m, scalar):
+    from spec_docs import minimal_doc
+
+    from rftc.designer.spec import parse_spec
+
+    doc = minimal_doc(n, m)
+    doc["name"], doc["codegen"] = f"o{n}{m}", {"scalar": scalar, "scheme": "rk4"}
+    doc["controller"].update(u_min=-2, u_max=2)
+    design = derive(parse_spec(doc))
+    for name, text in generate_files(design, "python").items():
+        (tmp_path / name).write_text(text)
+    module = _import(tmp_path, design.name)
+    ref = build_shared(design, tmp_path / "ref")
+    y, r = nominal_loop(ref, 1.0, float(design.spec.ts), 400)
+    state = ref.new_state([0.0] * ref.nx)
+    ref.init(state, float(y[0]))
+    u_ref = [ref.step(state, float(y[k]), list(r[k])) for k in range(y.size)]
+    ctrl = module.Controller(y[0])
+    assert ctrl.run(y, r).tolist() == u_ref and ctrl.xhat.tolist() == list(state.xhat)
+    single = module.Controller(y[0])
+    assert [single.step(y[k], r[k]) for k in range(y.size)] == u_ref
