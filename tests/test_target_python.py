@@ -180,3 +180,15 @@ def test_other_orders_run_as_their_c(tmp_path, n, m, scalar):
     assert ctrl.run(y, r).tolist() == u_ref and ctrl.xhat.tolist() == list(state.xhat)
     single = module.Controller(y[0])
     assert [single.step(y[k], r[k]) for k in range(y.size)] == u_ref
+
+
+def test_a_name_that_shadows_a_python_module_is_exit_2(tmp_path, capsys):
+    from spec_docs import minimal_doc, write
+
+    doc = minimal_doc(2, 1)
+    doc["name"] = "ctypes"
+    spec = write(doc, tmp_path / "s.toml")
+    out = tmp_path / "out"
+    assert main(["generate", str(spec), "-o", str(out), "--target", "python"]) == 2
+    assert "name: must not be the name of a Python module" in capsys.readouterr().err and not out.exists()
+    assert main(["generate", str(spec), "-o", str(out)]) == 0  # the C targets do not care

@@ -4,7 +4,7 @@ This module renders the FMU's text: ``modelDescription.xml`` and ``sources/`` (t
 controller and ``NAME_fmi2.c``, the fmi2 functions). Compiling the binary for this
 platform and packing the zip are the application's job (``rftc.fmu_package``).
 
-What the FMU does (DESIGN.md §7): inputs y, r, r_d1..r_d{n} (discrete Reals, held between
+What the FMU does (DESIGN.md §8): inputs y, r, r_d1..r_d{n} (discrete Reals, held between
 communication points); outputs u, the estimates x̂ and fault/faults, which are
 ``NAME_state`` after the last sample (u is the u applied over the step just taken);
 the gains, powers, ψ0 and Ts are fixed parameters whose values are compiled in. Every

@@ -11,10 +11,12 @@ and the batch path makes the per-call cost immaterial for simulation.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping
 from dataclasses import asdict
 
 from rftc.designer.design import Design
+from rftc.designer.errors import SpecError
 from rftc.designer.targets import StateField, Target
 from rftc.designer.targets.c99 import STATE_LAYOUT, STRICT_CFLAGS, render_context
 from rftc.designer.targets.c99_print import C99Printer
@@ -34,7 +36,23 @@ def state_fields(layout: tuple[StateField, ...] = STATE_LAYOUT) -> list[tuple[st
     return [(f.name, _CTYPES[f.ctype] + ("" if f.length is None else f" * {f.length}")) for f in layout]
 
 
+def check_module_name(name: str) -> None:
+    """SpecError when ``NAME.py`` would shadow a module it imports, or any of the standard library.
+
+    Examples
+    --------
+    >>> check_module_name("paper")
+    >>> check_module_name("ctypes")
+    Traceback (most recent call last):
+    ...
+    rftc.designer.errors.SpecError: name: must not be the name of a Python module (the python target writes ctypes.py, which would shadow it), got ctypes
+    """
+    if name in sys.stdlib_module_names or name == "numpy":
+        raise SpecError("name", f"must not be the name of a Python module (the python target writes {name}.py, which would shadow it)", name)
+
+
 def _context(design: Design) -> Mapping[str, object]:
+    check_module_name(design.name)
     single = design.spec.codegen.scalar == "float"
     return {
         **asdict(render_context(design)),
