@@ -47,9 +47,10 @@ SYSTEM_HEADERS = frozenset(
 )
 # Lower-case target names CMake reserves (CMP0037: cmGlobalGenerator::IsReservedTarget).
 CMAKE_RESERVED = frozenset("all help install preinstall clean edit_cache rebuild_cache test package package_source".split())
-#: Stems of the fixed files a target writes beside NAME.h and NAME.c (targets/c99.py:
-#: example_main.c); tests/test_names.py checks every registered target against this.
-OTHER_FILES = frozenset({"example_main"})
+#: Stems of the fixed files a target writes beside NAME.h and NAME.c (example_main.c:
+#: the example; startup.c: the Cortex-M4F target's startup); tests/test_names.py checks
+#: every registered target against this.
+OTHER_FILES = frozenset({"example_main", "startup"})
 
 
 def check_name(value: object, field: str = "name") -> str:
@@ -64,7 +65,7 @@ def check_name(value: object, field: str = "name") -> str:
         (value in C_KEYWORDS or keyword.iskeyword(value), "must not be a C keyword or reserved name"),
         (value in SYSTEM_HEADERS, f"must not be the name of a system header: {value}.h would replace <{value}.h>"),
         (value in CMAKE_RESERVED, "must not be a target name CMake reserves (all, clean, help, install, test, package, ...)"),
-        (value in OTHER_FILES, f"must not be {value}: rftc generate writes {value}.c for the example already"),
+        (value in OTHER_FILES, f"must not be {value}: rftc generate writes {value}.c of its own (the example or the startup)"),
         (value.endswith(BASELINE_SUFFIX), f"must not end in {BASELINE_SUFFIX}: that suffix names the linear baseline of a design"),
     )
     for broken, rule in rules:

@@ -17,6 +17,7 @@ from rftc.designer.errors import SpecError
 # Each name broke something on the issue's list (issue 14, item 5); the expected words name the rule.
 BROKEN = [
     ("example_main", "writes example_main.c"),  # example_main.c would be the controller and the example
+    ("startup", "writes startup.c"),  # the Cortex-M4F target's startup.c would be the controller
     ("paper_gpic", "must not end in _gpic"),  # the baseline of paper_gpic would be paper_gpic itself
     ("all", "CMake reserves"),
     ("clean", "CMake reserves"),
