@@ -26,6 +26,8 @@ from rftc.designer.table import Table
 
 MAX_ORDER = 32  # N = n + m; far beyond practice, it bounds the work of a malformed spec
 SCALARS = ("double", "float")
+#: how the generated C raises to a fractional power: libm pow, or exp2(a·log2 x) (c99_print)
+POWS = ("libm", "exp2log2")
 SCHEMES = tuple(SCHEME_REGISTRY)  # the registry decides; the CLI's --scheme choices are these too
 
 
@@ -48,11 +50,12 @@ class ObserverSpec:
 class CodegenSpec:
     scalar: str = "double"
     scheme: str = "euler"
+    pow: str = "libm"
 
     def __post_init__(self) -> None:
         # dataclasses.replace runs this too, so an override (rftc generate --scheme, the
         # API's certified_design(scheme=...)) is held to the same rule as the TOML
-        for key, value, choices in (("scalar", self.scalar, SCALARS), ("scheme", self.scheme, SCHEMES)):
+        for key, value, choices in (("scalar", self.scalar, SCALARS), ("scheme", self.scheme, SCHEMES), ("pow", self.pow, POWS)):
             if value not in choices:
                 raise SpecError(f"codegen.{key}", f"must be one of {', '.join(choices)}", value)
 
@@ -159,7 +162,9 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
     gen = top.table("codegen", required=False)
     codegen = CodegenSpec()
     if gen is not None:
-        codegen = CodegenSpec(gen.string("scalar", "double", choices=SCALARS), gen.string("scheme", "euler", choices=SCHEMES))
+        codegen = CodegenSpec(
+            gen.string("scalar", "double", choices=SCALARS), gen.string("scheme", "euler", choices=SCHEMES), gen.string("pow", "libm", choices=POWS)
+        )
         gen.finish()
     rig_table = top.table("rig", required=False)
     rig = parse_rig(rig_table, n, m) if rig_table is not None else None

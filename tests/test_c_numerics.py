@@ -14,7 +14,7 @@ import random
 
 import paper_equations as pe
 import pytest
-from c_harness import build_shared
+from c_harness import build_shared, run
 from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
@@ -110,3 +110,21 @@ def test_saturation_is_applied_before_the_observer(tmp_path):
     assert u == 2.0
     expected = pe.observer_step([0.0] * 5, 0.0, 2.0, [float(v) for v in design.ell], [float(v) for v in design.varrho], 1.0, 2, 1e-3, "euler")
     assert list(state.xhat) == pytest.approx(expected, rel=1e-14, abs=1e-300)
+
+
+def test_the_exp2log2_accuracy_the_header_states_holds(tmp_path):
+    # POW_ACCURACY: relative error of exp2(a*log2(x)) up to about (|a*log2 x| + 2)*2^-52,
+    # checked against powl over 1e-15..1e3 for the exponents of the bundled design and more.
+    src = tmp_path / "acc.c"
+    src.write_text(
+        "#include <math.h>\n#include <stdio.h>\n"
+        "int main(void) { const double as[] = {-2.0/15, 7.0/13, 7.0/10, 0.9, -0.3}; double worst = 0; unsigned i; long k;\n"
+        "  for (i = 0; i < 5; ++i) for (k = 0; k <= 200000; ++k) {\n"
+        "    double x = pow(10.0, -15.0 + 18.0 * k / 200000.0), y = as[i] * log2(x);\n"
+        "    long double exact = powl((long double)x, (long double)as[i]);\n"
+        "    double rel = (double)fabsl(((long double)exp2(y) - exact) / exact) / ((fabs(y) + 2) * 0x1p-52);\n"
+        "    if (rel > worst) worst = rel; }\n"
+        '  printf("%.3f\\n", worst); return 0; }\n'
+    )
+    run(["gcc", "-O2", "-std=c99", str(src), "-o", str(tmp_path / "acc"), "-lm"])
+    assert float(run([str(tmp_path / "acc")])) <= 1.0

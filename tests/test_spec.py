@@ -115,3 +115,15 @@ def test_controller_gains_are_read_as_c1_to_cn_as_printed():
     assert design.c == (F(3600), F(120))
     assert design.ell[0] == F(600)  # the observer lists l_1 (of s^(N-1)) first
     assert design.hurwitz_controller.first_column == (F(1), F(120), F(3600))  # Routh of s^2 + 120 s + 3600, by hand
+
+
+def test_codegen_pow_is_libm_or_exp2log2():
+    from spec_docs import example_doc
+
+    doc = example_doc()
+    assert parse_spec(doc).codegen.pow == "libm"  # the default
+    doc["codegen"]["pow"] = "exp2log2"
+    assert parse_spec(doc).codegen.pow == "exp2log2"
+    doc["codegen"]["pow"] = "fast"
+    with pytest.raises(SpecError, match=r"codegen\.pow: must be one of libm, exp2log2"):
+        parse_spec(doc)

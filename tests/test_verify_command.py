@@ -127,3 +127,21 @@ def test_sixty_seconds_pass_on_the_generated_c_and_fail_on_a_gain_off_by_1e6(des
     report = verify_design(long_design, copy, "mutant", paper_experiment(long_design.spec, 1))  # the design alone: its baseline passed above
     failed = [c.name for c in report.checks if not c.passed]
     assert "replay x^ step, one sample" in failed, failed
+
+
+def test_exp2log2_powers_keep_the_one_sample_replay_within_1e_14_and_verify_passing(tmp_path):
+    from rftc.designer.codegen import generate_files
+    from rftc.verification.checks import verify_design
+    from rftc.verification.experiments import paper_experiment
+    from rftc.verification.files import write_tree
+
+    doc = example_doc()
+    doc["codegen"]["pow"] = "exp2log2"
+    design = derive(load_spec(write(doc, tmp_path / "e2l2.toml")))
+    files = generate_files(design)
+    assert "exp2(PAPER_RHO1_ * log2(fabs(d)))" in files["paper.c"] and not re.search(r"\bpow\(", files["paper.c"])
+    assert "relative error up to about" in files["paper.h"]  # the header says what the powers cost in accuracy
+    report = verify_design(design, write_tree(tmp_path / "c", files)[0].parent, "exp2log2", paper_experiment(design.spec, 1))
+    rows = {c.name: c for c in report.checks}
+    assert report.passed, [c for c in report.checks if not c.passed]
+    assert rows["replay u, one sample"].value <= 1e-14 and rows["replay x^ step, one sample"].value <= 1e-14

@@ -16,7 +16,7 @@ from rftc.designer.design import Design
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import get_scheme
 from rftc.designer.targets import BANNER_MARK, StateField, Target
-from rftc.designer.targets.c99_print import SCALARS, C99Printer
+from rftc.designer.targets.c99_print import POW_ACCURACY, SCALARS, C99Printer
 
 #: The flags the generated C is written for; the test suite compiles with exactly these.
 STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2")
@@ -135,10 +135,13 @@ def pow_calls_per_step(design: Design) -> int:
 
 def _cost_note(design: Design) -> str:
     calls = pow_calls_per_step(design)
-    note = f"{calls} pow call{'s' if calls != 1 else ''} per step"
+    how = design.spec.codegen.pow
+    note = f"{calls} pow call{'s' if calls != 1 else ''} per step" if how == "libm" else f"{calls} power{'s' if calls != 1 else ''} (exp2 and log2) per step"
     scheme = get_scheme(design.spec.codegen.scheme)
     if scheme.evaluations > 1 and design.spec.observer.iota != 0:
         note += f" ({scheme.title} evaluates the observer {scheme.evaluations} times)"
+    if how != "libm":
+        note += f"; {POW_ACCURACY[how]}"
     return note
 
 

@@ -34,6 +34,22 @@ class Scalar:
     pow: str
     fabs: str
     copysign: str
+    exp2: str
+    log2: str
+
+    def power(self, base: str, exponent: str, how: str) -> str:
+        """``base`` (≥ 0) to ``exponent``: libm's pow, or exp2(exponent·log2(base)) (``codegen.pow``).
+
+        exp2log2 is the cheaper pair of calls; its relative error is about
+        (|exponent·log2 base| + 2)·2^-52 (POW_ACCURACY), pow's under one ulp. A zero base
+        gives log2 = −inf and exp2(−inf) = 0, pow's answer for a positive exponent.
+
+        Examples
+        --------
+        >>> SCALARS["float"].power("a", "R", "exp2log2")
+        'exp2f(R * log2f(a))'
+        """
+        return f"{self.exp2}({exponent} * {self.log2}({base}))" if how == "exp2log2" else f"{self.pow}({base}, {exponent})"
 
     def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
         """The C literal of ``value``; SpecError when the type cannot hold it.
@@ -59,8 +75,13 @@ class Scalar:
 
 
 SCALARS = {
-    "double": Scalar("double", "", 17, "pow", "fabs", "copysign"),
-    "float": Scalar("float", "f", 9, "powf", "fabsf", "copysignf"),
+    "double": Scalar("double", "", 17, "pow", "fabs", "copysign", "exp2", "log2"),
+    "float": Scalar("float", "f", 9, "powf", "fabsf", "copysignf", "exp2f", "log2f"),
+}
+#: What the header says of each ``codegen.pow``: the powers' accuracy.
+POW_ACCURACY = {
+    "libm": "powers by libm pow (under 1 ulp)",
+    "exp2log2": "powers as exp2(a*log2(x)), not pow: relative error up to about (|a*log2(x)| + 2)*2^-52, e.g. 8e-15 at x = 1e-14, a = 0.7 (37 ulp measured)",
 }
 
 
@@ -71,6 +92,7 @@ class C99Printer:
         self.design = design
         self.name = design.name
         self.scalar = SCALARS[design.spec.codegen.scalar]
+        self.pow = design.spec.codegen.pow
 
     def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
         return self.scalar.literal(value, what)
@@ -88,7 +110,7 @@ class C99Printer:
         if not linear:
             lines += [
                 f"const {name}_real a = {sc.fabs}(e);",
-                f"const {name}_real t = (a > 0) ? {sc.pow}(a, {self.constant('IOTA')}) : ({name}_real)0;",
+                f"const {name}_real t = (a > 0) ? {sc.power('a', self.constant('IOTA'), self.pow)} : ({name}_real)0;",
                 f"{name}_real g = e * t; /* sig(e)^(iota+1) */",
             ]
         for k in range(1, big_n + 1):
@@ -115,7 +137,7 @@ class C99Printer:
             if design.rho[i] == 1:
                 lines.append(f"v -= {c} * d;")
             else:
-                power = f"{sc.pow}({sc.fabs}(d), {self.constant(f'RHO{i + 1}')})"
+                power = sc.power(f"{sc.fabs}(d)", self.constant(f"RHO{i + 1}"), self.pow)
                 lines.append(f"v -= {c} * {sc.copysign}({power}, d);")
         lines.append(f"v *= {self.constant('INV_PSI0')};")
         ctrl = design.spec.controller
