@@ -8,7 +8,8 @@ its own pool of W workers (default: rftc's default), with the same functions the
 calls: in the build itself the experiment, bisection and linear tasks share one pool map,
 so the stages overlap there and their sum exceeds the total. ``imports`` is a fresh
 process importing every module the build loads in its main process (python-control loads
-only in the linear task's worker). The "issue" column is issue 15's profile of the code
+only in the linear task's worker); ``linear`` is timed in a fresh process too, so that it
+includes that import, as in the build. The "issue" column is issue 15's profile of the code
 before this work (quiet machine, median of 3). CPU is this process's and its workers'
 user + system time. Not a test: numbers depend on the machine and on what else runs;
 the load average is printed with them.
@@ -31,25 +32,32 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 #: issue 15's table (s): the stage, and the name of the row in this script
-ISSUE_TABLE = {
+ISSUE_TABLE: dict[str, float | None] = {
     "imports": 1.32,
     "verify": 1.08,
     "experiments": 3.82,
     "bisection": 5.69,
     "linear": 7.59,
+    "robustness": None,  # added to the build after the issue's profile
     "figures + documents": 3.52,
     "total": 23.6,
+    "total, --sensor-realisations 0": 23.6,
 }
 LABELS = {
     "imports": "imports (python-control moved to the linear task)",
     "verify": "verify: 2 reference runs, C builds, C runs",
     "experiments": "experiments 1 / 1 + encoder / 2 / 3 (14 runs + ξ)",
     "bisection": "bisection of the stable f-interval (2 × 19 probes)",
-    "linear": "python-control prediction + margins at f = 1",
+    "linear": "python-control prediction + margins at f = 1 (fresh process)",
+    "robustness": "sensor robustness: 144 C-in-the-loop runs, 2 compiles",
     "figures + documents": "5 figures + HTML/Markdown",
     "total": "total: rftc build (fresh process)",
+    "total, --sensor-realisations 0": "total without the sensor-robustness section",
 }
-IMPORTS = "import rftc.cli, rftc.build_command, rftc.report_sections, rftc.results, rftc.symbolic_section, rftc.verification.suite, rftc.verification.checks"
+IMPORTS = (
+    "import rftc.cli, rftc.build_command, rftc.report_sections, rftc.results, rftc.symbolic_section, rftc.robustness, "
+    "rftc.verification.suite, rftc.verification.checks"
+)
 
 
 def _cpu() -> float:
@@ -69,20 +77,29 @@ def _fresh(cmd: list[str]) -> float:
     return time.perf_counter() - start
 
 
+LINEAR = (
+    "import time; from rftc.pipeline import certified_design; from rftc.verification.suite import linear_prediction; "
+    "b = certified_design({spec!r}).baseline(); t = time.perf_counter(); linear_prediction(b); print(time.perf_counter() - t)"
+)
+
+
 def measure(spec_path: str, repeat: int, workers: int | None) -> dict[str, tuple[float, float | None]]:
-    """{stage: (median wall s, CPU s of one run or None)}."""
+    """{stage: (median wall s, median CPU s or None)}."""
     from rftc.build_command import documents
     from rftc.pipeline import certified_design, generate, verify
+    from rftc.report_sections import experiment_sections
+    from rftc.robustness import sensor_robustness
     from rftc.verification.pool import Pool, call
-    from rftc.verification.suite import suite_tasks
+    from rftc.verification.suite import run_suite, suite_tasks
 
     design = certified_design(spec_path)
     baseline = design.baseline()
+    spec_text = Path(spec_path).read_text(encoding="utf-8")
     c_files = {d.name: generate(d) for d in (design, baseline)}
     tasks = suite_tasks(design)
-    stages: dict[str, Callable[[], object]] = {}
-    with Pool(workers) as warm:  # compile the plant's C and the CasADi functions once, outside the stages
-        verify(design, c_files=c_files, pool=warm)
+    with Pool(workers) as warm:  # the plant's C and the CasADi functions, built once outside the stages
+        reports = verify(design, c_files=c_files, pool=warm)
+        suite = run_suite(design, pool=warm)
 
     def on_pool(fns: list[Callable[[], object]]) -> Callable[[], object]:
         def run() -> object:
@@ -95,40 +112,45 @@ def measure(spec_path: str, repeat: int, workers: int | None) -> dict[str, tuple
         with Pool(workers) as pool:
             return verify(design, c_files=c_files, pool=pool)
 
-    stages["verify"] = verify_stage
-    stages["experiments"] = on_pool([*tasks.comparisons, *tasks.sweep])
-    stages["bisection"] = on_pool(list(tasks.intervals))
-    stages["linear"] = on_pool([tasks.linear])
-
-    from rftc.verification.suite import run_suite
-
-    with Pool(workers) as pool:
-        suite = run_suite(design, pool=pool)
-
-    spec_text = Path(spec_path).read_text(encoding="utf-8")
-    reports = verify(design, c_files=c_files, pool=Pool(1))
+    def robustness_stage() -> object:
+        with Pool(workers) as pool:
+            return sensor_robustness(design, spec_text, pool=pool)
 
     def figures_and_documents() -> object:
         with Pool(workers) as pool:
-            return documents(design, spec_text, c_files, reports, suite, pool)
+            sections, jobs = experiment_sections(suite)
+            figures = dict(zip(jobs, pool.map(call, jobs.values())))
+            return documents(design, spec_text, c_files, reports, suite, None, sections, figures)
 
-    stages["figures + documents"] = figures_and_documents
+    stages: dict[str, Callable[[], object]] = {
+        "verify": verify_stage,
+        "experiments": on_pool([*tasks.comparisons, *tasks.sweep]),
+        "bisection": on_pool(list(tasks.intervals)),
+        "robustness": robustness_stage,
+        "figures + documents": figures_and_documents,
+    }
     results: dict[str, tuple[float, float | None]] = {}
     for name, fn in stages.items():
         runs = [_timed(fn) for _ in range(repeat)]
         results[name] = (statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs))
     results["imports"] = (statistics.median(_fresh([sys.executable, "-c", IMPORTS]) for _ in range(repeat)), None)
+    linear = [
+        float(subprocess.run([sys.executable, "-c", LINEAR.format(spec=spec_path)], check=True, capture_output=True, text=True, cwd=ROOT).stdout)
+        for _ in range(repeat)
+    ]
+    results["linear"] = (statistics.median(linear), None)
     with tempfile.TemporaryDirectory(prefix="rftc-bench-build-") as tmp:
         cmd = [sys.executable, "-c", "from rftc.cli import run; run()", "build", spec_path, "-o", tmp, "--force"]
         results["total"] = (statistics.median(_fresh(cmd) for _ in range(repeat)), None)
+        results["total, --sensor-realisations 0"] = (statistics.median(_fresh([*cmd, "--sensor-realisations", "0"]) for _ in range(repeat)), None)
     return results
 
 
 def print_table(results: dict[str, tuple[float, float | None]]) -> None:
-    print(f"{'stage':<54}{'issue s':>9}{'now s':>8}{'now CPU s':>11}")
-    for key in ISSUE_TABLE:
+    print(f"{'stage':<62}{'issue s':>9}{'now s':>8}{'now CPU s':>11}")
+    for key, old in ISSUE_TABLE.items():
         wall, cpu = results[key]
-        print(f"{LABELS[key]:<54}{ISSUE_TABLE[key]:>9.2f}{wall:>8.2f}{'' if cpu is None else f'{cpu:.2f}':>11}")
+        print(f"{LABELS[key]:<62}{'–' if old is None else f'{old:.2f}':>9}{wall:>8.2f}{'' if cpu is None else f'{cpu:.2f}':>11}")
 
 
 def main() -> None:

@@ -3,10 +3,11 @@
 Run: python bench/sim_throughput.py [--spec SPEC] [--repeat R]
 For 1e4, 1e5 and 1e6 samples of experiment 1's loop (the paper's design and its linear
 baseline on the simulated manipulator, the horizon stretched to K samples), prints
-samples/s of the reference (one CasADi ``mapaccum`` call) and of the generated C with
-the CasADi-generated plant in one C loop. Timings are the median of R runs of the
-simulation proper; building the CasADi horizon function (first call minus its
-evaluation) and compiling the C are timed once, separately. Not a test: numbers depend on the machine.
+samples/s of the reference (one CasADi call per 100-sample chunk on numpy memory) and of
+the generated C with the CasADi-generated plant in one C loop. Timings are the median of
+R runs of the simulation proper; building the CasADi functions (first call minus its
+evaluation: paid once per structure, whatever the horizon) and compiling the C are timed
+once, separately. Not a test: numbers depend on the machine.
 """
 
 from __future__ import annotations
