@@ -2,11 +2,16 @@
 
 A scheme advances eq. (11) over one sample period Ts with y and u held (DESIGN.md §3).
 Its update is written once, here, as a short program over state-sized vectors
-(:class:`Evaluate`, :class:`Assign`, :class:`Advance`) whose expressions are sums and
-products of vector components, small integers and multiples of Ts. Every target prints
-that program with its own expression printer, so a new (explicit) scheme is one entry
+(:class:`Evaluate`, :class:`Solve`, :class:`Assign`, :class:`Advance`) whose expressions
+are sums and products of vector components, small integers and multiples of Ts. Every
+target prints that program with its own expression printer, so a new scheme is one entry
 in :data:`SCHEMES` here plus its independent twin in ``rftc.verification.reference``;
-a test fails when the two sets of names differ.
+a test fails when the two sets of names differ. An implicit stage is a :class:`Solve`:
+the target solves it for eq. (11)'s chain structure (``rftc.designer.implicit``).
+
+Each scheme also fixes the sample order (:data:`SAMPLE_ORDERS`): explicit schemes take
+the *predictor* order (u_k from x̂_k, then x̂_{k+1} from y_k and u_k), the implicit one the
+*current* order (x̂_k from y_k and u_{k−1} first, then u_k from x̂_k), DESIGN.md §3.
 
 The expressions are trees, and printers must keep their shape: floating-point sums do
 not reassociate, so ``a + (b + c)`` is not ``(a + b) + c``.
@@ -84,7 +89,20 @@ class Advance:
     value: Expr
 
 
-Statement = Evaluate | Assign | Advance
+@dataclass(frozen=True)
+class Solve:
+    """``out = f(at + step·out, y, u)``: an implicit stage, solved for ``out``."""
+
+    at: str
+    step: Step
+    out: str
+
+
+Statement = Evaluate | Solve | Assign | Advance
+
+#: ``predictor``: u_k = law(x̂_k), then x̂_{k+1} = Φ(x̂_k, y_k, u_k).
+#: ``current``: x̂_k = Φ(x̂_{k−1}, y_k, u_{k−1}), then u_k = law(x̂_k) (u_k depends on y_k).
+SAMPLE_ORDERS = ("predictor", "current")
 
 
 @dataclass(frozen=True)
@@ -112,6 +130,8 @@ class Scheme:
         The multiples of Ts the update uses besides Ts itself.
     update : tuple of Statement
         The update of x̂ over one period, in order.
+    order : str
+        The sample order, one of :data:`SAMPLE_ORDERS`.
     """
 
     name: str
@@ -119,11 +139,26 @@ class Scheme:
     scratch: tuple[str, ...]
     constants: tuple[StepConstant, ...]
     update: tuple[Statement, ...]
+    order: str = "predictor"
+
+    def __post_init__(self) -> None:
+        if self.order not in SAMPLE_ORDERS:
+            raise ValueError(f"scheme {self.name}: order must be one of {SAMPLE_ORDERS}, got {self.order}")
 
     @property
     def evaluations(self) -> int:
         """Evaluations of the observer's right-hand side per step."""
         return sum(1 for s in self.update if isinstance(s, Evaluate))
+
+    @property
+    def solves(self) -> tuple[Solve, ...]:
+        """The implicit stages, in order."""
+        return tuple(s for s in self.update if isinstance(s, Solve))
+
+    @property
+    def law_after_observe(self) -> bool:
+        """True in the current order: the law acts on the estimate corrected with y_k."""
+        return self.order == "current"
 
 
 def _rk4() -> Scheme:
@@ -145,6 +180,8 @@ SCHEMES: dict[str, Scheme] = {
     for s in (
         Scheme("euler", "forward Euler", ("dx",), (), (Evaluate(ESTIMATE, "dx"), Advance(Product(Step(TS), Vec("dx"))))),
         _rk4(),
+        # backward Euler: dx = f(x̂ + Ts·dx, y, u), then x̂ += Ts·dx
+        Scheme("implicit", "backward Euler", ("dx",), (), (Solve(ESTIMATE, Step(TS), "dx"), Advance(Product(Step(TS), Vec("dx")))), "current"),
     )
 }
 
@@ -157,12 +194,15 @@ def get_scheme(name: str) -> Scheme:
     >>> rk4 = get_scheme("rk4")
     >>> rk4.evaluations, [(c.key, str(c.factor)) for c in rk4.constants]
     (4, [('HALF_TS', '1/2'), ('SIXTH_TS', '1/6')])
-    >>> get_scheme("euler").evaluations
-    1
+    >>> get_scheme("euler").evaluations, get_scheme("euler").order
+    (1, 'predictor')
+    >>> implicit = get_scheme("implicit")
+    >>> implicit.evaluations, len(implicit.solves), implicit.order
+    (0, 1, 'current')
     >>> get_scheme("rk45")
     Traceback (most recent call last):
     ...
-    rftc.designer.errors.SpecError: codegen.scheme: must be one of euler, rk4, got rk45
+    rftc.designer.errors.SpecError: codegen.scheme: must be one of euler, rk4, implicit, got rk45
     """
     try:
         return SCHEMES[name]

@@ -22,8 +22,8 @@ def _sub_once(pattern: str, repl, text: str, flags: int = 0) -> str:
 
 def scale_constant(text: str, macro: str, factor: float) -> str:
     """``#define MACRO ((x_real)V)`` → V·factor."""
-    pattern = rf"(#define {macro} \(\(\w+_real\))([^)]+)\)"
-    return _sub_once(pattern, lambda m: f"{m.group(1)}{float(m.group(2)) * factor!r})", text)
+    pattern = rf"(#define {macro} \(\(\w+_real\))([^)f]+)(f?)\)"
+    return _sub_once(pattern, lambda m: f"{m.group(1)}{float(m.group(2)) * factor!r}{m.group(3)})", text)
 
 
 def flip_observer_sign(text: str, prefix: str, k: int) -> str:
@@ -43,6 +43,19 @@ def drop_power_factor(text: str) -> str:
     return _sub_once(r"\n\s*g \*= t;[^\n]*", "", text)
 
 
+def fewer_newton_iterations(text: str) -> str:
+    """The implicit solve's fixed Newton count, one lower."""
+    return _sub_once(r"for \(i = 0; i < (\d+); \+\+i\)", lambda m: f"for (i = 0; i < {int(m.group(1)) - 1}; ++i)", text)
+
+
+def law_before_observe(text: str, prefix: str) -> str:
+    """In a current-order step: compute u_k from the estimate before correcting it with y_k
+    (the predictor order), then advance the observer with u_k."""
+    pattern = rf"({prefix}_observe_)\(s, y, s->u\);(\n\s*)u = ({prefix}_law_\(s->xhat, r\));"
+    text = _sub_once(pattern, lambda m: f"u = {m.group(3)};{m.group(2)}{m.group(1)}(s, y, u);", text)
+    return text
+
+
 MUTATIONS = {
     "gain_l1_1e-6": lambda t, p: scale_constant(t, f"{p.upper()}_L1_", 1 + 1e-6),
     "gain_c1_1e-6": lambda t, p: scale_constant(t, f"{p.upper()}_C1_", 1 + 1e-6),
@@ -53,12 +66,20 @@ MUTATIONS = {
 }
 
 
+#: Faults of the implicit scheme's C (``codegen.scheme = "implicit"``).
+IMPLICIT_MUTATIONS = {
+    "newton_one_fewer": lambda t, p: fewer_newton_iterations(t),
+    "implicit_a2_1e-6": lambda t, p: scale_constant(t, f"{p.upper()}_TS_A2_", 1 + 1e-6),
+    "law_before_observe": law_before_observe,
+}
+
+
 def write_mutant(design: Design, out_dir: Path, mutation: str | None) -> Path:
     """The generated files of ``design`` in ``out_dir``, with ``mutation`` applied to NAME.c."""
     files = generate_files(design)
     source = f"{design.name}.c"
     if mutation is not None:
-        mutated = MUTATIONS[mutation](files[source], design.name)
+        mutated = (MUTATIONS | IMPLICIT_MUTATIONS)[mutation](files[source], design.name)
         assert mutated != files[source]
         files[source] = mutated
     out_dir.mkdir(parents=True, exist_ok=True)

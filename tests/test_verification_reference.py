@@ -41,7 +41,7 @@ def test_observer_and_law_match_the_equations_for_n2_m1():
     u = psi0**-1 * (r[2] - c[0] * _sig(xh[0] - r[0], rho[0]) - c[1] * _sig(xh[1] - r[1], rho[1]) - xh[2])
     e = y - xh[0]
     f = np.array([xh[1] + ell[0] * _sig(e, pw[0]), xh[2] + psi0 * u + ell[1] * _sig(e, pw[1]), ell[2] * _sig(e, pw[2])])
-    u_ref, x_next = _call(ref, "step", xh, y, r)
+    u_ref, x_next = _call(ref, "step", xh, 0.0, y, r)
     assert u_ref[0] == pytest.approx(u, rel=1e-14)
     assert x_next == pytest.approx(xh + ts * f, rel=1e-14)  # forward Euler, u_k applied
     assert _call(ref, "law", xh, r)[0] == pytest.approx(u, rel=1e-14)
@@ -88,7 +88,7 @@ def test_closed_loop_sample_order():
     r = np.column_stack([np.full(5, 1.0), np.zeros(5), np.zeros(5)])
     traj = simulate(ref, plant, Signals(t, r, np.zeros(5)))
     assert list(traj.xhat[0]) == [0.2, 0.0, 0.0]
-    u0, x1 = _call(ref, "step", traj.xhat[0], 0.2, r[0])
+    u0, x1 = _call(ref, "step", traj.xhat[0], 0.0, 0.2, r[0])
     assert traj.u[0] == u0[0] == 0.5  # saturated: the law asks for more than u_max
     assert traj.xhat[1] == pytest.approx(x1, rel=1e-15)
     assert traj.y[1] == traj.x[1, 0]

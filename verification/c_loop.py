@@ -15,7 +15,7 @@ import numpy as np
 
 from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed
-from rftc.verification.cbuild import CLibrary, build_library
+from rftc.verification.cbuild import CLibrary, build_library, law_after_observe
 from rftc.verification.experiments import SUBSTEPS, Experiment, experiment_signals, rig_plant
 from rftc.verification.plants import Plant
 from rftc.verification.reference_loop import Signals, Trajectory
@@ -33,12 +33,15 @@ def _c_array(a: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Replay:
-    """The C's answers to recorded samples: u_k, x̂_k (before sample k), fault flag."""
+    """The C's answers to recorded samples: u_k, x̂ (the estimate the law used in sample k;
+    for :func:`replay_sync` the state after sample k), fault flag; ``before`` (one-sample
+    replay only) the state each sample started from."""
 
     u: np.ndarray
     xhat: np.ndarray
     fault: np.ndarray
     seconds: float
+    before: np.ndarray | None = None
 
 
 def replay(lib: CLibrary, y: np.ndarray, r: np.ndarray) -> Replay:
@@ -56,27 +59,42 @@ def replay(lib: CLibrary, y: np.ndarray, r: np.ndarray) -> Replay:
     return Replay(u, xhat, fault, time.perf_counter() - start)
 
 
+def states_before(xhat: np.ndarray, y0: float, law_after_observe: bool) -> np.ndarray:
+    """The controller's x̂ before each sample k, from the estimates a run's law used.
+
+    Predictor order: x̂_k itself. Current order: the previous sample's x̂_{k−1}, and
+    before sample 0 the state of init(y_0), (y_0, 0, …, 0).
+    """
+    if not law_after_observe:
+        return xhat
+    start = np.zeros((1, xhat.shape[1]))
+    start[0, 0] = y0
+    return np.vstack([start, xhat[:-1]])
+
+
 def replay_sync(lib: CLibrary, y: np.ndarray, r: np.ndarray, xhat: np.ndarray, u: np.ndarray) -> Replay:
     """One-sample replay: before each sample the C state is set to the reference's.
 
     Args:
         y, r: the reference run's measurements and reference derivatives.
-        xhat: the reference's x̂_k (K, NX); u: its applied u_k (K,).
+        xhat: the estimates the reference's law used (K, NX); u: its applied u_k (K,).
 
     Returns:
-        u_k from the C, and in ``xhat`` the C's x̂_{k+1} (to compare with row k+1).
+        u_k from the C, in ``xhat`` the C's state after sample k and in ``before`` the
+        state it started from (:func:`states_before`, in the library's sample order).
     """
     samples = y.shape[0]
     if r.shape != (samples, lib.n + 1) or xhat.shape != (samples, lib.nx) or u.shape != (samples,):
         raise ValueError("replay_sync: y, r, xhat and u must cover the same samples")
     u_prev = np.concatenate([[0.0], u[:-1]])  # the last applied input before sample k
-    y, r, xhat, u_prev = _c_array(y), _c_array(r), _c_array(xhat), _c_array(u_prev)
+    before = _c_array(states_before(xhat, float(y[0]), lib.law_after_observe))
+    y, r, u_prev = _c_array(y), _c_array(r), _c_array(u_prev)
     u_out, x_next = np.empty(samples), np.empty((samples, lib.nx))
     fn = lib.lib.rftc_replay_sync
     fn.restype = None
     start = time.perf_counter()
-    fn(ctypes.c_long(samples), _ptr(y), _ptr(r), _ptr(xhat), _ptr(u_prev), _ptr(u_out), _ptr(x_next))
-    return Replay(u_out, x_next, np.zeros(samples, dtype=np.intc), time.perf_counter() - start)
+    fn(ctypes.c_long(samples), _ptr(y), _ptr(r), _ptr(before), _ptr(u_prev), _ptr(u_out), _ptr(x_next))
+    return Replay(u_out, x_next, np.zeros(samples, dtype=np.intc), time.perf_counter() - start, before)
 
 
 def c_closed_loop(lib: CLibrary, plant: Plant, signals: Signals) -> Trajectory:
@@ -109,5 +127,5 @@ def run_c_experiment(design: Design, c_dir: Path, exp: Experiment, substeps: int
     if exp.gain_factor != 1:
         raise ValueError("run_c_experiment: generate the C from the detuned spec and pass gain_factor 1")
     plant = rig_plant(design.spec, substeps)
-    lib = build_library(c_dir, design.name, plant.model)
+    lib = build_library(c_dir, design.name, plant.model, law_after_observe=law_after_observe(design))
     return c_closed_loop(lib, plant, experiment_signals(design.spec, exp))

@@ -16,10 +16,12 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.targets.c99 import STATE_LAYOUT
 from rftc.verification.cdriver import write_driver
 from rftc.verification.plants import PlantModel
+from rftc.verification.reference import SCHEMES
 
 CC_FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC")
 
@@ -62,8 +64,9 @@ def state_type(nx: int, real: type[ctypes._SimpleCData]) -> type[ctypes.Structur
 class CLibrary:
     """A compiled controller (plus the driver, and the plant when asked for)."""
 
-    def __init__(self, path: Path, prefix: str, plant: PlantModel | None) -> None:
+    def __init__(self, path: Path, prefix: str, plant: PlantModel | None, law_after_observe: bool = False) -> None:
         self.path, self.prefix, self.plant = path, prefix, plant
+        self.law_after_observe = law_after_observe  # the driver records x̂ after the step
         self.lib = ctypes.CDLL(str(path))
         self.n, self.m, self.nx = (getattr(self.lib, f"rftc_{k}")() for k in ("n", "m", "nx"))
         real_size = self.lib.rftc_real_size()
@@ -117,9 +120,11 @@ class CLibrary:
         self._observe(ctypes.byref(state), y, u)
 
 
-def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = ()) -> CLibrary:
+def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = (), law_after_observe: bool = False) -> CLibrary:
     """Compile ``c_dir/<prefix>.c`` with the driver (and ``plant``) and load it.
 
+    ``law_after_observe``: the design's scheme takes the current sample order, so the
+    driver records the estimate after each step (:func:`law_after_observe`).
     The shared object is written to a fresh temporary folder that is removed once the
     library is loaded (Linux keeps the mapping alive).
     """
@@ -128,5 +133,12 @@ def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, def
         work = Path(tmp)
         extra = write_driver(prefix, plant, work)
         defs = (*defines, "RFTC_WITH_PLANT") if plant is not None else defines
+        if law_after_observe:
+            defs = (*defs, "RFTC_LAW_AFTER_OBSERVE")
         out = compile_shared([source, *extra], [c_dir, work], work / f"lib{prefix}.so", defs)
-        return CLibrary(out, prefix, plant)
+        return CLibrary(out, prefix, plant, law_after_observe)
+
+
+def law_after_observe(design: Design) -> bool:
+    """Whether ``design``'s scheme takes the current sample order, as the reference has it."""
+    return SCHEMES[design.spec.codegen.scheme].law_after_observe

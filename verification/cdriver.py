@@ -6,7 +6,9 @@ in C: ``rftc_replay`` feeds recorded (y_k, r_k) to the generated ``<name>_step``
 same sample order as the reference (DESIGN.md §3). Both are called once per run.
 
 The driver is test harness, not product code: it may allocate, and it converts between
-the plant's double and the controller's ``<name>_real``.
+the plant's double and the controller's ``<name>_real``. Compiled with
+``RFTC_LAW_AFTER_OBSERVE`` (a scheme in the current sample order) it records the state
+after each step, the estimate the law acted on; otherwise the state before it.
 """
 
 from __future__ import annotations
@@ -30,8 +32,18 @@ int rftc_nx(void) { return @U@_NX; }
 int rftc_real_size(void) { return (int)sizeof(@P@_real); }
 int rftc_state_size(void) { return (int)sizeof(@P@_state); }
 
-/* Replay recorded samples. Row k of xhat_out is xhat_k *before* sample k (the estimate the
-   law used), like the reference trajectory; y[0] initialises the observer. */
+/* The estimate the law acts on in sample k: the state before the step in the predictor
+   order, after it in the current order. */
+#ifdef RFTC_LAW_AFTER_OBSERVE
+#define RFTC_RECORD_BEFORE(s, out)
+#define RFTC_RECORD_AFTER(s, out) for (j = 0; j < @U@_NX; ++j) (out)[j] = (double)(s).xhat[j]
+#else
+#define RFTC_RECORD_BEFORE(s, out) for (j = 0; j < @U@_NX; ++j) (out)[j] = (double)(s).xhat[j]
+#define RFTC_RECORD_AFTER(s, out)
+#endif
+
+/* Replay recorded samples. Row k of xhat_out is the estimate the law used in sample k,
+   like the reference trajectory; y[0] initialises the observer. */
 void rftc_replay(long samples, const double *y, const double *r,
                  double *u_out, double *xhat_out, int *fault_out)
 {
@@ -41,9 +53,10 @@ void rftc_replay(long samples, const double *y, const double *r,
     int j;
     @P@_init(&s, (@P@_real)y[0]);
     for (k = 0; k < samples; ++k) {
-        for (j = 0; j < @U@_NX; ++j) xhat_out[k * @U@_NX + j] = (double)s.xhat[j];
+        RFTC_RECORD_BEFORE(s, xhat_out + k * @U@_NX);
         for (j = 0; j <= @U@_N; ++j) rk[j] = (@P@_real)r[k * (@U@_N + 1) + j];
         u_out[k] = (double)@P@_step(&s, (@P@_real)y[k], rk);
+        RFTC_RECORD_AFTER(s, xhat_out + k * @U@_NX);
         fault_out[k] = s.fault;
     }
 }
@@ -106,10 +119,11 @@ int rftc_closed_loop(long samples, const double *x0, const double *t, const doub
         arg[0] = x; arg[1] = p; res[0] = &y;
         if (rftc_sensor(arg, res, iw, w, 0)) { status = 1; goto done; }
         for (j = 0; j < PNX; ++j) x_out[k * PNX + j] = x[j];
-        for (j = 0; j < @U@_NX; ++j) xhat_out[k * @U@_NX + j] = (double)s.xhat[j];
+        RFTC_RECORD_BEFORE(s, xhat_out + k * @U@_NX);
         for (j = 0; j <= @U@_N; ++j) rk[j] = (@P@_real)r[k * (@U@_N + 1) + j];
         y_out[k] = y;
         u = (double)@P@_step(&s, (@P@_real)y, rk);
+        RFTC_RECORD_AFTER(s, xhat_out + k * @U@_NX);
         u_out[k] = u;
         tk = t[k]; lk = load[k];
         arg[0] = x; arg[1] = &u; arg[2] = &tk; arg[3] = &lk; arg[4] = p; res[0] = xn;

@@ -22,6 +22,7 @@ Tolerances and what they mean (README, "rftc verify"):
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import time
 from dataclasses import dataclass, field
@@ -31,10 +32,13 @@ import numpy as np
 
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
-from rftc.verification.c_loop import c_closed_loop, replay, replay_sync
-from rftc.verification.cbuild import CLibrary, build_library
+from rftc.verification.c_loop import Replay, c_closed_loop, replay, replay_sync
+from rftc.verification.cbuild import CLibrary, build_library, law_after_observe
 from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, run_experiment
+from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
 from rftc.verification.plants import manipulator_plant
+from rftc.verification.reference import SCHEMES as REFERENCE_SCHEMES
+from rftc.verification.reference import ReferenceScheme
 from rftc.verification.reference_loop import Trajectory
 
 
@@ -48,6 +52,26 @@ class Tolerances:
 
 DOUBLE = Tolerances(replay=1e-9, free=1e-6, trajectory=1e-6, band=1e-2)
 FLOAT = Tolerances(replay=None, free=None, trajectory=1e-5, band=5e-2)
+#: Backward Euler (implicit_checks): the residual in units of its round-off bound, and the
+#: one-sample replay in double (the reference's bisection and the C's Newton agree to
+#: ~1e-14 where the replay's round-off allows it, README "rftc verify").
+RESIDUAL_UNITS = 1.0
+IMPLICIT_DOUBLE = dataclasses.replace(DOUBLE, replay=1e-12)
+
+
+def solve_tolerance(design: Design) -> float:
+    """The solve sweep's tolerance, relative per component. Double: 1e-12, set by the
+    reference, whose bisection in ln|e| keeps ~|ln|e||·2^-53 (≤ 2e-13 over the range).
+    Float: 2·(q + N + 8) units of 2^-24, the round-off of s^q (q + log2 q products of an s
+    good to one unit) and of the back substitution's N sums, with a factor 2 to spare."""
+    if design.spec.codegen.scalar == "double":
+        return 1e-12
+    q = design.spec.observer.iota.denominator
+    return 2 * (q + design.N + 8) * 2.0**-24
+
+
+def reference_scheme_of(design: Design) -> ReferenceScheme:
+    return REFERENCE_SCHEMES[design.spec.codegen.scheme]
 
 
 @dataclass(frozen=True)
@@ -111,18 +135,50 @@ def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerance
     sync = replay_sync(lib, ref.y, ref.r, ref.xhat, ref.u)
     free = replay(lib, ref.y, ref.r)
     report.timings["C replay"] = sync.seconds + free.seconds
-    steps_ref = np.diff(ref.xhat, axis=0)
+    c_after, start, ref_after = sync_steps(lib, sync, ref)
+    steps_ref = ref_after - start
     u_max = float(np.abs(ref.u).max())
-    step_dev, step_note = _worst(max_rel(sync.xhat[:-1] - ref.xhat[:-1], steps_ref, np.abs(steps_ref).max(axis=0)), ref.n)
+    step_dev, step_note = _worst(max_rel(c_after - start, steps_ref, np.abs(steps_ref).max(axis=0)), ref.n)
     free_x, free_note = _worst(max_rel(free.xhat, ref.xhat, np.abs(ref.xhat).max(axis=0)), ref.n)
     free_tol, free_why = tol.free, f"rel. to max; {free_note}"
     if _saturates(design, ref.u):
         free_tol, free_why = None, f"not checked: u saturates; {free_note}"
-    return [
+    rows = [
         _row(name, "replay u, one sample", float(max_rel(sync.u, ref.u, u_max)), tol.replay, "rel. to max|u|"),
         _row(name, "replay x^ step, one sample", step_dev, tol.replay, f"rel. to max step; {step_note}"),
         _row(name, "replay free-running u, x^", max(free_x, float(max_rel(free.u, ref.u, u_max))), free_tol, free_why),
     ]
+    if reference_scheme_of(design).backward_euler:
+        rows.append(_residual_row(design, lib, sync, ref))
+    return rows
+
+
+def _residual_row(design: Design, lib: CLibrary, sync: Replay, ref: Trajectory) -> Check:
+    """Backward Euler's equations at every sample of the one-sample replay (implicit_checks)."""
+    c_after, start, _ = sync_steps(lib, sync, ref)
+    rows = slice(0, c_after.shape[0]) if lib.law_after_observe else slice(1, None)
+    u_fed = np.concatenate([[0.0], ref.u[:-1]])[rows] if lib.law_after_observe else ref.u[:-1]
+    real = np.float32 if lib.real is ctypes.c_float else np.float64
+    y = ref.y[rows] if lib.law_after_observe else ref.y[:-1]
+    ratio = residual_ratio(design, start, c_after, y, u_fed, real)
+    return _row(design.name, "backward Euler residual, every sample", ratio, RESIDUAL_UNITS, "units of its round-off bound")
+
+
+def _solve_row(design: Design, lib: CLibrary) -> Check:
+    dev, where = solve_deviation(design, lib)
+    low, high = sweep_points(design).__abs__().min(), sweep_points(design).__abs__().max()
+    tol = solve_tolerance(design)
+    return _row(design.name, "implicit solve from x^ = 0, |z| sweep", dev, tol, f"rel. per component; |z| in [{low:.0e}, {high:.0e}]; worst at {where:.1e}")
+
+
+def sync_steps(lib: CLibrary, sync: Replay, ref: Trajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(C's state after sample k, the state it started from, the reference's after it),
+    over the samples where the reference has the state after: predictor order, the law's
+    x̂ of row k+1; current order, row k itself."""
+    assert sync.before is not None
+    if lib.law_after_observe:
+        return sync.xhat, sync.before, ref.xhat
+    return sync.xhat[:-1], sync.before[:-1], ref.xhat[1:]
 
 
 def _band_dev(ref: tuple[float, float], got: tuple[float, float]) -> float:
@@ -141,8 +197,12 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
     u_max = max(float(np.abs(ref.u).max()), np.finfo(float).tiny)
     for k in range(min(samples, ref.y.size)):
         r = list(ref.r[k])
-        u_law = lib.law(a, r)
-        lib.observe(a, ref.y[k], u_law)
+        if lib.law_after_observe:  # current order: observe with the last u, then the law
+            lib.observe(a, ref.y[k], a.u)
+            u_law = a.u = lib.law(a, r)
+        else:
+            u_law = lib.law(a, r)
+            lib.observe(a, ref.y[k], u_law)
         u_step = lib.step(b, ref.y[k], r)
         worst = max(worst, abs(u_law - u_step) / u_max, *(abs(p - q) / max(abs(q), 1e-300) for p, q in zip(a.xhat, b.xhat)))
     held, last_u = list(b.xhat), b.u
@@ -168,7 +228,7 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     if exp.gain_factor != 1:
         raise SpecError("experiment", "verify compares the C of the spec itself; the gain factor must be 1", str(exp.gain_factor))
     spec, name = design.spec, design.name
-    tol = FLOAT if spec.codegen.scalar == "float" else DOUBLE
+    tol = FLOAT if spec.codegen.scalar == "float" else IMPLICIT_DOUBLE if reference_scheme_of(design).backward_euler else DOUBLE
     report = VerificationReport(name, source)
     ideal = dataclasses.replace(spec, rig=dataclasses.replace(spec.rig, encoder_bits=0)) if spec.rig else spec
     ref = run_experiment(dataclasses.replace(design, spec=ideal), exp, substeps)
@@ -179,13 +239,15 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     report.checks.append(Check(name, "reference closed loop tracks q_r", None, None, tracks, "finite, |q - q_r| < A in the band window"))
     plant = manipulator_plant(ideal.rig, 1 / spec.psi0, spec.ts, substeps)
     start = time.perf_counter()
-    lib = build_library(c_dir, name, plant.model)
+    lib = build_library(c_dir, name, plant.model, law_after_observe=law_after_observe(design))
     report.timings["C build"] = time.perf_counter() - start
     orders = (lib.n, lib.m) == (design.n, design.m)
     report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
     if not orders:
         return report  # the buffers below are sized from the design; stop before misusing them
     report.checks += replay_checks(design, lib, ref, tol, report)
+    if reference_scheme_of(design).backward_euler:
+        report.checks.append(_solve_row(design, lib))
     signals = experiment_signals(spec, exp)
     run = c_closed_loop(lib, plant, signals)
     report.timings["C closed loop"] = run.seconds
@@ -203,7 +265,7 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     if spec.rig is not None and spec.rig.encoder_bits:
         encoder_ref = run_experiment(design, exp, substeps)
         encoder_plant = manipulator_plant(spec.rig, 1 / spec.psi0, spec.ts, substeps)
-        encoder_lib = build_library(c_dir, name, encoder_plant.model)
+        encoder_lib = build_library(c_dir, name, encoder_plant.model, law_after_observe=law_after_observe(design))
         report.bands["reference, encoder"] = error_band(encoder_ref, exp.band_window)
         report.bands["C, encoder"] = error_band(c_closed_loop(encoder_lib, encoder_plant, signals), exp.band_window)
         dev = _band_dev(report.bands["reference, encoder"], report.bands["C, encoder"])

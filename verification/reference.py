@@ -8,8 +8,16 @@ Observer, equation k = 1..N from the top (state ŝ = x̂_0..x̂_{n−1}, ξ̂_0.
     d/dt ŝ_k = ŝ_{k+1} + ℓ_k·sig(y − x̂_0)^(k·ι+1)   (+ ψ0·u when k = n; no ŝ_{N+1})
 
 Law: u = ψ0⁻¹·(r^(n) − Σ_{i<n} c_{i+1}·sig(x̂_i − r^(i))^ρ_{i+1} − ξ̂_0), saturated.
-Sample order (DESIGN.md §3): u_k = law(x̂_k, r_k), then x̂_{k+1} = Φ(x̂_k, y_k, u_k)
-with y_k and u_k held over Ts, Φ forward Euler or classic RK4 (:data:`SCHEMES`).
+Sample order (DESIGN.md §3), per scheme (:data:`SCHEMES`): *predictor* (forward Euler,
+classic RK4): u_k = law(x̂_k, r_k), then x̂_{k+1} = Φ(x̂_k, y_k, u_k) with y_k and u_k held
+over Ts; *current* (backward Euler): x̂_k = Φ(x̂_{k−1}, y_k, u_{k−1}), then u_k = law(x̂_k, r_k).
+
+Backward Euler is solved here by bisection, not by the generated code's Newton: the
+innovation e = y − x̂⁺_0 solves g(e) = e + Σ a_k·sig(e)^(kι+1) = z (a_k = Ts^k·ℓ_k,
+z = y − Σ_i Ts^i·b_i, DESIGN.md §3), bracketed in λ = ln|e| between the least single-term
+bound and that bound less ln(N+1)/min_k(kι+1), halved :data:`BISECTIONS` times; then
+x̂⁺ = x̂ + Ts·f(x̂⁺, y, u) with that e is the fixed point of N sweeps (the chain's shift is
+nilpotent, so the N-th sweep is exact).
 
 Gains and powers enter as a parameter vector, so one CasADi function serves every
 design of the same structure (orders, scheme, which powers are exactly 1, saturation).
@@ -17,6 +25,7 @@ design of the same structure (orders, scheme, which powers are exactly 1, satura
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
@@ -66,9 +75,16 @@ def observer_rhs(s: ControllerStructure, xhat: ca.SX, y: ca.SX, u: ca.SX, p: ca.
     """Right-hand side of eq. (11), equations k = 1..N from the top."""
     q = _Params(s, p)
     e = y - xhat[0]
+    powers = [sig(e, q.varrho[k - 1], s.observer_linear[k - 1]) for k in range(1, s.N + 1)]
+    return observer_rows(s, xhat, powers, u, p)
+
+
+def observer_rows(s: ControllerStructure, xhat: ca.SX, powers: list[ca.SX], u: ca.SX, p: ca.SX) -> ca.SX:
+    """Eq. (11) with the innovation's powers sig(e)^(kι+1) given, k = 1..N."""
+    q = _Params(s, p)
     rows = []
     for k in range(1, s.N + 1):
-        row = q.ell[k - 1] * sig(e, q.varrho[k - 1], s.observer_linear[k - 1])
+        row = q.ell[k - 1] * powers[k - 1]
         if k < s.N:
             row = xhat[k] + row  # ŝ_{k+1}: xhat is 0-based, so ŝ_{k+1} is xhat[k]
         if k == s.n:
@@ -108,32 +124,124 @@ def _rk4(f: Rhs, x: ca.SX, ts: ca.SX) -> ca.SX:
     return x + ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
+#: The explicit integrators, from their textbook formulas for any right-hand side.
+EXPLICIT: dict[str, Callable[[Rhs, ca.SX, ca.SX], ca.SX]] = {"euler": _euler, "rk4": _rk4}
+
+#: Halvings of the bracket in ln|e|: its width ln(N+1)/min(kι+1) is below 350 for every
+#: admissible design, and 350·2^-64 is below the spacing of doubles near any ln|e|.
+BISECTIONS = 64
+
+
+def innovation_powers(s: ControllerStructure, xhat: ca.SX, y: ca.SX, u: ca.SX, p: ca.SX) -> list[ca.SX]:
+    """sig(e)^(kι+1), k = 1..N, at the root e of backward Euler's scalar equation, by bisection.
+
+    The powers are formed from λ = ln|e| directly, so they keep their digits where e
+    itself would underflow (|z| near 1e-300 and a small last power).
+    """
+    q = _Params(s, p)
+    h, big_n = q.ts, s.N
+    drive = h * q.psi0 * u  # b_i = x̂_i, plus h·ψ0·u for i = n − 1
+    # z = y − Σ_i h^i·b_i, nested: (y − x̂_0) − h·(b_1 + h·(b_2 + …)). y − x̂_0 is exact and
+    # z is far smaller than y, so z keeps only the rounding of the h·(…) term; this is the
+    # order the generated C uses too, which is what lets the one-sample replay agree to
+    # round-off (a different order moves z by its last bit, and backward Euler's x̂⁺ with it:
+    # DESIGN.md §3)
+    nested = ca.SX(0)
+    for i in range(big_n - 1, 0, -1):
+        b_i = xhat[i] + drive if i == s.n - 1 else xhat[i]
+        nested = b_i if i == big_n - 1 else b_i + h * nested
+    z = y - xhat[0]
+    if s.n == 1:
+        z = z - drive
+    if big_n > 1:
+        z = z - h * nested
+    a = [h**k * q.ell[k - 1] for k in range(1, big_n + 1)]
+    powers = [ca.SX(1) if s.observer_linear[k - 1] else q.varrho[k - 1] for k in range(1, big_n + 1)]
+    ln_w = ca.log(ca.fabs(z))
+    hi = ln_w  # the e term's bound |e| ≤ |z|
+    least = ca.SX(1)
+    for k in range(big_n):
+        hi = ca.fmin(hi, (ln_w - ca.log(a[k])) / powers[k])
+        least = ca.fmin(least, powers[k])
+    lo = hi - math.log(big_n + 1) / least
+    for _ in range(BISECTIONS):
+        mid = (lo + hi) / 2
+        g = ca.exp(mid) + sum((a[k] * ca.exp(powers[k] * mid) for k in range(big_n)), ca.SX(0))
+        above = g > ca.fabs(z)
+        lo, hi = ca.if_else(above, lo, mid), ca.if_else(above, mid, hi)
+    lam = (lo + hi) / 2
+    return [ca.sign(z) * ca.exp(powers[k] * lam) for k in range(big_n)]
+
+
+def _backward_euler(s: ControllerStructure, xhat: ca.SX, y: ca.SX, u: ca.SX, p: ca.SX) -> ca.SX:
+    """x̂⁺ = x̂ + Ts·f(x̂⁺, y, u): the innovation by bisection, then N sweeps of the fixed point."""
+    powers, h = innovation_powers(s, xhat, y, u, p), _Params(s, p).ts
+    x = xhat
+    for _ in range(s.N):
+        x = xhat + h * observer_rows(s, x, powers, u, p)
+    return x
+
+
+@dataclass(frozen=True)
+class ReferenceScheme:
+    """One of the reference's integrators and the sample order it is taken in."""
+
+    update: Callable[[ControllerStructure, ca.SX, ca.SX, ca.SX, ca.SX], ca.SX]
+    order: str  # "predictor" or "current" (module docstring)
+    backward_euler: bool = False  # x̂⁺ = x̂ + Ts·f(x̂⁺, y, u): verify checks its residual
+
+    @property
+    def law_after_observe(self) -> bool:
+        return self.order == "current"
+
+
+def _explicit(name: str) -> ReferenceScheme:
+    def update(s: ControllerStructure, xhat: ca.SX, y: ca.SX, u: ca.SX, p: ca.SX) -> ca.SX:
+        return EXPLICIT[name](lambda z: observer_rhs(s, z, y, u, p), xhat, _Params(s, p).ts)
+
+    return ReferenceScheme(update, "predictor")
+
+
 #: The reference's own integrators, written from their textbook formulas and never from
-#: ``rftc.designer.schemes``; a test fails when the two sets of names differ.
-SCHEMES: dict[str, Callable[[Rhs, ca.SX, ca.SX], ca.SX]] = {"euler": _euler, "rk4": _rk4}
+#: ``rftc.designer.schemes``; a test fails when the names or the sample orders differ.
+SCHEMES: dict[str, ReferenceScheme] = {
+    "euler": _explicit("euler"),
+    "rk4": _explicit("rk4"),
+    "implicit": ReferenceScheme(_backward_euler, "current", backward_euler=True),
+}
+
+
+def reference_scheme(s: ControllerStructure) -> ReferenceScheme:
+    if s.scheme not in SCHEMES:
+        raise ValueError(f"unknown scheme {s.scheme!r}")
+    return SCHEMES[s.scheme]
 
 
 def observer_update(s: ControllerStructure, xhat: ca.SX, y: ca.SX, u: ca.SX, p: ca.SX) -> ca.SX:
     """Φ(x̂, y, u): eq. (11) integrated over Ts with y and u held, by the structure's scheme."""
-    if s.scheme not in SCHEMES:
-        raise ValueError(f"unknown scheme {s.scheme!r}")
-
-    def f(z: ca.SX) -> ca.SX:
-        return observer_rhs(s, z, y, u, p)
-
-    return SCHEMES[s.scheme](f, xhat, _Params(s, p).ts)
+    return reference_scheme(s).update(s, xhat, y, u, p)
 
 
 @lru_cache(maxsize=32)
 def controller_functions(s: ControllerStructure) -> dict[str, ca.Function]:
-    """law(x̂, r, p) -> u, observe(x̂, y, u, p) -> x̂⁺ and step(x̂, y, r, p) -> (u, x̂⁺)."""
-    xhat, y, u = ca.SX.sym("xhat", s.N), ca.SX.sym("y"), ca.SX.sym("u")
+    """law(x̂, r, p) -> u, observe(x̂, y, u, p) -> x̂⁺ and step(x̂, u_prev, y, r, p) -> (u, x̂⁺).
+
+    ``step`` is one sample in the scheme's order from the state the controller holds
+    before it (x̂, and u_prev, the input applied since the last sample): predictor
+    u = law(x̂), x̂⁺ = Φ(x̂, y, u); current x̂⁺ = Φ(x̂, y, u_prev), u = law(x̂⁺).
+    """
+    xhat, y, u, u_prev = ca.SX.sym("xhat", s.N), ca.SX.sym("y"), ca.SX.sym("u"), ca.SX.sym("u_prev")
     r, p = ca.SX.sym("r", s.n + 1), ca.SX.sym("p", s.n_params)
-    law = control_law(s, xhat, r, p)
+    if reference_scheme(s).law_after_observe:
+        x_next = observer_update(s, xhat, y, u_prev, p)
+        law = control_law(s, x_next, r, p)
+    else:
+        law = control_law(s, xhat, r, p)
+        x_next = observer_update(s, xhat, y, law, p)
     return {
-        "law": ca.Function("ref_law", [xhat, r, p], [law]),
+        "law": ca.Function("ref_law", [xhat, r, p], [control_law(s, xhat, r, p)]),
         "observe": ca.Function("ref_observe", [xhat, y, u, p], [observer_update(s, xhat, y, u, p)]),
-        "step": ca.Function("ref_step", [xhat, y, r, p], [law, observer_update(s, xhat, y, law, p)]),
+        "step": ca.Function("ref_step", [xhat, u_prev, y, r, p], [law, x_next]),
     }
 
 

@@ -1,7 +1,8 @@
 """The sampled-data closed loop of DESIGN.md §3, the whole horizon as one CasADi function.
 
-One sample k: y_k = h(x_k); u_k = law(x̂_k, r_k) (saturated); x̂_{k+1} = Φ(x̂_k, y_k, u_k);
-x_{k+1} = plant step from x_k with u_k and load_k held over Ts. CHUNK samples are
+One sample k: y_k = h(x_k); the controller's sample in its scheme's order (predictor:
+u_k = law(x̂_k, r_k), x̂_{k+1} = Φ(x̂_k, y_k, u_k); current: x̂_k = Φ(x̂_{k−1}, y_k, u_{k−1}),
+u_k = law(x̂_k, r_k)), u saturated; x_{k+1} = plant step from x_k with u_k and load_k held over Ts. CHUNK samples are
 unrolled into one SX block and ``mapaccum`` chains the blocks over the horizon; both
 are cached by structure (plant model, controller structure, number of blocks), so
 repeated runs only pay for the numeric evaluation.
@@ -17,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from rftc.verification.plants import Plant, PlantModel, plant_functions
-from rftc.verification.reference import ControllerStructure, ReferenceController, controller_functions
+from rftc.verification.reference import ControllerStructure, ReferenceController, controller_functions, reference_scheme
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,8 @@ class Trajectory:
     """A closed-loop run, one row per sample k = 0..K−1.
 
     ``x`` is the plant state at t_k, ``xhat`` the estimate x̂_k used to compute u_k
-    (before the update), ``y`` the measurement, ``u`` the applied input.
+    (predictor order: before the update; current order: after the update with y_k),
+    ``y`` the measurement, ``u`` the applied input.
     """
 
     t: np.ndarray
@@ -83,18 +85,20 @@ MAPACCUM_BASE = 4
 def loop_step(model: PlantModel, s: ControllerStructure) -> ca.Function:
     """One sample of the loop: (z_k, sig_k, p_plant, p_ctrl) -> (z_{k+1}, out_k).
 
-    z = [x; x̂]; sig_k = [r_k; t_k; load_k]; out_k = [x_k; x̂_k; y_k; u_k].
+    z = [x; x̂; u_prev] (what plant and controller hold before sample k);
+    sig_k = [r_k; t_k; load_k]; out_k = [x_k; x̂ the law used; y_k; u_k].
     """
     plant_step, sensor = plant_functions(model)
-    z = ca.SX.sym("z", model.nx + s.N)
+    z = ca.SX.sym("z", model.nx + s.N + 1)
     sig_k = ca.SX.sym("sig", s.n + 3)
     pp, pc = ca.SX.sym("pp", model.n_params), ca.SX.sym("pc", s.n_params)
-    x, xhat = z[: model.nx], z[model.nx :]
+    x, xhat, u_prev = z[: model.nx], z[model.nx : model.nx + s.N], z[model.nx + s.N]
     r, t, load = sig_k[: s.n + 1], sig_k[s.n + 1], sig_k[s.n + 2]
     y = sensor(x, pp)
-    u, xhat_next = controller_functions(s)["step"](xhat, y, r, pc)
+    u, xhat_next = controller_functions(s)["step"](xhat, u_prev, y, r, pc)
+    used = xhat_next if reference_scheme(s).law_after_observe else xhat
     x_next = plant_step(x, u, t, load, pp)
-    step = ca.Function("loop_step", [z, sig_k, pp, pc], [ca.vertcat(x_next, xhat_next), ca.vertcat(x, xhat, y, u)])
+    step = ca.Function("loop_step", [z, sig_k, pp, pc], [ca.vertcat(x_next, xhat_next, u), ca.vertcat(x, used, y, u)])
     # Expand the calls into one flat SX graph: the VM then runs a single instruction list.
     return step.expand()
 
@@ -107,7 +111,7 @@ def loop_chunk(model: PlantModel, s: ControllerStructure) -> ca.Function:
     does not replicate them per column; S and O hold CHUNK samples each, sample-major.
     """
     step = loop_step(model, s)
-    nz, ns, no = model.nx + s.N, s.n + 3, model.nx + s.N + 2
+    nz, ns, no = model.nx + s.N + 1, s.n + 3, model.nx + s.N + 2
     w = ca.SX.sym("w", nz + model.n_params + s.n_params)
     sig = ca.SX.sym("S", ns * CHUNK)
     z, pp, pc = w[:nz], w[nz : nz + model.n_params], w[nz + model.n_params :]
@@ -137,7 +141,7 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals) ->
     if signals.r.shape[1] != s.n + 1:
         raise ValueError(f"reference needs r..r^({s.n}), got {signals.r.shape[1]} columns")
     y0 = plant.output(np.asarray(plant.x0))
-    w0 = np.array([*plant.x0, *controller.initial_state(y0), *plant.params, *controller.params])
+    w0 = np.array([*plant.x0, *controller.initial_state(y0), 0.0, *plant.params, *controller.params])  # u_prev = 0 after init
     samples = signals.samples
     chunks = -(-samples // CHUNK)
     rows = np.column_stack([signals.r, signals.t, signals.load])

@@ -1,7 +1,9 @@
 """The C99 target: a standalone controller (NAME.h, NAME.c), an example, a Makefile, a CMakeLists.txt.
 
-The step follows DESIGN.md §3: u_k from x̂_k, saturation, then the observer advanced with
-the applied u_k and y_k by the spec's scheme (``rftc.designer.schemes``) with y, u held.
+The step follows DESIGN.md §3 in the scheme's sample order (``rftc.designer.schemes``).
+Predictor (explicit schemes): u_k from x̂_k, saturation, then the observer advanced with
+the applied u_k and y_k held. Current (implicit): the observer advanced to x̂_k with y_k
+and the last applied u_{k−1}, then u_k from x̂_k and saturation.
 Every C expression is printed by :class:`~rftc.designer.targets.c99_print.C99Printer`;
 this module gathers them, with the design's numbers, into the render context that the
 templates in ``templates/c99/`` loop over.
@@ -16,7 +18,7 @@ from rftc.designer.design import Design
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import get_scheme
 from rftc.designer.targets import BANNER_MARK, StateField, Target
-from rftc.designer.targets.c99_print import SCALARS, C99Printer
+from rftc.designer.targets.c99_print import SCALARS, C99Printer, SolveFunction
 
 #: The flags the generated C is written for; the test suite compiles with exactly these.
 STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2")
@@ -64,6 +66,8 @@ class RenderContext:
     law_lines: list[str]
     finite_test: str
     update_lines: list[str]
+    solve_functions: list[SolveFunction]
+    law_after_observe: bool
     zero: str
     cost_note: str
     math_functions: str
@@ -91,8 +95,9 @@ def _constants(design: Design, pr: C99Printer) -> list[tuple[str, str]]:
         (pr.constant("PSI0"), pr.literal(spec.psi0, "plant.input_gain")),
         (pr.constant("INV_PSI0"), pr.literal(1 / spec.psi0, "1/plant.input_gain")),
     ]
-    out += [(pr.constant(c.key), pr.literal(spec.ts * c.factor, c.what)) for c in get_scheme(spec.codegen.scheme).constants]
-    if spec.observer.iota != 0:
+    scheme = get_scheme(spec.codegen.scheme)
+    out += [(pr.constant(c.key), pr.literal(spec.ts * c.factor, c.what)) for c in scheme.constants]
+    if spec.observer.iota != 0 and scheme.evaluations:
         out.append((pr.constant("IOTA"), pr.literal(spec.observer.iota, "observer.iota")))
     out += [(pr.constant(f"L{k}"), pr.literal(v, f"the observer gain l_{k}")) for k, v in enumerate(design.ell, 1)]
     out += [(pr.constant(f"C{i}"), pr.literal(v, f"the controller gain c_{i}")) for i, v in enumerate(design.c, 1)]
@@ -101,7 +106,7 @@ def _constants(design: Design, pr: C99Printer) -> list[tuple[str, str]]:
         bound = getattr(spec.controller, key)
         if bound is not None:
             out.append((pr.constant(key.upper()), pr.literal(bound, f"controller.{key}")))
-    return out
+    return out + pr.solve_constants(scheme)
 
 
 def _rows(design: Design) -> list[Row]:
@@ -133,13 +138,40 @@ def pow_calls_per_step(design: Design) -> int:
     return law + (evaluations if design.spec.observer.iota != 0 else 0)
 
 
+def libm_calls_per_step(design: Design) -> dict[str, int]:
+    """pow, log and exp calls in one step: each implicit stage of a finite-time observer
+    takes one log and one exp for its Newton start, and no pow.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from rftc.designer.design import derive
+    >>> from rftc.designer.spec import load_spec
+    >>> spec = load_spec("examples/paper-manipulator.toml")
+    >>> libm_calls_per_step(derive(dataclasses.replace(spec, codegen=dataclasses.replace(spec.codegen, scheme="implicit"))))
+    {'pow': 2, 'log': 1, 'exp': 1}
+    """
+    solves = len(get_scheme(design.spec.codegen.scheme).solves) if design.spec.observer.iota != 0 else 0
+    return {"pow": pow_calls_per_step(design), "log": solves, "exp": solves}
+
+
 def _cost_note(design: Design) -> str:
     calls = pow_calls_per_step(design)
     note = f"{calls} pow call{'s' if calls != 1 else ''} per step"
     scheme = get_scheme(design.spec.codegen.scheme)
     if scheme.evaluations > 1 and design.spec.observer.iota != 0:
         note += f" ({scheme.title} evaluates the observer {scheme.evaluations} times)"
+    libm = libm_calls_per_step(design)
+    if libm["log"]:
+        note += f", {libm['log']} log and {libm['exp']} exp (the Newton start of the {scheme.title} solve)"
     return note
+
+
+def _math_functions(design: Design, pr: C99Printer) -> str:
+    names = [pr.scalar.pow, pr.scalar.fabs, pr.scalar.copysign]
+    if libm_calls_per_step(design)["log"]:
+        names += [pr.scalar.log, pr.scalar.exp]
+    return ", ".join(names)
 
 
 def _rhs_comment(design: Design) -> list[str]:
@@ -155,6 +187,7 @@ def render_context(design: Design) -> RenderContext:
     """Everything the C99 templates print for ``design``."""
     spec = design.spec
     pr = C99Printer(design)
+    scheme = get_scheme(spec.codegen.scheme)
     name = design.name
     finite = " + ".join(["y * 0"] + [f"r[{i}] * 0" for i in range(design.n + 1)])
     ctrl = spec.controller
@@ -180,13 +213,15 @@ def render_context(design: Design) -> RenderContext:
         ts=pr.literal(spec.ts, "sampling.period"),
         ts_exact=ff(spec.ts),
         constants=_constants(design, pr),
-        rhs_lines=pr.rhs_lines(),
+        rhs_lines=pr.rhs_lines() if scheme.evaluations else [],
         law_lines=pr.law_lines(),
         finite_test=finite,
-        update_lines=pr.update_lines(get_scheme(spec.codegen.scheme)),
+        update_lines=pr.update_lines(scheme),
+        solve_functions=pr.solve_functions(scheme),
+        law_after_observe=scheme.law_after_observe,
         zero=f"({name}_real)0",
         cost_note=_cost_note(design),
-        math_functions=f"{pr.scalar.pow}, {pr.scalar.fabs}, {pr.scalar.copysign}",
+        math_functions=_math_functions(design, pr),
         rhs_comment=_rhs_comment(design),
         rows=_rows(design),
         psi0_exact=ff(spec.psi0),

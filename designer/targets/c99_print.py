@@ -8,7 +8,10 @@ an integer.
 Cost: all N observer powers act on the same |e|, so sig(e)^(kι+1) = e·t^k with
 t = |e|^ι is built by repeated multiplication from e (each partial product is
 |e|^(kι+1) ≤ max(1, |e|), so nothing overflows); one ``pow`` per observer evaluation,
-none when ι = 0, and one per controller power ρ_i ≠ 1.
+none when ι = 0, and one per controller power ρ_i ≠ 1. An implicit stage
+(:class:`~rftc.designer.schemes.Solve`) is a function of its own: z by Horner, the
+Newton start from one ``log`` and one ``exp``, a fixed number of Newton iterations in
+s = |e|^(1/q) by multiplications only, then back substitution (``rftc.designer.implicit``).
 """
 
 from __future__ import annotations
@@ -21,7 +24,8 @@ import numpy as np
 
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
-from rftc.designer.schemes import ESTIMATE, TS, Advance, Assign, Evaluate, Expr, Num, Product, Scheme, Step, Sum, Vec
+from rftc.designer.implicit import ChainSolve, chain_solve
+from rftc.designer.schemes import ESTIMATE, TS, Advance, Assign, Evaluate, Expr, Num, Product, Scheme, Solve, Step, Sum, Vec
 
 
 @dataclass(frozen=True)
@@ -34,6 +38,8 @@ class Scalar:
     pow: str
     fabs: str
     copysign: str
+    log: str
+    exp: str
 
     def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
         """The C literal of ``value``; SpecError when the type cannot hold it.
@@ -59,9 +65,18 @@ class Scalar:
 
 
 SCALARS = {
-    "double": Scalar("double", "", 17, "pow", "fabs", "copysign"),
-    "float": Scalar("float", "f", 9, "powf", "fabsf", "copysignf"),
+    "double": Scalar("double", "", 17, "pow", "fabs", "copysign", "log", "exp"),
+    "float": Scalar("float", "f", 9, "powf", "fabsf", "copysignf", "logf", "expf"),
 }
+
+
+@dataclass(frozen=True)
+class SolveFunction:
+    """One static C function solving an implicit stage: its name, comment and body."""
+
+    name: str
+    comment: list[str]
+    lines: list[str]
 
 
 class C99Printer:
@@ -71,6 +86,7 @@ class C99Printer:
         self.design = design
         self.name = design.name
         self.scalar = SCALARS[design.spec.codegen.scalar]
+        self._solves: dict[str, ChainSolve] = {}
 
     def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
         return self.scalar.literal(value, what)
@@ -155,8 +171,132 @@ class C99Printer:
         for s in scheme.update:
             if isinstance(s, Evaluate):
                 lines.append(f"{name}_rhs_({self._vector(s.at)}, y, u, {s.out});")
+            elif isinstance(s, Solve):
+                lines.append(f"{self.solve_name(s.step)}({self._vector(s.at)}, y, u, {s.out});")
             elif isinstance(s, Assign):
                 lines += [f"{s.out}[{j}] = {self.expression(s.value, j)};" for j in states]
             elif isinstance(s, Advance):
                 lines += [f"s->xhat[{j}] += {self.expression(s.value, j)};" for j in states]
         return lines
+
+    # ---- implicit stages -------------------------------------------------------------
+
+    def solve_name(self, step: Step) -> str:
+        """The static function that solves the implicit stages of step ``step``."""
+        return f"{self.name}_solve_{step.key.lower()}_"
+
+    def chain_solve(self, scheme: Scheme, step: Step) -> ChainSolve:
+        """The numbers of the implicit solve with step ``step`` (cached per step)."""
+        if step.key not in self._solves:
+            ts = self.design.spec.ts
+            factors = {c.key: c.factor for c in scheme.constants}
+            h = ts if step.key == TS else ts * factors[step.key]
+            self._solves[step.key] = chain_solve(self.design, h, self.scalar.ctype)
+        return self._solves[step.key]
+
+    def _steps(self, scheme: Scheme) -> list[Step]:
+        """The distinct steps of ``scheme``'s implicit stages, in order of appearance."""
+        return list(dict.fromkeys(s.step for s in scheme.solves))
+
+    def solve_constants(self, scheme: Scheme) -> list[tuple[str, str]]:
+        """The macros the solve functions use: a_k; ln a_k and 1/(q − kp), or 1/(1 + Σ a_k)."""
+        out: list[tuple[str, str]] = []
+        for step in self._steps(scheme):
+            sol, key = self.chain_solve(scheme, step), step.key
+            out.append((self.constant(f"{key}_PSI0"), self.literal(sol.h * self.design.spec.psi0, "h*psi0 of the implicit stage")))
+            if sol.linear:
+                out.append((self.constant(f"{key}_INV_G"), self.literal(sol.inverse_gain, "1/(1 + sum a_k)")))
+                continue
+            out += [(self.constant(f"{key}_A{k}"), self.literal(a, f"a_{k} = h^{k}*l_{k}")) for k, a in enumerate(sol.a, 1)]
+            for k, a in enumerate(sol.a, 1):
+                out.append((self.constant(f"{key}_LNA{k}"), self.literal(math.log(a.numerator) - math.log(a.denominator), f"ln a_{k}")))
+            out += [(self.constant(f"INV_D{k}"), self.literal(Fraction(1, sol.degree(k)), f"1/(q - {k}p)")) for k in range(sol.N + 1)]
+        return list(dict.fromkeys(out))
+
+    def solve_functions(self, scheme: Scheme) -> list[SolveFunction]:
+        """One function per distinct step of ``scheme``'s implicit stages; none for explicit schemes."""
+        return [self._solve_function(scheme, step) for step in self._steps(scheme)]
+
+    def _power_lines(self, target: str, base: str, k: int) -> list[str]:
+        """``target = base^k`` by the binary method (rftc.designer.implicit._power's order)."""
+        lines, have, square = [], False, base
+        while k:
+            if k & 1:
+                lines.append(f"{target} = {target} * {square};" if have else f"{target} = {square};")
+                have = True
+            k >>= 1
+            if k:
+                lines.append(f"b = {square} * {square};")
+                square = "b"
+        return lines
+
+    def _solve_function(self, scheme: Scheme, step: Step) -> SolveFunction:
+        design, name, sc = self.design, self.name, self.scalar
+        sol, key, real = self.chain_solve(scheme, step), step.key, f"{name}_real"
+        n, big_n, h = design.n, design.N, self.expression(step, 0)
+        psi = f"{self.constant(f'{key}_PSI0')} * u"
+        # z = (y − b_0) − h·(b_1 + h·(b_2 + …)) by Horner from the bottom; b_{n−1} carries
+        # h·ψ0·u. y − x_0 first: it is exact (Sterbenz) and z is far smaller than y, so
+        # the rounding left in z is that of the h·(…) term alone
+        lines = [f"{real} z = x[{big_n - 1}];"]
+        for j in range(big_n - 2, -1, -1):
+            b = f"x[{j}] + {psi}" if j == n - 1 else f"x[{j}]"
+            if j:
+                lines.append(f"z = {b} + {h} * z;")
+            elif n == 1:
+                lines.append(f"z = y - x[0] - {psi} - {h} * z;")
+            else:
+                lines.append(f"z = y - x[0] - {h} * z;")
+        comment = [
+            f"k = f(x + h*k, y, u) for eq. (11), h = {_step_words(key)}: backward Euler of the chain reduces to one",
+            "scalar equation g(e) = e + sum_k a_k*sig(e)^(k*iota+1) = z in e = y - (x + h*k)_0, with",
+            "a_k = h^k*l_k and z = y - sum_i h^i*b_i; then k follows by back substitution (DESIGN.md section 3).",
+        ]
+        if sol.linear:
+            comment.append("iota = 0: g(e) = e*(1 + sum_k a_k), so e = z/(1 + sum_k a_k) exactly.")
+            lines.append(f"const {real} ph = z * {self.constant(f'{key}_INV_G')};")
+        else:
+            p, r, its = sol.p, sol.r, sol.iterations
+            low, high = sol.z_range
+            comment += [
+                f"iota = -{p}/{sol.q}: in s = |e|^(1/{sol.q}), |g| = s^{r}*Q(s^{p}) with Q(v) = v^N + a_1 v^(N-1) + ... + a_N,",
+                "a polynomial with positive coefficients: Newton from the least single-term upper",
+                f"bound decreases monotonically to the root. {its} iterations settle it to {sol.settled:.1e}",
+                f"(relative, in s) for |z| in [{low:.3g}, {high:.3g}] in {sc.ctype} (rftc.designer.implicit).",
+            ]
+            lines += [
+                "/* z = 0 gives e = 0 through sgn; w = 1 keeps the iteration finite meanwhile */",
+                f"const {real} w = (z != 0) ? {sc.fabs}(z) : ({real})1;",
+                f"const {real} sgn = (z > 0) ? ({real})1 : ((z < 0) ? ({real})-1 : ({real})0);",
+                f"const {real} lw = {sc.log}(w);",
+                f"{real} lam = lw * {self.constant('INV_D0')}, c, s, v, q, dq, sr, b, ph;",
+                "int i;",
+            ]
+            for k in range(1, big_n + 1):
+                lines.append(f"c = (lw - {self.constant(f'{key}_LNA{k}')}) * {self.constant(f'INV_D{k}')};")
+                lines.append("if (c < lam) lam = c;")
+            lines.append(f"s = {sc.exp}(lam); /* the least of the bounds s <= (|z|/a_k)^(1/(q - k*p)) */")
+            newton = [*self._power_lines("v", "s", p), f"q = v + {self.constant(f'{key}_A1')};", f"dq = ({real})1;"]
+            for k in range(2, big_n + 1):
+                newton += ["dq = dq * v + q;", f"q = q * v + {self.constant(f'{key}_A{k}')};"]
+            newton += self._power_lines("sr", "s", r)
+            newton.append(f"s -= s * ((sr * q - w) / (sr * ({self.literal(r)} * q + {self.literal(p)} * v * dq)));")
+            lines.append(f"for (i = 0; i < {its}; ++i) {{ /* Newton on s^{r}*Q(s^{p}) = |z|: a fixed count */")
+            lines += [f"    {ln}" for ln in newton]
+            lines.append("}")
+            lines += self._power_lines("v", "s", p) + self._power_lines("sr", "s", r)
+            lines.append(f"ph = sgn * sr; /* sig(e)^({big_n}*iota+1) = sgn*s^{r} */")
+        for j in range(big_n - 1, -1, -1):
+            parts = [] if j == big_n - 1 else [f"x[{j + 1}] + {h} * k[{j + 1}]"]
+            if j == n - 1:
+                parts.append(f"{self.constant('PSI0')} * u")
+            parts.append(f"{self.constant(f'L{j + 1}')} * ph")
+            if j < big_n - 1 and not sol.linear:
+                lines.append(f"ph *= v; /* sig(e)^({f'{j + 1}*' if j else ''}iota+1) */")
+            lines.append(f"k[{j}] = {' + '.join(parts)};")
+        return SolveFunction(self.solve_name(step), comment, lines)
+
+
+def _step_words(key: str) -> str:
+    """How the comment names a step: Ts itself or the scheme's constant."""
+    return "Ts" if key == TS else key
