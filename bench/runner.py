@@ -6,7 +6,7 @@ step's inclusive cost, libm calls included. Two runs with K1 < K2 steps are subt
 and divided by K2 − K1: one-time costs inside the first calls (lazy PLT binding of
 ``pow``, cold paths) cancel, and what remains is the mean over steps K1+1..K2, which
 are identical in both runs because the inputs are deterministic. The same difference
-of callgrind's call counts gives the libm power calls per step.
+of callgrind's call counts gives the libm calls per step (pow, log, exp).
 
 Time: the driver's ``time`` mode runs every implementation in turn, REPS rounds of K
 steps each timed with clock_gettime(CLOCK_MONOTONIC); the median over rounds is kept.
@@ -33,15 +33,20 @@ CC = "gcc"
 #: the same flags for all three implementations (CasADi's C needs nothing more)
 CFLAGS = ["-O2", "-std=c99"]
 VARIANTS = ("rftc", "casadi", "naive")
-_POW = re.compile(r"^(__)?pow(f)?([@_]|$)")
+#: the libm functions whose calls are counted, by callee name (any variant: pow, powf, __pow_fma)
+LIBM = {name: re.compile(rf"^(__)?{name}(f)?([@_]|$)") for name in ("pow", "log", "exp")}
 
 
 @dataclass(frozen=True)
 class Count:
-    """Callgrind totals of one run: instructions collected and power calls from our code."""
+    """Callgrind totals of one run: instructions collected and libm calls from our code."""
 
     instructions: int
-    pow_calls: int
+    calls: dict[str, int]
+
+    @property
+    def pow_calls(self) -> int:
+        return self.calls["pow"]
 
 
 def _run(cmd: list[str], cwd: Path | None = None) -> str:
@@ -108,28 +113,30 @@ def callgrind(exe: Path, symbol: str, variant: str, steps: int) -> Count:
 
 
 def _parse(text: str, exe: str) -> Count:
-    """Total Ir, and calls to pow/powf (any libm variant) made from the driver's object."""
+    """Total Ir, and calls to pow, log, exp (any libm variant) made from the driver's object."""
     total = None
-    pow_calls = 0
+    calls = dict.fromkeys(LIBM, 0)
     ob = callee = None
     for line in text.splitlines():
         if line.startswith("ob="):
             ob = line[3:]
         elif line.startswith("cfn="):
             callee = line[4:]
-        elif line.startswith("calls=") and ob == exe and callee and _POW.match(callee):
-            pow_calls += int(line[6:].split()[0])
+        elif line.startswith("calls=") and ob == exe and callee:
+            for name, pattern in LIBM.items():
+                if pattern.match(callee):
+                    calls[name] += int(line[6:].split()[0])
         elif line.startswith("totals:") or (line.startswith("summary:") and total is None):
             total = int(line.split()[1])
     if total is None:
         raise RuntimeError("callgrind output without totals")
-    return Count(total, pow_calls)
+    return Count(total, calls)
 
 
-def per_step(low: Count, high: Count, k_low: int, k_high: int) -> tuple[float, float]:
-    """(instructions, pow calls) per step from two runs: the difference over k_high − k_low."""
+def per_step(low: Count, high: Count, k_low: int, k_high: int) -> tuple[float, dict[str, float]]:
+    """(instructions, libm calls by name) per step from two runs: the difference over k_high − k_low."""
     span = k_high - k_low
-    return (high.instructions - low.instructions) / span, (high.pow_calls - low.pow_calls) / span
+    return (high.instructions - low.instructions) / span, {k: (high.calls[k] - low.calls[k]) / span for k in LIBM}
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,10 @@ The naive step is what a careful engineer would type from eqs. (11) and (12) wit
 thinking about cost: one ``pow`` per power term (N observer terms + n law terms), each
 as copysign(pow(|z|, a), z), then a forward-Euler update. It shares nothing with
 the generated C but the C99 literal printer (``rftc.designer.targets.c99_print``) so that both see the
-same constants.
+same constants. For the implicit scheme it is the same algorithm as the generated C (the
+start as the least of N + 1 bounds, each a ``pow``; the fixed Newton count on
+P(s) = s^q + Σ a_k s^(q−kp) with a ``pow`` per term of P and of P'; then the powers of e
+each by ``pow``) in the current order, with the last u kept in x[N].
 
 The driver links all three implementations (rftc's ``NAME_step``, CasADi's ``cas_step``,
 ``naive_step``) into one program and feeds them the same precomputed inputs.
@@ -15,6 +18,7 @@ from __future__ import annotations
 from fractions import Fraction
 
 from rftc.designer.design import Design
+from rftc.designer.implicit import chain_solve
 from rftc.designer.targets.c99_print import SCALARS, Scalar
 
 NAIVE_FUNCTION = "naive_step"
@@ -31,7 +35,7 @@ typedef {ctype} real;
 #define SIG(z, a) {copysign}({pow}({fabs}(z), (a)), (z))
 
 /* u = law(x^, r) (eq. 12), then one Euler step of the observer (eq. 11); x is updated. */
-real {fn}(real x[{N}], real y, const real r[{n1}])
+real {fn}(real x[{N1}], real y, const real r[{n1}])
 {{
     real dx[{N}];
     real u, e;
@@ -45,6 +49,64 @@ real {fn}(real x[{N}], real y, const real r[{n1}])
 """
 
 
+_NAIVE_IMPLICIT = """\
+#include <math.h>
+
+typedef {ctype} real;
+
+#define SIG(z, a) {copysign}({pow}({fabs}(z), (a)), (z))
+
+/* x^ = x^ + Ts*f(x^+, y, u_prev) (backward Euler, eq. 11), then u = law(x^) (eq. 12);
+ * x[{N}] holds the last u. */
+real {fn}(real x[{N1}], real y, const real r[{n1}])
+{{
+    real xp[{N}], p, dp, e, s, z, w;
+    real u = x[{N}];
+    int i;
+    z = y - ({zsum});
+{solve}
+{back}
+    for (i = 0; i < {N}; ++i) x[i] = xp[i];
+    u = {law};
+    x[{N}] = u;
+    return u;
+}}
+"""
+
+
+def _implicit_solve(design: Design, sc: Scalar) -> str:
+    """C lines: e from z (Newton with a pow per term, or the closed form for ι = 0)."""
+    sol = chain_solve(design, design.spec.ts, sc.ctype)
+    a = [sc.literal(v) for v in sol.a]
+    if sol.linear:
+        return f"    e = z * {sc.literal(sol.inverse_gain)};\n    (void)p; (void)dp; (void)s; (void)w; (void)i;"
+    lines = ["    w = fabs(z);", f"    s = {sc.pow}(w, {sc.literal(Fraction(1, sol.q))});"]
+    for k in range(1, sol.N + 1):
+        lines.append(f"    p = {sc.pow}(w / {a[k - 1]}, {sc.literal(Fraction(1, sol.degree(k)))}); if (p < s) s = p;")
+    terms = " + ".join(f"{a[k - 1]} * {sc.pow}(s, {sol.degree(k)})" for k in range(1, sol.N + 1))
+    slopes = " + ".join(f"{a[k - 1]} * {sol.degree(k)} * {sc.pow}(s, {sol.degree(k) - 1})" for k in range(1, sol.N + 1))
+    lines.append(f"    for (i = 0; i < {sol.iterations}; ++i) {{")
+    lines.append(f"        p = {sc.pow}(s, {sol.q}) + {terms} - w;")
+    lines.append(f"        dp = {sol.q} * {sc.pow}(s, {sol.q - 1}) + {slopes};")
+    lines.append("        if (w > 0) s -= p / dp;")
+    lines.append("    }")
+    lines.append(f"    e = (z < 0) ? -{sc.pow}(s, {sol.q}) : (z > 0) ? {sc.pow}(s, {sol.q}) : 0;")
+    return "\n".join(lines)
+
+
+def _implicit_back(design: Design, sc: Scalar) -> str:
+    n, big_n, ts = design.n, design.N, sc.literal(design.spec.ts)
+    lines = []
+    for j in range(big_n - 1, -1, -1):
+        parts = [f"x[{j}]", f"{ts} * ({sc.literal(design.ell[j])} * {_sig('e', design.varrho[j], sc)}"]
+        if j == n - 1:
+            parts[1] += f" + {sc.literal(design.spec.psi0)} * u"
+        if j < big_n - 1:
+            parts[1] += f" + xp[{j + 1}]"
+        lines.append(f"    xp[{j}] = {parts[0]} + {parts[1]});")
+    return "\n".join(lines)
+
+
 def _sig(z: str, power: Fraction, sc: Scalar) -> str:
     return z if power == 1 else f"SIG({z}, {sc.literal(power)})"
 
@@ -56,6 +118,28 @@ def naive_source(design: Design) -> str:
     terms = [f"r[{n}]", f"x[{n}]"]
     terms += [f"{sc.literal(design.c[i])} * {_sig(f'(x[{i}] - r[{i}])', design.rho[i], sc)}" for i in range(n)]
     law = f"{sc.literal(1 / design.spec.psi0)} * ({terms[0]} - {' - '.join(terms[1:])})"
+    if design.spec.codegen.scheme == "implicit":
+        ts = design.spec.ts
+        zsum = " + ".join(
+            f"{sc.literal(ts**i)} * ({f'x[{i}] + {sc.literal(ts * design.spec.psi0)} * u' if i == n - 1 else f'x[{i}]'})"
+            if i
+            else (f"x[0] + {sc.literal(ts * design.spec.psi0)} * u" if n == 1 else "x[0]")
+            for i in range(N)
+        )
+        return _NAIVE_IMPLICIT.format(
+            ctype=sc.ctype,
+            copysign=sc.copysign,
+            pow=sc.pow,
+            fabs=sc.fabs,
+            fn=NAIVE_FUNCTION,
+            N=N,
+            N1=N + 1,
+            n1=n + 1,
+            zsum=zsum,
+            solve=_implicit_solve(design, sc),
+            back=_implicit_back(design, sc),
+            law=law.replace("x[", "x["),
+        )
     rhs = []
     for k in range(1, N + 1):
         parts = [f"x[{k}]"] if k < N else []
@@ -74,6 +158,7 @@ def naive_source(design: Design) -> str:
         law=law,
         rhs="\n".join(rhs),
         ts=sc.literal(design.spec.ts),
+        N1=N + 1,
     )
 
 
@@ -93,7 +178,7 @@ typedef {ctype} real;
 #define NR {n1}
 #define P {P}
 
-real {naive}(real x[NX], real y, const real r[NR]);
+real {naive}(real x[NX + 1], real y, const real r[NR]);
 
 static real Y[P], R[P][NR];
 
@@ -136,20 +221,22 @@ static double run_casadi(long K)
     casadi_real *res[cas_step_SZ_RES + 1];
     casadi_int iw[cas_step_SZ_IW + 1];
     casadi_real w[cas_step_SZ_W + 1];
-    real xa[NX], xb[NX], *cur = xa, *next = xb, *tmp, u, y;
+    real xa[NX], xb[NX], *cur = xa, *next = xb, *tmp, u, y, u_prev = 0;
     double acc = 0;
     long k;
     arg[1] = &y;
+    arg[3] = &u_prev;
     res[0] = &u;
     for (k = 0; k < K; ++k) {{
         const int j = (int)(k & (P - 1));
-        if (j == 0) {{ memset(cur, 0, sizeof xa); cur[0] = Y[0]; }}
+        if (j == 0) {{ memset(cur, 0, sizeof xa); cur[0] = Y[0]; u_prev = 0; }}
         y = Y[j];
         arg[0] = cur;
         arg[2] = R[j];
         res[1] = next;
         cas_step(arg, res, iw, w, 0);
         tmp = cur; cur = next; next = tmp;  /* CasADi may not alias inputs and outputs */
+        u_prev = u;
         acc += fabs((double)u);
     }}
     return acc + cur[0];
@@ -157,7 +244,7 @@ static double run_casadi(long K)
 
 static double run_naive(long K)
 {{
-    real x[NX];
+    real x[NX + 1];  /* x[NX]: the last u (the implicit scheme's current order needs it) */
     double acc = 0;
     long k;
     for (k = 0; k < K; ++k) {{

@@ -3,8 +3,10 @@
 Run: python bench/step_cost.py [--smoke] [--jobs J]
 
 1. Step cost. For each design (the paper's, its linear GPIO/GPI baseline, and
-   finite-time designs of other orders), double and float, three implementations of
-   the same step (u = law(x̂, r), eq. 12, then one forward-Euler step of eq. 11) are
+   finite-time designs of other orders), double and float, each with forward Euler and
+   with the implicit scheme, three implementations of the same step (u = law(x̂, r),
+   eq. 12, then one forward-Euler step of eq. 11; or, implicit, x̂ by backward Euler
+   from y and the last u, then u = law(x̂)) are
    compiled with the same gcc flags into one driver (bench/sources.py):
    (a) rftc's generated C (``NAME_step``), (b) CasADi's ``CodeGenerator`` C of one SX
    Function (xhat, y, r) -> (u, xhat_next) written from the equations
@@ -14,7 +16,7 @@ Run: python bench/step_cost.py [--smoke] [--jobs J]
    - instructions per step: callgrind with ``--toggle-collect=<step function>``
      (inclusive: libm's pow counts), runs of K1 and K2 steps subtracted and divided
      by K2 − K1, which cancels one-time costs (bench/runner.py). The same difference
-     of callgrind's call counts gives the libm power calls per step. Valgrind picks
+     of callgrind's call counts gives the libm pow, log and exp calls per step. Valgrind picks
      libm's implementation for its virtual CPU (here the *_fma variants), so counts
      are of that code path.
    - ns per step: the median of REPS rounds of a clock_gettime-timed loop of K steps,
@@ -50,6 +52,8 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper-manipulator.
 GOAL_RATIO = 0.5  # generated finite-time step ≤ 0.5× CasADi's instructions
 GOAL_DESIGN_S = 1.0  # derive + render at N = 20 under 1 s
 GOAL_C_LOOP = 1e6  # C-in-the-loop closed loop, samples/s
+GOAL_IMPLICIT = 1.6  # implicit step ≤ 1.6× the explicit step's instructions, double
+IMPLICIT = " implicit"  # label suffix of the implicit rows
 
 
 @dataclass(frozen=True)
@@ -104,21 +108,31 @@ def _at(spec: Spec, scalar: str) -> Design:
     return derive(dataclasses.replace(spec, codegen=dataclasses.replace(spec.codegen, scalar=scalar)))
 
 
+def _implicit(spec: Spec) -> Spec:
+    return dataclasses.replace(spec, codegen=dataclasses.replace(spec.codegen, scheme="implicit"))
+
+
 def cases(sizes: Sizes) -> list[Case]:
-    """The paper's design and its baseline, then the other orders, each at both scalars."""
+    """The paper's design and its baseline, then the other orders, each at both scalars;
+    then the same with the implicit scheme."""
     paper = load_spec(EXAMPLE)
     specs = [("paper FT (2,3)", paper), ("paper GPI (2,3)", paper.linear_baseline())]
     specs += [(f"FT ({n},{m})", order_spec(n, m)) for n, m in sizes.orders]
+    specs += [(label + IMPLICIT, _implicit(spec)) for label, spec in specs]
     return [Case(label, _at(spec, scalar)) for label, spec in specs for scalar in SCALARS]
 
 
 @dataclass
 class Result:
-    """Per variant: instructions and pow calls per step, ns per step, checksum."""
+    """Per variant: instructions and libm calls (by name) per step, ns per step, checksum."""
 
     instructions: dict[str, float]
-    pow_calls: dict[str, float]
+    calls: dict[str, dict[str, float]]
     timing: runner.Timing
+
+    @property
+    def pow_calls(self) -> dict[str, float]:
+        return {v: c["pow"] for v, c in self.calls.items()}
 
 
 def measure(all_cases: list[Case], sizes: Sizes, root: Path, jobs: int) -> list[Result]:
@@ -152,11 +166,13 @@ def print_step_tables(all_cases: list[Case], results: list[Result], sizes: Sizes
     rows = []
     for case, res in zip(all_cases, results):
         ir, pw = res.instructions, res.pow_calls
+        logexp = res.calls["rftc"]
         rows.append(
             [
                 case.label,
                 case.scalar,
                 *(report.fmt(pw[v], 2) for v in runner.VARIANTS),
+                f"{report.fmt(logexp['log'], 2)}/{report.fmt(logexp['exp'], 2)}",
                 *(report.fmt(ir[v]) for v in runner.VARIANTS),
                 report.fmt(ir["rftc"] / ir["casadi"], 3),
                 report.fmt(ir["rftc"] / ir["naive"], 3),
@@ -165,7 +181,7 @@ def print_step_tables(all_cases: list[Case], results: list[Result], sizes: Sizes
     report.table(
         f"1a. instructions per step (callgrind inclusive, (Ir(K2) - Ir(K1))/(K2 - K1), K1 = {sizes.k_low}, "
         f"K2 = {sizes.k_high}); a = rftc, b = CasADi, c = naive",
-        ["design (n,m)", "scalar", "pow a", "pow b", "pow c", "Ir a", "Ir b", "Ir c", "a/b", "a/c"],
+        ["design (n,m)", "scalar", "pow a", "pow b", "pow c", "log/exp a", "Ir a", "Ir b", "Ir c", "a/b", "a/c"],
         rows,
     )
     rows = []
@@ -197,7 +213,9 @@ def simulation_throughput(sizes: Sizes) -> list[tuple[str, int, float, float]]:
 def print_goals(all_cases: list[Case], results: list[Result], times: list[design_time.DesignTime], sim_rows: list[tuple[str, int, float, float]]) -> None:
     """The goals, judged on the paper's design; the other orders are listed beside it."""
     print("\n## goals")
-    finite = [(c, r) for c, r in zip(all_cases, results) if not c.design.is_linear]
+    implicit = [(c, r) for c, r in zip(all_cases, results) if c.label.endswith(IMPLICIT)]
+    explicit = {(c.label, c.scalar): r for c, r in zip(all_cases, results) if not c.label.endswith(IMPLICIT)}
+    finite = [(c, r) for c, r in zip(all_cases, results) if not c.design.is_linear and not c.label.endswith(IMPLICIT)]
     for scalar in SCALARS:
         ratios = [(c.label, r.instructions["rftc"] / r.instructions["casadi"]) for c, r in finite if c.scalar == scalar]
         paper = ratios[0][1]  # cases() puts the paper's design first
@@ -220,6 +238,25 @@ def print_goals(all_cases: list[Case], results: list[Result], times: list[design
             ", ".join(f"{label} {'/'.join(f'{p:.2f}' for p in ps)} (limit {limits[label]})" for label, ps in pows.items()),
         )
     )
+    ratios = [
+        (c.label[: -len(IMPLICIT)], r.instructions["rftc"] / explicit[c.label[: -len(IMPLICIT)], "double"].instructions["rftc"], r)
+        for c, r in implicit
+        if c.scalar == "double"
+    ]
+    if ratios:
+        label, paper_ratio, _ = ratios[0]
+        others = ", ".join(f"{lb} {ratio:.3f}" for lb, ratio, _ in ratios[1:])
+        print(
+            report.goal(
+                f"implicit step <= {GOAL_IMPLICIT}x the explicit step's instructions, double",
+                paper_ratio <= GOAL_IMPLICIT,
+                f"{label} {paper_ratio:.3f}" + (f" (other designs {others})" if others else ""),
+            )
+        )
+        calls = ", ".join(f"{lb} {'/'.join(report.fmt(r.calls['rftc'][k], 2) for k in ('pow', 'log', 'exp'))}" for lb, _, r in ratios)
+        casadi = ", ".join(f"{lb} {r.instructions['rftc'] / r.instructions['casadi']:.3f}" for lb, _, r in ratios)
+        print(f"- implicit step, pow/log/exp calls per step (double): {calls}")
+        print(f"- implicit step against CasADi's codegen of the same algorithm (Ir a/b, double): {casadi}")
     last = times[-1]
     print(report.goal(f"derive + render at N = {last.N} under {GOAL_DESIGN_S} s", last.total_s < GOAL_DESIGN_S, f"{last.total_s * 1e3:.1f} ms (median)"))
     longest = max(k for _, k, _, _ in sim_rows)

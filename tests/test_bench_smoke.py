@@ -17,7 +17,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-CASES = [(label, scalar) for label in ("paper FT (2,3)", "paper GPI (2,3)") for scalar in ("double", "float")]
+LABELS = ("paper FT (2,3)", "paper GPI (2,3)")
+CASES = [(label + scheme, scalar) for scheme in ("", " implicit") for label in LABELS for scalar in ("double", "float")]
 
 pytestmark = pytest.mark.skipif(
     shutil.which("valgrind") is None or shutil.which("gcc") is None,
@@ -47,7 +48,7 @@ def _section(text: str, heading: str) -> list[list[str]]:
 
 
 def _numbers(cells: list[str]) -> list[float]:
-    values = [float(c) for c in cells]
+    values = [float(v) for c in cells for v in c.split("/")]  # "log/exp" cells hold two
     assert all(math.isfinite(v) for v in values), cells
     return values
 
@@ -57,7 +58,7 @@ def test_header_names_machine_and_compiler(output: str) -> None:
     assert re.search(r"^# compiler: .*gcc", output, re.M)
 
 
-@pytest.mark.parametrize("heading, pow_columns", [("## 1a.", 3), ("## 1b.", 0)])
+@pytest.mark.parametrize("heading, pow_columns", [("## 1a.", 5), ("## 1b.", 0)])
 def test_step_tables_have_every_case(output: str, heading: str, pow_columns: int) -> None:
     header, rule, *rows = _section(output, heading)
     assert header[:2] == ["design (n,m)", "scalar"] and set("".join(rule)) == {"-"}
@@ -65,6 +66,7 @@ def test_step_tables_have_every_case(output: str, heading: str, pow_columns: int
     for row in rows:
         assert len(row) == len(header)
         values = _numbers(row[2:])
+        assert len(values) == len(header) - 2 + (heading == "## 1a.")
         # pow calls may be 0 (the linear baseline); instructions, ns, ratios, checksum
         # differences are positive or, for the checksum, at least 0
         assert all(v >= 0 for v in values[:pow_columns])
@@ -75,6 +77,8 @@ def test_finite_time_rows_call_pow(output: str) -> None:
     for row in _section(output, "## 1a.")[2:]:
         if row[0].startswith("paper FT"):
             assert all(float(v) > 0 for v in row[2:5])
+        if row[0] == "paper FT (2,3) implicit":  # its Newton start: one log and one exp
+            assert row[5] == "1.00/1.00"
 
 
 def test_design_time_rows(output: str) -> None:
@@ -94,5 +98,6 @@ def test_simulation_throughput_rows(output: str) -> None:
 
 
 def test_goals_printed(output: str) -> None:
-    goals = output.split("## goals", 1)[1].strip().splitlines()
-    assert len(goals) == 5 and all(re.match(r"\[(met|NOT met)\] ", g) for g in goals)
+    goals = [g for g in output.split("## goals", 1)[1].strip().splitlines() if g.startswith("[")]
+    assert len(goals) == 6 and all(re.match(r"\[(met|NOT met)\] ", g) for g in goals)
+    assert "implicit step <= 1.6x the explicit step's instructions" in output
