@@ -51,7 +51,7 @@ def _certified(spec_path: str) -> Design:
     return design
 
 
-def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
+def produce(design: Design, spec_text: str, progress: Progress, period_study: bool = False) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design."""
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
     from rftc.results import dumps, results_document
@@ -66,6 +66,11 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     progress.finish_step()
     progress.step("run the paper's experiments on the simulated rig")
     suite = run_suite(design, progress)
+    if period_study:
+        from rftc.period_section import period_section
+
+        progress("sample-period study: every scheme at Ts = 0.1 ... 5 ms, C in the loop")
+        periods = period_section(design)
     progress.finish_step()
     progress.step("figures, report.html, report.md, results.json")
     exp_sections, figures = experiment_sections(suite)
@@ -78,6 +83,7 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
         c_section(designs, facts),
         verify_section(reports),
         *exp_sections,
+        *([periods] if period_study else []),
         discussion_section(suite),
     ]
     from rftc.document import as_context
@@ -118,7 +124,7 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     spec_text = Path(args.spec).read_text(encoding="utf-8")
     _precheck(Path(args.output), design, args.force, with_c)
     progress = Progress(command, 4)
-    files, passed, c_files = produce(design, spec_text, progress)
+    files, passed, c_files = produce(design, spec_text, progress, args.period_study)
     if with_c:
         for name, generated in c_files.items():
             files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
@@ -159,4 +165,9 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (with a [rig] section)")
         p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
         p.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not write")
+        p.add_argument(
+            "--period-study",
+            action="store_true",
+            help="add the sample-period study (every scheme at Ts = 0.1 ... 5 ms, 35 controllers compiled: ~5-15 s on 2 cores)",
+        )
         p.set_defaults(func=func)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+import scipy.optimize
+
 
 def sig(z: float, a: float) -> float:
     """Definition 1: sign(z)·|z|^a."""
@@ -37,10 +39,33 @@ def law(x: list[float], r: list[float], c, rho, psi0: float, n: int, u_min=None,
     return u
 
 
+def backward_euler(x, y, u, ell, powers, psi0, n, ts) -> list[float]:
+    """x⁺ = x + Ts·f(x⁺, y, u) (eq. 11), solved as DESIGN.md §3 derives it: the innovation
+    e = y − x⁺_0 is the root of e + Σ_k Ts^k·ℓ_k·sig(e)^(power_k) = y − Σ_i Ts^i·b_i
+    (b_i = x_i, + Ts·ψ0·u for i = n − 1), found by Brent's method on [−|z|, |z|]; then x⁺
+    from the last equation up."""
+    N = len(x)
+    b = [x[i] + (ts * psi0 * u if i == n - 1 else 0.0) for i in range(N)]
+    z = y - sum(ts**i * b[i] for i in range(N))
+    a = [ts**k * ell[k - 1] for k in range(1, N + 1)]
+
+    def g(e: float) -> float:
+        return e + sum(a[k] * sig(e, powers[k]) for k in range(N)) - z
+
+    e = 0.0 if z == 0 else scipy.optimize.brentq(g, -abs(z), abs(z), xtol=1e-300, rtol=8.9e-16, maxiter=2000)
+    out = [0.0] * N
+    for k in range(N, 0, -1):  # equation k: x⁺_{k−1} = x_{k−1} + Ts·(x⁺_k + ℓ_k·sig(e)^p_k + ψ0·u at k = n)
+        value = (out[k] if k < N else 0.0) + ell[k - 1] * sig(e, powers[k - 1]) + (psi0 * u if k == n else 0.0)
+        out[k - 1] = x[k - 1] + ts * value
+    return out
+
+
 def observer_step(x, y, u, ell, powers, psi0, n, ts, scheme):
     f = lambda z: observer_rhs(z, y, u, ell, powers, psi0, n)  # noqa: E731
     if scheme == "euler":
         return [xi + ts * di for xi, di in zip(x, f(x))]
+    if scheme == "implicit":
+        return backward_euler(x, y, u, ell, powers, psi0, n, ts)
     k1 = f(x)
     k2 = f([a + ts / 2 * b for a, b in zip(x, k1)])
     k3 = f([a + ts / 2 * b for a, b in zip(x, k2)])
@@ -59,9 +84,17 @@ def rk4_stage_errors(x, y, u, ell, powers, psi0, n, ts) -> list[float]:
     return [y - z[0] for z in (x, z2, z3, z4)]
 
 
-def magnitude(x, y, u, ell, powers, psi0, n, ts) -> list[float]:
-    """Per component, the sum of |terms| of one Euler step: the scale its round-off obeys."""
+def magnitude(x, y, u, ell, powers, psi0, n, ts, after=None) -> list[float]:
+    """Per component, the sum of |terms| of one Euler step: the scale its round-off obeys.
+    For backward Euler pass ``after`` (x⁺): the terms are then those at x⁺."""
     N = len(x)
+    if after is not None:
+        e = y - after[0]
+        out = []
+        for k in range(1, N + 1):
+            terms = abs(after[k] if k < N else 0.0) + abs(ell[k - 1] * sig(e, powers[k - 1])) + (abs(psi0 * u) if k == n else 0.0)
+            out.append(abs(x[k - 1]) + ts * terms)
+        return out
     e = y - x[0]
     out = []
     for k in range(1, N + 1):

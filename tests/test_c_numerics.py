@@ -27,6 +27,10 @@ CASES = [
     (2, 3, "rk4"),
     (4, 4, "euler"),
     (1, 4, "rk4"),
+    (1, 1, "implicit"),
+    (2, 3, "implicit"),
+    (3, 2, "implicit"),
+    (4, 4, "implicit"),
 ]
 
 
@@ -65,17 +69,25 @@ def test_step_matches_the_paper(tmp_path, n, m, scheme, linear, scalar):
     bound = 1e-12 if scalar == "double" else 2e-5
     rng = random.Random(1000 * n + 10 * m + linear)
     compared = 0
+    implicit = scheme == "implicit"
     for _ in range(300):
         x, y, r = _random_sample(rng, n, design.N)
-        state = ctrl.new_state(x)
+        u_last = rng.uniform(-1, 1) * (u_max or 1.0)
+        state = ctrl.new_state(x, u_last)
         # the C sees its own scalar type: evaluate Python on exactly those values
-        x = list(state.xhat)
+        x, u_last = list(state.xhat), state.u
         y, r = ctrl.real(y).value, [ctrl.real(v).value for v in r]
         u = ctrl.step(state, y, r)
-        u_ref = pe.law(x, r, c, rho, psi0, n, u_min, u_max)
-        u_scale = (abs(r[n]) + sum(abs(c[i] * pe.sig(x[i] - r[i], rho[i])) for i in range(n)) + abs(x[n])) / abs(psi0)
+        if implicit:  # current order: the estimate from y and the last u, then the law on it
+            x_ref = pe.observer_step(x, y, u_last, ell, powers, psi0, n, ts, scheme)
+            law_at, fed = list(state.xhat), u_last
+        else:
+            law_at, fed = x, u
+        u_ref = pe.law(law_at, r, c, rho, psi0, n, u_min, u_max)
+        u_scale = (abs(r[n]) + sum(abs(c[i] * pe.sig(law_at[i] - r[i], rho[i])) for i in range(n)) + abs(law_at[n])) / abs(psi0)
         assert abs(u - u_ref) <= bound * u_scale, (u, u_ref)
-        x_ref = pe.observer_step(x, y, u, ell, powers, psi0, n, ts, scheme)
+        if not implicit:
+            x_ref = pe.observer_step(x, y, u, ell, powers, psi0, n, ts, scheme)
         if scalar == "float" and scheme == "rk4" and not linear:
             # A later RK4 stage whose y − x̂_0 falls within float's round-off of zero makes
             # |e|^(kι+1) meaningless in float (the bound below can only cover stage 1):
@@ -84,16 +96,20 @@ def test_step_matches_the_paper(tmp_path, n, m, scheme, linear, scalar):
             if min(abs(e) for e in stages[1:]) < 1e-3 * (abs(y) + abs(x[0])):
                 continue
         compared += 1
-        scale = pe.magnitude(x, y, u, ell, powers, psi0, n, ts)
+        scale = pe.magnitude(x, y, fed, ell, powers, psi0, n, ts, x_ref if implicit else None)
         if scheme == "rk4":  # four stages: the scale of the stage sums bounds the round-off
             scale = [s + abs(a - b) for s, a, b in zip(scale, x_ref, x)]
         # Near e = 0 the powers |e|^(kι+1) are ill-conditioned: the round-off of e itself
         # (eps·|y|, eps·|x̂_0|, and in RK4 of each stage's x̂_0) is amplified without bound.
         # That error belongs to the input, not to the code: bound it by evaluating the
         # paper's step at y moved by that round-off, and add the change to the scale.
+        # Backward Euler's e also carries the round-off of z = y − Σ Ts^i·b_i, the sum of
+        # every b_i's term: add them to what y is moved by.
         eps = 1.2e-7 if scalar == "float" else 2.3e-16
         dy = 8 * eps * (abs(y) + abs(x[0]) + ts * abs(x_ref[0] - x[0]) / ts)
-        moved = [pe.observer_step(x, y + sign * dy, u, ell, powers, psi0, n, ts, scheme) for sign in (-1, 1)]
+        if implicit:
+            dy += 8 * eps * sum(ts**i * (abs(x[i]) + (ts * abs(psi0 * fed) if i == n - 1 else 0.0)) for i in range(design.N))
+        moved = [pe.observer_step(x, y + sign * dy, fed, ell, powers, psi0, n, ts, scheme) for sign in (-1, 1)]
         for j, (got, want, s) in enumerate(zip(state.xhat, x_ref, scale)):
             conditioning = max(abs(mv[j] - want) for mv in moved)
             assert abs(got - want) <= bound * 4 * s + conditioning, (j, got, want, s, conditioning)
