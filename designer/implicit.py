@@ -146,20 +146,25 @@ def _newton_ratio(solve: ChainSolve, s: np.ndarray, w: np.ndarray, a: list[np.fl
     return result
 
 
-def _grid(solve: ChainSolve, low: float, high: float) -> np.ndarray:
-    """Log-spaced |z| plus every |z| where two single-term bounds of the start cross."""
-    decades = math.log10(high) - math.log10(low)
-    points = [np.logspace(math.log10(low), math.log10(high), int(decades * _GRID_PER_DECADE) + 1)]
+def crossings(solve: ChainSolve, low: float, high: float) -> list[float]:
+    """Every |z| in [low, high] where two single-term bounds of the Newton start are equal:
+    where the start is farthest from the root (two terms of g each alone equal |z|)."""
     ln_a = _log_coefficients(solve.a)
-    crossings = []
+    out = []
     for j in range(solve.N + 1):
         for k in range(j + 1, solve.N + 1):
             dj, dk = solve.degree(j), solve.degree(k)
             ln_w = (ln_a[j] * dk - ln_a[k] * dj) / (dk - dj)
             if math.log(low) <= ln_w <= math.log(high):
-                crossings.append(math.exp(ln_w))
-    points.append(np.array(crossings))
-    return np.concatenate(points)
+                out.append(math.exp(ln_w))
+    return out
+
+
+def _grid(solve: ChainSolve, low: float, high: float) -> np.ndarray:
+    """Log-spaced |z| plus the :func:`crossings`."""
+    decades = math.log10(high) - math.log10(low)
+    points = np.logspace(math.log10(low), math.log10(high), int(decades * _GRID_PER_DECADE) + 1)
+    return np.concatenate([points, np.array(crossings(solve, low, high))])
 
 
 def chain_solve(design: Design, h: Fraction, scalar: str) -> ChainSolve:

@@ -1,4 +1,4 @@
-"""Every order n, m in 1..4, finite-time and linear, double and float, Euler and RK4:
+"""Every order n, m in 1..4, finite-time and linear, double and float, Euler, RK4 and implicit:
 strict C99 with gcc (and clang where installed), the header as C++, the example built
 by the Makefile and by CMake and run."""
 
@@ -17,9 +17,9 @@ from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
 from rftc.designer.spec import parse_spec
-from rftc.designer.targets.c99 import pow_calls_per_step
+from rftc.designer.targets.c99 import libm_calls_per_step, pow_calls_per_step
 
-VARIANTS = list(itertools.product(range(1, 5), range(1, 5), ("ft", "lin"), ("double", "float"), ("euler", "rk4")))
+VARIANTS = list(itertools.product(range(1, 5), range(1, 5), ("ft", "lin"), ("double", "float"), ("euler", "rk4", "implicit")))
 
 
 def variant_design(n: int, m: int, kind: str, scalar: str, scheme: str):
@@ -87,8 +87,9 @@ def test_makefile_builds_and_the_example_tracks(tree):
         # at only 10 and 40 rad/s and Ts = 1 ms, so the finite-time designs chatter; in
         # double with Euler every order stays within half the amplitude over the last
         # second (2.0e-2 at worst when written). RK4 with y held and float at n = 4 do
-        # worse and are only run here.
-        if name.endswith("_double_euler"):
+        # worse and are only run here. Backward Euler in the current order tracks at least
+        # as well (1.2e-2 at worst when written).
+        if name.endswith(("_double_euler", "_double_implicit")):
             assert error < 5e-2, f"{name}: {out}"
 
     with ThreadPoolExecutor(max_workers=2) as pool:
@@ -117,13 +118,17 @@ def test_pow_calls_are_one_plus_n_or_fewer(tree):
         design = variant_design(int(n), int(m), kind, scalar, scheme)
         text = (folder / f"{name}.c").read_text()
         calls = len(re.findall(r"\bpowf?\(", text))
-        evaluations = 4 if scheme == "rk4" else 1
+        evaluations = {"euler": 1, "rk4": 4, "implicit": 0}[scheme]
         # pow appears once in the observer's right-hand side (evaluated 1 or 4 times) and
-        # once per controller power; the linear design calls none.
-        expected_text = 0 if kind == "lin" else 1 + int(n)
+        # once per controller power; the linear design calls none. The implicit scheme has
+        # no right-hand side to evaluate: its solve starts from one log and one exp.
+        expected_text = 0 if kind == "lin" else int(scheme != "implicit") + int(n)
         assert calls == expected_text, name
         assert pow_calls_per_step(design) == (0 if kind == "lin" else evaluations + int(n))
+        solves = int(scheme == "implicit" and kind == "ft")
+        assert libm_calls_per_step(design) == {"pow": pow_calls_per_step(design), "log": solves, "exp": solves}
+        assert len(re.findall(r"\blogf?\(", text)) == len(re.findall(r"\bexpf?\(", text)) == solves, name
         fn = "powf(" if scalar == "float" else "pow("
         assert kind == "lin" or fn in text
         if scalar == "float":
-            assert not re.search(r"\b(pow|fabs|copysign)\(", text), name
+            assert not re.search(r"\b(pow|fabs|copysign|log|exp)\(", text), name

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 from conftest import EXAMPLE
-from mutants import MUTATIONS, write_mutant
+from mutants import IMPLICIT_MUTATIONS, MUTATIONS, write_mutant
 from spec_docs import example_doc, minimal_doc, write
 
 from rftc.cli import main
@@ -73,6 +73,9 @@ def test_an_unstable_design_fails_verify_rather_than_crashing(tmp_path, capsys):
 
 VARIANTS = {
     "rk4": lambda d: d["codegen"].update(scheme="rk4"),
+    "implicit": lambda d: d["codegen"].update(scheme="implicit"),
+    "implicit_float": lambda d: d["codegen"].update(scheme="implicit", scalar="float"),
+    "implicit_saturated": lambda d: (d["codegen"].update(scheme="implicit"), d["controller"].update(u_min="-2e-4", u_max="2e-4")),
     "float": lambda d: d["codegen"].update(scalar="float"),
     "saturated": lambda d: d["controller"].update(u_min="-2e-4", u_max="2e-4"),
     "encoder": lambda d: d["rig"].update(sensor={"kind": "encoder", "bits": 16}),
@@ -86,8 +89,28 @@ def test_spec_variants_pass_and_rk4_faults_still_fail(variant, tmp_path, capsys)
     spec_path = write(doc, tmp_path / f"{variant}.toml")
     assert main(["verify", str(spec_path)]) == 0
     out = capsys.readouterr().out
-    if variant in ("float", "encoder", "saturated"):
+    if variant in ("float", "encoder", "saturated", "implicit_float", "implicit_saturated"):
         assert " info " in out  # what cannot be compared is shown, not silently dropped
     if variant == "rk4":
         copy = write_mutant(derive(load_spec(spec_path)), tmp_path / "c", "sign_eq3")
         assert main(["verify", str(spec_path), "--c-dir", str(copy)]) == 1
+
+
+@pytest.fixture(scope="module")
+def implicit_spec(tmp_path_factory):
+    doc = example_doc()
+    doc["codegen"].update(scheme="implicit")
+    return write(doc, tmp_path_factory.mktemp("implicit") / "implicit.toml")
+
+
+@pytest.mark.parametrize("mutation", sorted(IMPLICIT_MUTATIONS))
+def test_a_planted_fault_in_the_implicit_step_fails_verify(mutation, implicit_spec, tmp_path, capsys):
+    # one Newton iteration short is seen only by the solve sweep (off by ~2e-11 at the worst
+    # |z|, against 1e-12); a_2 off by 1e-6 by the replay, the residual and the sweep; the
+    # predictor order (u_k from the estimate before y_k) by nearly everything
+    copy = write_mutant(derive(load_spec(implicit_spec)), tmp_path / "c", mutation)
+    assert main(["verify", str(implicit_spec), "--c-dir", str(copy)]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out and not [ln for ln in out.splitlines() if ln.startswith("paper_gpic") and "FAIL" in ln]
+    if mutation == "newton_one_fewer":
+        assert [ln for ln in out.splitlines() if ln.startswith("paper ") and "FAIL" in ln and "implicit solve" in ln]

@@ -10,8 +10,8 @@ the residual of backward Euler's equations at every sample (README, "rftc verify
 - Residual. At every sample of the one-sample replay, the C's x̂⁺ from x̂ must satisfy
   x̂⁺ = x̂ + Ts·f(x̂⁺, y, u) with e = y − x̂⁺_0 (exact in floating point), component by
   component, within the round-off the equation itself allows: a few units of the
-  precision on each term, plus what the round-off of x̂⁺_0's own equation moves the
-  innovation's terms by (Ts·ℓ_k·(kι+1)·|sig(e)^(kι+1)/e| times it). The value reported
+  precision on each term, plus what the round-off δ of x̂⁺_0's own equation moves the
+  innovation's terms by (Ts·ℓ_k·|sig(e ± δ)^(kι+1) − sig(e)^(kι+1)|). The value reported
   is the worst ratio of residual to that bound.
 """
 
@@ -72,9 +72,11 @@ def residual_ratio(design: Design, start: np.ndarray, after: np.ndarray, y: np.n
     ell = np.array([float(v) for v in design.ell])
     varrho = np.array([float(v) for v in design.varrho])
     e = y - after[:, 0]  # exact: y and x̂⁺_0 agree to far more than a factor 2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        phi = np.sign(e)[:, None] * np.abs(e)[:, None] ** varrho[None, :]
-        slope = np.where(e[:, None] != 0, varrho[None, :] * np.abs(phi) / np.abs(e)[:, None], 0.0)
+
+    def sig(v: np.ndarray) -> np.ndarray:
+        return np.sign(v)[:, None] * np.abs(v)[:, None] ** varrho[None, :]
+
+    phi = sig(e)
     shift = np.hstack([after[:, 1:], np.zeros((after.shape[0], 1))])
     drive = np.zeros_like(after)
     drive[:, n - 1] = psi0 * u
@@ -82,9 +84,12 @@ def residual_ratio(design: Design, start: np.ndarray, after: np.ndarray, y: np.n
     residual = after - start - ts * f
     terms = np.abs(after) + np.abs(start) + ts * (np.abs(shift) + ell[None, :] * np.abs(phi) + np.abs(drive))
     # x̂⁺_0 carries the round-off of its own equation (its terms cancel to a small x̂⁺_0 near
-    # a zero crossing of y); through e = y − x̂⁺_0 every other equation sees it, times ∂f/∂e
-    x0_error = ROUND_OFF_UNITS * eps * terms[:, :1]
-    bound = ROUND_OFF_UNITS * eps * terms + ts * ell[None, :] * slope * x0_error
+    # a zero crossing of y); through e = y − x̂⁺_0 every other equation sees it. sig(e)^a is
+    # not Lipschitz at 0 (x̂⁺_0 may round to y itself), so the change is taken as it is:
+    # the larger of |sig(e ± δ) − sig(e)|, not a slope times δ
+    delta = ROUND_OFF_UNITS * eps * terms[:, 0]
+    moved = np.maximum(np.abs(sig(e + delta) - phi), np.abs(sig(e - delta) - phi))
+    bound = ROUND_OFF_UNITS * eps * terms + ts * ell[None, :] * moved
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(residual == 0, 0.0, np.abs(residual) / bound)
     ratio = np.where(np.isfinite(ratio), ratio, np.inf)
