@@ -60,6 +60,9 @@ def _design(n, m, linear=False, scheme="euler", scalar="double"):
         (3, 2, False, "rk4", "double"),
         (2, 3, True, "euler", "double"),
         (2, 2, False, "euler", "float"),
+        (2, 3, False, "implicit", "double"),
+        (2, 3, True, "implicit", "double"),
+        (1, 4, False, "implicit", "float"),
     ],
 )
 def test_sanitizers_report_nothing(tmp_path, n, m, linear, scheme, scalar):
@@ -72,10 +75,11 @@ def test_sanitizers_report_nothing(tmp_path, n, m, linear, scheme, scalar):
     assert out.startswith("ok ") and "runtime error" not in out and "Sanitizer" not in out, out
 
 
+@pytest.mark.parametrize("scheme", ["euler", "implicit"])
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 @pytest.mark.parametrize("where", ["y", "r0", "rn"])
-def test_non_finite_sample_holds_the_estimate(tmp_path, bad, where):
-    design = _design(2, 3)
+def test_non_finite_sample_holds_the_estimate(tmp_path, bad, where, scheme):
+    design = _design(2, 3, scheme=scheme)
     ctrl = build_shared(design, tmp_path)
     state = ctrl.new_state([0.0] * design.N)
     ctrl.init(state, 0.01)
@@ -104,18 +108,22 @@ def test_init_with_non_finite_measurement(tmp_path):
     assert list(state.xhat) == [0.25, 0.0] and state.fault == 0 and state.faults == 0
 
 
-def test_zero_error_gives_zero_correction(tmp_path):
-    """e = 0 exactly: no inf·0 from |e|^ι; the observer moves by its chain terms alone."""
-    design = _design(2, 3)
+@pytest.mark.parametrize("scheme", ["euler", "implicit"])
+def test_zero_error_gives_zero_correction(tmp_path, scheme):
+    """e = 0 exactly: no inf·0 from |e|^ι (nor, implicit, from log 0); the observer moves
+    by its chain terms alone, here none."""
+    design = _design(2, 3, scheme=scheme)
     ctrl = build_shared(design, tmp_path)
     state = ctrl.new_state([0.5, 0.0, 0.0, 0.0, 0.0])
     ctrl.step(state, 0.5, [0.5, 0.0, 0.0])
     assert list(state.xhat) == [0.5, 0.0, 0.0, 0.0, 0.0]
 
 
-def test_overflowed_estimate_is_flagged_not_applied(tmp_path):
-    """A diverged estimate makes the law non-finite: the step keeps the last u, fault = 2."""
-    design = _design(2, 3)
+@pytest.mark.parametrize("scheme", ["euler", "implicit"])
+def test_overflowed_estimate_is_flagged_not_applied(tmp_path, scheme):
+    """A diverged estimate makes the law non-finite: the step keeps the last u, fault = 2,
+    and (implicit, which corrects the estimate first) undoes its correction."""
+    design = _design(2, 3, scheme=scheme)
     ctrl = build_shared(design, tmp_path)
     state = ctrl.new_state([0.0] * design.N)
     ctrl.init(state, 0.0)

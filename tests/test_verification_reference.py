@@ -99,3 +99,53 @@ def test_structure_cache_serves_both_designs():
     b = ReferenceController.from_design(_design(2, 3, controller={"poles": {"bandwidth": 12}}))
     assert a.structure == b.structure and a.params != b.params
     assert controller_functions(a.structure) is controller_functions(b.structure)
+
+
+def test_backward_euler_of_the_linear_observer_is_one_linear_solve():
+    # ι = 0: ż = A z + b with y, u held, so x⁺ = x + h·(A x⁺ + b) is (I − hA)⁻¹(x + h·b)
+    d = _design(2, 2, observer={"iota": 0}, controller={"rho": 1}, codegen={"scheme": "implicit"})
+    ref = ReferenceController.from_design(d)
+    ell, psi0, h = [float(v) for v in d.ell], float(d.spec.psi0), float(d.spec.ts)
+    a = np.diag(np.ones(3), 1)
+    a[:, 0] -= ell
+    y, u = 0.4, 0.9
+    b = np.array(ell) * y
+    b[1] += psi0 * u
+    z = np.array([0.1, -0.3, 2.0, 0.5])
+    expected = np.linalg.solve(np.eye(4) - h * a, z + h * b)
+    assert _call(ref, "observe", z, y, u) == pytest.approx(expected, rel=1e-13, abs=1e-15)
+
+
+def test_backward_euler_of_the_finite_time_observer_solves_its_equations():
+    import paper_equations as pe
+
+    d = _design(2, 3, codegen={"scheme": "implicit"})
+    ref = ReferenceController.from_design(d)
+    ell, pw, psi0, h = [float(v) for v in d.ell], [float(v) for v in d.varrho], float(d.spec.psi0), float(d.spec.ts)
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        x = rng.normal(size=5) * np.array([1, 3, 10, 30, 100])
+        y, u = x[0] + rng.choice([-1, 1]) * 10 ** rng.uniform(-12, 0), rng.normal()
+        got = _call(ref, "observe", x, y, u)
+        want = pe.backward_euler(list(x), y, u, ell, pw, psi0, 2, h)  # Brent on g, written apart
+        scale = pe.magnitude(list(x), y, u, ell, pw, psi0, 2, h, want)
+        assert np.all(np.abs(got - want) <= 1e-11 * np.array(scale)), (got, want)
+        # and x⁺ = x + h·f(x⁺, y, u), eq. (11) at the new estimate
+        assert got == pytest.approx(x + h * np.array(pe.observer_rhs(list(got), y, u, ell, pw, psi0, 2)), rel=1e-9, abs=1e-12)
+
+
+def test_current_order_corrects_with_y_before_the_law_acts():
+    # implicit: x̂_k = Φ(x̂_{k−1}, y_k, u_{k−1}), u_k = law(x̂_k); the trajectory records x̂_k
+    d = _design(2, 1, controller={"u_max": "0.5"}, codegen={"scheme": "implicit"})
+    ref = ReferenceController.from_design(d)
+    plant = chain_plant(2, d.spec.ts, d.spec.psi0, (0.3,), (0.2, 0.1))
+    t = np.arange(5) * float(d.spec.ts)
+    r = np.column_stack([np.full(5, 1.0), np.zeros(5), np.zeros(5)])
+    traj = simulate(ref, plant, Signals(t, r, np.zeros(5)))
+    x0 = _call(ref, "observe", np.array([0.2, 0.0, 0.0]), 0.2, 0.0)  # from init(y_0), u = 0
+    assert traj.xhat[0] == pytest.approx(x0, rel=1e-15)
+    assert traj.u[0] == _call(ref, "law", x0, r[0])[0] == 0.5
+    x1 = _call(ref, "observe", traj.xhat[0], traj.y[1], traj.u[0])  # y_1 and the applied u_0
+    assert traj.xhat[1] == pytest.approx(x1, rel=1e-15)
+    u1, x1_step = _call(ref, "step", traj.xhat[0], traj.u[0], traj.y[1], r[1])
+    assert x1_step == pytest.approx(x1, rel=1e-15) and u1[0] == traj.u[1]
