@@ -114,7 +114,7 @@ def test_newton_descends_from_an_upper_bound_and_stops_at_the_root(key, scalar):
 
 
 def test_the_range_stops_where_the_last_term_would_be_subnormal():
-    d = _order(3, 4, "-2/19", "1e-1")  # Ts·ω = 4: a_N > 1
+    d = _order(3, 4, "-2/19", "1")  # Ts·ω = 40: a_N = 40^7, |z|/a_N subnormal below 3.6e-297
     sol = chain_solve(d, d.spec.ts, "double")
-    assert float(sol.a[-1]) > 1 and sol.z_range[0] == pytest.approx(2 * float(sol.a[-1]) * np.finfo(float).tiny)
+    assert sol.a[-1] == 40**7 and sol.z_range[0] == pytest.approx(2 * 40**7 * np.finfo(float).tiny, rel=1e-12, abs=0)
     assert chain_solve(_paper(), Fraction(1, 10000), "double").z_range == (1e-300, 1e3)
