@@ -11,14 +11,13 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
 from rftc.designer.targets.c99 import STRICT_CFLAGS
 from rftc.verification.cbuild import state_type
+from rftc.verification.files import write_tree
 
 STRICT = list(STRICT_CFLAGS)
 
 
 def write(design: Design, folder: Path) -> Path:
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, text in generate_files(design).items():
-        (folder / name).write_text(text)
+    write_tree(folder, generate_files(design))
     return folder
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from fractions import Fraction
 
 import pytest
@@ -48,17 +47,17 @@ def test_every_variant_at_every_period_and_the_runs_are_the_ordinary_c_loop(stud
     for name, text in generate_files(variant).items():
         (tmp_path / name).write_text(text)
     exp = paper_experiment(variant.spec, 1)
-    m = run_metrics(run_c_experiment(variant, tmp_path, exp), exp.band_window, math.radians(float(exp.amplitude_deg)))
+    m = run_metrics(run_c_experiment(variant, tmp_path, exp), exp.band_window, exp.amplitude_model, exp.channel)
     run = study.run("finite-time, implicit", MS)
-    assert run.peak_deg == max(abs(m.band_min_deg), abs(m.band_max_deg)) and run.roughness == m.roughness and run.in_band
+    assert run.peak == max(abs(m.band_min), abs(m.band_max)) and run.roughness == m.roughness and run.in_band
 
 
 def test_the_goals_of_the_implicit_scheme_at_one_millisecond(study):
     # issue 11: at Ts = 1 ms the implicit design's peak error <= 0.025°, where forward Euler
     # is no better than the linear baseline (~0.06°)
     implicit, euler = study.run("finite-time, implicit", MS), study.run("finite-time, euler", MS)
-    assert implicit.peak_deg is not None and euler.peak_deg is not None
-    assert implicit.peak_deg <= 0.025 < euler.peak_deg
+    assert implicit.peak is not None and euler.peak is not None
+    assert implicit.peak <= 0.025 < euler.peak
 
 
 def test_the_section_states_the_measured_numbers(study, design):
@@ -67,9 +66,9 @@ def test_the_section_states_the_measured_numbers(study, design):
     assert table.headers == ["Ts", *(label for label, _, _ in VARIANTS)]
     assert [row[0].text for row in table.rows] == ["0.1 ms", "1 ms", "largest Ts in the band"]
     implicit = study.run("finite-time, implicit", MS)
-    assert table.rows[1][3].text == f"{implicit.peak_deg:.4g}° / {implicit.roughness:.3g}"
+    assert table.rows[1][3].text == f"{implicit.peak:.4g}° / {implicit.roughness:.3g}"
     text = " ".join(b.text for b in sec.blocks)
-    assert f"{implicit.peak_deg:.3g}° with the implicit scheme" in text and "u_k depends on y_k directly" in text
+    assert f"{implicit.peak:.3g}° with the implicit scheme" in text and "u_k depends on y_k directly" in text
 
 
 def test_a_variant_that_cannot_be_generated_is_reported_not_raised(design, monkeypatch):
@@ -81,4 +80,4 @@ def test_a_variant_that_cannot_be_generated_is_reported_not_raised(design, monke
 
     monkeypatch.setattr(ps, "variant_design", refuse)
     s = run_period_study(dataclasses.replace(design), periods=(MS,), jobs=1)
-    assert all(r.peak_deg is None and not r.in_band and r.note.startswith("not generated") for r in s.runs)
+    assert all(r.peak is None and not r.in_band and r.note.startswith("not generated") for r in s.runs)

@@ -3,8 +3,9 @@
 For each variant of :data:`VARIANTS` (the design's finite-time observer with each scheme,
 and its linear baseline with forward and backward Euler) the spec is derived again at
 each Ts, its C generated and compiled, and run around the rig in experiment 1 with the
-ideal sensor (the paper's 5°, 1 Hz offload). Per run: the peak |q − q_r| and the torque
-roughness rms(Δu)/rms(u) over the band window, and whether the run stays "in the band":
+ideal sensor (the paper's 5°, 1 Hz offload on the manipulator). Per run: the peak
+tracking error (in the output channel's display unit) and the input's roughness
+rms(Δu)/rms(u) over the band window, and whether the run stays "in the band":
 finite, with the error below the reference amplitude over the window (the stability
 criterion of ``rftc.verification.metrics``).
 
@@ -16,7 +17,6 @@ once; each controller is compiled with its driver as one translation unit, two a
 from __future__ import annotations
 
 import dataclasses
-import math
 import shutil
 import subprocess
 import tempfile
@@ -49,11 +49,12 @@ VARIANTS = (
 
 @dataclass(frozen=True)
 class PeriodRun:
-    """One variant at one Ts; ``peak_deg``/``roughness`` are None when it diverged or was not run."""
+    """One variant at one Ts; ``peak``/``roughness`` are None when it diverged or was not run.
+    ``peak`` is in the display unit of the rig's output channel (degrees for the manipulator)."""
 
     variant: str
     ts: Fraction
-    peak_deg: float | None
+    peak: float | None
     roughness: float | None
     in_band: bool
     note: str = ""
@@ -118,10 +119,10 @@ def _measure(design: Design, label: str, scheme: str, linear: bool, ts: Fraction
         return PeriodRun(label, ts, None, None, False, f"not generated: {err}")
     exp = paper_experiment(variant.spec, 1)
     traj = c_closed_loop(lib, rig_plant(variant.spec), experiment_signals(variant.spec, exp))
-    m = run_metrics(traj, exp.band_window, math.radians(float(exp.amplitude_deg)))
+    m = run_metrics(traj, exp.band_window, exp.amplitude_model, exp.channel)
     if m.diverged:
         return PeriodRun(label, ts, None, None, False, "diverged")
-    return PeriodRun(label, ts, max(abs(m.band_min_deg), abs(m.band_max_deg)), m.roughness, m.stable)
+    return PeriodRun(label, ts, max(abs(m.band_min), abs(m.band_max)), m.roughness, m.stable)
 
 
 def run_period_study(design: Design, periods: tuple[Fraction, ...] = PERIODS, jobs: int = 2) -> PeriodStudy:
