@@ -169,6 +169,6 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument(
             "--period-study",
             action="store_true",
-            help="add the sample-period study (every scheme at Ts = 0.1 ... 5 ms, 35 controllers compiled: ~5-15 s on 2 cores)",
+            help="add the sample-period study (every scheme at Ts = 0.1 ... 5 ms, 35 controllers compiled: 13-20 s measured on 2 shared cores)",
         )
         p.set_defaults(func=func)

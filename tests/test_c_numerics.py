@@ -72,7 +72,9 @@ def test_step_matches_the_paper(tmp_path, n, m, scheme, linear, scalar):
     implicit = scheme == "implicit"
     for _ in range(300):
         x, y, r = _random_sample(rng, n, design.N)
-        u_last = rng.uniform(-1, 1) * (u_max or 1.0)
+        # the last applied u matters to the implicit scheme only; the explicit cases keep
+        # their random stream (and samples) as they were
+        u_last = rng.uniform(-1, 1) * (u_max or 1.0) if implicit else 0.0
         state = ctrl.new_state(x, u_last)
         # the C sees its own scalar type: evaluate Python on exactly those values
         x, u_last = list(state.xhat), state.u

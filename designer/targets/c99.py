@@ -155,7 +155,7 @@ def libm_calls_per_step(design: Design) -> dict[str, int]:
     return {"pow": pow_calls_per_step(design), "log": solves, "exp": solves}
 
 
-def _cost_note(design: Design) -> str:
+def _cost_note(design: Design, pr: C99Printer) -> str:
     calls = pow_calls_per_step(design)
     note = f"{calls} pow call{'s' if calls != 1 else ''} per step"
     scheme = get_scheme(design.spec.codegen.scheme)
@@ -163,7 +163,8 @@ def _cost_note(design: Design) -> str:
         note += f" ({scheme.title} evaluates the observer {scheme.evaluations} times)"
     libm = libm_calls_per_step(design)
     if libm["log"]:
-        note += f", {libm['log']} log and {libm['exp']} exp (the Newton start of the {scheme.title} solve)"
+        iterations = sum(pr.chain_solve(scheme, s.step).iterations for s in scheme.solves)
+        note += f", {libm['log']} log and {libm['exp']} exp (the start of the {scheme.title} solve's {iterations} Newton iterations)"
     return note
 
 
@@ -220,7 +221,7 @@ def render_context(design: Design) -> RenderContext:
         solve_functions=pr.solve_functions(scheme),
         law_after_observe=scheme.law_after_observe,
         zero=f"({name}_real)0",
-        cost_note=_cost_note(design),
+        cost_note=_cost_note(design, pr),
         math_functions=_math_functions(design, pr),
         rhs_comment=_rhs_comment(design),
         rows=_rows(design),
