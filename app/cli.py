@@ -19,6 +19,7 @@ from rftc.build_command import add_parsers as add_report_parsers
 from rftc.designer.design import derive
 from rftc.designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
 from rftc.designer.names import check_name, name_from
+from rftc.designer.sensor_check import sensor_warning
 from rftc.designer.serialize import design_to_dict
 from rftc.designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
 from rftc.designer.summary import format_summary
@@ -26,6 +27,8 @@ from rftc.designer.templating import render
 from rftc.output import write_files, write_new
 from rftc.pipeline import certified_design, generate
 from rftc.streams import GuardedStdout
+from rftc.sweep_command import add_parser as add_sweep_parser
+from rftc.tune_command import add_parser as add_tune_parser
 from rftc.verify_command import add_parser as add_verify_parser
 
 Command = Callable[[argparse.Namespace], int]
@@ -40,10 +43,13 @@ class _Parser(argparse.ArgumentParser):
 
 def cmd_design(args: argparse.Namespace) -> int:
     design = derive(load_spec(args.spec))
+    warning = sensor_warning(design) if design.certified else None
     if args.json:
-        print(json.dumps(design_to_dict(design), indent=2, ensure_ascii=False))
+        print(json.dumps({**design_to_dict(design), "sensor_warning": warning}, indent=2, ensure_ascii=False))
     else:
         print(format_summary(design))
+        if warning:
+            print(f"warning: {warning}")
     return EXIT_OK if design.certified else EXIT_CHECK_FAILED
 
 
@@ -120,6 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen.set_defaults(func=cmd_generate)
     add_verify_parser(sub)
     add_report_parsers(sub)
+    add_sweep_parser(sub)
+    add_tune_parser(sub)
     return parser
 
 
