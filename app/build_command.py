@@ -46,15 +46,15 @@ def _certified(spec_path: str) -> Design:
     design = certified_design(spec_path)
     if design.is_linear:
         raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
-    if design.spec.rig is None:
-        raise SpecError("rig", "is required for the report's experiments (DESIGN.md §4); add a [rig] section")
     return design
 
 
 def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design."""
+    from rftc.finite_time_section import finite_time_section
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
     from rftc.results import dumps, results_document
+    from rftc.verification.finite_time import finite_time_study
     from rftc.verification.suite import run_suite
 
     designs = [design, design.baseline()]
@@ -67,8 +67,13 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     progress.step("run the paper's experiments on the simulated rig")
     suite = run_suite(design, progress)
     progress.finish_step()
+    progress.step("the finite-time claim: FTSO and GPIO on the exact chain at Ts and Ts/2")
+    study = finite_time_study(design)
+    progress.finish_step()
     progress.step("figures, report.html, report.md, results.json")
     exp_sections, figures = experiment_sections(suite)
+    claim, claim_figures = finite_time_section(study, suite.kind.key)
+    figures.update(claim_figures)
     facts = c_facts(designs, c_files)
     from rftc.symbolic_section import symbolic_section
 
@@ -78,6 +83,7 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
         c_section(designs, facts),
         verify_section(reports),
         *exp_sections,
+        claim,
         discussion_section(suite),
     ]
     from rftc.document import as_context
@@ -99,7 +105,7 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
     progress.finish_step()
-    files["results.json"] = dumps(results_document(suite, reports, facts, dict(progress.timings)))
+    files["results.json"] = dumps(results_document(suite, reports, facts, dict(progress.timings), study))
     return files, passed, c_files
 
 
@@ -117,7 +123,7 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     design = _certified(args.spec)
     spec_text = Path(args.spec).read_text(encoding="utf-8")
     _precheck(Path(args.output), design, args.force, with_c)
-    progress = Progress(command, 4)
+    progress = Progress(command, 5)
     files, passed, c_files = produce(design, spec_text, progress)
     if with_c:
         for name, generated in c_files.items():

@@ -175,7 +175,9 @@ def figure_path(key: str) -> str:
 
 def figure_paths(spec: Spec) -> list[str]:
     """Every figure the report writes for ``spec`` (known before anything runs)."""
-    return [figure_path(k) for k in (*comparison_keys(spec), *SWEEP_FIGURES.values())]
+    from rftc.finite_time_section import FIGURE
+
+    return [figure_path(k) for k in (*comparison_keys(spec), *SWEEP_FIGURES.values())] + [FIGURE]
 
 
 def experiment_sections(suite: Suite) -> tuple[list[Section], dict[str, bytes]]:
@@ -201,7 +203,7 @@ def experiment_sections(suite: Suite) -> tuple[list[Section], dict[str, bytes]]:
 
 def _sweep_section(suite: Suite, names: tuple[str, str], figures: dict[str, bytes]) -> Section:
     sw = suite.sweep
-    sec = Section("Experiment 3: robustness to the input gain (μ̂ = f·μ)", "gain-robustness")
+    sec = Section(f"Experiment 3: robustness to the input gain (the controller with {suite.kind.detuning[0]})", "gain-robustness")
     rows = []
     for comp in sw.comparisons:
         f = float(comp.experiment.gain_factor)
@@ -303,7 +305,9 @@ def discussion_section(suite: Suite) -> Section:
     by_key = {c.key: c for c in suite.comparisons}
     off = by_key["offload"]
     compare_paper = _paper_comparable(suite, off)
-    if not compare_paper:
+    if off.experiment.kind != PAPER_KIND:
+        sec.para(f"The paper measured its design on a {PAPER_KIND}; this spec's rig is the {suite.kind.key}, so the paper's numbers are not compared.")
+    elif not compare_paper:
         sec.para("This spec is not the paper's design with the paper's reference (5°, 1 Hz), so the paper's measured numbers are not compared.")
     elif off.band_ratio is not None:
         sec.para(_exp1_paragraph(suite, off, names))

@@ -11,6 +11,7 @@ import numpy as np
 from rftc.designer.serialize import design_to_dict
 from rftc.designer.targets import BANNER_MARK
 from rftc.verification.checks import VerificationReport
+from rftc.verification.finite_time import FiniteTimeStudy
 from rftc.verification.stability_interval import Interval
 from rftc.verification.suite import Comparison, Suite
 
@@ -50,7 +51,39 @@ def _comparison(comp: Comparison) -> dict[str, Any]:
     }
 
 
-def results_document(suite: Suite, reports: list[VerificationReport], c_facts: dict[str, Any], timings: dict[str, float]) -> dict[str, Any]:
+def _finite_time(study: FiniteTimeStudy) -> dict[str, Any]:
+    """The finite-time claim's numbers: settling times in s, floors relative to max|truth|."""
+    return {
+        "ts_s": study.ts,
+        "xi_coefficients": list(study.xi_coefficients),
+        "settle_s": {
+            "design_law_estimates": study.settle(False, True),
+            "baseline_law_estimates": study.settle(True, True),
+            "design_all": study.settle(False, False),
+            "baseline_all": study.settle(True, False),
+        },
+        "estimates": [
+            {
+                "estimate": e.label,
+                "threshold": e.threshold,
+                "design_settle_s": e.ft_settle,
+                "baseline_settle_s": e.linear_settle,
+                "design_floor": e.ft_floor,
+                "design_floor_half_ts": e.ft_floor_half,
+                "design_floor_factor": e.ft_floor_factor,
+                "design_homogeneity_factor": e.ft_bound,
+                "baseline_floor": e.linear_floor,
+                "baseline_floor_half_ts": e.linear_floor_half,
+                "baseline_floor_factor": e.linear_floor_factor,
+            }
+            for e in study.estimates
+        ],
+    }
+
+
+def results_document(
+    suite: Suite, reports: list[VerificationReport], c_facts: dict[str, Any], timings: dict[str, float], finite_time: FiniteTimeStudy | None = None
+) -> dict[str, Any]:
     sw = suite.sweep
     doc = {
         "generator": BANNER_MARK,
@@ -78,6 +111,8 @@ def results_document(suite: Suite, reports: list[VerificationReport], c_facts: d
         "generated_c": c_facts,
         "timings_s": timings,
     }
+    if finite_time is not None:
+        doc["finite_time"] = _finite_time(finite_time)
     return _clean(doc)
 
 

@@ -2,7 +2,8 @@
 
 ``[rig] kind`` picks the entry (default ``"manipulator"``, the paper's rig, so a spec
 written before kinds existed reads as before); the entry parses and validates the rest
-of the section. The CasADi model of each kind is in ``verification/plant_kinds.py``,
+of the section. A spec with no ``[rig]`` at all is verified and built on the generic
+plant with every default of its kind (``NO_RIG_KIND``): the chain of any order. The CasADi model of each kind is in ``verification/plant_kinds.py``,
 keyed by the same names (a test fails when the two sets differ). A new kind is one
 module (its dataclass and parser) and one line in ``RIG_KINDS``.
 """
@@ -42,9 +43,14 @@ class Rig(Protocol):
 #: kind -> parser of the ``[rig]`` table, given the spec's n and m
 RIG_KINDS: dict[str, Callable[[Table, int, int], Rig]] = {"manipulator": parse_manipulator, "chain": parse_chain}
 DEFAULT_KIND = "manipulator"
+#: the kind of a spec without a ``[rig]`` section, every key at its default
+NO_RIG_KIND = "chain"
 
 
-def parse_rig(table: Table, n: int, m: int) -> Rig:
-    """The rig of ``kind`` (default manipulator), validated by its own entry."""
+def parse_rig(table: Table | None, n: int, m: int) -> Rig:
+    """The rig of ``kind`` (default manipulator), validated by its own entry; without a
+    ``[rig]`` table, the ``NO_RIG_KIND`` rig with its defaults."""
+    if table is None:
+        return RIG_KINDS[NO_RIG_KIND](Table({}, "rig"), n, m)
     kind = table.string("kind", DEFAULT_KIND, choices=tuple(RIG_KINDS))
     return RIG_KINDS[kind](table, n, m)

@@ -4,7 +4,9 @@
 models (degree ≤ m − 1 by default), the sinusoids a part it does not. ψ_true =
 input_gain_ratio·ψ0, so the controller's ψ0 is off the plant's by that ratio. Only parsed
 here; the CasADi model is ``verification/plant_chain.py``. Every key has a default
-(README, "The spec"), so ``[rig] kind = "chain"`` alone is a complete rig.
+(README, "The spec"), so ``[rig] kind = "chain"`` alone is a complete rig. The load is
+a step added to x^(n) (a step in ξ) on [start, stop): experiment 2's "step in the
+disturbance"; by default of size 1 on [5/8, 7/8) of the duration.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from typing import ClassVar
 
 from rftc.designer.errors import SpecError
 from rftc.designer.numbers import parse_number
-from rftc.designer.rig_fields import Load, Reference, Sinusoid, positive, reference, sinusoids
+from rftc.designer.rig_fields import Load, Reference, Sinusoid, load, positive, reference, sinusoids
 from rftc.designer.sensors import Sensor, parse_sensor
 from rftc.designer.table import Table
 
@@ -25,6 +27,10 @@ DEFAULT_POLYNOMIAL = (Fraction(1), Fraction(-4, 5), Fraction(3, 10))
 DEFAULT_INPUT_GAIN_RATIO = Fraction(5, 4)
 DEFAULT_REFERENCE = Reference(Fraction(1, 2), Fraction(1))
 DEFAULT_DURATION = Fraction(4)
+DEFAULT_LOAD_VALUE = Fraction(1)
+#: the default load is on over [5/8, 7/8) of the duration: inside the error-band window
+#: [duration/2, duration] or [2 s, duration], with time to recover before the end
+DEFAULT_LOAD_SPAN = (Fraction(5, 8), Fraction(7, 8))
 MAX_COEFFICIENTS = 32
 
 
@@ -38,7 +44,7 @@ class ChainRig:
     reference: Reference
     duration: Fraction
     sensor: Sensor
-    load: Load | None = None
+    load: Load | None  # None when the spec sets value = 0
     kind: ClassVar[str] = "chain"
 
 
@@ -63,13 +69,18 @@ def parse_chain(table: Table, n: int, m: int) -> ChainRig:
         poly = _polynomial(dist, m)
         waves = sinusoids(dist.array("sinusoids", required=False), dist.field("sinusoids"))
         dist.finish()
+    duration = positive(table, "duration", default=DEFAULT_DURATION)
+    step = load(table.table("load", required=False), "value")
+    if step is None:
+        step = Load(DEFAULT_LOAD_VALUE, DEFAULT_LOAD_SPAN[0] * duration, DEFAULT_LOAD_SPAN[1] * duration)
     rig = ChainRig(
         input_gain_ratio=ratio,
         polynomial=poly,
         disturbance=waves,
         reference=reference(table.table("reference", required=False), "amplitude", DEFAULT_REFERENCE),
-        duration=positive(table, "duration", default=DEFAULT_DURATION),
+        duration=duration,
         sensor=parse_sensor(table.table("sensor", required=False)),
+        load=step if step.value != 0 else None,
     )
     table.finish()
     return rig

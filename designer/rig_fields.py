@@ -33,7 +33,8 @@ class Reference:
 
 @dataclass(frozen=True)
 class Load:
-    """An input added to u on start ≤ t < stop (experiment 2), in the kind's input unit."""
+    """A step on start ≤ t < stop (experiment 2): added to u for the manipulator (a torque),
+    to x^(n) for the chain (a step in ξ); in the units of what it is added to."""
 
     value: Fraction
     start: Fraction  # s

@@ -181,8 +181,7 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
     if gen is not None:
         codegen = CodegenSpec(gen.string("scalar", "double", choices=SCALARS), gen.string("scheme", "euler", choices=SCHEMES))
         gen.finish()
-    rig_table = top.table("rig", required=False)
-    rig = parse_rig(rig_table, n, m) if rig_table is not None else None
+    rig = parse_rig(top.table("rig", required=False), n, m)
     top.finish()
     return Spec(
         name=name,

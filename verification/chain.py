@@ -27,7 +27,21 @@ from rftc.verification.reference_loop import Signals, Trajectory, simulate
 FLOOR_WINDOW = 1.0  # s: one full period of the 1 Hz reference
 SETTLE_FACTOR = 2.0
 XI_COEFFS = (1.0, -0.8, 0.3)  # ξ(t) = 1 − 0.8 t + 0.3 t², truncated to degree m−1
-X0 = (0.2, -0.5, 0.4)  # initial x, ẋ, ẍ: the observer starts wrong in all but x̂_0
+XI_RATIO = -0.25  # a_i = a_{i−1}·XI_RATIO for i ≥ 3, so that ξ has degree exactly m−1 for any m
+X0 = (0.2, -0.5, 0.4)  # initial x, ẋ, ẍ (then 0): the observer starts wrong in all but x̂_0
+
+
+def xi_coefficients(m: int) -> tuple[float, ...]:
+    """a_0..a_{m−1} of ξ: XI_COEFFS, continued geometrically past degree 2."""
+    coeffs = list(XI_COEFFS[:m])
+    while len(coeffs) < m:
+        coeffs.append(coeffs[-1] * XI_RATIO)
+    return tuple(coeffs)
+
+
+def initial_state(n: int) -> tuple[float, ...]:
+    """x(0) = X0, padded with zeros (or cut) to n states."""
+    return (*X0[:n], *(0.0,) * max(0, n - len(X0)))
 
 
 def chain_spec(n: int, m: int, ts: Fraction, linear: bool = False, observer_bandwidth: int = 40) -> Spec:
@@ -54,6 +68,7 @@ class ObserverRun:
     settle_time: float
     scale: np.ndarray  # (N,) max |truth| of each component, the normaliser
     trajectory: Trajectory
+    coefficients: np.ndarray  # a_0..a_{m−1} of ξ
 
 
 def true_extended_state(traj: Trajectory, coeffs: np.ndarray, m: int) -> np.ndarray:
@@ -82,8 +97,8 @@ def chain_run(design: Design, duration: float = 4.0, amplitude: float = 0.5, fre
     Assumption 1 (ξ then contains Δψ·u); used to show the floor test can fail.
     """
     spec = design.spec
-    coeffs = np.array(XI_COEFFS[: design.m])
-    plant = chain_plant(design.n, spec.ts, float(spec.psi0) * psi_factor, tuple(coeffs), X0[: design.n])
+    coeffs = np.array(xi_coefficients(design.m))
+    plant = chain_plant(design.n, spec.ts, float(spec.psi0) * psi_factor, tuple(coeffs), initial_state(design.n))
     samples = int(round(duration / float(spec.ts)))
     t = np.arange(samples) * float(spec.ts)
     signals = Signals(t, sinusoid_reference(design.n, amplitude, frequency, t), np.zeros(samples))
@@ -94,7 +109,7 @@ def chain_run(design: Design, duration: float = 4.0, amplitude: float = 0.5, fre
     scale = np.abs(truth).max(axis=0)
     error = abs_err / np.where(scale > 0, scale, 1.0)
     floor = floors(t, error)
-    return ObserverRun(t, error, floor, time_below(t, error, SETTLE_FACTOR * floor), scale, traj)
+    return ObserverRun(t, error, floor, time_below(t, error, SETTLE_FACTOR * floor), scale, traj, coeffs)
 
 
 def common_settling(a: ObserverRun, b: ObserverRun) -> tuple[float, float]:

@@ -19,12 +19,19 @@ Tolerances and what they mean (README, "rftc verify"):
 - A float build cannot resolve y − x̂_0 at the observer's floor (~1e-12 rad against a
   float ulp of 7e-9 rad at 5°), so its replay is information only and its closed loop is
   held to 1e-5 rad and a 5 % band (measured: 3e-7 rad, 0.4 %).
+- Some finite-time loops amplify round-off far more (a ulp becomes the size of the
+  observer's chatter, ``roundoff.py``). When a free-running or closed-loop deviation
+  exceeds its fixed tolerance, the reference is run again with its inputs perturbed by
+  round-off and the check is held to SAFETY × that spread instead, when it is wider:
+  the C is asked to agree with the reference as well as the reference agrees with
+  itself. The one-sample replay is never widened.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,6 +44,7 @@ from rftc.verification.c_loop import c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import CLibrary, build_library
 from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, ideal_sensor, rig_plant, run_experiment
 from rftc.verification.reference_loop import Trajectory
+from rftc.verification.roundoff import SAFETY, Spread, band_deviation, max_rel
 
 
 @dataclass(frozen=True)
@@ -83,16 +91,19 @@ class VerificationReport:
         return all(c.passed for c in self.checks)
 
 
-def max_rel(a: np.ndarray, b: np.ndarray, scale: np.ndarray | float) -> np.ndarray:
-    """max_k |a − b| / scale, per column; inf where either side is not finite."""
-    d = np.abs(np.asarray(a, float) - np.asarray(b, float))
-    d = np.where(np.isfinite(d), d, np.inf)
-    scale = np.where(np.asarray(scale) > 0, scale, np.finfo(float).tiny)
-    return d.max(axis=0) / scale
-
-
 def _row(name: str, label: str, value: float, tol: float | None, note: str = "") -> Check:
     return Check(name, label, float(value), tol, tol is None or bool(value <= tol), note)
+
+
+def _within_spread(name: str, label: str, value: float, tol: float | None, note: str, spread: Callable[[], float]) -> Check:
+    """A row held to ``tol``, or to SAFETY × the reference's own round-off spread when that
+    is wider (``roundoff.py``); the spread is only computed when ``tol`` is exceeded."""
+    if tol is None or value <= tol or not np.isfinite(value):
+        return _row(name, label, value, tol, note)
+    wider = SAFETY * spread()
+    if wider <= tol:
+        return _row(name, label, value, tol, note)
+    return _row(name, label, value, wider, f"{note}; tol. {SAFETY:g}x the reference's round-off spread")
 
 
 def _worst(values: np.ndarray, n: int) -> tuple[float, str]:
@@ -106,8 +117,9 @@ def _saturates(design: Design, u: np.ndarray) -> bool:
     return any(np.any(u == float(v)) for v in limits)
 
 
-def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerances, report: VerificationReport) -> list[Check]:
-    """One-sample and free-running replay of the reference's (y_k, r_k)."""
+def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerances, report: VerificationReport, spread: Spread | None = None) -> list[Check]:
+    """One-sample and free-running replay of the reference's (y_k, r_k); the free run may
+    widen to the reference's own ``spread`` (``roundoff.py``)."""
     name = design.name
     sync = replay_sync(lib, ref.y, ref.r, ref.xhat, ref.u)
     free = replay(lib, ref.y, ref.r)
@@ -122,14 +134,10 @@ def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerance
     return [
         _row(name, "replay u, one sample", float(max_rel(sync.u, ref.u, u_max)), tol.replay, "rel. to max|u|"),
         _row(name, "replay x^ step, one sample", step_dev, tol.replay, f"rel. to max step; {step_note}"),
-        _row(name, "replay free-running u, x^", max(free_x, float(max_rel(free.u, ref.u, u_max))), free_tol, free_why),
+        _within_spread(
+            name, "replay free-running u, x^", max(free_x, float(max_rel(free.u, ref.u, u_max))), free_tol, free_why, lambda: spread.free if spread else 0.0
+        ),
     ]
-
-
-def _band_dev(ref: tuple[float, float], got: tuple[float, float]) -> float:
-    width = max(abs(ref[0]), abs(ref[1]))
-    dev = max(abs(got[0] - ref[0]), abs(got[1] - ref[1])) / width if width > 0 else float("inf")
-    return dev if np.isfinite(dev) else float("inf")
 
 
 def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) -> list[Check]:
@@ -187,16 +195,32 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
     if not orders:
         return report  # the buffers below are sized from the design; stop before misusing them
-    report.checks += replay_checks(design, lib, ref, tol, report)
     signals = experiment_signals(spec, exp)
+    ref_band = error_band(ref, exp.band_window, channel)
+    spread = Spread(dataclasses.replace(design, spec=ideal), plant, signals, ref, exp.band_window, ref_band, channel.scale, spec.codegen.scalar)
+    report.checks += replay_checks(design, lib, ref, tol, report, spread)
     run = c_closed_loop(lib, plant, signals)
     report.timings["C closed loop"] = run.seconds
     window_words = f"t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s"
-    report.bands["reference"], report.bands["C"] = error_band(ref, exp.band_window, channel), error_band(run, exp.band_window, channel)
+    report.bands["reference"], report.bands["C"] = ref_band, error_band(run, exp.band_window, channel)
     unit = f"{channel.model_unit}; " if channel.model_unit else ""
     report.checks += [
-        _row(name, f"closed loop max|{sym}_C - {sym}_ref|", float(max_rel(run.output, ref.output, 1.0)), tol.trajectory, f"{unit}ideal sensor"),
-        _row(name, "closed loop error band", _band_dev(report.bands["reference"], report.bands["C"]), tol.band, f"rel.; {window_words}"),
+        _within_spread(
+            name,
+            f"closed loop max|{sym}_C - {sym}_ref|",
+            float(max_rel(run.output, ref.output, 1.0)),
+            tol.trajectory,
+            f"{unit}ideal sensor",
+            lambda: spread.closed_loop,
+        ),
+        _within_spread(
+            name,
+            "closed loop error band",
+            band_deviation(report.bands["reference"], report.bands["C"]),
+            tol.band,
+            f"rel.; {window_words}",
+            lambda: spread.error_band,
+        ),
     ]
     if spec.rig is not None and spec.rig.sensor != IDEAL:
         sensed_ref = run_experiment(design, exp, substeps)
@@ -205,7 +229,7 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
         ref_key, c_key = f"reference, {spec.rig.sensor.kind}", f"C, {spec.rig.sensor.kind}"
         report.bands[ref_key] = error_band(sensed_ref, exp.band_window, channel)
         report.bands[c_key] = error_band(c_closed_loop(sensed_lib, sensed_plant, signals), exp.band_window, channel)
-        dev = _band_dev(report.bands[ref_key], report.bands[c_key])
+        dev = band_deviation(report.bands[ref_key], report.bands[c_key])
         report.checks.append(_row(name, f"band with the {spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands"))
     report.checks += api_checks(name, lib, ref)
     return report

@@ -54,7 +54,9 @@ class Experiment:
 
     @property
     def band_window(self) -> tuple[float, float]:
-        return float(BAND_START), float(self.duration)
+        """The paper's steady-state window [2 s, duration]; [duration/2, duration] for a
+        horizon of 4 s or less, so that a short run still has one."""
+        return float(min(BAND_START, self.duration / 2)), float(self.duration)
 
 
 def require_rig(spec: Spec) -> Rig:

@@ -146,9 +146,12 @@ def _check(spec: Spec) -> None:
 
 def _describe(spec: Spec) -> str:
     rig = _rig(spec)
+    step = "" if rig.load is None else f", and experiment 2's step of {float(rig.load.value):g} in ξ on [{float(rig.load.start):g}, {float(rig.load.stop):g}) s"
     return (
         f"The plant is the chain x^({spec.n}) = ψ_true·u + ξ(t) with ψ_true = {float(rig.input_gain_ratio):g}·ψ0, ξ a polynomial with "
-        f"{len(rig.polynomial)} coefficient(s) (the observer models degree {spec.m - 1}) plus {len(rig.disturbance)} sinusoid(s)."
+        f"{len(rig.polynomial)} coefficient(s) (the observer models degree {spec.m - 1}) plus {len(rig.disturbance)} sinusoid(s){step}. "
+        "With ψ_true ≠ ψ0, ξ also holds (ψ_true − ψ0)·u, which no polynomial is: the experiments test robustness, "
+        "the finite-time section the claim where the model is exact."
     )
 
 
@@ -165,4 +168,5 @@ CHAIN = PlantKind(
     detuning=("ψ0/f", "its own input gain"),
     encoder_counts="counts per unit of output",
     describe_rig=_describe,
+    load_words=("step in ξ", ""),
 )

@@ -14,12 +14,17 @@ from rftc.verification.plant_manipulator import MANIPULATOR
 from rftc.verification.plants import Plant, PlantKind
 
 PLANT_KINDS: dict[str, PlantKind] = {"manipulator": MANIPULATOR, "chain": CHAIN}
+#: a run shorter than this many samples has no steady state to measure a band over
+MIN_SAMPLES = 100
 
 
 def plant_kind(spec: Spec) -> PlantKind:
-    """The kind of the spec's rig after its own checks, or a SpecError saying what is missing."""
-    if spec.rig is None:
+    """The kind of the spec's rig after the rules of every kind and its own, or a SpecError."""
+    if spec.rig is None:  # only a Spec built by hand: parse_spec gives every spec a rig
         raise SpecError("rig", "is required to run the experiments (DESIGN.md §4); add a [rig] section")
+    if spec.rig.duration < MIN_SAMPLES * spec.ts:
+        rule = f"must be at least {MIN_SAMPLES} sampling periods ({float(MIN_SAMPLES * spec.ts):g} s)"
+        raise SpecError("rig.duration", rule, f"{float(spec.rig.duration):g}")
     kind = PLANT_KINDS[spec.rig.kind]
     kind.check(spec)
     return kind

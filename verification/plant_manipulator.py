@@ -17,6 +17,7 @@ from rftc.verification.plants import Channel, Plant, PlantKind, PlantModel
 from rftc.verification.sensors import SensorModel, sensor_model
 
 ENCODER_SPAN = 2 * math.pi  # an encoder's counts are per revolution
+TORQUE = Channel("u", "torque", "N m", " N·m", "N m")
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,7 @@ def _describe(spec: Spec) -> str:
 MANIPULATOR = PlantKind(
     key="manipulator",
     output=Channel("q", "angle", "deg", "°", "rad", scale=180.0 / math.pi, inverse=math.pi / 180.0, key_suffix="_deg"),
-    input=Channel("u", "torque", "N m", " N·m", "N m"),
+    input=TORQUE,
     xi_unit="rad/s²",
     build=lambda spec, substeps: manipulator_plant(_rig(spec), 1 / spec.psi0, spec.ts, substeps),
     check=_check,
@@ -132,4 +133,5 @@ MANIPULATOR = PlantKind(
     detuning=("f·M0", "M0"),
     encoder_counts="counts/rev",
     describe_rig=_describe,
+    load_words=("load", TORQUE.inline),
 )

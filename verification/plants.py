@@ -183,3 +183,4 @@ class PlantKind:
     detuning: tuple[str, str]  # what the detuned controller uses, and what the plant keeps
     encoder_counts: str  # what an encoder's 2^bits counts span ("counts/rev")
     describe_rig: Callable[[Spec], str]  # the report's note on the rig
+    load_words: tuple[str, str] = ("load", "")  # what experiment 2's load is called, and its inline unit

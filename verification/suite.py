@@ -139,7 +139,7 @@ def run_suite(design: Design, progress: Progress = lambda _msg: None) -> Suite:
     rig_load = spec.rig.load if spec.rig is not None else None
     if rig_load is not None:
         progress("experiment 2 (onload)")
-        load = f"load of {float(rig_load.value):.4g}{kind.input.inline} on [{float(rig_load.start):g}, {float(rig_load.stop):g}) s"
+        load = f"{kind.load_words[0]} of {float(rig_load.value):.4g}{kind.load_words[1]} on [{float(rig_load.start):g}, {float(rig_load.stop):g}) s"
         comparisons.append(_compare(keys[2], f"Experiment 2: onload ({describe(exp2)}, {load})", design, baseline, exp2))
     progress("experiment 3 (gain factor f)")
     sweep_runs = tuple(_compare(f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f)) for f in F_VALUES)
