@@ -17,6 +17,9 @@ from rftc.verification.finite_time import DURATION, FLOOR_WINDOW, Estimate, Fini
 FIGURE = "figures/finite_time.png"
 #: relative floors below this are round-off, not discretisation: their factors are not judged
 ROUND_OFF = 1e-12
+#: the GPIO's higher estimates of an n = 1 chain sit at round-off of 1e-13..1e-11 (they are
+#: integrated differences): below this its floors are left out of its factors
+LINEAR_ROUND_OFF = 1e-10
 #: a floor is the maximum of a chattering error over a finite window, so the measured factor
 #: is allowed this far outside [2, 2^(−r_k/ι)] (measured: up to 4 % over n, m ∈ 1..3)
 SLACK = 0.8
@@ -145,7 +148,7 @@ def _floor_sentence(study: FiniteTimeStudy) -> str:
     judged = [(e, within_bounds(e)) for e in study.estimates]
     outside = [_label(e.label) for e, ok in judged if ok is False]
     skipped = [_label(e.label) for e, ok in judged if ok is None]
-    lin = [e.linear_floor_factor for e in study.estimates if e.linear_floor >= ROUND_OFF and e.linear_floor_half >= ROUND_OFF]
+    lin = [e.linear_floor_factor for e in study.estimates if e.linear_floor_half >= LINEAR_ROUND_OFF]
     text = (
         f"Halving Ts to {study.ts / 2:g} s lowers the FTSO's floor of {_label(first.label)} by a factor {first.ft_floor_factor:.3g} and of "
         f"{_label(last.label)} by {last.ft_floor_factor:.3g}"

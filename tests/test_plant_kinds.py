@@ -16,7 +16,7 @@ from rftc import SpecError, derive, parse_spec
 from rftc.cli import main
 from rftc.designer.rig import DEFAULT_KIND, RIG_KINDS
 from rftc.designer.rig_chain import ChainRig
-from rftc.designer.rig_fields import Sinusoid
+from rftc.designer.rig_fields import Load, Sinusoid
 from rftc.designer.sensors import SENSOR_KINDS, EncoderSensor
 from rftc.verification.experiments import paper_experiment, rig_plant
 from rftc.verification.plant_chain import chain_plant
@@ -39,6 +39,11 @@ def test_unknown_rig_kind_is_exit_2_naming_rig_kind(tmp_path, capsys):
     assert err.count("\n") == 1 and "rig.kind: must be one of manipulator, chain" in err and "hexapod" in err
 
 
+def test_a_spec_without_a_rig_gets_the_chain_with_its_defaults():
+    spec = parse_spec(minimal_doc(3, 2))
+    assert spec.rig == parse_spec(_chain_doc(3, 2)).rig and plant_kind(spec).key == "chain"
+
+
 def test_the_bundled_example_reads_as_a_manipulator_without_a_kind():
     doc = example_doc()
     assert "kind" not in doc["rig"]
@@ -57,7 +62,14 @@ def test_chain_rig_defaults_and_its_own_keys():
     rig = parse_spec(_chain_doc(3, 2)).rig
     assert isinstance(rig, ChainRig)
     assert rig.polynomial == (1, Fraction(-4, 5)) and rig.disturbance == () and rig.input_gain_ratio == Fraction(5, 4)
-    assert (rig.reference.amplitude, rig.reference.frequency, rig.duration, rig.load) == (Fraction(1, 2), 1, 4, None)
+    assert (rig.reference.amplitude, rig.reference.frequency, rig.duration) == (Fraction(1, 2), 1, 4)
+    assert rig.load == Load(1, Fraction(5, 2), Fraction(7, 2))  # a step of 1 on [5/8, 7/8) of 4 s
+    short = parse_spec(_chain_doc(3, 2, duration=2)).rig
+    assert (short.load.start, short.load.stop) == (Fraction(5, 4), Fraction(7, 4))
+    assert parse_spec(_chain_doc(load={"value": 0, "start": 1, "stop": 2})).rig.load is None
+    assert parse_spec(_chain_doc(load={"value": "-0.5", "start": 1, "stop": 2})).rig.load == Load(Fraction(-1, 2), 1, 2)
+    with pytest.raises(SpecError, match=r"^rig\.load\.stop: must be later than rig\.load\.start"):
+        parse_spec(_chain_doc(load={"value": 1, "start": 2, "stop": 1}))
     with pytest.raises(SpecError, match=r"^rig\.link_mass: is not a known key"):
         parse_spec(_chain_doc(link_mass=1))  # a manipulator key means nothing to the chain
     with pytest.raises(SpecError, match=r"^rig\.disturbance\.sinusoids\[0\]\.frequency: must be >= 0"):

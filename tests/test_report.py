@@ -77,7 +77,7 @@ def test_results_json_schema(built):
 def test_every_image_the_html_references_exists(built):
     parser = _Refs()
     parser.feed((built / "report.html").read_text())
-    assert len(parser.refs) == 5  # three experiments and two f-sweeps
+    assert len(parser.refs) == 6  # three experiments, two f-sweeps and the finite-time claim
     for ref in parser.refs:
         assert not ref.startswith(("/", "http")), ref  # relative: the folder can be moved or mailed
         assert (built / ref).is_file(), ref
@@ -108,15 +108,6 @@ def test_build_never_overwrites_foreign_files(tmp_path, capsys):
     assert main(["build", str(EXAMPLE), "-o", str(out)]) == 2
     assert (out / "report.html").read_text() == "<p>my notes</p>" and sorted(p.name for p in out.iterdir()) == ["report.html"]
     assert "--force" in capsys.readouterr().err
-
-
-def test_spec_without_rig_is_refused_before_anything_runs(tmp_path, capsys):
-    from spec_docs import minimal_doc, write
-
-    out = tmp_path / "out"
-    assert main(["report", str(write(minimal_doc(), tmp_path / "s.toml")), "-o", str(out)]) == 2
-    assert not out.exists()
-    assert capsys.readouterr().err.strip().endswith("add a [rig] section")
 
 
 def _metrics(lo: float, hi: float, stable: bool = True) -> RunMetrics:

@@ -51,7 +51,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, example_path):
         ["verify", str(tmp_path / "missing.toml")],
         ["verify", str(example_path), "--c-dir", str(tmp_path / "nowhere")],
         ["verify", str(example_path), "--c-dir", str(tmp_path)],
-        ["verify", str(write(minimal_doc(), tmp_path / "norig.toml"))],
+        ["verify", str(write(_short(minimal_doc(), "0.05"), tmp_path / "short.toml"))],  # < 100 samples of 1e-3 s
     ]
     for argv in cases:
         assert main(argv) == 2, argv
@@ -60,6 +60,24 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, example_path):
     with pytest.raises(SystemExit) as exc:  # argparse's own usage errors exit 2 as well
         main(["verify", str(example_path), "--experiment", "7"])
     assert exc.value.code == 2 and capsys.readouterr().err.count("\n") == 1
+
+
+def _short(doc: dict, duration: str) -> dict:
+    doc["rig"] = {"kind": "chain", "duration": duration}  # every other key at its default
+    return doc
+
+
+def test_a_horizon_too_short_for_a_band_is_exit_2_naming_the_rule(tmp_path, capsys):
+    assert main(["verify", str(write(_short(minimal_doc(), "0.05"), tmp_path / "s.toml"))]) == 2
+    assert "rig.duration: must be at least 100 sampling periods (0.1 s)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("duration", "window"), [("2", "[1, 2]"), ("1/2", "[0.25, 0.5]"), ("6", "[2, 6]")])
+def test_the_band_window_fits_the_horizon(duration, window, tmp_path, capsys):
+    """Up to 4 s the window is the second half of the run, beyond it the paper's [2 s, end]."""
+    doc = _short(minimal_doc(2, 2), duration)
+    assert main(["verify", str(write(doc, tmp_path / "s.toml"))]) == 0
+    assert f"t in {window} s" in capsys.readouterr().out
 
 
 def test_an_unstable_design_fails_verify_rather_than_crashing(tmp_path, capsys):
