@@ -162,7 +162,7 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
             + (", and the generated C under DIR/c/" if name == "build" else "")
             + ". Exit 1 when a verification check fails (the report is still written).",
         )
-        p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (with a [rig] section)")
+        p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (its [rig], or the chain with its defaults)")
         p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
         p.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not write")
         p.set_defaults(func=func)

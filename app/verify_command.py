@@ -31,7 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "a paper experiment of the spec's [rig]: one-sample and free-running replay, C in the closed loop, "
         "the C API. Exit 0 when every check passes, 1 when any fails, 2 on bad input.",
     )
-    p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (needs a [rig] section)")
+    p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (its [rig], or the chain with its defaults)")
     p.add_argument(
         "--c-dir",
         metavar="DIR",
