@@ -21,7 +21,9 @@ ROUND_OFF = 1e-12
 #: integrated differences): below this its floors are left out of its factors
 LINEAR_ROUND_OFF = 1e-10
 #: a floor is the maximum of a chattering error over a finite window, so the measured factor
-#: is allowed this far outside [2, 2^(−r_k/ι)] (measured: up to 4 % over n, m ∈ 1..3)
+#: is allowed this far outside [2, 2^(−r_k/ι)] (where it lies outside at all: by up to 5 % over
+#: n, m ∈ 1..3, Ts = 1e-4 … 1e-3, bench/observer_settling.py, but for the last estimates of
+#: some n = 1 designs, which the report then names)
 SLACK = 0.8
 _BUCKETS = 600  # points per curve of the figure
 
@@ -201,5 +203,7 @@ def _figure(study: FiniteTimeStudy) -> bytes:
     axes[-1, 0].set_xlabel("t [s]")
     axes[-1, 0].set_xlim(0, t_max)
     fig.suptitle(f"{study.design.name} (FTSO) and {study.baseline.name} (GPIO): |estimate − truth| / max|truth|, largest per {t_max / _BUCKETS * 1e3:.2g} ms")
-    fig.tight_layout()
+    height = fig.get_figheight()
+    # fixed margins (in inches, so any number of panels fits): tight_layout costs a third of the figure's time
+    fig.subplots_adjust(left=0.12, right=0.98, top=1 - 0.5 / height, bottom=0.5 / height, hspace=0.25)
     return png(fig)

@@ -25,6 +25,8 @@ from pathlib import Path
 
 from report import goal, machine_lines, table
 
+from rftc.designer.spec import load_spec
+
 ROOT = Path(__file__).resolve().parents[1]
 GOAL_S = 8.0
 
@@ -69,6 +71,8 @@ def main() -> None:
     print("# steps: " + "; ".join(f"{s} = {k}" for s, k in zip(short, steps)))
     print(f"# spread of the wall time: {min(walls):.2f} .. {max(walls):.2f} s")
     median = statistics.median(walls)
+    if load_spec(args.spec).rig.kind != "chain":
+        return  # the goal is for a chain spec
     print(goal(f"rftc build on a chain spec <= {GOAL_S:g} s", median <= GOAL_S, f"median wall {median:.2f} s, CPU {statistics.median(cpus):.2f} s"))
 
 
