@@ -50,8 +50,11 @@ def _certified(spec_path: str) -> Design:
     return design
 
 
-def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
-    """The report's files, whether every verification check passed, and the C per design."""
+def produce(design: Design, spec_text: str, progress: Progress, sensor_realisations: int = 8) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
+    """The report's files, whether every verification check passed, and the C per design.
+
+    ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no section).
+    """
     from rftc.finite_time_section import finite_time_section
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
     from rftc.results import dumps, results_document
@@ -71,6 +74,13 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     progress.step("the finite-time claim: FTSO and GPIO on the exact chain at Ts and Ts/2")
     study = finite_time_study(design)
     progress.finish_step()
+    robustness = None
+    if sensor_realisations:
+        from rftc.robustness import BITS, sensor_robustness
+
+        progress.step(f"sensor robustness: experiment 1 with encoders of 2^{BITS[0]}…2^{BITS[-1]} counts, C in the loop")
+        robustness = sensor_robustness(design, spec_text, sensor_realisations, progress=progress)
+        progress.finish_step()
     progress.step("figures, report.html, report.md, results.json")
     exp_sections, figures = experiment_sections(suite)
     claim, claim_figures = finite_time_section(study, suite.kind.key)
@@ -85,15 +95,25 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
         verify_section(reports),
         *exp_sections,
         claim,
-        discussion_section(suite),
     ]
+    if robustness is not None:
+        from rftc.robustness import robustness_section
+
+        rob_section, rob_figures = robustness_section(robustness, design, (design.name, designs[1].name))
+        sections.append(rob_section)
+        figures = {**figures, **rob_figures}
+    sections.append(discussion_section(suite))
     from rftc.document import as_context
 
     passed = all(c.passed for r in reports for c in r.checks)
+    from rftc.designer.sensor_check import sensor_warning
+
+    warning = sensor_warning(design)
     intro = [
         f"Design {design.name}: n = {design.n}, m = {design.m}, finite-time FTSO (eq. 11) + FTOF law (eq. 12), "
         f"against its linear GPIO/GPI baseline {designs[1].name} (eq. 21) with the same poles.",
         "Verification: " + ("every check passed." if passed else "SOME CHECKS FAILED (see Verification)."),
+        *([f"Warning: {warning}."] if warning else []),
     ]
     context = {
         "title": f"rftc design report: {design.name}",
@@ -106,15 +126,21 @@ def produce(design: Design, spec_text: str, progress: Progress) -> tuple[dict[st
     files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
     progress.finish_step()
-    files["results.json"] = dumps(results_document(suite, reports, facts, dict(progress.timings), study))
+    document = results_document(suite, reports, facts, dict(progress.timings), study)
+    if robustness is not None:
+        from rftc.robustness import robustness_results
+
+        document["sensor_robustness"] = robustness_results(robustness)
+    files["results.json"] = dumps(document)
     return files, passed, c_files
 
 
 def _precheck(out: str, design: Design, force: bool, with_c: bool) -> None:
     """Refuse a DIR holding foreign files where rftc will write, before the long steps run."""
     from rftc.report_sections import figure_paths
+    from rftc.robustness import FIGURE as ROBUSTNESS_FIGURE
 
-    names = ["report.html", "report.md", "results.json", *figure_paths(design.spec)]
+    names = ["report.html", "report.md", "results.json", *figure_paths(design.spec), ROBUSTNESS_FIGURE]
     if with_c:
         names += [f"c/{d.name}/{f}" for d in (design, design.baseline()) for f in generate_files(d)]
     check_target(out, names, force)
@@ -122,10 +148,17 @@ def _precheck(out: str, design: Design, force: bool, with_c: bool) -> None:
 
 def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     design = _certified(args.spec)
+    from rftc.designer.sensor_check import sensor_warning
+
+    warning = sensor_warning(design)
+    if warning:
+        print(f"rftc {command}: warning: {warning}", file=sys.stderr)
     spec_text = read_spec_text(args.spec)
     _precheck(args.output, design, args.force, with_c)
-    progress = Progress(command, 5)
-    files, passed, c_files = produce(design, spec_text, progress)
+    if args.sensor_realisations < 0:
+        raise SpecError("--sensor-realisations", "must be >= 0", args.sensor_realisations)
+    progress = Progress(command, 6 if args.sensor_realisations else 5)
+    files, passed, c_files = produce(design, spec_text, progress, args.sensor_realisations)
     if with_c:
         for name, generated in c_files.items():
             files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
@@ -166,4 +199,11 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (its [rig], or the chain with its defaults)")
         p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
         p.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not write")
+        p.add_argument(
+            "--sensor-realisations",
+            type=int,
+            default=8,
+            metavar="K",
+            help="encoder zero offsets per row of the sensor-robustness section (default 8; 0 leaves the section out)",
+        )
         p.set_defaults(func=func)

@@ -43,7 +43,7 @@ def test_rounding_by_hand_and_in_casadi():
     plant = with_rounded_sensor(rig_plant(_design(2, 1).spec), 0.5, 0.25)
     sensor = plant_functions(plant.model)[1]
     for value in y:
-        assert float(sensor([value, 0.0], np.asarray(plant.params))) == rounded(np.array([value]), 0.5, 0.25)[0]
+        assert float(sensor([value, 0.0], 0.0, np.asarray(plant.params))) == rounded(np.array([value]), 0.5, 0.25)[0]
 
 
 def test_playback_is_the_free_running_replay_of_the_c():

@@ -43,7 +43,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import ClassVar
 
 import casadi as ca
 import numpy as np
@@ -52,7 +51,7 @@ from rftc.designer.design import Design
 from rftc.verification.plants import Plant, PlantModel
 from rftc.verification.reference import ReferenceController
 from rftc.verification.reference_loop import Signals, Trajectory, simulate
-from rftc.verification.sensors import IdealModel, SensorModel
+from rftc.verification.sensors import EncoderModel, IdealModel, SensorModel
 
 #: bits of the significand of the C's scalar type: the resolution of its numbers
 SIGNIFICAND_BITS = {"double": 53, "float": 24}
@@ -69,26 +68,16 @@ def resolution(scalar: str, magnitude: float) -> float:
     return 2.0 ** (math.floor(math.log2(magnitude)) + 1 - SIGNIFICAND_BITS[scalar])
 
 
-@dataclass(frozen=True)
-class RoundedModel:
-    """A sensor that rounds y to the grid {q·(k − offset)}: params [q, offset]."""
-
-    n_params: ClassVar[int] = 2
-
-    def measure(self, y: ca.SX, p: ca.SX) -> ca.SX:
-        quantum, offset = p[0], p[1]
-        return quantum * (ca.floor(y / quantum + offset + 0.5) - offset)
-
-
 def rounded(y: np.ndarray, quantum: float, offset: float) -> np.ndarray:
-    """``RoundedModel`` on recorded samples."""
+    """y rounded to the grid {quantum·(k − offset)}: the encoder's model on recorded samples."""
     return quantum * (np.floor(y / quantum + offset + 0.5) - offset)
 
 
 def with_rounded_sensor(plant: Plant, quantum: float, offset: float) -> Plant:
-    """The plant with its (ideal) sensor replaced by ``RoundedModel``."""
+    """The plant with its (ideal) sensor replaced by an encoder of ``quantum`` whose zero is
+    ``offset`` counts off: y rounded to the grid {quantum·(k − offset)}."""
     own = len(plant.model.param_names)
-    model = dataclasses.replace(plant.model, sensor=RoundedModel())  # type: ignore[type-var]
+    model = dataclasses.replace(plant.model, sensor=EncoderModel())  # type: ignore[type-var]
     return Plant(model, (*plant.params[:own], quantum, offset), plant.x0)
 
 

@@ -1,0 +1,199 @@
+"""One run of a sweep: a design point and a realisation -> one row of metrics.
+
+The generated C runs in the loop around the CasADi-generated plant (``cdriver``), as in
+``rftc verify``. A design point is compiled once (:func:`compile_point` returns the
+shared object's bytes, so a scheduler can ship it to any worker) and loaded once per
+process (:func:`load_point`); :func:`run_batch` then runs many realisations of it, which
+is what a sweep's task is: one run costs tens of milliseconds, a task a few.
+
+A realisation k of a point draws what a real sensor leaves to chance, from
+``SeedSequence([base_seed, k])`` alone (the same draws for every point, so points are
+compared under common random numbers): the encoder's zero offset, uniform in [0, 1)
+counts, and the noise seed. A field the sweep fixes itself (``--set rig.sensor.offset=0``)
+is not drawn. Everything here is deterministic: a row is a function of (point,
+realisation) alone, whichever process computes it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import shutil
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+
+from rftc.designer.codegen import generate_files
+from rftc.designer.design import Design, derive
+from rftc.designer.errors import CheckFailed
+from rftc.designer.sensors import EncoderSensor
+from rftc.designer.spec import Spec
+from rftc.verification.c_loop import c_closed_loop
+from rftc.verification.cbuild import CC_FLAGS, CLibrary, compile_shared
+from rftc.verification.cdriver import write_driver
+from rftc.verification.experiments import detuned, experiment_signals, paper_experiment, rig_plant, with_sensor
+from rftc.verification.metrics import run_metrics
+from rftc.verification.plants import PlantModel
+from rftc.verification.reference_loop import Signals
+from rftc.verification.sensors import noise_sequence
+
+#: Metric columns of a row, in order, over the band window t ∈ [2, T]; the error columns in
+#: the display unit of the rig's output (degrees for the manipulator), peak_error = max |e|.
+METRICS = ("stable", "diverged", "peak_error", "band_min", "band_max", "band_width", "rms_error", "roughness", "max_abs_u")
+#: Columns of what the run's sensor used: the encoder's zero offset in counts (nan without an
+#: encoder) and the noise seed (-1 without noise).
+SENSOR_COLUMNS = ("offset_counts", "noise_seed")
+DRAWS = ("offset", "seed")  # the sensor fields a realisation draws unless the sweep fixes them
+#: Columns that describe how the row was computed rather than what it measured.
+RUN_COLUMNS = ("certified", "samples", "seconds")
+
+
+@dataclass(frozen=True)
+class Point:
+    """What one compiled C serves: a spec (with its rig), the experiment and the gain factor f.
+
+    ``gain_factor`` f builds the controller and observer with f·M0 (paper experiment 3)
+    while the plant keeps the true M0; ``experiment`` is the paper's 1, 2 or 3.
+    """
+
+    spec: Spec
+    experiment: int = 1
+    gain_factor: Fraction = field(default=Fraction(1))
+    draws: tuple[str, ...] = DRAWS  # which sensor fields realisations draw
+
+    def design(self) -> Design:
+        """The design the C is generated from (detuned by f)."""
+        return detuned(derive(self.spec), self.gain_factor)
+
+
+def realisation_seed(base_seed: int, index: int) -> int:
+    """The seed of realisation ``index``: independent streams for every (base, index)."""
+    return int(np.random.SeedSequence([base_seed, index]).generate_state(1)[0])
+
+
+def realise(spec: Spec, draws: tuple[str, ...], base_seed: int, index: int) -> Spec:
+    """The spec with realisation ``index``'s encoder offset and noise seed in its sensor."""
+    assert spec.rig is not None
+    sensor = spec.rig.sensor
+    offset_draw, seed_draw = (int(v) for v in np.random.SeedSequence([base_seed, index, 1]).generate_state(2))
+    changes: dict[str, object] = {}
+    if "offset" in draws and isinstance(sensor, EncoderSensor):
+        changes["offset"] = Fraction(offset_draw, 2**32)  # uniform in [0, 1), exact in binary
+    if "seed" in draws and sensor.noise_sigma() is not None:
+        changes["seed"] = seed_draw
+    return with_sensor(spec, dataclasses.replace(sensor, **changes)) if changes else spec
+
+
+def sensor_columns(spec: Spec) -> dict[str, object]:
+    """What the run's sensor used, for the row (SENSOR_COLUMNS)."""
+    assert spec.rig is not None
+    sensor = spec.rig.sensor
+    offset = float(sensor.offset) if isinstance(sensor, EncoderSensor) else math.nan
+    seed = int(getattr(sensor, "seed", 0)) if sensor.noise_sigma() is not None else -1
+    return {"offset_counts": offset, "noise_seed": seed}
+
+
+def compile_point(point: Point) -> bytes | None:
+    """The shared object (controller + driver + plant) of ``point``, or None if not certified."""
+    base = derive(point.spec)
+    if not base.certified:
+        return None
+    design = point.design()
+    plant = rig_plant(point.spec)
+    with tempfile.TemporaryDirectory(prefix="rftc-sweep-c-") as tmp:
+        work = Path(tmp)
+        for name, text in generate_files(design).items():
+            (work / name).write_text(text)
+        driver, plant_c = write_driver(design.name, plant.model, work)
+        plant_o = work / "rftc_plant.o"
+        plant_o.write_bytes(_plant_object(plant.model, plant_c))
+        out = compile_shared([work / f"{design.name}.c", driver, plant_o], [work], work / f"lib{design.name}.so", ("RFTC_WITH_PLANT",))
+        return out.read_bytes()
+
+
+_PLANT_OBJECTS: dict[PlantModel, bytes] = {}  # per process: the plant's object code by structure
+
+
+def _plant_object(model: PlantModel, source: Path) -> bytes:
+    """The CasADi plant compiled once per structure and process (most of a point's compile time)."""
+    if model not in _PLANT_OBJECTS:
+        cc = shutil.which("cc") or shutil.which("gcc")
+        if cc is None:
+            raise CheckFailed("no C compiler (cc) found on PATH")
+        out = source.with_suffix(".o")
+        flags = [f for f in CC_FLAGS if f != "-shared"]
+        proc = subprocess.run([cc, *flags, "-c", "-o", str(out), str(source)], capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            raise CheckFailed(f"the plant C does not compile: {(proc.stderr.splitlines() or ['(no output)'])[0]}")
+        _PLANT_OBJECTS[model] = out.read_bytes()
+    return _PLANT_OBJECTS[model]
+
+
+_LOADED: dict[str, CLibrary] = {}  # per process: sha256 of the shared object -> library
+
+
+def load_point(point: Point, shared_object: bytes) -> CLibrary:
+    """Load (once per process) the library :func:`compile_point` built."""
+    key = hashlib.sha256(shared_object).hexdigest()
+    lib = _LOADED.get(key)
+    if lib is None:
+        with tempfile.TemporaryDirectory(prefix="rftc-sweep-so-") as tmp:
+            path = Path(tmp) / f"lib{key[:16]}.so"
+            path.write_bytes(shared_object)
+            lib = CLibrary(path, point.design().name, rig_plant(point.spec).model)  # the mapping outlives the file
+        _LOADED[key] = lib
+    return lib
+
+
+def _row(point: Point, lib: CLibrary, realisation: int, base_seed: int, shared: Signals) -> dict[str, object]:
+    spec = realise(point.spec, point.draws, base_seed, realisation)
+    assert spec.rig is not None
+    exp = paper_experiment(spec, point.experiment, point.gain_factor)
+    plant = rig_plant(spec)
+    signals = dataclasses.replace(shared, noise=noise_sequence(spec.rig.sensor, shared.samples))  # only the draws differ
+    start = time.perf_counter()
+    traj = c_closed_loop(lib, plant, signals)
+    m = run_metrics(traj, exp.band_window, exp.amplitude_model, exp.channel)
+    seconds = time.perf_counter() - start
+    values = {
+        "stable": m.stable,
+        "diverged": m.diverged,
+        "peak_error": max(abs(m.band_min), abs(m.band_max)) if not m.diverged else math.nan,
+        "band_min": m.band_min,
+        "band_max": m.band_max,
+        "band_width": m.band_width,
+        "rms_error": m.rms_error,
+        "roughness": m.roughness,
+        "max_abs_u": m.max_abs_u,
+    }
+    head = {"realisation": realisation, "seed": realisation_seed(base_seed, realisation), **sensor_columns(spec)}
+    return {**head, **values, "certified": True, "samples": signals.samples, "seconds": seconds}
+
+
+def uncertified_row(point: Point, realisation: int, base_seed: int) -> dict[str, object]:
+    """The row of a design point that is not certified Hurwitz: nothing was run."""
+    values: dict[str, object] = dict.fromkeys(METRICS, math.nan)
+    values.update(stable=False, diverged=False)
+    spec = realise(point.spec, point.draws, base_seed, realisation)
+    head = {"realisation": realisation, "seed": realisation_seed(base_seed, realisation), **sensor_columns(spec)}
+    return {**head, **values, "certified": False, "samples": 0, "seconds": 0.0}
+
+
+def run_batch(point: Point, shared_object: bytes | None, realisations: list[int], base_seed: int) -> list[dict[str, object]]:
+    """Rows of ``realisations`` of ``point`` (one compiled C, loaded once per process)."""
+    if shared_object is None:
+        return [uncertified_row(point, k, base_seed) for k in realisations]
+    lib = load_point(point, shared_object)
+    shared = experiment_signals(point.spec, paper_experiment(point.spec, point.experiment, point.gain_factor))
+    return [_row(point, lib, k, base_seed, shared) for k in realisations]
+
+
+def evaluate(point: Point, realisation: int, base_seed: int) -> dict[str, object]:
+    """One row computed in this process alone (compile, load, run): the serial path."""
+    return run_batch(point, compile_point(point), [realisation], base_seed)[0]
