@@ -54,7 +54,7 @@ def _panels(ax_col, traj, xi, title: str, kind: PlantKind) -> None:
     ax_col[4].set_xlabel("t [s]")
 
 
-def png(fig) -> bytes:
+def _png(fig) -> bytes:
     """The figure as PNG bytes, tagged so rftc recognises its own files when rewriting."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=_DPI, metadata={"Software": SOFTWARE_TAG})
@@ -78,7 +78,7 @@ def experiment_figure(design_run, baseline_run, title: str, names: tuple[str, st
             a.grid(alpha=0.3)
     fig.suptitle(title)
     fig.tight_layout()
-    return png(fig)
+    return _png(fig)
 
 
 def sweep_figure(runs: Sequence[tuple[float, object | None]], title: str, kind: PlantKind) -> bytes:
@@ -105,4 +105,4 @@ def sweep_figure(runs: Sequence[tuple[float, object | None]], title: str, kind: 
         a.set_xlabel("t [s]")
     fig.suptitle(title)
     fig.tight_layout()
-    return png(fig)
+    return _png(fig)

@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from rftc.document import Section, verdict
-from rftc.figures import png
+from rftc.figures import _png as png
 from rftc.verification.chain import SETTLE_FACTOR, initial_state
 from rftc.verification.finite_time import DURATION, FLOOR_WINDOW, Estimate, FiniteTimeStudy
 

@@ -3,7 +3,9 @@
 Experiment 1 with the generated C in the loop (the sweep engine, every core) for
 encoders of 2^12 … 2^20 counts, REALISATIONS encoder zero offsets each, the design and
 its linear baseline under the same offsets. Reported as median and quartiles, with the
-half-count floor 180°/2^b beside them and the coarse-sensor criterion's verdict per row.
+half-count floor beside them (span/2^(b+1) in the output's display unit: 180°/2^b for the
+manipulator's revolution) and the coarse-sensor criterion's verdict per row. Words and
+units are the rig kind's.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import math
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rftc.designer.design import Design
 from rftc.designer.sensor_check import count_level, sensor_resolution
@@ -21,6 +23,9 @@ from rftc.figures import _png, plt
 from rftc.sweep import SweepProgress, Work, batch_size, dask_client, run_work
 from rftc.sweep_plan import PointSpec, build_point
 from rftc.sweep_stats import by_point, point_stats
+
+if TYPE_CHECKING:
+    from rftc.verification.plants import PlantKind
 
 BITS = tuple(range(12, 21))
 REALISATIONS = 8
@@ -35,10 +40,7 @@ class BitsRow:
     baseline: dict[str, Any]
     coarse: bool  # the criterion's verdict for the design at this encoder
     ratio: float
-
-    @property
-    def floor_deg(self) -> float:
-        return 180.0 / 2**self.bits
+    half_count: float  # in the display unit of the kind's output
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,8 @@ class Robustness:
     realisations: int
     seconds: float
     runs: int
+    kind: PlantKind
+    span: float  # what an encoder's 2^b counts cover, model units
 
 
 def _points(spec_text: str, bits: tuple[int, ...]) -> list[tuple[int, str, PointSpec]]:
@@ -71,6 +75,7 @@ def sensor_robustness(
 ) -> Robustness:
     """Run the table's experiment and gather its statistics."""
     from rftc.verification.experiments import paper_experiment, sample_count
+    from rftc.verification.plant_kinds import plant_kind
 
     points = _points(spec_text, bits)
     specs = [p for _, _, p in points]
@@ -82,13 +87,23 @@ def sensor_robustness(
         run_work(client, work, lambda rows: (rows_out.extend(rows), bar.update(rows)), batch_size(samples, realisations))
     groups = by_point(rows_out)
     table = []
+    kind = plant_kind(design.spec)
+    assert design.spec.rig is not None
+    span = design.spec.rig.encoder_span
     for i in range(0, len(points), 2):
         b = points[i][0]
         delta = sensor_resolution(points[i][2].spec)
         assert delta is not None
         level = count_level(design, delta)
-        table.append(BitsRow(b, point_stats(groups[i]), point_stats(groups[i + 1]), level.coarse, level.ratio))
-    return Robustness(tuple(table), realisations, bar.seconds, len(rows_out))
+        half = span / 2 ** (b + 1) * kind.output.scale
+        table.append(BitsRow(b, point_stats(groups[i]), point_stats(groups[i + 1]), level.coarse, level.ratio, half))
+    return Robustness(tuple(table), realisations, bar.seconds, len(rows_out), kind, span)
+
+
+def _half_count_words(rob: Robustness) -> str:
+    """Half a count as a formula in b: "180°/2^b" for a revolution shown in degrees."""
+    out = rob.kind.output
+    return f"{rob.span * out.scale / 2:g}{out.inline}/2^b"
 
 
 def robustness_results(rob: Robustness) -> dict[str, Any]:
@@ -102,7 +117,7 @@ def robustness_results(rob: Robustness) -> dict[str, Any]:
         "rows": [
             {
                 "bits": r.bits,
-                "half_count_deg": r.floor_deg,
+                f"half_count{rob.kind.output.key_suffix}": r.half_count,
                 "design": r.design,
                 "baseline": r.baseline,
                 "criterion_ratio": r.ratio,
@@ -145,10 +160,11 @@ def robustness_figure(rob: Robustness, names: tuple[str, str]) -> bytes:
             q3 = [math.nan if s["q3"] is None else s["q3"] for s in stats]
             ax.plot(bits, med, "o-", color=color, ms=3, label=name)
             ax.fill_between(bits, q1, q3, color=color, alpha=0.2, lw=0)
-    ax_e.plot(bits, [r.floor_deg for r in rob.rows], "k:", lw=1, label="half a count, 180°/2^b")
-    for ax, ylabel in ((ax_e, "peak |e| over t ∈ [2, T] s [deg]"), (ax_r, "roughness rms(Δu)/rms(u)")):
+    out = rob.kind.output
+    ax_e.plot(bits, [r.half_count for r in rob.rows], "k:", lw=1, label=f"half a count, {_half_count_words(rob)}")
+    for ax, ylabel in ((ax_e, out.label("peak |e| over the band window")), (ax_r, "roughness rms(Δu)/rms(u)")):
         ax.set_yscale("log")
-        ax.set_xlabel("encoder bits b (2^b counts/rev)")
+        ax.set_xlabel(f"encoder bits b (2^b {rob.kind.encoder_counts})")
         ax.set_ylabel(ylabel)
         ax.set_xticks(bits)
         ax.grid(alpha=0.3, which="both")
@@ -161,11 +177,11 @@ def robustness_figure(rob: Robustness, names: tuple[str, str]) -> bytes:
 def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) -> tuple[Section, dict[str, bytes]]:
     sec = Section("Sensor robustness", "sensor-robustness")
     sec.para(
-        f"Experiment 1 with an encoder of 2^b counts per revolution in place of the rig's sensor, the generated C in the loop, "
+        f"Experiment 1 with an encoder of 2^b {rob.kind.encoder_counts} in place of the rig's sensor, the generated C in the loop, "
         f"{rob.realisations} realisations of the encoder's zero offset (uniform over one count, the same for both designs) per row: "
         f"{rob.runs} runs in {rob.seconds:.1f} s. A quantised loop is chaotic (a 1e-16 change moves a count edge and two runs part ways), "
-        "so every number is a median over the realisations, with the quartiles in brackets. Half a count, 180°/2^b, is the practical "
-        "floor of the peak error."
+        f"so every number is a median over the realisations, with the quartiles in brackets. Half a count, {_half_count_words(rob)}, is the "
+        "practical floor of the peak error."
     )
     rows = []
     for r in rob.rows:
@@ -174,7 +190,7 @@ def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) 
         rows.append(
             [
                 r.bits,
-                f"{r.floor_deg:.3g}",
+                f"{r.half_count:.3g}",
                 _cell(r.design, "peak_error"),
                 _cell(r.baseline, "peak_error"),
                 ratio,
@@ -186,9 +202,9 @@ def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) 
     sec.table(
         [
             "bits",
-            "half count [deg]",
-            f"{names[0]} peak |e| [deg]",
-            f"{names[1]} peak |e| [deg]",
+            rob.kind.output.label("half count"),
+            rob.kind.output.label(f"{names[0]} peak |e|"),
+            rob.kind.output.label(f"{names[1]} peak |e|"),
             "baseline / design",
             f"{names[0]} roughness",
             f"{names[1]} roughness",

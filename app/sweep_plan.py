@@ -28,6 +28,7 @@ import numpy as np
 
 from rftc.designer.errors import SpecError
 from rftc.designer.numbers import format_fraction, parse_number
+from rftc.designer.rig import NO_RIG_KIND
 from rftc.designer.spec import Spec, parse_spec
 
 VARIANTS = ("design", "baseline", "linear_observer")
@@ -188,6 +189,8 @@ class PointSpec:
 def build_point(index: int, base: dict[str, Any], overrides: dict[str, object]) -> PointSpec:
     """Apply ``overrides`` to a copy of the TOML data and parse it (SpecError on a bad value)."""
     data = copy.deepcopy(base)
+    if "rig" not in data and any(k == "rig" or k.startswith("rig.") for k in overrides):
+        data["rig"] = {"kind": NO_RIG_KIND}  # a spec without [rig] is on this kind: setting a key inside must not change it
     for key, value in overrides.items():
         if key not in RUN_KEYS:
             put(data, key, value)
