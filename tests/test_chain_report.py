@@ -20,7 +20,10 @@ from rftc.cli import main
 CHAIN_EXAMPLE = ROOT / "examples" / "chain-n3m2.toml"
 EXPERIMENTS = {"offload", "offload_encoder16", "onload", "gain_f0.85", "gain_f0.9", "gain_f1", "gain_f5"}
 METRIC_KEYS = {"stable", "diverged", "band_min", "band_max", "band_width", "rms_error", "max_abs_u", "roughness", "x_estimate_rms", "xi_estimate_rms", "xi_rms"}
-FIGURES = {f"figures/{k}.png" for k in ("offload", "offload_encoder16", "onload", "gain_sweep_design", "gain_sweep_baseline", "finite_time")}
+FIGURES = {
+    f"figures/{k}.png"
+    for k in ("offload", "offload_encoder16", "onload", "gain_sweep_design", "gain_sweep_baseline", "finite_time", "sensor_robustness")
+}
 
 
 @pytest.fixture(scope="module")
@@ -83,10 +86,11 @@ def test_every_figure_is_written_and_referenced(built):
 
 def test_words_and_units_come_from_the_chain(built):
     md = (built / "report.md").read_text()
-    experiments = md.split("## Experiment 1", 1)[1].split("## The finite-time claim", 1)[0]
+    experiments = md.split("## Experiment 1", 1)[1]
     experiments = re.sub(r"phase margin [0-9.]+°", "", experiments)  # a phase is in degrees for every kind
-    for word in ("°", "N·m", "torque", "M0", "rad", "angle", "μ̂"):
+    for word in ("°", "[deg]", "N·m", "torque", "M0", " rad", "angle", "μ̂", "revolution", "counts/rev"):
         assert word not in experiments, word
+    assert "2^b counts per unit of output" in md and "Half a count, 0.5/2^b" in md
     assert "the controller with ψ0/f" in md and "The paper measured its design on a manipulator" in md
 
 
