@@ -21,8 +21,7 @@ CHAIN_EXAMPLE = ROOT / "examples" / "chain-n3m2.toml"
 EXPERIMENTS = {"offload", "offload_encoder16", "onload", "gain_f0.85", "gain_f0.9", "gain_f1", "gain_f5"}
 METRIC_KEYS = {"stable", "diverged", "band_min", "band_max", "band_width", "rms_error", "max_abs_u", "roughness", "x_estimate_rms", "xi_estimate_rms", "xi_rms"}
 FIGURES = {
-    f"figures/{k}.png"
-    for k in ("offload", "offload_encoder16", "onload", "gain_sweep_design", "gain_sweep_baseline", "finite_time", "sensor_robustness")
+    f"figures/{k}.png" for k in ("offload", "offload_encoder16", "onload", "gain_sweep_design", "gain_sweep_baseline", "finite_time", "sensor_robustness")
 }
 
 
