@@ -47,8 +47,6 @@ def _certified(spec_path: str) -> Design:
     design = certified_design(spec_path)
     if design.is_linear:
         raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
-    if design.spec.rig is None:
-        raise SpecError("rig", "is required for the report's experiments (DESIGN.md §4); add a [rig] section")
     return design
 
 
@@ -60,8 +58,10 @@ def produce(
     ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no section);
     ``period_study``: add the sample-period study (``rftc.period_section``).
     """
+    from rftc.finite_time_section import finite_time_section
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
     from rftc.results import dumps, results_document
+    from rftc.verification.finite_time import finite_time_study
     from rftc.verification.suite import run_suite
 
     designs = [design, design.baseline()]
@@ -73,6 +73,9 @@ def produce(
     progress.finish_step()
     progress.step("run the paper's experiments on the simulated rig")
     suite = run_suite(design, progress)
+    progress.finish_step()
+    progress.step("the finite-time claim: FTSO and GPIO on the exact chain at Ts and Ts/2")
+    study = finite_time_study(design)
     progress.finish_step()
     robustness = None
     if sensor_realisations:
@@ -90,6 +93,8 @@ def produce(
         progress.finish_step()
     progress.step("figures, report.html, report.md, results.json")
     exp_sections, figures = experiment_sections(suite)
+    claim, claim_figures = finite_time_section(study, suite.kind.key)
+    figures.update(claim_figures)
     facts = c_facts(designs, c_files)
     from rftc.symbolic_section import symbolic_section
 
@@ -99,6 +104,7 @@ def produce(
         c_section(designs, facts),
         verify_section(reports),
         *exp_sections,
+        claim,
     ]
     if robustness is not None:
         from rftc.robustness import robustness_section
@@ -132,7 +138,7 @@ def produce(
     files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
     progress.finish_step()
-    document = results_document(suite, reports, facts, dict(progress.timings))
+    document = results_document(suite, reports, facts, dict(progress.timings), study)
     if robustness is not None:
         from rftc.robustness import robustness_results
 
@@ -163,7 +169,7 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     _precheck(args.output, design, args.force, with_c)
     if args.sensor_realisations < 0:
         raise SpecError("--sensor-realisations", "must be >= 0", args.sensor_realisations)
-    progress = Progress(command, 4 + bool(args.sensor_realisations) + bool(args.period_study))
+    progress = Progress(command, 5 + bool(args.sensor_realisations) + bool(args.period_study))
     files, passed, c_files = produce(design, spec_text, progress, args.sensor_realisations, args.period_study)
     if with_c:
         for name, generated in c_files.items():
@@ -202,7 +208,7 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
             + (", and the generated C under DIR/c/" if name == "build" else "")
             + ". Exit 1 when a verification check fails (the report is still written).",
         )
-        p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (with a [rig] section)")
+        p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (its [rig], or the chain with its defaults)")
         p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
         p.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not write")
         p.add_argument(
