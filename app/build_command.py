@@ -27,6 +27,7 @@ if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
     from rftc.document import Section
     from rftc.robustness import Robustness
     from rftc.verification.checks import VerificationReport
+    from rftc.verification.finite_time import FiniteTimeStudy
     from rftc.verification.suite import Suite
 
 
@@ -55,26 +56,25 @@ def _certified(spec_path: str) -> Design:
     design = certified_design(spec_path)
     if design.is_linear:
         raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
-    if design.spec.rig is None:
-        raise SpecError("rig", "is required for the report's experiments (DESIGN.md §4); add a [rig] section")
-    from rftc.verification.experiments import require_band_window
-
-    require_band_window(design.spec)  # before anything runs
     return design
 
 
-def produce(design: Design, spec_text: str, progress: Progress, sensor_realisations: int = 8) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
+def produce(
+    design: Design, spec_text: str, progress: Progress, sensor_realisations: int = 8, period_study: bool = False
+) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design.
 
     ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no
-    section). Everything independent shares one pool and is queued before anything is
-    awaited, so that no worker idles at a step's end while there is work: the bisections
-    and the linear prediction first (the longest tasks), the robustness compiles, the
-    verifications, the experiments, then the robustness runs and the figures as soon as
-    what they need is there. The steps' timings are when each step's results were in.
+    section); ``period_study``: add the sample-period study (``rftc.period_section``).
+    Everything independent shares one pool and is queued before anything is awaited, so
+    that no worker idles at a step's end while there is work: the bisections and the linear
+    prediction first (the longest tasks), the finite-time study, the robustness compiles,
+    the verifications, the experiments, then the robustness runs and the figures as soon as
+    what they need is there. A step's timing is when its results were in.
     """
     prepare_verify(design)  # the plant's C compiles while the report's modules load
     from rftc.results import dumps, results_document
+    from rftc.verification.finite_time import finite_time_study
     from rftc.verification.pool import Pool, call
     from rftc.verification.suite import assemble_suite, suite_tasks
 
@@ -94,11 +94,12 @@ def produce(design: Design, spec_text: str, progress: Progress, sensor_realisati
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp, Pool() as pool:
         checks = verify_tasks(design, Path(tmp), c_files)  # before the workers fork: compiles the plant's C once
         suite_futures = [pool.submit(call, t) for t in order[:3]]
+        studying = pool.submit(finite_time_study, design)
         compiles = [pool.submit(call, t) for t in sweep.compile_tasks()] if plan is not None else []
         verify_futures = [pool.submit(call, t) for t in checks]
         suite_futures += [pool.submit(call, t) for t in order[3:]]
         progress.step("verify the C against the CasADi reference (experiment 1)")
-        progress(f"{len(order) + len(checks) + len(compiles)} tasks queued on {pool.workers} worker(s)")
+        progress(f"{len(order) + len(checks) + len(compiles) + 1} tasks queued on {pool.workers} worker(s)")
         runs = [(i, pool.submit(call, t)) for i, t in sweep.batch_tasks([f.result() for f in compiles])] if plan is not None else []
         reports = [f.result() for f in verify_futures]
         progress.finish_step()
@@ -109,6 +110,9 @@ def produce(design: Design, spec_text: str, progress: Progress, sensor_realisati
 
         exp_sections, figure_jobs = experiment_sections(suite)
         drawn = {path: pool.submit(call, job) for path, job in figure_jobs.items()}
+        progress.step("the finite-time claim: FTSO and GPIO on the exact chain at Ts and Ts/2")
+        study = studying.result()
+        progress.finish_step()
         if plan is not None:
             from rftc.robustness import BITS
             from rftc.robustness import table as robustness_table
@@ -118,11 +122,18 @@ def produce(design: Design, spec_text: str, progress: Progress, sensor_realisati
             robustness = robustness_table(design, plan, rows, time.perf_counter() - progress.last)
             progress(f"{len(rows)} runs")
             progress.finish_step()
+        periods = None
+        if period_study:
+            from rftc.period_section import period_section
+
+            progress.step("sample-period study: every scheme at Ts = 0.1 ... 5 ms, C in the loop")
+            periods = period_section(design)
+            progress.finish_step()
         progress.step("figures, report.html, report.md, results.json")
         figures = {path: f.result() for path, f in drawn.items()}
-        files, passed, facts = documents(design, spec_text, c_files, reports, suite, robustness, exp_sections, figures)
+        files, passed, facts = documents(design, spec_text, c_files, reports, suite, study, robustness, periods, exp_sections, figures)
     progress.finish_step()
-    document = results_document(suite, reports, facts, dict(progress.timings))
+    document = results_document(suite, reports, facts, dict(progress.timings), study)
     if robustness is not None:
         from rftc.robustness import robustness_results
 
@@ -137,17 +148,22 @@ def documents(
     c_files: dict[str, dict[str, str]],
     reports: list[VerificationReport],
     suite: Suite,
+    study: FiniteTimeStudy,
     robustness: Robustness | None,
+    periods: Section | None,
     exp_sections: list[Section],
     figures: dict[str, bytes],
 ) -> tuple[dict[str, str | bytes], bool, dict[str, dict]]:
     """report.html and report.md around ``exp_sections`` (and the ``figures`` they show);
     whether every check passed; the facts of the C for results.json."""
     from rftc.document import as_context
+    from rftc.finite_time_section import finite_time_section
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, verify_section
     from rftc.symbolic_section import symbolic_section
 
     designs = [design, design.baseline()]
+    claim, claim_figures = finite_time_section(study, suite.kind.key)
+    figures = {**figures, **claim_figures}
     facts = c_facts(designs, c_files)
     sections = [
         *design_section(design, spec_text),
@@ -155,6 +171,7 @@ def documents(
         c_section(designs, facts),
         verify_section(reports),
         *exp_sections,
+        claim,
     ]
     if robustness is not None:
         from rftc.robustness import robustness_section
@@ -162,6 +179,8 @@ def documents(
         rob_section, rob_figures = robustness_section(robustness, design, (design.name, designs[1].name))
         sections.append(rob_section)
         figures = {**figures, **rob_figures}
+    if periods is not None:
+        sections.append(periods)
     sections.append(discussion_section(suite))
     passed = all(c.passed for r in reports for c in r.checks)
     from rftc.designer.sensor_check import sensor_warning
@@ -208,8 +227,8 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     _precheck(args.output, design, args.force, with_c)
     if args.sensor_realisations < 0:
         raise SpecError("--sensor-realisations", "must be >= 0", args.sensor_realisations)
-    progress = Progress(command, 5 if args.sensor_realisations else 4)
-    files, passed, c_files = produce(design, spec_text, progress, args.sensor_realisations)
+    progress = Progress(command, 5 + bool(args.sensor_realisations) + bool(args.period_study))
+    files, passed, c_files = produce(design, spec_text, progress, args.sensor_realisations, args.period_study)
     if with_c:
         for name, generated in c_files.items():
             files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
@@ -247,7 +266,7 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
             + (", and the generated C under DIR/c/" if name == "build" else "")
             + ". Exit 1 when a verification check fails (the report is still written).",
         )
-        p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (with a [rig] section)")
+        p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (its [rig], or the chain with its defaults)")
         p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
         p.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not write")
         p.add_argument(
@@ -256,5 +275,10 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
             default=8,
             metavar="K",
             help="encoder zero offsets per row of the sensor-robustness section (default 8; 0 leaves the section out)",
+        )
+        p.add_argument(
+            "--period-study",
+            action="store_true",
+            help="add the sample-period study (every scheme at Ts = 0.1 ... 5 ms, 35 controllers compiled: 13-20 s measured on 2 shared cores)",
         )
         p.set_defaults(func=func)

@@ -6,7 +6,7 @@ import re
 
 import pytest
 from conftest import EXAMPLE
-from mutants import MUTATIONS, write_mutant
+from mutants import IMPLICIT_MUTATIONS, MUTATIONS, write_mutant
 from spec_docs import example_doc, minimal_doc, write
 
 from rftc.cli import main
@@ -53,7 +53,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, example_path):
         ["verify", str(tmp_path / "missing.toml")],
         ["verify", str(example_path), "--c-dir", str(tmp_path / "nowhere")],
         ["verify", str(example_path), "--c-dir", str(tmp_path)],
-        ["verify", str(write(minimal_doc(), tmp_path / "norig.toml"))],
+        ["verify", str(write(_short(minimal_doc(), "0.05"), tmp_path / "short.toml"))],  # < 100 samples of 1e-3 s
     ]
     for argv in cases:
         assert main(argv) == 2, argv
@@ -62,6 +62,24 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, example_path):
     with pytest.raises(SystemExit) as exc:  # argparse's own usage errors exit 2 as well
         main(["verify", str(example_path), "--experiment", "7"])
     assert exc.value.code == 2 and capsys.readouterr().err.count("\n") == 1
+
+
+def _short(doc: dict, duration: str) -> dict:
+    doc["rig"] = {"kind": "chain", "duration": duration}  # every other key at its default
+    return doc
+
+
+def test_a_horizon_too_short_for_a_band_is_exit_2_naming_the_rule(tmp_path, capsys):
+    assert main(["verify", str(write(_short(minimal_doc(), "0.05"), tmp_path / "s.toml"))]) == 2
+    assert "rig.duration: must be at least 100 sampling periods (0.1 s)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("duration", "window"), [("2", "[1, 2]"), ("1/2", "[0.25, 0.5]"), ("6", "[2, 6]")])
+def test_the_band_window_fits_the_horizon(duration, window, tmp_path, capsys):
+    """Up to 4 s the window is the second half of the run, beyond it the paper's [2 s, end]."""
+    doc = _short(minimal_doc(2, 2), duration)
+    assert main(["verify", str(write(doc, tmp_path / "s.toml"))]) == 0
+    assert f"t in {window} s" in capsys.readouterr().out
 
 
 def test_an_unstable_design_fails_verify_rather_than_crashing(tmp_path, capsys):
@@ -75,6 +93,9 @@ def test_an_unstable_design_fails_verify_rather_than_crashing(tmp_path, capsys):
 
 VARIANTS = {
     "rk4": lambda d: d["codegen"].update(scheme="rk4"),
+    "implicit": lambda d: d["codegen"].update(scheme="implicit"),
+    "implicit_float": lambda d: d["codegen"].update(scheme="implicit", scalar="float"),
+    "implicit_saturated": lambda d: (d["codegen"].update(scheme="implicit"), d["controller"].update(u_min="-2e-4", u_max="2e-4")),
     "float": lambda d: d["codegen"].update(scalar="float"),
     "saturated": lambda d: d["controller"].update(u_min="-2e-4", u_max="2e-4"),
     "encoder": lambda d: d["rig"].update(sensor={"kind": "encoder", "bits": 16}),
@@ -88,7 +109,7 @@ def test_spec_variants_pass_and_rk4_faults_still_fail(variant, tmp_path, capsys)
     spec_path = write(doc, tmp_path / f"{variant}.toml")
     assert main(["verify", str(spec_path)]) == 0
     out = capsys.readouterr().out
-    if variant in ("float", "encoder", "saturated"):
+    if variant in ("float", "encoder", "saturated", "implicit_float", "implicit_saturated"):
         assert " info " in out  # what cannot be compared is shown, not silently dropped
     if variant == "rk4":
         copy = write_mutant(derive(load_spec(spec_path)), tmp_path / "c", "sign_eq3")
@@ -103,22 +124,14 @@ def _example_lasting(seconds: str, folder) -> str:
     return str(spec)
 
 
-@pytest.mark.parametrize("seconds", ["1", "2", "1.99995"])
-def test_a_horizon_without_a_sample_in_the_band_window_is_bad_input(seconds, tmp_path, capsys):
-    # The band window is [2 s, duration] and the last sample is at (K − 1)·Ts: 2 s needs K ≥ 20001.
-    assert main(["verify", _example_lasting(seconds, tmp_path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("rftc verify: rig.duration: must leave a sample at or after 2 s"), err
-
-
 def test_sixty_seconds_pass_on_the_generated_c_and_fail_on_a_gain_off_by_1e6(design, tmp_path, capsys):
     # Over 60 s the free-running replay of a correct C drifts to ~2e-2 (round-off with nothing
-    # to correct it): it is checked over the first 6 s only, and a planted error is still
-    # caught, by the one-sample replay, whatever the horizon.
+    # to correct it, as in the reference's own perturbed runs: roundoff.py), and a planted
+    # error is still caught, by the one-sample replay, whatever the horizon.
     spec = _example_lasting("60", tmp_path)
     assert main(["verify", spec]) == 0
     out = capsys.readouterr().out
-    assert "600000 samples" in out and "FAIL" not in out and "t <= 6 s (whole run:" in out
+    assert "600000 samples" in out and "FAIL" not in out
     from rftc.verification.checks import verify_design
     from rftc.verification.experiments import paper_experiment
 
@@ -145,3 +158,23 @@ def test_exp2log2_powers_keep_the_one_sample_replay_within_1e_14_and_verify_pass
     rows = {c.name: c for c in report.checks}
     assert report.passed, [c for c in report.checks if not c.passed]
     assert rows["replay u, one sample"].value <= 1e-14 and rows["replay x^ step, one sample"].value <= 1e-14
+
+
+@pytest.fixture(scope="module")
+def implicit_spec(tmp_path_factory):
+    doc = example_doc()
+    doc["codegen"].update(scheme="implicit")
+    return write(doc, tmp_path_factory.mktemp("implicit") / "implicit.toml")
+
+
+@pytest.mark.parametrize("mutation", sorted(IMPLICIT_MUTATIONS))
+def test_a_planted_fault_in_the_implicit_step_fails_verify(mutation, implicit_spec, tmp_path, capsys):
+    # one Newton iteration short is seen only by the solve sweep (off by ~2e-11 at the worst
+    # |z|, against 1e-12); a_2 off by 1e-6 by the replay, the residual and the sweep; the
+    # predictor order (u_k from the estimate before y_k) by nearly everything
+    copy = write_mutant(derive(load_spec(implicit_spec)), tmp_path / "c", mutation)
+    assert main(["verify", str(implicit_spec), "--c-dir", str(copy)]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out and not [ln for ln in out.splitlines() if ln.startswith("paper_gpic") and "FAIL" in ln]
+    if mutation == "newton_one_fewer":
+        assert [ln for ln in out.splitlines() if ln.startswith("paper ") and "FAIL" in ln and "implicit solve" in ln]

@@ -22,11 +22,13 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.targets.c99 import STATE_LAYOUT
 from rftc.verification.cdriver import DRIVER_BASENAME, driver_source, write_driver, write_plant_c
 from rftc.verification.files import write_tree
 from rftc.verification.plants import PlantModel
+from rftc.verification.reference import SCHEMES
 
 CC_FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC")
 
@@ -128,8 +130,9 @@ def state_type(nx: int, real: type[ctypes._SimpleCData]) -> type[ctypes.Structur
 class CLibrary:
     """A compiled controller (plus the driver, and the plant when asked for)."""
 
-    def __init__(self, path: Path, prefix: str, plant: PlantModel | None) -> None:
+    def __init__(self, path: Path, prefix: str, plant: PlantModel | None, law_after_observe: bool = False) -> None:
         self.path, self.prefix, self.plant = path, prefix, plant
+        self.law_after_observe = law_after_observe  # the driver records x̂ after the step
         self.lib = ctypes.CDLL(str(path))
         self.n, self.m, self.nx = (getattr(self.lib, f"rftc_{k}")() for k in ("n", "m", "nx"))
         real_size = self.lib.rftc_real_size()
@@ -195,9 +198,11 @@ class CLibrary:
         return [float(v) for v in u]
 
 
-def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = ()) -> CLibrary:
+def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = (), law_after_observe: bool = False) -> CLibrary:
     """Compile ``c_dir/<prefix>.c`` with the driver (and ``plant``) and load it.
 
+    ``law_after_observe``: the design's scheme takes the current sample order, so the
+    driver records the estimate after each step (:func:`law_after_observe`).
     The shared object is written to a fresh temporary folder that is removed once the
     library is loaded (Linux keeps the mapping alive).
     """
@@ -210,5 +215,12 @@ def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, def
             obj, plant_dir = plant_object(plant)
             driver = write_tree(work, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant)})
             extra, include, defs = [*driver, obj], [c_dir, work, plant_dir], (*defines, "RFTC_WITH_PLANT")
+        if law_after_observe:
+            defs = (*defs, "RFTC_LAW_AFTER_OBSERVE")
         out = compile_shared([source, *extra], include, work / f"lib{prefix}.so", defs)
-        return CLibrary(out, prefix, plant)
+        return CLibrary(out, prefix, plant, law_after_observe)
+
+
+def law_after_observe(design: Design) -> bool:
+    """Whether ``design``'s scheme takes the current sample order, as the reference has it."""
+    return SCHEMES[design.spec.codegen.scheme].law_after_observe

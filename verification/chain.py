@@ -27,7 +27,21 @@ from rftc.verification.reference_loop import Signals, Trajectory, simulate
 FLOOR_WINDOW = 1.0  # s: one full period of the 1 Hz reference
 SETTLE_FACTOR = 2.0
 XI_COEFFS = (1.0, -0.8, 0.3)  # ξ(t) = 1 − 0.8 t + 0.3 t², truncated to degree m−1
-X0 = (0.2, -0.5, 0.4)  # initial x, ẋ, ẍ: the observer starts wrong in all but x̂_0
+XI_RATIO = -0.25  # a_i = a_{i−1}·XI_RATIO for i ≥ 3, so that ξ has degree exactly m−1 for any m
+X0 = (0.2, -0.5, 0.4)  # initial x, ẋ, ẍ (then 0): the observer starts wrong in all but x̂_0
+
+
+def xi_coefficients(m: int) -> tuple[float, ...]:
+    """a_0..a_{m−1} of ξ: XI_COEFFS, continued geometrically past degree 2."""
+    coeffs = list(XI_COEFFS[:m])
+    while len(coeffs) < m:
+        coeffs.append(coeffs[-1] * XI_RATIO)
+    return tuple(coeffs)
+
+
+def initial_state(n: int) -> tuple[float, ...]:
+    """x(0) = X0, padded with zeros (or cut) to n states."""
+    return (*X0[:n], *(0.0,) * max(0, n - len(X0)))
 
 
 def chain_spec(n: int, m: int, ts: Fraction, linear: bool = False, observer_bandwidth: int = 40) -> Spec:
@@ -54,6 +68,7 @@ class ObserverRun:
     settle_time: float
     scale: np.ndarray  # (N,) max |truth| of each component, the normaliser
     trajectory: Trajectory
+    coefficients: np.ndarray  # a_0..a_{m−1} of ξ
 
 
 def true_extended_state(traj: Trajectory, coeffs: np.ndarray, m: int) -> np.ndarray:
@@ -82,8 +97,8 @@ def chain_run(design: Design, duration: float = 4.0, amplitude: float = 0.5, fre
     Assumption 1 (ξ then contains Δψ·u); used to show the floor test can fail.
     """
     spec = design.spec
-    coeffs = np.array(XI_COEFFS[: design.m])
-    plant = chain_plant(design.n, spec.ts, float(spec.psi0) * psi_factor, tuple(coeffs), X0[: design.n])
+    coeffs = np.array(xi_coefficients(design.m))
+    plant = chain_plant(design.n, spec.ts, float(spec.psi0) * psi_factor, tuple(coeffs), initial_state(design.n))
     samples = int(round(duration / float(spec.ts)))
     t = np.arange(samples) * float(spec.ts)
     signals = Signals(t, sinusoid_reference(design.n, amplitude, frequency, t), np.zeros(samples))
@@ -94,7 +109,7 @@ def chain_run(design: Design, duration: float = 4.0, amplitude: float = 0.5, fre
     scale = np.abs(truth).max(axis=0)
     error = abs_err / np.where(scale > 0, scale, 1.0)
     floor = floors(t, error)
-    return ObserverRun(t, error, floor, time_below(t, error, SETTLE_FACTOR * floor), scale, traj)
+    return ObserverRun(t, error, floor, time_below(t, error, SETTLE_FACTOR * floor), scale, traj, coeffs)
 
 
 def common_settling(a: ObserverRun, b: ObserverRun) -> tuple[float, float]:
@@ -108,43 +123,3 @@ def finite_time_and_linear(n: int, m: int, ts: Fraction, **kw: float) -> tuple[O
     design = derive(chain_spec(n, m, ts))
     linear = derive(dataclasses.replace(design.spec.linear_baseline(), name="chain_gpic"))
     return chain_run(design, **kw), chain_run(linear, **kw)
-
-
-def settling_rows(ts: Fraction, orders: tuple[int, ...] = (1, 2, 3)) -> list[dict[str, object]]:
-    """One row per (n, m): settling times and worst floors, finite-time vs linear."""
-    rows = []
-    for n in orders:
-        for m in orders:
-            ft, lin = finite_time_and_linear(n, m, ts)
-            common_ft, common_lin = common_settling(ft, lin)
-            rows.append(
-                {
-                    "n": n,
-                    "m": m,
-                    "ft_settle": ft.settle_time,
-                    "lin_settle": lin.settle_time,
-                    "ft_floor": ft.floor,
-                    "lin_floor": lin.floor,
-                    "common_ft": common_ft,
-                    "common_lin": common_lin,
-                }
-            )
-    return rows
-
-
-def format_settling(rows: list[dict[str, object]], ts: Fraction) -> str:
-    """The settling table as text (times in s; floors relative to max|truth|, worst component)."""
-    lines = [
-        f"observer on the exact chain, Ts = {float(ts):g} s, poles -40 (observer) / -10 (law), 1 Hz reference",
-        "settle [s]: every component within 2x its own floor for good; floors: error / max|truth| over the last 1 s",
-        f"{'n':>2}{'m':>3}  {'settle FT':>9}{'GPIO':>7}  {'common FT':>9}{'GPIO':>7}  {'x^_0 floor FT':>13}{'GPIO':>9}"
-        f"  {'xi^_0 floor FT':>14}{'GPIO':>9}  {'worst floor FT':>14}{'GPIO':>9}",
-    ]
-    for r in rows:
-        ft, lin, n = r["ft_floor"], r["lin_floor"], r["n"]
-        lines.append(
-            f"{n:>2}{r['m']:>3}  {r['ft_settle']:>9.3f}{r['lin_settle']:>7.3f}  {r['common_ft']:>9.3f}{r['common_lin']:>7.3f}"
-            f"  {ft[0]:>13.1e}{lin[0]:>9.1e}  {ft[n]:>14.1e}{lin[n]:>9.1e}  {np.max(ft):>14.1e}{np.max(lin):>9.1e}"
-        )
-    lines.append("common: both settle to the same level, 2x the larger of the two floors, component by component")
-    return "\n".join(lines)

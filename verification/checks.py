@@ -6,7 +6,7 @@ Tolerances and what they mean (README, "rftc verify"):
   x̂_k; u_k is compared relative to max|u_ref| and the step x̂_{k+1} − x̂_k of each
   component relative to that component's largest step. Nothing can accumulate, so a
   correct double C differs by round-off only (~1e-14); a gain off by 1e-6 shows as ≥1e-8.
-- Free-running replay (1e-6 over t ≤ 6 s, FREE_WINDOW). The C runs its own x̂ from init on the recorded y_k, r_k.
+- Free-running replay (1e-6). The C runs its own x̂ from init on the recorded y_k, r_k.
   With y recorded, a shift of ξ̂_0 is cancelled by u in the x̂_{n−1} equation, so nothing
   corrects it: round-off in ξ̂ is integrated up to m−1 times and grows with time (~3e-9
   for the paper's design over 60 000 samples). A gross check; information only when u
@@ -19,6 +19,12 @@ Tolerances and what they mean (README, "rftc verify"):
 - A float build cannot resolve y − x̂_0 at the observer's floor (~1e-12 rad against a
   float ulp of 7e-9 rad at 5°), so its replay is information only and its closed loop is
   held to 1e-5 rad and a 5 % band (measured: 3e-7 rad, 0.4 %).
+- Some finite-time loops amplify round-off far more (a ulp becomes the size of the
+  observer's chatter, ``roundoff.py``). When a free-running or closed-loop deviation
+  exceeds its fixed tolerance, the reference is run again with its inputs perturbed by
+  round-off and the check is held to SAFETY × that spread instead, when it is wider:
+  the C is asked to agree with the reference as well as the reference agrees with
+  itself. The one-sample replay is never widened.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,10 +41,14 @@ import numpy as np
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
 from rftc.designer.sensors import IDEAL
-from rftc.verification.c_loop import c_closed_loop, replay, replay_sync
-from rftc.verification.cbuild import CLibrary, build_library
+from rftc.verification.c_loop import Replay, c_closed_loop, replay, replay_sync
+from rftc.verification.cbuild import CLibrary, build_library, law_after_observe
 from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, ideal_sensor, rig_plant, run_experiment
+from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
+from rftc.verification.reference import SCHEMES as REFERENCE_SCHEMES
+from rftc.verification.reference import ReferenceScheme
 from rftc.verification.reference_loop import Trajectory
+from rftc.verification.roundoff import SAFETY, Spread, band_deviation, max_rel
 
 
 @dataclass(frozen=True)
@@ -49,13 +60,27 @@ class Tolerances:
 
 
 DOUBLE = Tolerances(replay=1e-9, free=1e-6, trajectory=1e-6, band=1e-2)
-#: The free-running replay is checked over t ≤ FREE_WINDOW (s): the horizon its tolerance was
-#: measured on. Nothing corrects round-off there, and the finite-time design amplifies it:
-#: 2.9e-9 at 6 s, 9e-9 at 10 s, 6e-6 at 20 s, 1.9e-2 at 60 s for the paper's design (its
-#: baseline: 1.7e-11, 2.3e-10, 1.8e-9, 1.9e-8). A C wrong in one sample is caught by the
-#: one-sample replay whatever the horizon; past FREE_WINDOW the deviation is reported only.
-FREE_WINDOW = 6.0
 FLOAT = Tolerances(replay=None, free=None, trajectory=1e-5, band=5e-2)
+#: Backward Euler (implicit_checks): the residual in units of its round-off bound, and the
+#: one-sample replay in double (the reference's bisection and the C's Newton agree to
+#: ~1e-14 where the replay's round-off allows it, README "rftc verify").
+RESIDUAL_UNITS = 1.0
+IMPLICIT_DOUBLE = dataclasses.replace(DOUBLE, replay=1e-12)
+
+
+def solve_tolerance(design: Design) -> float:
+    """The solve sweep's tolerance, relative per component. Double: 1e-12, set by the
+    reference, whose bisection in ln|e| keeps ~|ln|e||·2^-53 (≤ 2e-13 over the range).
+    Float: 2·(q + N + 8) units of 2^-24, the round-off of s^q (q + log2 q products of an s
+    good to one unit) and of the back substitution's N sums, with a factor 2 to spare."""
+    if design.spec.codegen.scalar == "double":
+        return 1e-12
+    q = design.spec.observer.iota.denominator
+    return 2 * (q + design.N + 8) * 2.0**-24
+
+
+def reference_scheme_of(design: Design) -> ReferenceScheme:
+    return REFERENCE_SCHEMES[design.spec.codegen.scheme]
 
 
 @dataclass(frozen=True)
@@ -90,16 +115,19 @@ class VerificationReport:
         return all(c.passed for c in self.checks)
 
 
-def max_rel(a: np.ndarray, b: np.ndarray, scale: np.ndarray | float) -> np.ndarray:
-    """max_k |a − b| / scale, per column; inf where either side is not finite."""
-    d = np.abs(np.asarray(a, float) - np.asarray(b, float))
-    d = np.where(np.isfinite(d), d, np.inf)
-    scale = np.where(np.asarray(scale) > 0, scale, np.finfo(float).tiny)
-    return d.max(axis=0) / scale
-
-
 def _row(name: str, label: str, value: float, tol: float | None, note: str = "") -> Check:
     return Check(name, label, float(value), tol, tol is None or bool(value <= tol), note)
+
+
+def _within_spread(name: str, label: str, value: float, tol: float | None, note: str, spread: Callable[[], float]) -> Check:
+    """A row held to ``tol``, or to SAFETY × the reference's own round-off spread when that
+    is wider (``roundoff.py``); the spread is only computed when ``tol`` is exceeded."""
+    if tol is None or value <= tol or not np.isfinite(value):
+        return _row(name, label, value, tol, note)
+    wider = SAFETY * spread()
+    if wider <= tol:
+        return _row(name, label, value, tol, note)
+    return _row(name, label, value, wider, f"{note}; tol. {SAFETY:g}x the reference's round-off spread")
 
 
 def _worst(values: np.ndarray, n: int) -> tuple[float, str]:
@@ -113,36 +141,59 @@ def _saturates(design: Design, u: np.ndarray) -> bool:
     return any(np.any(u == float(v)) for v in limits)
 
 
-def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerances, report: VerificationReport) -> list[Check]:
-    """One-sample and free-running replay of the reference's (y_k, r_k)."""
+def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerances, report: VerificationReport, spread: Spread | None = None) -> list[Check]:
+    """One-sample and free-running replay of the reference's (y_k, r_k); the free run may
+    widen to the reference's own ``spread`` (``roundoff.py``)."""
     name = design.name
     sync = replay_sync(lib, ref.y, ref.r, ref.xhat, ref.u)
     free = replay(lib, ref.y, ref.r)
     report.timings["C replay"] = sync.seconds + free.seconds
-    steps_ref = np.diff(ref.xhat, axis=0)
+    c_after, start, ref_after = sync_steps(lib, sync, ref)
+    steps_ref = ref_after - start
     u_max = float(np.abs(ref.u).max())
-    step_dev, step_note = _worst(max_rel(sync.xhat[:-1] - ref.xhat[:-1], steps_ref, np.abs(steps_ref).max(axis=0)), ref.n)
-    scale = np.abs(ref.xhat).max(axis=0)
-    early = ref.t <= FREE_WINDOW
-    free_x, free_note = _worst(max_rel(free.xhat[early], ref.xhat[early], scale), ref.n)
-    free_x = max(free_x, float(max_rel(free.u[early], ref.u[early], u_max)))
+    step_dev, step_note = _worst(max_rel(c_after - start, steps_ref, np.abs(steps_ref).max(axis=0)), ref.n)
+    free_x, free_note = _worst(max_rel(free.xhat, ref.xhat, np.abs(ref.xhat).max(axis=0)), ref.n)
     free_tol, free_why = tol.free, f"rel. to max; {free_note}"
-    if not early.all():
-        whole = max(float(np.max(max_rel(free.xhat, ref.xhat, scale))), float(max_rel(free.u, ref.u, u_max)))
-        free_why += f"; t <= {FREE_WINDOW:g} s (whole run: {whole:.2e}, not checked)"
     if _saturates(design, ref.u):
         free_tol, free_why = None, f"not checked: u saturates; {free_note}"
-    return [
+    rows = [
         _row(name, "replay u, one sample", float(max_rel(sync.u, ref.u, u_max)), tol.replay, "rel. to max|u|"),
         _row(name, "replay x^ step, one sample", step_dev, tol.replay, f"rel. to max step; {step_note}"),
-        _row(name, "replay free-running u, x^", free_x, free_tol, free_why),
+        _within_spread(
+            name, "replay free-running u, x^", max(free_x, float(max_rel(free.u, ref.u, u_max))), free_tol, free_why, lambda: spread.free if spread else 0.0
+        ),
     ]
+    if reference_scheme_of(design).backward_euler:
+        rows.append(_residual_row(design, lib, sync, ref))
+    return rows
 
 
-def _band_dev(ref: tuple[float, float], got: tuple[float, float]) -> float:
-    width = max(abs(ref[0]), abs(ref[1]))
-    dev = max(abs(got[0] - ref[0]), abs(got[1] - ref[1])) / width if width > 0 else float("inf")
-    return dev if np.isfinite(dev) else float("inf")
+def _residual_row(design: Design, lib: CLibrary, sync: Replay, ref: Trajectory) -> Check:
+    """Backward Euler's equations at every sample of the one-sample replay (implicit_checks)."""
+    c_after, start, _ = sync_steps(lib, sync, ref)
+    rows = slice(0, c_after.shape[0]) if lib.law_after_observe else slice(1, None)
+    u_fed = np.concatenate([[0.0], ref.u[:-1]])[rows] if lib.law_after_observe else ref.u[:-1]
+    real = np.float32 if lib.real is ctypes.c_float else np.float64
+    y = ref.y[rows] if lib.law_after_observe else ref.y[:-1]
+    ratio = residual_ratio(design, start, c_after, y, u_fed, real)
+    return _row(design.name, "backward Euler residual, every sample", ratio, RESIDUAL_UNITS, "units of its round-off bound")
+
+
+def _solve_row(design: Design, lib: CLibrary) -> Check:
+    dev, where = solve_deviation(design, lib)
+    low, high = sweep_points(design).__abs__().min(), sweep_points(design).__abs__().max()
+    tol = solve_tolerance(design)
+    return _row(design.name, "implicit solve from x^ = 0, |z| sweep", dev, tol, f"rel. per component; |z| in [{low:.0e}, {high:.0e}]; worst at {where:.1e}")
+
+
+def sync_steps(lib: CLibrary, sync: Replay, ref: Trajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(C's state after sample k, the state it started from, the reference's after it),
+    over the samples where the reference has the state after: predictor order, the law's
+    x̂ of row k+1; current order, row k itself."""
+    assert sync.before is not None
+    if lib.law_after_observe:
+        return sync.xhat, sync.before, ref.xhat
+    return sync.xhat[:-1], sync.before[:-1], ref.xhat[1:]
 
 
 def _run_matches(lib: CLibrary, ref: Trajectory, u_steps: list[float], stepped: ctypes.Structure) -> tuple[bool, str]:
@@ -165,8 +216,12 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
     u_max = max(float(np.abs(ref.u).max()), np.finfo(float).tiny)
     for k in range(min(samples, ref.y.size)):
         r = list(ref.r[k])
-        u_law = lib.law(a, r)
-        lib.observe(a, ref.y[k], u_law)
+        if lib.law_after_observe:  # current order: observe with the last u, then the law
+            lib.observe(a, ref.y[k], a.u)
+            u_law = a.u = lib.law(a, r)
+        else:
+            u_law = lib.law(a, r)
+            lib.observe(a, ref.y[k], u_law)
         u_step = lib.step(b, ref.y[k], r)
         u_steps.append(u_step)
         worst = max(worst, abs(u_law - u_step) / u_max, *(abs(p - q) / max(abs(q), 1e-300) for p, q in zip(a.xhat, b.xhat)))
@@ -195,7 +250,7 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     if exp.gain_factor != 1:
         raise SpecError("experiment", "verify compares the C of the spec itself; the gain factor must be 1", str(exp.gain_factor))
     spec, name = design.spec, design.name
-    tol = FLOAT if spec.codegen.scalar == "float" else DOUBLE
+    tol = FLOAT if spec.codegen.scalar == "float" else IMPLICIT_DOUBLE if reference_scheme_of(design).backward_euler else DOUBLE
     report = VerificationReport(name, source)
     ideal = ideal_sensor(spec)
     channel, sym = exp.channel, exp.channel.symbol
@@ -207,31 +262,49 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     report.checks.append(Check(name, f"reference closed loop tracks {sym}_r", None, None, tracks, f"finite, |{sym} - {sym}_r| < A in the band window"))
     plant = rig_plant(ideal, substeps)
     start = time.perf_counter()
-    lib = build_library(c_dir, name, plant.model)
+    lib = build_library(c_dir, name, plant.model, law_after_observe=law_after_observe(design))
     report.timings["C build"] = time.perf_counter() - start
     orders = (lib.n, lib.m) == (design.n, design.m)
     report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
     if not orders:
         return report  # the buffers below are sized from the design; stop before misusing them
-    report.checks += replay_checks(design, lib, ref, tol, report)
     signals = experiment_signals(spec, exp)
+    ref_band = error_band(ref, exp.band_window, channel)
+    spread = Spread(dataclasses.replace(design, spec=ideal), plant, signals, ref, exp.band_window, ref_band, channel.scale, spec.codegen.scalar)
+    report.checks += replay_checks(design, lib, ref, tol, report, spread)
+    if reference_scheme_of(design).backward_euler:
+        report.checks.append(_solve_row(design, lib))
     run = c_closed_loop(lib, plant, signals)
     report.timings["C closed loop"] = run.seconds
     window_words = f"t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s"
-    report.bands["reference"], report.bands["C"] = error_band(ref, exp.band_window, channel), error_band(run, exp.band_window, channel)
+    report.bands["reference"], report.bands["C"] = ref_band, error_band(run, exp.band_window, channel)
     unit = f"{channel.model_unit}; " if channel.model_unit else ""
     report.checks += [
-        _row(name, f"closed loop max|{sym}_C - {sym}_ref|", float(max_rel(run.output, ref.output, 1.0)), tol.trajectory, f"{unit}ideal sensor"),
-        _row(name, "closed loop error band", _band_dev(report.bands["reference"], report.bands["C"]), tol.band, f"rel.; {window_words}"),
+        _within_spread(
+            name,
+            f"closed loop max|{sym}_C - {sym}_ref|",
+            float(max_rel(run.output, ref.output, 1.0)),
+            tol.trajectory,
+            f"{unit}ideal sensor",
+            lambda: spread.closed_loop,
+        ),
+        _within_spread(
+            name,
+            "closed loop error band",
+            band_deviation(report.bands["reference"], report.bands["C"]),
+            tol.band,
+            f"rel.; {window_words}",
+            lambda: spread.error_band,
+        ),
     ]
     if spec.rig is not None and spec.rig.sensor != IDEAL:
         sensed_ref = run_experiment(design, exp, substeps)
         sensed_plant = rig_plant(spec, substeps)
-        sensed_lib = build_library(c_dir, name, sensed_plant.model)
+        sensed_lib = build_library(c_dir, name, sensed_plant.model, law_after_observe=law_after_observe(design))
         ref_key, c_key = f"reference, {spec.rig.sensor.kind}", f"C, {spec.rig.sensor.kind}"
         report.bands[ref_key] = error_band(sensed_ref, exp.band_window, channel)
         report.bands[c_key] = error_band(c_closed_loop(sensed_lib, sensed_plant, signals), exp.band_window, channel)
-        dev = _band_dev(report.bands[ref_key], report.bands[c_key])
+        dev = band_deviation(report.bands[ref_key], report.bands[c_key])
         report.checks.append(_row(name, f"band with the {spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands"))
     report.checks += api_checks(name, lib, ref)
     return report

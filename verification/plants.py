@@ -185,6 +185,7 @@ class PlantKind:
     detuning: tuple[str, str]  # what the detuned controller uses, and what the plant keeps
     encoder_counts: str  # what an encoder's 2^bits counts span ("counts/rev")
     describe_rig: Callable[[Spec], str]  # the report's note on the rig
+    load_words: tuple[str, str] = ("load", "")  # what experiment 2's load is called, and its inline unit
 
     def __reduce__(self) -> tuple[Callable[[str], PlantKind], tuple[str]]:
         # by its registry key: the entries hold lambdas, and a worker process has the registry too

@@ -172,7 +172,7 @@ def suite_tasks(design: Design) -> SuiteTasks:
     ]
     rig_load = spec.rig.load if spec.rig is not None else None
     if rig_load is not None:
-        load = f"load of {float(rig_load.value):.4g}{kind.input.inline} on [{float(rig_load.start):g}, {float(rig_load.stop):g}) s"
+        load = f"{kind.load_words[0]} of {float(rig_load.value):.4g}{kind.load_words[1]} on [{float(rig_load.start):g}, {float(rig_load.stop):g}) s"
         comparisons.append(partial(_compare, keys[2], f"Experiment 2: onload ({describe(exp2)}, {load})", design, baseline, exp2))
     sweep = [partial(_compare, f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f)) for f in F_VALUES]
     intervals = (partial(stable_interval, design), partial(stable_interval, baseline))

@@ -35,7 +35,7 @@ from rftc.designer.errors import CheckFailed
 from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import Spec
 from rftc.verification.c_loop import c_closed_loop
-from rftc.verification.cbuild import CC_FLAGS, CLibrary, compile_shared
+from rftc.verification.cbuild import CC_FLAGS, CLibrary, compile_shared, law_after_observe
 from rftc.verification.cdriver import write_driver
 from rftc.verification.experiments import detuned, experiment_signals, paper_experiment, rig_plant, with_sensor
 from rftc.verification.metrics import run_metrics
@@ -126,7 +126,8 @@ def compile_point(point: Point) -> bytes | None:
         driver, plant_c = write_driver(design.name, plant.model, work)
         plant_o = work / "rftc_plant.o"
         plant_o.write_bytes(_plant_object(plant.model, plant_c))
-        out = compile_shared([work / f"{design.name}.c", driver, plant_o], [work], work / f"lib{design.name}.so", ("RFTC_WITH_PLANT",))
+        order = ("RFTC_LAW_AFTER_OBSERVE",) if law_after_observe(design) else ()  # the driver records the law's x̂
+        out = compile_shared([work / f"{design.name}.c", driver, plant_o], [work], work / f"lib{design.name}.so", ("RFTC_WITH_PLANT", *order))
         return out.read_bytes()
 
 
@@ -159,7 +160,8 @@ def load_point(point: Point, shared_object: bytes) -> CLibrary:
         with tempfile.TemporaryDirectory(prefix="rftc-sweep-so-") as tmp:
             path = Path(tmp) / f"lib{key[:16]}.so"
             path.write_bytes(shared_object)
-            lib = CLibrary(path, point.design().name, rig_plant(point.spec).model)  # the mapping outlives the file
+            design = point.design()
+            lib = CLibrary(path, design.name, rig_plant(point.spec).model, law_after_observe(design))  # the mapping outlives the file
         _LOADED[key] = lib
     return lib
 
