@@ -38,6 +38,7 @@ ISSUE_TABLE: dict[str, float | None] = {
     "experiments": 3.82,
     "bisection": 5.69,
     "linear": 7.59,
+    "finite-time study": None,  # added to the build after the issue's profile
     "robustness": None,  # added to the build after the issue's profile
     "figures + documents": 3.52,
     "total": 23.6,
@@ -49,6 +50,7 @@ LABELS = {
     "experiments": "experiments 1 / 1 + encoder / 2 / 3 (14 runs + ξ)",
     "bisection": "bisection of the stable f-interval (2 × 19 probes)",
     "linear": "python-control prediction + margins at f = 1 (fresh process)",
+    "finite-time study": "finite-time claim: FTSO and GPIO at Ts and Ts/2 (one task)",
     "robustness": "sensor robustness: 144 C-in-the-loop runs, 2 compiles",
     "figures + documents": "5 figures + HTML/Markdown",
     "total": "total: rftc build (fresh process)",
@@ -89,6 +91,7 @@ def measure(spec_path: str, repeat: int, workers: int | None) -> dict[str, tuple
     from rftc.pipeline import certified_design, generate, verify
     from rftc.report_sections import experiment_sections
     from rftc.robustness import sensor_robustness
+    from rftc.verification.finite_time import finite_time_study
     from rftc.verification.pool import Pool, call
     from rftc.verification.suite import run_suite, suite_tasks
 
@@ -100,6 +103,7 @@ def measure(spec_path: str, repeat: int, workers: int | None) -> dict[str, tuple
     with Pool(workers) as warm:  # the plant's C and the CasADi functions, built once outside the stages
         reports = verify(design, c_files=c_files, pool=warm)
         suite = run_suite(design, pool=warm)
+        study = finite_time_study(design)
 
     def on_pool(fns: list[Callable[[], object]]) -> Callable[[], object]:
         def run() -> object:
@@ -120,12 +124,13 @@ def measure(spec_path: str, repeat: int, workers: int | None) -> dict[str, tuple
         with Pool(workers) as pool:
             sections, jobs = experiment_sections(suite)
             figures = dict(zip(jobs, pool.map(call, jobs.values())))
-            return documents(design, spec_text, c_files, reports, suite, None, sections, figures)
+            return documents(design, spec_text, c_files, reports, suite, study, None, None, sections, figures)
 
     stages: dict[str, Callable[[], object]] = {
         "verify": verify_stage,
         "experiments": on_pool([*tasks.comparisons, *tasks.sweep]),
         "bisection": on_pool(list(tasks.intervals)),
+        "finite-time study": lambda: finite_time_study(design),
         "robustness": robustness_stage,
         "figures + documents": figures_and_documents,
     }
