@@ -28,7 +28,7 @@ FIGURES = {
 @pytest.fixture(scope="module")
 def built(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("chain") / "out"
-    assert main(["build", str(CHAIN_EXAMPLE), "-o", str(out)]) == 0
+    assert main(["build", str(CHAIN_EXAMPLE), "-o", str(out), "--sensor-realisations", "2"]) == 0  # the sensor section in its words, cheaply
     return out
 
 
