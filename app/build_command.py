@@ -50,10 +50,13 @@ def _certified(spec_path: str) -> Design:
     return design
 
 
-def produce(design: Design, spec_text: str, progress: Progress, sensor_realisations: int = 8) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
+def produce(
+    design: Design, spec_text: str, progress: Progress, sensor_realisations: int = 8, period_study: bool = False
+) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design.
 
-    ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no section).
+    ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no section);
+    ``period_study``: add the sample-period study (``rftc.period_section``).
     """
     from rftc.finite_time_section import finite_time_section
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
@@ -81,6 +84,13 @@ def produce(design: Design, spec_text: str, progress: Progress, sensor_realisati
         progress.step(f"sensor robustness: experiment 1 with encoders of 2^{BITS[0]}…2^{BITS[-1]} counts, C in the loop")
         robustness = sensor_robustness(design, spec_text, sensor_realisations, progress=progress)
         progress.finish_step()
+    periods = None
+    if period_study:
+        from rftc.period_section import period_section
+
+        progress.step("sample-period study: every scheme at Ts = 0.1 ... 5 ms, C in the loop")
+        periods = period_section(design)
+        progress.finish_step()
     progress.step("figures, report.html, report.md, results.json")
     exp_sections, figures = experiment_sections(suite)
     claim, claim_figures = finite_time_section(study, suite.kind.key)
@@ -102,6 +112,8 @@ def produce(design: Design, spec_text: str, progress: Progress, sensor_realisati
         rob_section, rob_figures = robustness_section(robustness, design, (design.name, designs[1].name))
         sections.append(rob_section)
         figures = {**figures, **rob_figures}
+    if periods is not None:
+        sections.append(periods)
     sections.append(discussion_section(suite))
     from rftc.document import as_context
 
@@ -157,8 +169,8 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     _precheck(args.output, design, args.force, with_c)
     if args.sensor_realisations < 0:
         raise SpecError("--sensor-realisations", "must be >= 0", args.sensor_realisations)
-    progress = Progress(command, 6 if args.sensor_realisations else 5)
-    files, passed, c_files = produce(design, spec_text, progress, args.sensor_realisations)
+    progress = Progress(command, 5 + bool(args.sensor_realisations) + bool(args.period_study))
+    files, passed, c_files = produce(design, spec_text, progress, args.sensor_realisations, args.period_study)
     if with_c:
         for name, generated in c_files.items():
             files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
@@ -205,5 +217,10 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
             default=8,
             metavar="K",
             help="encoder zero offsets per row of the sensor-robustness section (default 8; 0 leaves the section out)",
+        )
+        p.add_argument(
+            "--period-study",
+            action="store_true",
+            help="add the sample-period study (every scheme at Ts = 0.1 ... 5 ms, 35 controllers compiled: 13-20 s measured on 2 shared cores)",
         )
         p.set_defaults(func=func)
