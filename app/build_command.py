@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
@@ -19,7 +21,14 @@ from rftc.designer.spec_text import read_spec_text
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
-from rftc.pipeline import certified_design, generate, verify
+from rftc.pipeline import certified_design, generate, prepare_verify, verify_tasks
+
+if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
+    from rftc.document import Section
+    from rftc.robustness import Robustness
+    from rftc.verification.checks import VerificationReport
+    from rftc.verification.finite_time import FiniteTimeStudy
+    from rftc.verification.suite import Suite
 
 
 class Progress:
@@ -55,49 +64,107 @@ def produce(
 ) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design.
 
-    ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no section);
-    ``period_study``: add the sample-period study (``rftc.period_section``).
+    ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no
+    section); ``period_study``: add the sample-period study (``rftc.period_section``).
+    Everything independent shares one pool and is queued before anything is awaited, so
+    that no worker idles at a step's end while there is work: the bisections and the linear
+    prediction first (the longest tasks), the finite-time study, the robustness compiles,
+    the verifications, the experiments, then the robustness runs and the figures as soon as
+    what they need is there. A step's timing is when its results were in.
     """
-    from rftc.finite_time_section import finite_time_section
-    from rftc.report_sections import c_facts, c_section, design_section, discussion_section, experiment_sections, verify_section
+    prepare_verify(design)  # the plant's C compiles while the report's modules load
     from rftc.results import dumps, results_document
     from rftc.verification.finite_time import finite_time_study
-    from rftc.verification.suite import run_suite
+    from rftc.verification.pool import Pool, call
+    from rftc.verification.suite import assemble_suite, suite_tasks
 
     designs = [design, design.baseline()]
     progress.step("generate C for the design and its baseline")
     c_files = {d.name: generate(d) for d in designs}
     progress.finish_step()
-    progress.step("verify the C against the CasADi reference (experiment 1)")
-    reports = verify(design, c_files=c_files)
-    progress.finish_step()
-    progress.step("run the paper's experiments on the simulated rig")
-    suite = run_suite(design, progress)
-    progress.finish_step()
-    progress.step("the finite-time claim: FTSO and GPIO on the exact chain at Ts and Ts/2")
-    study = finite_time_study(design)
-    progress.finish_step()
-    robustness = None
+    robustness = plan = None
     if sensor_realisations:
-        from rftc.robustness import BITS, sensor_robustness
+        from rftc.robustness import plan as robustness_plan
+        from rftc.sweep import PoolWork, with_point
 
-        progress.step(f"sensor robustness: experiment 1 with encoders of 2^{BITS[0]}…2^{BITS[-1]} counts, C in the loop")
-        robustness = sensor_robustness(design, spec_text, sensor_realisations, progress=progress)
+        plan = robustness_plan(design, spec_text, sensor_realisations)
+        sweep = PoolWork(plan.work, plan.batch)
+    tasks = suite_tasks(design)
+    order = tasks.longest_first()
+    with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp, Pool() as pool:
+        checks = verify_tasks(design, Path(tmp), c_files)  # before the workers fork: compiles the plant's C once
+        suite_futures = [pool.submit(call, t) for t in order[:3]]
+        studying = pool.submit(finite_time_study, design)
+        compiles = [pool.submit(call, t) for t in sweep.compile_tasks()] if plan is not None else []
+        verify_futures = [pool.submit(call, t) for t in checks]
+        suite_futures += [pool.submit(call, t) for t in order[3:]]
+        progress.step("verify the C against the CasADi reference (experiment 1)")
+        progress(f"{len(order) + len(checks) + len(compiles) + 1} tasks queued on {pool.workers} worker(s)")
+        runs = [(i, pool.submit(call, t)) for i, t in sweep.batch_tasks([f.result() for f in compiles])] if plan is not None else []
+        reports = [f.result() for f in verify_futures]
         progress.finish_step()
-    periods = None
-    if period_study:
-        from rftc.period_section import period_section
+        progress.step("run the paper's experiments on the simulated rig")
+        suite = assemble_suite(design, tasks, [f.result() for f in suite_futures], time.perf_counter() - progress.start)
+        progress.finish_step()
+        from rftc.report_sections import experiment_sections
 
-        progress.step("sample-period study: every scheme at Ts = 0.1 ... 5 ms, C in the loop")
-        periods = period_section(design)
+        exp_sections, figure_jobs = experiment_sections(suite)
+        drawn = {path: pool.submit(call, job) for path, job in figure_jobs.items()}
+        progress.step("the finite-time claim: FTSO and GPIO on the exact chain at Ts and Ts/2")
+        study = studying.result()
         progress.finish_step()
-    progress.step("figures, report.html, report.md, results.json")
-    exp_sections, figures = experiment_sections(suite)
-    claim, claim_figures = finite_time_section(study, suite.kind.key)
-    figures.update(claim_figures)
-    facts = c_facts(designs, c_files)
+        if plan is not None:
+            from rftc.robustness import BITS
+            from rftc.robustness import table as robustness_table
+
+            progress.step(f"sensor robustness: experiment 1 with encoders of 2^{BITS[0]}…2^{BITS[-1]} counts, C in the loop")
+            rows = [row for i, f in runs for row in with_point(i, f.result())]
+            robustness = robustness_table(design, plan, rows, time.perf_counter() - progress.last)
+            progress(f"{len(rows)} runs")
+            progress.finish_step()
+        periods = None
+        if period_study:
+            from rftc.period_section import period_section
+
+            progress.step("sample-period study: every scheme at Ts = 0.1 ... 5 ms, C in the loop")
+            periods = period_section(design)
+            progress.finish_step()
+        progress.step("figures, report.html, report.md, results.json")
+        figures = {path: f.result() for path, f in drawn.items()}
+        files, passed, facts = documents(design, spec_text, c_files, reports, suite, study, robustness, periods, exp_sections, figures)
+    progress.finish_step()
+    document = results_document(suite, reports, facts, dict(progress.timings), study)
+    if robustness is not None:
+        from rftc.robustness import robustness_results
+
+        document["sensor_robustness"] = robustness_results(robustness)
+    files["results.json"] = dumps(document)
+    return files, passed, c_files
+
+
+def documents(
+    design: Design,
+    spec_text: str,
+    c_files: dict[str, dict[str, str]],
+    reports: list[VerificationReport],
+    suite: Suite,
+    study: FiniteTimeStudy,
+    robustness: Robustness | None,
+    periods: Section | None,
+    exp_sections: list[Section],
+    figures: dict[str, bytes],
+) -> tuple[dict[str, str | bytes], bool, dict[str, dict]]:
+    """report.html and report.md around ``exp_sections`` (and the ``figures`` they show);
+    whether every check passed; the facts of the C for results.json."""
+    from rftc.document import as_context
+    from rftc.finite_time_section import finite_time_section
+    from rftc.report_sections import c_facts, c_section, design_section, discussion_section, verify_section
     from rftc.symbolic_section import symbolic_section
 
+    designs = [design, design.baseline()]
+    claim, claim_figures = finite_time_section(study, suite.kind.key)
+    figures = {**figures, **claim_figures}
+    facts = c_facts(designs, c_files)
     sections = [
         *design_section(design, spec_text),
         symbolic_section(design),
@@ -115,8 +182,6 @@ def produce(
     if periods is not None:
         sections.append(periods)
     sections.append(discussion_section(suite))
-    from rftc.document import as_context
-
     passed = all(c.passed for r in reports for c in r.checks)
     from rftc.designer.sensor_check import sensor_warning
 
@@ -137,14 +202,7 @@ def produce(
     files: dict[str, str | bytes] = dict(figures)
     files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
-    progress.finish_step()
-    document = results_document(suite, reports, facts, dict(progress.timings), study)
-    if robustness is not None:
-        from rftc.robustness import robustness_results
-
-        document["sensor_robustness"] = robustness_results(robustness)
-    files["results.json"] = dumps(document)
-    return files, passed, c_files
+    return files, passed, facts
 
 
 def _precheck(out: str, design: Design, force: bool, with_c: bool) -> None:

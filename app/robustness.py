@@ -20,12 +20,13 @@ from rftc.designer.design import Design
 from rftc.designer.sensor_check import count_level, sensor_resolution
 from rftc.document import Section
 from rftc.figures import _png, plt
-from rftc.sweep import SweepProgress, Work, batch_size, dask_client, run_work
+from rftc.sweep import SweepProgress, Work, batch_size, dask_client, run_work, run_work_on_pool
 from rftc.sweep_plan import PointSpec, build_point
 from rftc.sweep_stats import by_point, point_stats
 
 if TYPE_CHECKING:
     from rftc.verification.plants import PlantKind
+    from rftc.verification.pool import Pool
 
 BITS = tuple(range(12, 21))
 REALISATIONS = 8
@@ -65,6 +66,45 @@ def _points(spec_text: str, bits: tuple[int, ...]) -> list[tuple[int, str, Point
     return out
 
 
+@dataclass(frozen=True)
+class Plan:
+    """The table's runs: the points (bits, variant, point) and the sweep's work over them."""
+
+    points: list[tuple[int, str, PointSpec]]
+    work: Work
+    batch: int
+    realisations: int
+
+
+def plan(design: Design, spec_text: str, realisations: int = REALISATIONS, bits: tuple[int, ...] = BITS) -> Plan:
+    from rftc.verification.experiments import paper_experiment, sample_count
+
+    points = _points(spec_text, bits)
+    specs = [p for _, _, p in points]
+    work = Work(specs, {p.index: list(range(realisations)) for p in specs}, 1, SEED)
+    samples = sample_count(paper_experiment(design.spec, 1).duration, design.spec.ts)
+    return Plan(points, work, batch_size(samples, realisations), realisations)
+
+
+def table(design: Design, plan: Plan, rows: list[dict[str, object]], seconds: float) -> Robustness:
+    """The table from every run's row (any order)."""
+    from rftc.verification.plant_kinds import plant_kind
+
+    groups = by_point(rows)
+    out = []
+    kind = plant_kind(design.spec)
+    assert design.spec.rig is not None
+    span = design.spec.rig.encoder_span
+    for i in range(0, len(plan.points), 2):
+        b = plan.points[i][0]
+        delta = sensor_resolution(plan.points[i][2].spec)
+        assert delta is not None
+        level = count_level(design, delta)
+        half = span / 2 ** (b + 1) * kind.output.scale
+        out.append(BitsRow(b, point_stats(groups[i]), point_stats(groups[i + 1]), level.coarse, level.ratio, half))
+    return Robustness(tuple(out), plan.realisations, seconds, len(rows), kind, span)
+
+
 def sensor_robustness(
     design: Design,
     spec_text: str,
@@ -72,32 +112,25 @@ def sensor_robustness(
     bits: tuple[int, ...] = BITS,
     scheduler: str | None = None,
     progress: Callable[[str], None] = lambda _m: None,
+    pool: Pool | None = None,
 ) -> Robustness:
-    """Run the table's experiment and gather its statistics."""
-    from rftc.verification.experiments import paper_experiment, sample_count
-    from rftc.verification.plant_kinds import plant_kind
-
-    points = _points(spec_text, bits)
-    specs = [p for _, _, p in points]
-    work = Work(specs, {p.index: list(range(realisations)) for p in specs}, 1, SEED)
-    samples = sample_count(paper_experiment(design.spec, 1).duration, design.spec.ts)
+    """Run the table's experiment and gather its statistics: on ``pool`` when given, else on
+    Dask (``scheduler`` or a local cluster). ``rftc build`` interleaves the same plan with
+    its other tasks on its pool instead (build_command.produce)."""
+    runs = plan(design, spec_text, realisations, bits)
     rows_out: list[dict[str, object]] = []
-    bar = SweepProgress(work.runs, 0, "sensor robustness", stream=_Forward(progress))  # type: ignore[arg-type]
-    with dask_client(scheduler) as client:
-        run_work(client, work, lambda rows: (rows_out.extend(rows), bar.update(rows)), batch_size(samples, realisations))
-    groups = by_point(rows_out)
-    table = []
-    kind = plant_kind(design.spec)
-    assert design.spec.rig is not None
-    span = design.spec.rig.encoder_span
-    for i in range(0, len(points), 2):
-        b = points[i][0]
-        delta = sensor_resolution(points[i][2].spec)
-        assert delta is not None
-        level = count_level(design, delta)
-        half = span / 2 ** (b + 1) * kind.output.scale
-        table.append(BitsRow(b, point_stats(groups[i]), point_stats(groups[i + 1]), level.coarse, level.ratio, half))
-    return Robustness(tuple(table), realisations, bar.seconds, len(rows_out), kind, span)
+    bar = SweepProgress(runs.work.runs, 0, "sensor robustness", stream=_Forward(progress))  # type: ignore[arg-type]
+
+    def take(rows: list[dict[str, object]]) -> None:
+        rows_out.extend(rows)
+        bar.update(rows)
+
+    if pool is not None:
+        run_work_on_pool(pool, runs.work, take, runs.batch)
+    else:
+        with dask_client(scheduler) as client:
+            run_work(client, runs.work, take, runs.batch)
+    return table(design, runs, rows_out, bar.seconds)
 
 
 def _half_count_words(rob: Robustness) -> str:

@@ -21,10 +21,12 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import partial
 from typing import TextIO
 
 from rftc.sweep_plan import PointSpec
-from rftc.verification.sweep_runs import DRAWS, Point, compile_point, run_batch
+from rftc.verification.pool import Pool, call
+from rftc.verification.sweep_runs import DRAWS, Point, compile_key, compile_point, run_batch
 
 Rows = list[dict[str, object]]
 #: Samples a run task aims at: ~0.2 s of C in the loop, far above a task's few ms of overhead.
@@ -117,6 +119,58 @@ class Work:
 def batch_size(samples_per_run: int, realisations: int) -> int:
     """Realisations per run task: about TASK_SAMPLES samples, at least one run."""
     return max(1, min(realisations, math.ceil(TASK_SAMPLES / max(samples_per_run, 1))))
+
+
+def _points(work: Work) -> dict[int, Point]:
+    by_index = {p.index: p for p in work.points}
+    points = {}
+    for index in sorted(work.pending):
+        spec_point = by_index[index]
+        draws = tuple(d for d in DRAWS if d not in spec_point.fixed_sensor)
+        points[index] = Point(spec_point.spec, work.experiment, spec_point.gain_factor, draws)
+    return points
+
+
+class PoolWork:
+    """:func:`run_work` on rftc's own process pool (``verification/pool.py``) instead of Dask,
+    for a run on this machine that cannot afford a cluster's start-up (``rftc build``), in
+    two rounds a caller can interleave with other tasks: the compiles, then the batches.
+
+    Points whose compile would be the same (``compile_key``) share one compile. Each row is
+    a function of its (point, realisation) alone, so the rows are those Dask would give.
+    """
+
+    def __init__(self, work: Work, batch: int) -> None:
+        self.work, self.batch = work, batch
+        self.points = _points(work)
+        self.keys = {index: compile_key(point) for index, point in self.points.items()}
+        self._first = {key: index for index, key in reversed(list(self.keys.items()))}  # the first point of each key
+
+    def compile_tasks(self) -> list[Callable[[], bytes | None]]:
+        return [partial(compile_point, self.points[i]) for i in self._first.values()]
+
+    def batch_tasks(self, compiled: Sequence[bytes | None]) -> list[tuple[int, Callable[[], Rows]]]:
+        """(point index, task) per batch, given the compile tasks' results in their order."""
+        objects = dict(zip(self._first, compiled))
+        out = []
+        for index, realisations in sorted(self.work.pending.items()):
+            for start in range(0, len(realisations), self.batch):
+                chunk = realisations[start : start + self.batch]
+                out.append((index, partial(run_batch, self.points[index], objects[self.keys[index]], chunk, self.work.seed)))
+        return out
+
+
+def with_point(index: int, rows: Rows) -> Rows:
+    return [{"point": index, **row} for row in rows]
+
+
+def run_work_on_pool(pool: Pool, work: Work, on_rows: Callable[[Rows], None], batch: int) -> None:
+    """:func:`run_work` on ``pool`` (see :class:`PoolWork`); rows reach ``on_rows`` task by task."""
+    plan = PoolWork(work, batch)
+    tasks = plan.batch_tasks(pool.map(call, plan.compile_tasks()))
+    futures = [(index, pool.submit(call, task)) for index, task in tasks]
+    for index, fut in futures:
+        on_rows(with_point(index, fut.result()))
 
 
 def run_work(client: object, work: Work, on_rows: Callable[[Rows], None], batch: int) -> None:

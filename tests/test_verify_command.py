@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from conftest import EXAMPLE
 from mutants import IMPLICIT_MUTATIONS, MUTATIONS, write_mutant
@@ -112,6 +114,50 @@ def test_spec_variants_pass_and_rk4_faults_still_fail(variant, tmp_path, capsys)
     if variant == "rk4":
         copy = write_mutant(derive(load_spec(spec_path)), tmp_path / "c", "sign_eq3")
         assert main(["verify", str(spec_path), "--c-dir", str(copy)]) == 1
+
+
+def _example_lasting(seconds: str, folder) -> str:
+    text, count = re.subn(r"(?m)^duration = 6\b", f"duration = {seconds}", EXAMPLE.read_text())
+    assert count == 1
+    spec = folder / f"example-{seconds}s.toml"
+    spec.write_text(text)
+    return str(spec)
+
+
+def test_sixty_seconds_pass_on_the_generated_c_and_fail_on_a_gain_off_by_1e6(design, tmp_path, capsys):
+    # Over 60 s the free-running replay of a correct C drifts to ~2e-2 (round-off with nothing
+    # to correct it, as in the reference's own perturbed runs: roundoff.py), and a planted
+    # error is still caught, by the one-sample replay, whatever the horizon.
+    spec = _example_lasting("60", tmp_path)
+    assert main(["verify", spec]) == 0
+    out = capsys.readouterr().out
+    assert "600000 samples" in out and "FAIL" not in out
+    from rftc.verification.checks import verify_design
+    from rftc.verification.experiments import paper_experiment
+
+    long_design = derive(load_spec(spec))
+    copy = write_mutant(long_design, tmp_path / "c", "gain_l1_1e-6")
+    report = verify_design(long_design, copy, "mutant", paper_experiment(long_design.spec, 1))  # the design alone: its baseline passed above
+    failed = [c.name for c in report.checks if not c.passed]
+    assert "replay x^ step, one sample" in failed, failed
+
+
+def test_exp2log2_powers_keep_the_one_sample_replay_within_1e_14_and_verify_passing(tmp_path):
+    from rftc.designer.codegen import generate_files
+    from rftc.verification.checks import verify_design
+    from rftc.verification.experiments import paper_experiment
+    from rftc.verification.files import write_tree
+
+    doc = example_doc()
+    doc["codegen"]["pow"] = "exp2log2"
+    design = derive(load_spec(write(doc, tmp_path / "e2l2.toml")))
+    files = generate_files(design)
+    assert "exp2(PAPER_RHO1_ * log2(fabs(d)))" in files["paper.c"] and not re.search(r"\bpow\(", files["paper.c"])
+    assert "relative error up to about" in files["paper.h"]  # the header says what the powers cost in accuracy
+    report = verify_design(design, write_tree(tmp_path / "c", files)[0].parent, "exp2log2", paper_experiment(design.spec, 1))
+    rows = {c.name: c for c in report.checks}
+    assert report.passed, [c for c in report.checks if not c.passed]
+    assert rows["replay u, one sample"].value <= 1e-14 and rows["replay x^ step, one sample"].value <= 1e-14
 
 
 @pytest.fixture(scope="module")

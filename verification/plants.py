@@ -186,3 +186,13 @@ class PlantKind:
     encoder_counts: str  # what an encoder's 2^bits counts span ("counts/rev")
     describe_rig: Callable[[Spec], str]  # the report's note on the rig
     load_words: tuple[str, str] = ("load", "")  # what experiment 2's load is called, and its inline unit
+
+    def __reduce__(self) -> tuple[Callable[[str], PlantKind], tuple[str]]:
+        # by its registry key: the entries hold lambdas, and a worker process has the registry too
+        return (_registered_kind, (self.key,))
+
+
+def _registered_kind(key: str) -> PlantKind:
+    from rftc.verification.plant_kinds import PLANT_KINDS
+
+    return PLANT_KINDS[key]

@@ -5,6 +5,10 @@ the rig has a load), experiment 3 (gain factor f ∈ the paper's F_VALUES), and 
 for the interval of f around 1 that keeps each loop stable, beside the interval the
 linear model predicts for the baseline. Everything is measured on the CasADi reference
 closed loop; units and words come from the rig's plant kind.
+
+Every comparison, each bisection and the linear prediction is independent of the others:
+they run as tasks of one ``pool.Pool`` (both cores by default), longest first, and are
+put back in report order, so the suite is the same whatever the number of workers.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import partial
 
 import numpy as np
 
@@ -21,11 +26,11 @@ from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import Spec
 from rftc.verification.disturbance import lumped_disturbance
 from rftc.verification.experiments import Experiment, detuned, experiment_signals, paper_experiment, rig_plant, run_experiment, with_sensor
-from rftc.verification.linear_check import margins, predicted_interval
-from rftc.verification.metrics import RunMetrics, run_metrics
+from rftc.verification.metrics import RunMetrics, run_metrics, shows_instability
 from rftc.verification.paper_facts import F_VALUES
 from rftc.verification.plant_kinds import plant_kind
 from rftc.verification.plants import PlantKind
+from rftc.verification.pool import Pool, call, shared
 from rftc.verification.reference_loop import Trajectory
 from rftc.verification.stability_interval import Interval, interval_around_one
 
@@ -65,7 +70,7 @@ class Sweep:
     design_interval: Interval
     baseline_interval: Interval
     linear_interval: Interval | None  # python-control's prediction for the baseline
-    linear_margins: tuple[tuple[float | None, float | None], float | None] | None  # gain interval, phase margin
+    linear_margins: tuple[tuple[float | None, float | None], float | None] | None  # gain interval, phase margin at f = 1
 
 
 @dataclass(frozen=True)
@@ -109,42 +114,89 @@ def stable_interval(design: Design) -> Interval:
 
     def stable(f: float) -> bool:
         exp = paper_experiment(design.spec, 3, Fraction(f).limit_denominator(10**9))
-        traj = run_experiment(design, exp)
-        return run_metrics(traj, exp.band_window, exp.amplitude_model, exp.channel).stable
+        criteria = (exp.band_window, exp.amplitude_model, exp.channel)
+        # An unstable run usually shows it at the window's start: the rest is not simulated.
+        traj = run_experiment(design, exp, stop=lambda block: shows_instability(block, *criteria))
+        return run_metrics(traj, *criteria).stable
 
     return interval_around_one(stable, f_min=1e-2, f_max=1e2, grid=10, rel_tol=5e-3)
 
 
-def run_suite(design: Design, progress: Progress = lambda _msg: None) -> Suite:
-    """Every experiment of the report, for ``design`` and ``design.baseline()``."""
-    start = time.perf_counter()
+Margins = tuple[tuple[float | None, float | None], float | None]  # gain interval, phase margin
+
+
+def linear_prediction(baseline: Design) -> tuple[Interval, Margins]:
+    """python-control's interval for the baseline and its margins at f = 1.
+
+    Imports python-control (and scipy.signal) here, not with the suite: only this task
+    needs them, and in a pool it loads in a worker beside the other runs.
+    """
+    from rftc.verification.linear_check import margins, predicted_interval
+
+    m = margins(baseline, 1.0)
+    return predicted_interval(baseline), (m.gain_interval, m.phase_margin_deg)
+
+
+@dataclass(frozen=True)
+class SuiteTasks:
+    """The suite's independent tasks (``functools.partial``; each returns its part)."""
+
+    comparisons: tuple[Callable[[], Comparison], ...]  # experiments 1, 1 with the encoder, 2 (when the rig has a load)
+    sweep: tuple[Callable[[], Comparison], ...]  # experiment 3, one per f in F_VALUES
+    intervals: tuple[Callable[[], Interval], Callable[[], Interval]]  # bisections: design, baseline
+    linear: Callable[[], tuple[Interval, Margins]]
+
+    def longest_first(self) -> list[Callable[[], object]]:
+        """Every task, the long ones first (each bisection is ~19 runs; the linear prediction
+        imports python-control), so that two workers finish together."""
+        return [*self.intervals, self.linear, *self.comparisons, *self.sweep]
+
+
+def suite_tasks(design: Design) -> SuiteTasks:
+    """The tasks of ``run_suite`` for ``design`` and ``design.baseline()``."""
     baseline = design.baseline()
     spec = design.spec
     kind = plant_kind(spec)
     keys = comparison_keys(spec)
-    comparisons = []
     exp1, exp2 = paper_experiment(spec, 1), paper_experiment(spec, 2)
-    progress("experiment 1 (offload, ideal sensor)")
-    comparisons.append(_compare(keys[0], f"Experiment 1: offload ({describe(exp1)}), ideal sensor", design, baseline, exp1))
-    progress(f"experiment 1 with a 2^{ENCODER_BITS}-count encoder")
-    comparisons.append(
-        _compare(
+    comparisons = [
+        partial(_compare, keys[0], f"Experiment 1: offload ({describe(exp1)}), ideal sensor", design, baseline, exp1),
+        partial(
+            _compare,
             keys[1],
             f"Experiment 1: offload ({describe(exp1)}), encoder of 2^{ENCODER_BITS} {kind.encoder_counts}",
             with_encoder(design, ENCODER_BITS),
             with_encoder(baseline, ENCODER_BITS),
             exp1,
-        )
-    )
+        ),
+    ]
     rig_load = spec.rig.load if spec.rig is not None else None
     if rig_load is not None:
-        progress("experiment 2 (onload)")
         load = f"{kind.load_words[0]} of {float(rig_load.value):.4g}{kind.load_words[1]} on [{float(rig_load.start):g}, {float(rig_load.stop):g}) s"
-        comparisons.append(_compare(keys[2], f"Experiment 2: onload ({describe(exp2)}, {load})", design, baseline, exp2))
-    progress("experiment 3 (gain factor f)")
-    sweep_runs = tuple(_compare(f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f)) for f in F_VALUES)
-    progress("bisection of the stable f-interval (design, baseline) and the linear prediction")
-    linear = predicted_interval(baseline)
-    m = margins(baseline, 1.0)
-    sweep = Sweep(sweep_runs, stable_interval(design), stable_interval(baseline), linear, (m.gain_interval, m.phase_margin_deg))
-    return Suite(design, baseline, kind, tuple(comparisons), sweep, time.perf_counter() - start)
+        comparisons.append(partial(_compare, keys[2], f"Experiment 2: onload ({describe(exp2)}, {load})", design, baseline, exp2))
+    sweep = [partial(_compare, f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f)) for f in F_VALUES]
+    intervals = (partial(stable_interval, design), partial(stable_interval, baseline))
+    return SuiteTasks(tuple(comparisons), tuple(sweep), intervals, partial(linear_prediction, baseline))
+
+
+def run_suite(design: Design, progress: Progress = lambda _msg: None, pool: Pool | None = None) -> Suite:
+    """Every experiment of the report, for ``design`` and ``design.baseline()``, on ``pool``
+    (a fresh one of the default size when None)."""
+    start = time.perf_counter()
+    tasks = suite_tasks(design)
+    order = tasks.longest_first()
+    with shared(pool) as p:
+        progress(
+            f"experiments 1, 1 with a 2^{ENCODER_BITS}-count encoder{', 2' if len(tasks.comparisons) > 2 else ''}, 3 (gain factor f), "
+            f"the bisections of the stable f-interval and the linear prediction: {len(order)} tasks on {p.workers} worker(s)"
+        )
+        results = p.map(call, order)
+    return assemble_suite(design, tasks, results, time.perf_counter() - start)
+
+
+def assemble_suite(design: Design, tasks: SuiteTasks, results: list[object], seconds: float) -> Suite:
+    """The Suite from the results of ``tasks.longest_first()``, in that order."""
+    design_interval, baseline_interval, (linear, margins), *runs = results  # type: ignore[misc]
+    comparisons, sweep_runs = runs[: len(tasks.comparisons)], runs[len(tasks.comparisons) :]
+    sweep = Sweep(tuple(sweep_runs), design_interval, baseline_interval, linear, margins)  # type: ignore[arg-type]
+    return Suite(design, design.baseline(), plant_kind(design.spec), tuple(comparisons), sweep, seconds)  # type: ignore[arg-type]

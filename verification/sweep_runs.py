@@ -99,6 +99,19 @@ def sensor_columns(spec: Spec) -> dict[str, object]:
     return {"offset_counts": offset, "noise_seed": seed}
 
 
+def compile_key(point: Point) -> tuple[object, ...]:
+    """What :func:`compile_point`'s output depends on: points with equal keys share one
+    shared object (the sensor's resolution and offset are parameters of the plant model,
+    so an encoder sweep is a handful of compiles, not one per point)."""
+    if not derive(point.spec).certified:
+        return (None,)
+    design = point.design()
+    # The spec's hash is in the files' banner comments alone, and a point's spec differs
+    # from the next in its sensor: the compiled code does not depend on it.
+    files = {name: text.replace(design.spec.source_sha256, "") for name, text in generate_files(design).items()}
+    return (tuple(sorted(files.items())), rig_plant(point.spec).model)
+
+
 def compile_point(point: Point) -> bytes | None:
     """The shared object (controller + driver + plant) of ``point``, or None if not certified."""
     base = derive(point.spec)

@@ -18,7 +18,7 @@ from rftc.designer.design import Design
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import get_scheme
 from rftc.designer.targets import BANNER_MARK, StateField, Target
-from rftc.designer.targets.c99_print import SCALARS, C99Printer, SolveFunction
+from rftc.designer.targets.c99_print import POW_ACCURACY, SCALARS, C99Printer, SolveFunction
 
 #: The flags the generated C is written for; the test suite compiles with exactly these.
 STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2")
@@ -157,7 +157,8 @@ def libm_calls_per_step(design: Design) -> dict[str, int]:
 
 def _cost_note(design: Design, pr: C99Printer) -> str:
     calls = pow_calls_per_step(design)
-    note = f"{calls} pow call{'s' if calls != 1 else ''} per step"
+    how = design.spec.codegen.pow
+    note = f"{calls} pow call{'s' if calls != 1 else ''} per step" if how == "libm" else f"{calls} power{'s' if calls != 1 else ''} (exp2 and log2) per step"
     scheme = get_scheme(design.spec.codegen.scheme)
     if scheme.evaluations > 1 and design.spec.observer.iota != 0:
         note += f" ({scheme.title} evaluates the observer {scheme.evaluations} times)"
@@ -165,11 +166,14 @@ def _cost_note(design: Design, pr: C99Printer) -> str:
     if libm["log"]:
         iterations = sum(pr.chain_solve(scheme, s.step).iterations for s in scheme.solves)
         note += f", {libm['log']} log and {libm['exp']} exp (the start of the {scheme.title} solve's {iterations} Newton iterations)"
+    if how != "libm":
+        note += f"; {POW_ACCURACY[how]}"
     return note
 
 
 def _math_functions(design: Design, pr: C99Printer) -> str:
-    names = [pr.scalar.pow, pr.scalar.fabs, pr.scalar.copysign]
+    powers = [pr.scalar.exp2, pr.scalar.log2] if design.spec.codegen.pow == "exp2log2" else [pr.scalar.pow]
+    names = [*powers, pr.scalar.fabs, pr.scalar.copysign]
     if libm_calls_per_step(design)["log"]:
         names += [pr.scalar.log, pr.scalar.exp]
     return ", ".join(names)
