@@ -138,7 +138,7 @@ def naive_source(design: Design) -> str:
             zsum=zsum,
             solve=_implicit_solve(design, sc),
             back=_implicit_back(design, sc),
-            law=law.replace("x[", "x["),
+            law=law,
         )
     rhs = []
     for k in range(1, N + 1):
