@@ -7,17 +7,30 @@ module only looks one up and renders its templates with its context.
 from __future__ import annotations
 
 from rftc.designer.design import Design
+from rftc.designer.errors import SpecError
+from rftc.designer.joints import JointsDesign
 from rftc.designer.targets import get_target
 from rftc.designer.templating import render
 
 
-def generate_files(design: Design, target: str = "c99") -> dict[str, str]:
+def generate_joint_files(design: JointsDesign, target: str = "c99") -> dict[str, str]:
+    """The C99 of a multi-joint design (``rftc.designer.targets.c99_joints``); the other
+    targets wrap a single-joint API and refuse it."""
+    from rftc.designer.targets import c99_joints
+
+    if target != "c99":
+        raise SpecError("target", "multi-joint designs (plant.joints) are generated for c99 only", target)
+    context = c99_joints.render_context(design)
+    return {out.format(name=design.name): render(f"c99/{tpl}", template=tpl, **context) for tpl, out in c99_joints.ARTIFACTS}
+
+
+def generate_files(design: Design | JointsDesign, target: str = "c99") -> dict[str, str]:
     """Render every artifact of ``design`` for ``target``: {file name: text}, deterministic.
 
     Parameters
     ----------
-    design : Design
-        A derived design (``rftc.designer.design.derive``).
+    design : Design or JointsDesign
+        A derived design (``rftc.designer.design.derive``, ``rftc.designer.joints.derive_joints``).
     target : str
         A name of ``rftc.designer.targets.target_names()``; any other is a SpecError (exit 2).
 
@@ -36,6 +49,8 @@ def generate_files(design: Design, target: str = "c99") -> dict[str, str]:
     >>> files["paper.c"].count("pow(")
     3
     """
+    if isinstance(design, JointsDesign):
+        return generate_joint_files(design, target)
     chosen = get_target(target)
     context = chosen.context(design)
     return {out.format(name=design.name): render(f"{chosen.templates}/{tpl}", template=tpl, **context) for tpl, out in chosen.artifacts}

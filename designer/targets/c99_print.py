@@ -109,13 +109,18 @@ class C99Printer:
         self.scalar = SCALARS[design.spec.codegen.scalar]
         self.pow = design.spec.codegen.pow
         self._solves: dict[str, ChainSolve] = {}
+        # A multi-joint controller prints one design per joint into one file: each joint's
+        # constants and functions carry its own tag, and its estimate is a slice (c99_joints)
+        self.tag = design.name
+        self.estimate = "s->xhat"
+        self.nx_macro = f"{design.name.upper()}_NX"
 
     def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
         return self.scalar.literal(value, what)
 
     def constant(self, which: str) -> str:
         """The macro of a constant private to ``NAME.c`` (trailing ``_``)."""
-        return f"{self.name.upper()}_{which}_"
+        return f"{self.tag.upper()}_{which}_"
 
     def rhs_lines(self) -> list[str]:
         """dx = f(x, y, u) of eq. (11); x, dx, y, u are the C names in the template."""
@@ -142,8 +147,11 @@ class C99Printer:
                 lines.append(f"g *= t; /* sig(e)^({k + 1}*iota+1) */")
         return lines
 
-    def law_lines(self) -> list[str]:
-        """u = ψ0⁻¹·(r^(n) − Σ c_{i+1}·sig(x̂_i − r^(i))^ρ_{i+1} − ξ̂_0), eq. (12), then saturation."""
+    def law_lines(self, scaled: bool = True) -> list[str]:
+        """u = ψ0⁻¹·(r^(n) − Σ c_{i+1}·sig(x̂_i − r^(i))^ρ_{i+1} − ξ̂_0), eq. (12), then saturation.
+
+        ``scaled=False`` stops at v = r^(n) − Σ … − ξ̂_0, the commanded n-th derivative: a
+        multi-joint law scales by M0(q) and saturates the torque instead (eq. 20)."""
         design, name, sc = self.design, self.name, self.scalar
         n = design.n
         lines = [f"{name}_real v = r[{n}] - x[{n}];", f"{name}_real d;"]
@@ -155,6 +163,8 @@ class C99Printer:
             else:
                 power = sc.power(f"{sc.fabs}(d)", self.constant(f"RHO{i + 1}"), self.pow)
                 lines.append(f"v -= {c} * {sc.copysign}({power}, d);")
+        if not scaled:
+            return lines
         lines.append(f"v *= {self.constant('INV_PSI0')};")
         ctrl = design.spec.controller
         if ctrl.u_min is not None:
@@ -164,7 +174,7 @@ class C99Printer:
         return lines
 
     def _vector(self, name: str) -> str:
-        return "s->xhat" if name == ESTIMATE else name
+        return self.estimate if name == ESTIMATE else name
 
     def expression(self, e: Expr, j: int) -> str:
         """Component ``j`` of ``e``, parenthesised exactly where the tree needs it."""
@@ -188,24 +198,24 @@ class C99Printer:
         """The observer update of ``scheme``, unrolled: gcc -O2 leaves these short loops
         rolled, and the rolled loop cost ~25 instructions per step of the paper's design
         (bench/step_cost.py)."""
-        name, nx, states = self.name, f"{self.name.upper()}_NX", range(self.design.N)
+        name, nx, states = self.name, self.nx_macro, range(self.design.N)
         lines = [f"{name}_real {', '.join(f'{v}[{nx}]' for v in scheme.scratch)};"]
         for s in scheme.update:
             if isinstance(s, Evaluate):
-                lines.append(f"{name}_rhs_({self._vector(s.at)}, y, u, {s.out});")
+                lines.append(f"{self.tag}_rhs_({self._vector(s.at)}, y, u, {s.out});")
             elif isinstance(s, Solve):
                 lines.append(f"{self.solve_name(s.step)}({self._vector(s.at)}, y, u, {s.out});")
             elif isinstance(s, Assign):
                 lines += [f"{s.out}[{j}] = {self.expression(s.value, j)};" for j in states]
             elif isinstance(s, Advance):
-                lines += [f"s->xhat[{j}] += {self.expression(s.value, j)};" for j in states]
+                lines += [f"{self.estimate}[{j}] += {self.expression(s.value, j)};" for j in states]
         return lines
 
     # ---- implicit stages -------------------------------------------------------------
 
     def solve_name(self, step: Step) -> str:
         """The static function that solves the implicit stages of step ``step``."""
-        return f"{self.name}_solve_{step.key.lower()}_"
+        return f"{self.tag}_solve_{step.key.lower()}_"
 
     def chain_solve(self, scheme: Scheme, step: Step) -> ChainSolve:
         """The numbers of the implicit solve with step ``step`` (cached per step)."""

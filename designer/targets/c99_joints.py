@@ -1,0 +1,232 @@
+"""C99 of a multi-joint design (eq. 20): J joints' laws and observers coupled through M0(q).
+
+Each joint's law (eq. 12, unit input gain: the commanded acceleration v_j) and observer
+(eq. 11, fed the applied acceleration a_j) are printed by the single-joint
+:class:`~rftc.designer.targets.c99_print.C99Printer`, each with its own tag
+(``NAME_j1_…``), so the law and the schemes live in one place. This module adds the
+coupling: τ = M0(q)·v, saturation of each τ_j, and a = M0(q)⁻¹·τ_sat.
+
+M0 is printed three ways (``rftc.designer.joints.Inertia``):
+
+- *diagonal*: τ_j = v_j·M0_jj and a_j = τ_j·(1/M0_jj), the literals a single-joint
+  design with ψ0 = 1/M0_jj uses, so a decentralised controller is J single-joint ones
+  bit for bit (explicit schemes);
+- *matrix*: the products with M0 and with its exact inverse (computed in Fractions at
+  design time, rounded once per entry): no factorisation at run time;
+- *model*: M0(q) at the measured q from the arm model's expressions (sympy, common
+  subexpressions shared, ``rftc.designer.inertia_c``), then an unrolled square-root-free
+  Cholesky (M0 = L·D·Lᵀ, SPD) solves for a: no heap, no loops, no sqrt.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from fractions import Fraction
+
+from rftc.designer.joints import JointsDesign
+from rftc.designer.numbers import format_fraction as ff
+from rftc.designer.schemes import get_scheme
+from rftc.designer.targets import BANNER_MARK
+from rftc.designer.targets.c99 import _constants, libm_calls_per_step, pow_calls_per_step
+from rftc.designer.targets.c99_print import SCALARS, C99Printer
+
+#: Model M0(q): J -> the C lines that fill ``m[i*J + j]`` from ``q[0..J-1]``, given a
+#: literal printer. Supplied by the caller that knows the rig (rftc.designer.inertia_c).
+ModelLines = Callable[[Callable[[Fraction], str]], list[str]]
+
+
+@dataclass(frozen=True)
+class JointContext:
+    """One joint's printed pieces."""
+
+    index: int
+    tag: str
+    nx: int
+    offset: int
+    n: int
+    m: int
+    constants: list[tuple[str, str]]
+    rhs_lines: list[str]
+    law_lines: list[str]
+    update_lines: list[str]
+    u_min: str | None
+    u_max: str | None
+    kind: str
+    rows: list[tuple[str, str]]
+
+
+def joint_printer(design: JointsDesign, j: int) -> C99Printer:
+    """The printer of joint ``j`` (1-based): its constants and functions tagged ``NAME_jJ``."""
+    pr = C99Printer(design.joints[j - 1])
+    pr.tag = f"{design.name}_j{j}"
+    pr.estimate = "x"
+    pr.nx_macro = pr.constant("NX")
+    return pr
+
+
+def _joint(design: JointsDesign, j: int, offset: int) -> JointContext:
+    d = design.joints[j - 1]
+    pr = joint_printer(design, j)
+    scheme = get_scheme(d.spec.codegen.scheme)
+    consts = [(pr.constant("NX"), str(d.N))]
+    consts += [(k, f"(({design.name}_real){v})") for k, v in _constants(d, pr) if not k.endswith("_INV_PSI0_")]
+    ctrl = d.spec.controller
+    rows = [(f"c_{i}", ff(v)) for i, v in enumerate(d.c, 1)] + [(f"rho_{i}", ff(v)) for i, v in enumerate(d.rho, 1)]
+    rows += [(f"l_{k}", ff(v)) for k, v in enumerate(d.ell, 1)] + [(f"power of eq. {k}", ff(v)) for k, v in enumerate(d.varrho, 1)]
+    for key in ("u_min", "u_max"):
+        bound = getattr(ctrl, key)
+        if bound is not None:
+            rows.append((f"tau {key[2:]}", ff(bound)))
+    return JointContext(
+        index=j,
+        tag=pr.tag,
+        nx=d.N,
+        offset=offset,
+        n=d.n,
+        m=d.m,
+        constants=consts,
+        rhs_lines=pr.rhs_lines(),
+        law_lines=pr.law_lines(scaled=False),
+        update_lines=pr.update_lines(scheme),
+        u_min=None if ctrl.u_min is None else pr.constant("U_MIN"),
+        u_max=None if ctrl.u_max is None else pr.constant("U_MAX"),
+        kind="linear GPIO + GPI (eq. 21)" if d.is_linear else "FTSO (eq. 11) + FTOF law (eq. 12)",
+        rows=rows,
+    )
+
+
+def _products(target: str, matrix: list[list[str | None]], vector: str) -> list[str]:
+    """``target[i] = Σ_j matrix[i][j]·vector[j]``, left to right, zero entries left out."""
+    lines = []
+    for i, row in enumerate(matrix):
+        terms = [f"{c} * {vector}[{j}]" for j, c in enumerate(row) if c is not None]
+        lines.append(f"{target}[{i}] = {' + '.join(terms) if terms else '0'};")
+    return lines
+
+
+def _ldl_lines(size: int, real: str) -> list[str]:
+    """a = M⁻¹·tau for SPD M (``m``, row-major) by M = L·D·Lᵀ, unrolled: d_k, l_i_k, then
+    forward substitution, division by D, back substitution."""
+    lines = []
+    for k in range(size):
+        acc = f"m[{k * size + k}]"
+        for p in range(k):
+            acc += f" - l_{k}_{p} * l_{k}_{p} * d_{p}"
+        lines.append(f"const {real} d_{k} = {acc};")
+        for i in range(k + 1, size):
+            acc = f"m[{i * size + k}]"
+            for p in range(k):
+                acc += f" - l_{i}_{p} * l_{k}_{p} * d_{p}"
+            lines.append(f"const {real} l_{i}_{k} = ({acc}) / d_{k};")
+    for i in range(size):
+        acc = f"tau[{i}]"
+        for p in range(i):
+            acc += f" - l_{i}_{p} * z_{p}"
+        lines.append(f"const {real} z_{i} = {acc};")
+    for i in reversed(range(size)):
+        acc = f"z_{i} / d_{i}"
+        for p in range(i + 1, size):
+            acc = f"{acc} - l_{p}_{i} * a[{p}]"
+        lines.append(f"a[{i}] = {acc};")
+    return lines
+
+
+@dataclass(frozen=True)
+class InertiaContext:
+    kind: str
+    constants: list[tuple[str, str]]
+    model_lines: list[str]  # fill m[] from q[] (every kind: NAME_inertia)
+    tau_lines: list[str]  # tau[] from v[] (and m[] for model)
+    accel_lines: list[str]  # a[] from tau[] (and m[] for model)
+    uses_q: bool
+    words: str
+
+
+def _inertia(design: JointsDesign, model: ModelLines | None) -> InertiaContext:
+    name, big_j, upper = design.name, design.J, design.name.upper()
+    sc = SCALARS[design.joints[0].spec.codegen.scalar]
+    inertia = design.spec.inertia
+    real = f"{name}_real"
+    if inertia.kind == "model":
+        if model is None:
+            raise ValueError("M0 = model needs the arm model's lines (rftc.designer.inertia_c)")
+        lines = model(lambda v: f"(({real}){sc.literal(v, 'an arm-model constant')})")
+        tau = [f"tau[{i}] = {' + '.join(f'm[{i * big_j + j}] * v[{j}]' for j in range(big_j))};" for i in range(big_j)]
+        return InertiaContext("model", [], lines, tau, _ldl_lines(big_j, real), True, "M0(q) of the arm model at the measured q; a by M0 = L*D*L^T, unrolled")
+    assert inertia.matrix is not None
+    m0, inv = inertia.matrix, inertia.inverse()
+    consts: list[tuple[str, str]] = []
+
+    def macro(prefix: str, value: Fraction, i: int, j: int, what: str) -> str | None:
+        if value == 0:
+            return None
+        key = f"{upper}_{prefix}_{i + 1}_{j + 1}_"
+        consts.append((key, f"(({real}){sc.literal(value, what)})"))
+        return key
+
+    m_names = [[macro("M0", m0[i][j], i, j, f"plant.inertia[{i}][{j}]") for j in range(big_j)] for i in range(big_j)]
+    inv_names = [[macro("INV_M0", inv[i][j], i, j, f"the inverse of plant.inertia, entry [{i}][{j}]") for j in range(big_j)] for i in range(big_j)]
+    fill = [f"m[{i * big_j + j}] = {c if c is not None else f'({real})0'};" for i, row in enumerate(m_names) for j, c in enumerate(row)]
+    if inertia.kind == "diagonal":
+        # v·M0_jj and τ·(1/M0_jj): the single-joint law's v·INV_PSI0 and rhs' PSI0·u, bit for bit
+        tau = [f"tau[{j}] = v[{j}] * {m_names[j][j]};" for j in range(big_j)]
+        accel = [f"a[{j}] = tau[{j}] * {inv_names[j][j]};" for j in range(big_j)]
+        words = "constant diagonal M0 (decentralised): tau_j = M0_jj*v_j, a_j = tau_j/M0_jj"
+    else:
+        tau = _products("tau", m_names, "v")
+        accel = _products("a", inv_names, "tau")
+        words = "constant M0; a = M0^-1*tau with the inverse computed exactly when generated"
+    return InertiaContext(inertia.kind, consts, fill, tau, accel, False, words)
+
+
+def _finite_test(design: JointsDesign) -> str:
+    big_j, n = design.J, design.n
+    return " + ".join([f"y[{j}] * 0" for j in range(big_j)] + [f"r[{k}] * 0" for k in range(big_j * (n + 1))])
+
+
+def render_context(design: JointsDesign, model: ModelLines | None = None) -> Mapping[str, object]:
+    """Everything ``templates/c99/joints.*.jinja`` print for ``design``."""
+    spec = design.spec
+    first = design.joints[0].spec
+    sc = SCALARS[first.codegen.scalar]
+    joints, offset = [], 0
+    for j in range(1, design.J + 1):
+        joints.append(_joint(design, j, offset))
+        offset += design.joints[j - 1].N
+    inertia = _inertia(design, model)
+    scheme = get_scheme(first.codegen.scheme)
+    pows = sum(pow_calls_per_step(d) for d in design.joints)
+    libm = [sc.pow, sc.fabs, sc.copysign] + ([f"sin{sc.suffix}", f"cos{sc.suffix}"] if inertia.uses_q else [])
+    return {
+        "name": design.name,
+        "upper": design.name.upper(),
+        "J": design.J,
+        "n": design.n,
+        "nx": offset,
+        "ctype": sc.ctype,
+        "scheme": first.codegen.scheme,
+        "scheme_title": scheme.title,
+        "spec_sha256": spec.source_sha256 or "none (spec not read from a file)",
+        "banner_mark": BANNER_MARK,
+        "ts": sc.literal(first.ts, "sampling.period"),
+        "ts_exact": ff(first.ts),
+        "joints": joints,
+        "inertia": inertia,
+        "finite_test": _finite_test(design),
+        "zero": f"({design.name}_real)0",
+        "cost_note": f"{pows} pow call{'s' if pows != 1 else ''} per step"
+        + (f" ({scheme.title} evaluates each observer {scheme.evaluations} times)" if scheme.evaluations > 1 else ""),
+        "math_functions": ", ".join(libm),
+        "kind": "linear GPIO observers + GPI laws (eq. 21)" if design.is_linear else "finite-time FTSO (eq. 11) + FTOF laws (eq. 12)",
+        "libm": libm_calls_per_step(design.joints[0]),
+    }
+
+
+ARTIFACTS = (
+    ("joints.h.jinja", "{name}.h"),
+    ("joints.c.jinja", "{name}.c"),
+    ("joints_example.c.jinja", "example_main.c"),
+    ("makefile.mk.jinja", "Makefile"),
+    ("cmakelists.txt.jinja", "CMakeLists.txt"),
+)
