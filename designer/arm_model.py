@@ -1,0 +1,302 @@
+"""The planar n-link arm in closed form: M(q), C(q, q̇)·q̇, G(q), written once for every backend.
+
+Revolute joints about z, link i along the x axis of its own frame; q_i is joint i's angle
+relative to link i − 1, so link i points at the absolute angle θ_i = q_0 + … + q_i, and
+q = 0 stretches the arm along the base's +x axis. Link i has length l_i, mass m_i, its
+centre of mass at c_i along the link, inertia I_i about that centre (about z) and an
+armature a_i (a rotor's inertia reflected through its gearbox, added to M_ii). Gravity
+is a vector (g_x, g_y) in the arm's plane, base frame: (g, 0) hangs the stretched arm
+down at q = 0 (the single link's K_g·sin q), (0, −g) holds it horizontal, (0, 0) is an
+arm moving in a horizontal plane.
+
+Pure Python: the arithmetic is whatever the scalars do, and ``ops`` supplies sin and cos,
+so one expression serves CasADi SX (``ops=casadi``, the plant in ``verification/``),
+sympy (``ops=sympy``, a printer of the controller's M0(q)), floats (``ops=math``) and numpy
+arrays (``ops=numpy``). A module with ``sin`` and ``cos`` is an ``ops``.
+
+The closed form (one fact, reused by every function here). With r_{i,a} = l_a for a < i
+and c_i for a = i, link i's centre is p_i = Σ_{a≤i} r_{i,a}·(cos θ_a, sin θ_a), so
+
+    M_jk = a_j·δ_jk + Σ_{i≥max(j,k)} [ I_i + m_i Σ_{a=j..i} Σ_{b=k..i} r_{i,a} r_{i,b} cos(θ_a − θ_b) ],
+
+a constant plus Σ_{a>b} K_jk^{ab}·cos φ_ab with φ_ab = θ_a − θ_b = q_{b+1} + … + q_a.
+C(q, q̇)·q̇ = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q and C's matrix are the Christoffel symbols of that M;
+G = ∂V/∂q with V = −Σ_a W_a (g_x cos θ_a + g_y sin θ_a), W_a = m_a c_a + l_a Σ_{i>a} m_i.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+#: a scalar of any backend: float, Fraction, casadi.SX, a sympy expression, a numpy array
+Scalar = Any
+Vector = list[Scalar]
+Matrix = list[list[Scalar]]
+
+
+class Ops(Protocol):
+    """sin and cos of the backend's scalars (the math, numpy, casadi and sympy modules are Ops)."""
+
+    def sin(self, x: Any, /) -> Any: ...
+
+    def cos(self, x: Any, /) -> Any: ...
+
+
+@dataclass(frozen=True)
+class Link:
+    """One link and the joint that drives it (SI units: m, kg, kg·m²).
+
+    Parameters
+    ----------
+    length : l, joint to the next joint (unused for the last link but by a payload's user)
+    mass : m
+    com : c, distance from the joint to the centre of mass along the link
+    inertia : I, about the centre of mass, about z
+    armature : a, added to the joint's diagonal of M (reflected rotor inertia); 0 by default
+    """
+
+    length: Scalar
+    mass: Scalar
+    com: Scalar
+    inertia: Scalar
+    armature: Scalar = 0
+
+
+@dataclass(frozen=True)
+class ArmParams:
+    """The arm: its links from the base out and gravity (g_x, g_y) in the base frame."""
+
+    links: tuple[Link, ...]
+    gravity: tuple[Scalar, Scalar]
+
+    @property
+    def joints(self) -> int:
+        """J, the number of joints (= links)."""
+        return len(self.links)
+
+    def map(self, f: Any) -> ArmParams:
+        """The same arm with ``f`` applied to every number (Fraction -> float, -> sympy, ...)."""
+        links = tuple(Link(f(k.length), f(k.mass), f(k.com), f(k.inertia), f(k.armature)) for k in self.links)
+        return ArmParams(links, (f(self.gravity[0]), f(self.gravity[1])))
+
+
+def _r(p: ArmParams, i: int, a: int) -> Scalar:
+    return p.links[a].length if a < i else p.links[i].com
+
+
+def _terms(p: ArmParams) -> tuple[Matrix, list[list[dict[tuple[int, int], Scalar]]]]:
+    """(constant part, {(a, b): K^{ab}} for a > b) of every M_jk, from the module's formula."""
+    n = p.joints
+    const: Matrix = [[0] * n for _ in range(n)]
+    coef: list[list[dict[tuple[int, int], Scalar]]] = [[{} for _ in range(n)] for _ in range(n)]
+    for j in range(n):
+        for k in range(n):
+            if j == k:
+                const[j][k] = p.links[j].armature
+            for i in range(max(j, k), n):
+                const[j][k] = const[j][k] + p.links[i].inertia
+                m = p.links[i].mass
+                for a in range(j, i + 1):
+                    for b in range(k, i + 1):
+                        term = m * _r(p, i, a) * _r(p, i, b)
+                        if a == b:
+                            const[j][k] = const[j][k] + term
+                        else:
+                            key = (max(a, b), min(a, b))
+                            coef[j][k][key] = coef[j][k].get(key, 0) + term
+    return const, coef
+
+
+def _phi(q: Vector, a: int, b: int) -> Scalar:
+    """φ_ab = θ_a − θ_b = q_{b+1} + … + q_a (a > b)."""
+    out = q[b + 1]
+    for i in range(b + 2, a + 1):
+        out = out + q[i]
+    return out
+
+
+def _check(q: Vector, p: ArmParams) -> None:
+    if len(q) != p.joints:
+        raise ValueError(f"expected {p.joints} joint values, got {len(q)}")
+
+
+def inertia(q: Vector, p: ArmParams, ops: Ops) -> Matrix:
+    """M(q), the J×J joint-space inertia matrix (symmetric, positive definite).
+
+    Parameters
+    ----------
+    q : J joint angles [rad]
+    p : the arm
+    ops : sin and cos of q's backend
+
+    Returns
+    -------
+    J lists of J scalars, M[j][k].
+    """
+    _check(q, p)
+    const, coef = _terms(p)
+    n = p.joints
+    out: Matrix = [[0] * n for _ in range(n)]
+    for j in range(n):
+        for k in range(j, n):
+            value = const[j][k]
+            for (a, b), c in coef[j][k].items():
+                value = value + c * ops.cos(_phi(q, a, b))
+            out[j][k] = value
+            out[k][j] = value  # the same expression object: symmetric by construction
+    return out
+
+
+def inertia_derivative(q: Vector, p: ArmParams, ops: Ops, i: int) -> Matrix:
+    """∂M/∂q_i, from the closed form (each cos φ_ab contributes −sin φ_ab when b < i ≤ a)."""
+    _check(q, p)
+    _, coef = _terms(p)
+    n = p.joints
+    out: Matrix = [[0] * n for _ in range(n)]
+    for j in range(n):
+        for k in range(n):
+            for (a, b), c in coef[j][k].items():
+                if b < i <= a:
+                    out[j][k] = out[j][k] - c * ops.sin(_phi(q, a, b))
+    return out
+
+
+def coriolis_matrix(q: Vector, qd: Vector, p: ArmParams, ops: Ops) -> Matrix:
+    """C(q, q̇) from the Christoffel symbols, C_jk = Σ_i ½(∂_i M_jk + ∂_k M_ji − ∂_j M_ki)·q̇_i.
+
+    This choice makes Ṁ − 2C skew-symmetric (the passivity property a test checks).
+    """
+    _check(qd, p)
+    n = p.joints
+    dm = [inertia_derivative(q, p, ops, i) for i in range(n)]
+    out: Matrix = [[0] * n for _ in range(n)]
+    for j in range(n):
+        for k in range(n):
+            for i in range(n):
+                out[j][k] = out[j][k] + (dm[i][j][k] + dm[k][j][i] - dm[j][k][i]) * qd[i] / 2
+    return out
+
+
+def coriolis(q: Vector, qd: Vector, p: ArmParams, ops: Ops) -> Vector:
+    """C(q, q̇)·q̇ = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q, the Coriolis and centrifugal torques [N·m]."""
+    _check(qd, p)
+    n = p.joints
+    dm = [inertia_derivative(q, p, ops, i) for i in range(n)]
+    out: Vector = []
+    for j in range(n):
+        acc: Scalar = 0
+        for k in range(n):
+            for i in range(n):
+                acc = acc + (dm[i][j][k] - dm[j][k][i] / 2) * qd[i] * qd[k]
+        out.append(acc)
+    return out
+
+
+def _weights(p: ArmParams) -> Vector:
+    """W_a = m_a c_a + l_a Σ_{i>a} m_i: the first moment of mass that link a's angle swings."""
+    out: Vector = []
+    for a, link in enumerate(p.links):
+        w = link.mass * link.com
+        for outer in p.links[a + 1 :]:
+            w = w + link.length * outer.mass
+        out.append(w)
+    return out
+
+
+def _thetas(q: Vector) -> Vector:
+    out: Vector = [q[0]]
+    for value in q[1:]:
+        out.append(out[-1] + value)
+    return out
+
+
+def gravity(q: Vector, p: ArmParams, ops: Ops) -> Vector:
+    """G(q) = ∂V/∂q, the torques [N·m] the motors must give to hold the arm still.
+
+    G_k = Σ_{a≥k} W_a (g_x sin θ_a − g_y cos θ_a).
+    """
+    _check(q, p)
+    gx, gy = p.gravity
+    theta, w = _thetas(q), _weights(p)
+    terms = [w[a] * (gx * ops.sin(theta[a]) - gy * ops.cos(theta[a])) for a in range(p.joints)]
+    out: Vector = []
+    for k in range(p.joints):
+        acc = terms[k]
+        for t in terms[k + 1 :]:
+            acc = acc + t
+        out.append(acc)
+    return out
+
+
+def potential_energy(q: Vector, p: ArmParams, ops: Ops) -> Scalar:
+    """V(q) = −Σ_i m_i g·p_i [J], zero when every centre of mass is on the base's y axis."""
+    _check(q, p)
+    gx, gy = p.gravity
+    theta, w = _thetas(q), _weights(p)
+    out: Scalar = 0
+    for a in range(p.joints):
+        out = out - w[a] * (gx * ops.cos(theta[a]) + gy * ops.sin(theta[a]))
+    return out
+
+
+def kinetic_energy(q: Vector, qd: Vector, p: ArmParams, ops: Ops) -> Scalar:
+    """T = ½ q̇ᵀ M(q) q̇ [J]."""
+    m = inertia(q, p, ops)
+    out: Scalar = 0
+    for j in range(p.joints):
+        for k in range(p.joints):
+            out = out + m[j][k] * qd[j] * qd[k] / 2
+    return out
+
+
+def solve_spd(m: Matrix, b: Vector) -> Vector:
+    """x with M x = b for a symmetric positive definite M, by LDLᵀ (no square root, no pivoting).
+
+    Only + − × ÷ on the entries, so it runs on every backend; for the small J of an arm
+    it is the whole of "M⁻¹": no general inverse is ever formed.
+    """
+    n = len(b)
+    lower: Matrix = [[0] * n for _ in range(n)]
+    d: Vector = [0] * n
+    for j in range(n):
+        dj = m[j][j]
+        for k in range(j):
+            dj = dj - lower[j][k] * lower[j][k] * d[k]
+        d[j] = dj
+        for i in range(j + 1, n):
+            lij = m[i][j]
+            for k in range(j):
+                lij = lij - lower[i][k] * lower[j][k] * d[k]
+            lower[i][j] = lij / dj
+    z: Vector = []
+    for i in range(n):
+        zi = b[i]
+        for k in range(i):
+            zi = zi - lower[i][k] * z[k]
+        z.append(zi)
+    x: Vector = [0] * n
+    for i in reversed(range(n)):
+        xi = z[i] / d[i]
+        for k in range(i + 1, n):
+            xi = xi - lower[k][i] * x[k]
+        x[i] = xi
+    return x
+
+
+def inverse_dynamics(q: Vector, qd: Vector, qdd: Vector, p: ArmParams, ops: Ops) -> Vector:
+    """τ = M(q) q̈ + C(q, q̇) q̇ + G(q) (no friction, no disturbance)."""
+    m, c, g = inertia(q, p, ops), coriolis(q, qd, p, ops), gravity(q, p, ops)
+    out: Vector = []
+    for j in range(p.joints):
+        acc = c[j] + g[j]
+        for k in range(p.joints):
+            acc = acc + m[j][k] * qdd[k]
+        out.append(acc)
+    return out
+
+
+def forward_dynamics(q: Vector, qd: Vector, tau: Vector, p: ArmParams, ops: Ops) -> Vector:
+    """q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − G(q)), by :func:`solve_spd`."""
+    c, g = coriolis(q, qd, p, ops), gravity(q, p, ops)
+    return solve_spd(inertia(q, p, ops), [tau[j] - c[j] - g[j] for j in range(p.joints)])
