@@ -23,6 +23,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+from rftc.designer.arm_model import ArmParams
 from rftc.designer.design import Design, derive
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.names import BASELINE_SUFFIX
@@ -71,6 +72,8 @@ class JointsSpec:
     inertia: Inertia
     rig: Rig | None
     source_sha256: str
+    #: the nominal arm M0(q) is taken from when ``inertia.kind`` is ``model`` (from the rig)
+    model: ArmParams | None = None
 
     @property
     def J(self) -> int:  # noqa: N802 - the paper's name

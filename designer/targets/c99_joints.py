@@ -20,20 +20,17 @@ M0 is printed three ways (``rftc.designer.joints.Inertia``):
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 
+from rftc.designer.inertia_c import inertia_lines
 from rftc.designer.joints import JointsDesign
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import get_scheme
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.targets.c99 import _constants, libm_calls_per_step, pow_calls_per_step
 from rftc.designer.targets.c99_print import SCALARS, C99Printer
-
-#: Model M0(q): J -> the C lines that fill ``m[i*J + j]`` from ``q[0..J-1]``, given a
-#: literal printer. Supplied by the caller that knows the rig (rftc.designer.inertia_c).
-ModelLines = Callable[[Callable[[Fraction], str]], list[str]]
 
 
 @dataclass(frozen=True)
@@ -143,15 +140,15 @@ class InertiaContext:
     words: str
 
 
-def _inertia(design: JointsDesign, model: ModelLines | None) -> InertiaContext:
+def _inertia(design: JointsDesign) -> InertiaContext:
     name, big_j, upper = design.name, design.J, design.name.upper()
     sc = SCALARS[design.joints[0].spec.codegen.scalar]
     inertia = design.spec.inertia
     real = f"{name}_real"
     if inertia.kind == "model":
-        if model is None:
-            raise ValueError("M0 = model needs the arm model's lines (rftc.designer.inertia_c)")
-        lines = model(lambda v: f"(({real}){sc.literal(v, 'an arm-model constant')})")
+        if design.spec.model is None:
+            raise ValueError("M0 = model needs the nominal arm (JointsSpec.model)")
+        lines = inertia_lines(design.spec.model, lambda v: f"(({real}){sc.literal(v, 'an arm-model constant')})", real, sc.ctype)
         tau = [f"tau[{i}] = {' + '.join(f'm[{i * big_j + j}] * v[{j}]' for j in range(big_j))};" for i in range(big_j)]
         return InertiaContext("model", [], lines, tau, _ldl_lines(big_j, real), True, "M0(q) of the arm model at the measured q; a by M0 = L*D*L^T, unrolled")
     assert inertia.matrix is not None
@@ -185,7 +182,7 @@ def _finite_test(design: JointsDesign) -> str:
     return " + ".join([f"y[{j}] * 0" for j in range(big_j)] + [f"r[{k}] * 0" for k in range(big_j * (n + 1))])
 
 
-def render_context(design: JointsDesign, model: ModelLines | None = None) -> Mapping[str, object]:
+def render_context(design: JointsDesign) -> Mapping[str, object]:
     """Everything ``templates/c99/joints.*.jinja`` print for ``design``."""
     spec = design.spec
     first = design.joints[0].spec
@@ -194,7 +191,7 @@ def render_context(design: JointsDesign, model: ModelLines | None = None) -> Map
     for j in range(1, design.J + 1):
         joints.append(_joint(design, j, offset))
         offset += design.joints[j - 1].N
-    inertia = _inertia(design, model)
+    inertia = _inertia(design)
     scheme = get_scheme(first.codegen.scheme)
     pows = sum(pow_calls_per_step(d) for d in design.joints)
     libm = [sc.pow, sc.fabs, sc.copysign] + ([f"sin{sc.suffix}", f"cos{sc.suffix}"] if inertia.uses_q else [])

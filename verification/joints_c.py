@@ -1,0 +1,108 @@
+"""Compile and call a multi-joint controller's C (``templates/c99/joints.*.jinja``) through ctypes.
+
+The state is mirrored member by member (``xhat[NX]``, ``u[J]``, ``faults``, ``fault``) and
+its size checked against the compiler's ``sizeof``; arrays go in and out as numpy.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from rftc.designer.errors import CheckFailed
+from rftc.designer.joints import JointsDesign
+from rftc.verification.cbuild import compile_shared
+
+_SIZEOF = "unsigned long {name}_sizeof_state(void) {{ return (unsigned long)sizeof({name}_state); }}\n"
+
+
+class JointsLibrary:
+    """One compiled multi-joint controller."""
+
+    def __init__(self, path: Path, design: JointsDesign) -> None:
+        self.design = design
+        self.J, self.n = design.J, design.n
+        self.nx = sum(d.N for d in design.joints)
+        self.real = ctypes.c_float if design.joints[0].spec.codegen.scalar == "float" else ctypes.c_double
+        self.dtype = np.float32 if self.real is ctypes.c_float else np.float64
+        self.lib = ctypes.CDLL(str(path))
+        name = design.name
+        fields = [("xhat", self.real * self.nx), ("u", self.real * self.J), ("faults", ctypes.c_ulong), ("fault", ctypes.c_int)]
+        self.State = type("JointsState", (ctypes.Structure,), {"_fields_": fields})
+        sizeof = self.lib[f"{name}_sizeof_state"]
+        sizeof.restype = ctypes.c_ulong
+        if sizeof() != ctypes.sizeof(self.State):
+            raise CheckFailed(f"{name}_state: sizeof {sizeof()} in C, {ctypes.sizeof(self.State)} in the ctypes mirror")
+        ptr = ctypes.POINTER(self.real)
+        self._init = self._fn("init", [ctypes.c_void_p, ptr])
+        self._step = self._fn("step", [ctypes.c_void_p, ptr, ptr, ptr])
+        self._law = self._fn("law", [ctypes.c_void_p, ptr, ptr, ptr])
+        self._observe = self._fn("observe", [ctypes.c_void_p, ptr, ptr])
+        self._inertia = self._fn("inertia", [ptr, ptr])
+        self._run = self._fn("run", [ctypes.c_void_p, ctypes.c_long, ptr, ptr, ptr])
+
+    def _fn(self, what: str, argtypes: list[object]) -> ctypes._CFuncPtr:
+        fn = self.lib[f"{self.design.name}_{what}"]
+        fn.restype = None
+        fn.argtypes = argtypes
+        return fn
+
+    def _in(self, a: object) -> tuple[np.ndarray, ctypes._Pointer]:
+        arr = np.ascontiguousarray(a, dtype=self.dtype)
+        return arr, arr.ctypes.data_as(ctypes.POINTER(self.real))
+
+    def init(self, y0: np.ndarray) -> ctypes.Structure:
+        s = self.State()
+        _, p = self._in(y0)
+        self._init(ctypes.byref(s), p)
+        return s
+
+    def step(self, s: ctypes.Structure, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """r: J×(n+1) (joint j's r, r', …, r^(n) in row j); returns the applied τ."""
+        (ya, yp), (ra, rp) = self._in(y), self._in(r)
+        tau = np.zeros(self.J, dtype=self.dtype)
+        self._step(ctypes.byref(s), yp, rp, tau.ctypes.data_as(ctypes.POINTER(self.real)))
+        return tau
+
+    def law(self, s: ctypes.Structure, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+        (ya, yp), (ra, rp) = self._in(y), self._in(r)
+        tau = np.zeros(self.J, dtype=self.dtype)
+        self._law(ctypes.byref(s), yp, rp, tau.ctypes.data_as(ctypes.POINTER(self.real)))
+        return tau
+
+    def observe(self, s: ctypes.Structure, y: np.ndarray, tau: np.ndarray) -> None:
+        (ya, yp), (ta, tp) = self._in(y), self._in(tau)
+        self._observe(ctypes.byref(s), yp, tp)
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        qa, qp = self._in(q)
+        m = np.zeros(self.J * self.J, dtype=self.dtype)
+        self._inertia(qp, m.ctypes.data_as(ctypes.POINTER(self.real)))
+        return m.reshape(self.J, self.J)
+
+    def run(self, s: ctypes.Structure, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """K samples: y K×J, r K×J×(n+1) -> τ K×J."""
+        (ya, yp), (ra, rp) = self._in(y), self._in(r)
+        k = ya.shape[0]
+        tau = np.zeros((k, self.J), dtype=self.dtype)
+        self._run(ctypes.byref(s), k, yp, rp, tau.ctypes.data_as(ctypes.POINTER(self.real)))
+        return tau
+
+    def xhat(self, s: ctypes.Structure) -> np.ndarray:
+        return np.array(s.xhat[:], dtype=float)
+
+
+def build_joints_library(files: dict[str, str], design: JointsDesign, folder: Path | None = None, defines: tuple[str, ...] = ()) -> JointsLibrary:
+    """Write ``files`` (the generated C, possibly with a planted fault), compile, load."""
+    root = Path(folder) if folder is not None else Path(tempfile.mkdtemp(prefix="rftc-joints-"))
+    root.mkdir(parents=True, exist_ok=True)
+    name = design.name
+    for fname in (f"{name}.h", f"{name}.c"):
+        (root / fname).write_text(files[fname])
+    extra = root / f"{name}_sizeof.c"
+    extra.write_text(f'#include "{name}.h"\n' + _SIZEOF.format(name=name))
+    out = compile_shared([root / f"{name}.c", extra], [root], root / f"lib{name}.so", defines)
+    return JointsLibrary(out, design)
