@@ -50,45 +50,40 @@ class JointsLibrary:
         fn.argtypes = argtypes
         return fn
 
-    def _in(self, a: object) -> tuple[np.ndarray, ctypes._Pointer]:
+    def _in(self, a: object) -> ctypes._Pointer:
+        # the pointer keeps a reference to the array (numpy's data_as), so it outlives the call
         arr = np.ascontiguousarray(a, dtype=self.dtype)
-        return arr, arr.ctypes.data_as(ctypes.POINTER(self.real))
+        return arr.ctypes.data_as(ctypes.POINTER(self.real))
 
     def init(self, y0: np.ndarray) -> ctypes.Structure:
         s = self.State()
-        _, p = self._in(y0)
-        self._init(ctypes.byref(s), p)
+        self._init(ctypes.byref(s), self._in(y0))
         return s
 
     def step(self, s: ctypes.Structure, y: np.ndarray, r: np.ndarray) -> np.ndarray:
         """r: J×(n+1) (joint j's r, r', …, r^(n) in row j); returns the applied τ."""
-        (ya, yp), (ra, rp) = self._in(y), self._in(r)
         tau = np.zeros(self.J, dtype=self.dtype)
-        self._step(ctypes.byref(s), yp, rp, tau.ctypes.data_as(ctypes.POINTER(self.real)))
+        self._step(ctypes.byref(s), self._in(y), self._in(r), tau.ctypes.data_as(ctypes.POINTER(self.real)))
         return tau
 
     def law(self, s: ctypes.Structure, y: np.ndarray, r: np.ndarray) -> np.ndarray:
-        (ya, yp), (ra, rp) = self._in(y), self._in(r)
         tau = np.zeros(self.J, dtype=self.dtype)
-        self._law(ctypes.byref(s), yp, rp, tau.ctypes.data_as(ctypes.POINTER(self.real)))
+        self._law(ctypes.byref(s), self._in(y), self._in(r), tau.ctypes.data_as(ctypes.POINTER(self.real)))
         return tau
 
     def observe(self, s: ctypes.Structure, y: np.ndarray, tau: np.ndarray) -> None:
-        (ya, yp), (ta, tp) = self._in(y), self._in(tau)
-        self._observe(ctypes.byref(s), yp, tp)
+        self._observe(ctypes.byref(s), self._in(y), self._in(tau))
 
     def inertia(self, q: np.ndarray) -> np.ndarray:
-        qa, qp = self._in(q)
         m = np.zeros(self.J * self.J, dtype=self.dtype)
-        self._inertia(qp, m.ctypes.data_as(ctypes.POINTER(self.real)))
+        self._inertia(self._in(q), m.ctypes.data_as(ctypes.POINTER(self.real)))
         return m.reshape(self.J, self.J)
 
     def run(self, s: ctypes.Structure, y: np.ndarray, r: np.ndarray) -> np.ndarray:
         """K samples: y K×J, r K×J×(n+1) -> τ K×J."""
-        (ya, yp), (ra, rp) = self._in(y), self._in(r)
-        k = ya.shape[0]
+        k = np.shape(y)[0]
         tau = np.zeros((k, self.J), dtype=self.dtype)
-        self._run(ctypes.byref(s), k, yp, rp, tau.ctypes.data_as(ctypes.POINTER(self.real)))
+        self._run(ctypes.byref(s), k, self._in(y), self._in(r), tau.ctypes.data_as(ctypes.POINTER(self.real)))
         return tau
 
     def xhat(self, s: ctypes.Structure) -> np.ndarray:

@@ -60,7 +60,7 @@ def closed_loop(step: Callable[[np.ndarray, np.ndarray], np.ndarray], accel: Acc
         for i in range(substeps):
             tt = t + i * h
 
-            def f(x: np.ndarray, v: np.ndarray, at: float) -> tuple[np.ndarray, np.ndarray]:
+            def f(x: np.ndarray, v: np.ndarray, at: float, tau: np.ndarray = tau) -> tuple[np.ndarray, np.ndarray]:
                 return v, accel(x, v, tau, at)
 
             k1 = f(q, qd, tt)
