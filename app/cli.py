@@ -17,16 +17,18 @@ from pathlib import Path
 
 from rftc.build_command import add_parsers as add_report_parsers
 from rftc.designer.design import derive
+from rftc.designer.joints import JointsSpec, derive_joints, load_any_spec
 from rftc.designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
 from rftc.designer.names import check_name, name_from
 from rftc.designer.sensor_check import sensor_warning
 from rftc.designer.serialize import design_to_dict
-from rftc.designer.spec import SCALARS, SCHEMES, load_spec, parse_spec_text
+from rftc.designer.spec import SCALARS, SCHEMES, parse_spec_text
 from rftc.designer.summary import format_summary
 from rftc.designer.targets import target_names
 from rftc.designer.templating import render
+from rftc.joints_command import joints_design_command
 from rftc.output import write_files, write_new
-from rftc.pipeline import certified_design, generate
+from rftc.pipeline import certified_any, generate
 from rftc.streams import GuardedStdout
 from rftc.sweep_command import add_parser as add_sweep_parser
 from rftc.tune_command import add_parser as add_tune_parser
@@ -43,7 +45,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def cmd_design(args: argparse.Namespace) -> int:
-    design = derive(load_spec(args.spec))
+    parsed = load_any_spec(args.spec)
+    if isinstance(parsed, JointsSpec):
+        return joints_design_command(derive_joints(parsed), args.json)
+    design = derive(parsed)
     warning = sensor_warning(design) if design.certified else None
     if args.json:
         print(json.dumps({**design_to_dict(design), "sensor_warning": warning}, indent=2, ensure_ascii=False))
@@ -65,7 +70,7 @@ def cmd_new(args: argparse.Namespace) -> int:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    design = certified_design(args.spec, linear=args.linear, scalar=args.scalar, scheme=args.scheme)
+    design = certified_any(args.spec, linear=args.linear, scalar=args.scalar, scheme=args.scheme)
     files = generate(design, args.target)
     written = write_files(args.output, files, force=args.force)
     print(f"wrote {len(written)} files for {design.name} to {args.output}: {', '.join(p.name for p in written)}")

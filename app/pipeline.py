@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
+from rftc.designer.joints import JointsDesign, derive_joints, load_any_spec, validate_joints
 from rftc.designer.spec import Spec, load_spec
 
 if TYPE_CHECKING:  # CasADi loads only when a verification runs
@@ -68,7 +69,29 @@ def certified_design(
     return derive(parsed).require_certified(where)
 
 
-def generate(design: Design, target: str = "c99") -> dict[str, str | bytes]:
+def certified_any(
+    spec: str | Path,
+    *,
+    linear: bool = False,
+    scalar: str | None = None,
+    scheme: str | None = None,
+) -> Design | JointsDesign:
+    """:func:`certified_design` for a spec of either form: a multi-joint spec
+    (``plant.joints``) gives a :class:`~rftc.designer.joints.JointsDesign`, every joint
+    certified, with the overrides applied to every joint."""
+    parsed = load_any_spec(spec)
+    if isinstance(parsed, Spec):
+        return certified_design(parsed, linear=linear, scalar=scalar, scheme=scheme)
+    overrides = {k: v for k, v in (("scalar", scalar), ("scheme", scheme)) if v}
+    if overrides:
+        joints = tuple(dataclasses.replace(j, codegen=dataclasses.replace(j.codegen, **overrides)) for j in parsed.joints)
+        parsed = validate_joints(dataclasses.replace(parsed, joints=joints))
+    if linear:
+        parsed = parsed.linear_baseline()
+    return derive_joints(parsed).require_certified(str(spec))
+
+
+def generate(design: Design | JointsDesign, target: str = "c99") -> dict[str, str | bytes]:
     """The generated code of ``design`` for ``target``: {file name: text or bytes}.
 
     Parameters
@@ -91,7 +114,7 @@ def generate(design: Design, target: str = "c99") -> dict[str, str | bytes]:
     ['paper.c', 'paper.h', 'paper.py']
     """
     files: dict[str, str | bytes] = dict(generate_files(design, target))
-    if target == "fmu":
+    if target == "fmu" and isinstance(design, Design):
         from rftc.fmu_package import package_fmu
 
         return package_fmu(design, files)

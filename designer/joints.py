@@ -259,8 +259,6 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
             specs.append(parse_spec(_joint_document(data, per_joint.get(j, {}), n), source_sha256))
         except SpecError as error:
             raise _prefixed(error, j) from None
-    if specs[0].codegen.scheme == "implicit":
-        raise SpecError("codegen.scheme", "multi-joint designs take the explicit schemes (euler, rk4); implicit is single-joint for now", "implicit")
     for key in ("name", "disturbance", "controller", "observer", "sampling", "codegen", "rig"):
         top.raw(key, required=False)
     rig_table = top.table("rig", required=False)
@@ -268,7 +266,20 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
     rig = parse_rig(rig_table, n, specs[0].m) if rig_table is not None else None
     if inertia.kind == "model" and getattr(rig, "kind", None) != "arm":
         raise SpecError("plant.inertia", '"model" takes M0(q) from the arm model: it needs [rig] kind = "arm"', MODEL)
-    return JointsSpec(name=specs[0].name, joints=tuple(specs), inertia=inertia, rig=rig, source_sha256=source_sha256)
+    return validate_joints(JointsSpec(name=specs[0].name, joints=tuple(specs), inertia=inertia, rig=rig, source_sha256=source_sha256, model=nominal_arm(rig)))
+
+
+def validate_joints(spec: JointsSpec) -> JointsSpec:
+    """The rules across joints (also after an override of codegen): ``spec`` unchanged."""
+    if spec.joints[0].codegen.scheme == "implicit":
+        raise SpecError("codegen.scheme", "multi-joint designs take the explicit schemes (euler, rk4); implicit is single-joint for now", "implicit")
+    return spec
+
+
+def nominal_arm(rig: Rig | None) -> ArmParams | None:
+    """The nominal arm of an ``arm`` rig (what M0 = model evaluates), else None."""
+    nominal = getattr(rig, "nominal_arm", None)
+    return nominal() if callable(nominal) else None
 
 
 def derive_joints(spec: JointsSpec) -> JointsDesign:

@@ -97,7 +97,11 @@ class ReplayResult:
 
 
 def replay(lib: JointsLibrary, ref: JointsReference, y: np.ndarray, r: np.ndarray) -> ReplayResult:
-    """Sample-synchronous replay of recorded y (K×J), r (K×J×(n+1))."""
+    """Sample-synchronous replay of recorded y (K×J), r (K×J×(n+1)). The reference reads
+    the inputs as the C does, rounded to its scalar type, so that what differs is the
+    arithmetic and not the measurement (|e|^(kι+1) is steep at e = 0)."""
+    y = y.astype(lib.dtype).astype(float)
+    r = r.astype(lib.dtype).astype(float)
     state = lib.init(y[0])
     samples = y.shape[0]
     taus_c, taus_r = np.zeros_like(y), np.zeros_like(y)
