@@ -17,8 +17,8 @@ from pathlib import Path
 
 from rftc.build_command import add_parsers as add_report_parsers
 from rftc.designer.design import derive
-from rftc.designer.joints import JointsSpec, derive_joints, load_any_spec
 from rftc.designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
+from rftc.designer.joints import JointsSpec, derive_joints, load_any_spec
 from rftc.designer.names import check_name, name_from
 from rftc.designer.sensor_check import sensor_warning
 from rftc.designer.serialize import design_to_dict

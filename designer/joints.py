@@ -220,7 +220,7 @@ def _merged(shared: object, override: object) -> object:
 
 
 def _joint_document(data: dict[str, Any], override: dict[str, Any], n: int) -> dict[str, Any]:
-    doc = {key: data[key] for key in ("name", "disturbance", "controller", "observer", "sampling", "codegen") if key in data}
+    doc: dict[str, Any] = {key: data[key] for key in ("name", "disturbance", "controller", "observer", "sampling", "codegen") if key in data}
     doc["plant"] = {"order": n, "input_gain": 1}
     for section in JOINT_SECTIONS:
         if section in override:
