@@ -14,6 +14,7 @@ from collections.abc import Callable
 from fractions import Fraction
 from typing import Protocol
 
+from rftc.designer.rig_arm import parse_arm
 from rftc.designer.rig_chain import parse_chain
 from rftc.designer.rig_fields import Load, Reference
 from rftc.designer.rig_manipulator import parse_manipulator
@@ -40,13 +41,18 @@ class Rig(Protocol):
     def sensor(self) -> Sensor: ...
 
     @property
+    def channels(self) -> int:
+        """Inputs = outputs: 1, or J for the arm (whose single-channel view above is joint 0's)."""
+        ...
+
+    @property
     def encoder_span(self) -> float:
         """What an encoder's 2^bits counts cover, in output units."""
         ...
 
 
 #: kind -> parser of the ``[rig]`` table, given the spec's n and m
-RIG_KINDS: dict[str, Callable[[Table, int, int], Rig]] = {"manipulator": parse_manipulator, "chain": parse_chain}
+RIG_KINDS: dict[str, Callable[[Table, int, int], Rig]] = {"manipulator": parse_manipulator, "chain": parse_chain, "arm": parse_arm}
 DEFAULT_KIND = "manipulator"
 #: the kind of a spec without a ``[rig]`` section, every key at its default
 NO_RIG_KIND = "chain"

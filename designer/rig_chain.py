@@ -46,6 +46,7 @@ class ChainRig:
     sensor: Sensor
     load: Load | None  # None when the spec sets value = 0
     kind: ClassVar[str] = "chain"
+    channels: ClassVar[int] = 1
     encoder_span: ClassVar[float] = 1.0  # an encoder on the chain counts 2^bits per unit of output
 
 

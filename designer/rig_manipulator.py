@@ -39,6 +39,7 @@ class ManipulatorRig:
     duration: Fraction
     sensor: Sensor
     kind: ClassVar[str] = "manipulator"
+    channels: ClassVar[int] = 1
     encoder_span: ClassVar[float] = 2 * math.pi  # rad: an encoder's counts are per revolution
 
     def link_inertia(self) -> Fraction:

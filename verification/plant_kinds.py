@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from rftc.designer.errors import SpecError
 from rftc.designer.spec import Spec
+from rftc.verification.plant_arm import ARM
 from rftc.verification.plant_chain import CHAIN
 from rftc.verification.plant_manipulator import MANIPULATOR
 from rftc.verification.plants import Plant, PlantKind
 
-PLANT_KINDS: dict[str, PlantKind] = {"manipulator": MANIPULATOR, "chain": CHAIN}
+PLANT_KINDS: dict[str, PlantKind] = {"manipulator": MANIPULATOR, "chain": CHAIN, "arm": ARM}
 #: a run shorter than this many samples has no steady state to measure a band over
 MIN_SAMPLES = 100
 

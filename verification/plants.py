@@ -42,6 +42,14 @@ class PlantModel:
 
     sensor: SensorModel
     output_state: int = 0  # index in x of the controlled output y
+    #: inputs = outputs; > 1 (the arm) makes u, load and ν vectors of this length, the output
+    #: h(x) = x[output_states] and each channel's states normal form from its output state on
+    channels: int = 1
+
+    @property
+    def output_states(self) -> tuple[int, ...]:
+        """Index in x of each channel's output (``(output_state,)`` for a single channel)."""
+        return (self.output_state,)
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -70,8 +78,8 @@ class PlantModel:
         raise NotImplementedError
 
     def output_expr(self, x: ca.SX, p: ca.SX) -> ca.SX:
-        """The controlled output y = h(x) = x[output_state] in model units, before the sensor."""
-        return x[self.output_state]
+        """The controlled output y = h(x) = x[output_states] in model units, before the sensor."""
+        return ca.vertcat(*(x[i] for i in self.output_states))
 
 
 @dataclass(frozen=True)
@@ -94,10 +102,23 @@ class Plant:
         """h(x) of every row of ``x`` (K, nx): the controlled output, before the sensor."""
         return x[:, self.model.output_state]
 
+    def outputs(self, x: np.ndarray, nu: np.ndarray | float = 0.0) -> np.ndarray:
+        """Every channel's measurement (``channels`` values) with the sample's draws ``nu``."""
+        return np.asarray(plant_functions(self.model)[1](x, nu, np.asarray(self.params)), dtype=float).ravel()
+
+    def true_outputs(self, x: np.ndarray) -> np.ndarray:
+        """h(x) of every row of ``x`` (K, nx) for every channel: (K, channels)."""
+        return x[:, list(self.model.output_states)]
+
+
+def _channel_symbol(model: PlantModel, name: str) -> ca.SX:
+    # a scalar symbol for one channel, exactly as before channels existed
+    return ca.SX.sym(name) if model.channels == 1 else ca.SX.sym(name, model.channels)
+
 
 def _symbols(model: PlantModel) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
     x = ca.SX.sym("x", model.nx)
-    u, t, load = ca.SX.sym("u"), ca.SX.sym("t"), ca.SX.sym("load")
+    u, t, load = _channel_symbol(model, "u"), ca.SX.sym("t"), _channel_symbol(model, "load")
     return x, u, t, load, ca.SX.sym("p", model.n_params)
 
 
@@ -107,11 +128,12 @@ def plant_functions(model: PlantModel) -> tuple[ca.Function, ca.Function]:
 
     ``rftc_plant(x, u, t, load, p) -> x_next`` and ``rftc_sensor(x, nu, p) -> y`` (ν the
     sample's standard normal draw; the sensor's delay is the loops'); the names are fixed
-    because the C-in-the-loop driver calls their generated C.
+    because the C-in-the-loop driver calls their generated C. With ``channels`` > 1, u,
+    load, ν and y are vectors of that length.
     """
     x, u, t, load, p = _symbols(model)
     step = ca.Function("rftc_plant", [x, u, t, load, p], [model.step_expr(x, u, t, load, p)], ["x", "u", "t", "load", "p"], ["x_next"])
-    nu = ca.SX.sym("nu")
+    nu = _channel_symbol(model, "nu")
     reading = model.sensor.measure(model.output_expr(x, p), nu, p[len(model.param_names) :])
     sensor = ca.Function("rftc_sensor", [x, nu, p], [reading], ["x", "nu", "p"], ["y"])
     return step, sensor

@@ -93,8 +93,13 @@ def sensor_model(sensor: Sensor, span: float) -> tuple[SensorModel, tuple[float,
     return SENSOR_MODELS[sensor.kind](sensor, span)
 
 
-def noise_sequence(sensor: Sensor, samples: int) -> np.ndarray:
-    """ν_0..ν_{K−1}: standard normal draws of ``default_rng(seed)`` for a noisy sensor, zeros otherwise."""
+def noise_sequence(sensor: Sensor, samples: int, channels: int = 1) -> np.ndarray:
+    """ν_0..ν_{K−1}: standard normal draws of ``default_rng(seed)`` for a noisy sensor, zeros otherwise.
+
+    Shape (K,) for one channel; (K, channels) for several (the arm: one sensor per joint),
+    drawn row after row, so channel 0 of a J-channel sequence is not the 1-channel one.
+    """
+    shape = samples if channels == 1 else (samples, channels)
     if sensor.noise_sigma() is None:
-        return np.zeros(samples)
-    return np.random.default_rng(getattr(sensor, "seed", 0)).standard_normal(samples)
+        return np.zeros(shape)
+    return np.random.default_rng(getattr(sensor, "seed", 0)).standard_normal(shape)
