@@ -34,7 +34,7 @@ def joints_design_command(design: JointsDesign, as_json: bool) -> int:
         print(json.dumps(out, indent=2, ensure_ascii=False))
     else:
         print(f"{design.name}: {design.J} joints coupled through M0 (eq. 20); {inertia_words(design)}")
-        for j, d in enumerate(design.joints, 1):
+        for j, d in enumerate(design.joints):
             print(f"\njoint[{j}] (unit input gain: the law's output is the commanded acceleration)")
             print(format_summary(d))
     return EXIT_OK if design.certified else EXIT_CHECK_FAILED

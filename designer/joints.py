@@ -7,10 +7,10 @@ observer is fed the applied acceleration a = M0(q)⁻¹·τ_sat (eq. 20).
 
 A spec states ``plant.joints = J`` and ``plant.inertia`` (M0) instead of
 ``plant.input_gain``; the sections ``[disturbance]``, ``[controller]``, ``[observer]``
-hold for every joint, and ``[joint.<j>.<section>]`` (j = 1..J) overrides their keys for
+hold for every joint, and ``[joint.<j>.<section>]`` (j = 0..J−1, as ``[[rig.joints]]``) overrides their keys for
 joint j. Each joint is then parsed by today's :func:`~rftc.designer.spec.parse_spec`, so
 every rule of a single-joint spec holds per joint; its errors name the joint
-(``joint[2].observer.poles``). A spec without ``plant.joints`` is a single-joint spec and
+(``joint[1].observer.poles``). A spec without ``plant.joints`` is a single-joint spec and
 parses exactly as before.
 """
 
@@ -63,7 +63,7 @@ class Inertia:
 class JointsSpec:
     """A validated multi-joint design statement.
 
-    ``joints[j]`` is joint j+1 as a single-joint Spec with ψ0 = 1 (its input is the
+    ``joints[j]`` is joint j as a single-joint Spec with ψ0 = 1 (its input is the
     acceleration a_j); its ``controller.u_min``/``u_max`` bound the torque τ_j.
     """
 
@@ -82,6 +82,11 @@ class JointsSpec:
     @property
     def n(self) -> int:
         return self.joints[0].n
+
+    @property
+    def m(self) -> int:
+        """Joint 0's m (the rig's view of a spec; each joint may have its own)."""
+        return self.joints[0].m
 
     @property
     def ts(self) -> Fraction:
@@ -131,7 +136,7 @@ class JointsDesign:
 
     def require_certified(self, spec_path: str) -> JointsDesign:
         """This design, or CheckFailed (exit 1) naming the first joint that is not certified."""
-        for j, d in enumerate(self.joints, 1):
+        for j, d in enumerate(self.joints):
             if not d.certified:
                 raise CheckFailed(f"{self.name}: joint[{j}] is not certified Hurwitz; run rftc design {spec_path}")
         return self
@@ -245,7 +250,7 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
     overrides = top.table("joint", required=False)
     per_joint: dict[int, dict[str, Any]] = {}
     if overrides is not None:
-        for key in [str(j) for j in range(1, joints + 1)]:
+        for key in [str(j) for j in range(joints)]:
             if overrides.has(key):
                 section = overrides.table(key)
                 for s in JOINT_SECTIONS:
@@ -254,7 +259,7 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
                 per_joint[int(key)] = data["joint"][key]
         overrides.finish()
     specs = []
-    for j in range(1, joints + 1):
+    for j in range(joints):
         try:
             specs.append(parse_spec(_joint_document(data, per_joint.get(j, {}), n), source_sha256))
         except SpecError as error:
@@ -264,6 +269,9 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
     rig_table = top.table("rig", required=False)
     top.finish()
     rig = parse_rig(rig_table, n, specs[0].m) if rig_table is not None else None
+    channels = getattr(rig, "channels", joints)
+    if channels != joints:
+        raise SpecError("rig.joints", f"must describe plant.joints = {joints} joints", channels)
     if inertia.kind == "model" and getattr(rig, "kind", None) != "arm":
         raise SpecError("plant.inertia", '"model" takes M0(q) from the arm model: it needs [rig] kind = "arm"', MODEL)
     return validate_joints(JointsSpec(name=specs[0].name, joints=tuple(specs), inertia=inertia, rig=rig, source_sha256=source_sha256, model=nominal_arm(rig)))
@@ -278,14 +286,14 @@ def validate_joints(spec: JointsSpec) -> JointsSpec:
 
 def nominal_arm(rig: Rig | None) -> ArmParams | None:
     """The nominal arm of an ``arm`` rig (what M0 = model evaluates), else None."""
-    nominal = getattr(rig, "nominal_arm", None)
+    nominal = getattr(rig, "nominal", None)
     return nominal() if callable(nominal) else None
 
 
 def derive_joints(spec: JointsSpec) -> JointsDesign:
     """Derive every joint's design; a SpecError names the joint."""
     designs = []
-    for j, s in enumerate(spec.joints, 1):
+    for j, s in enumerate(spec.joints):
         try:
             designs.append(derive(s))
         except SpecError as error:
@@ -293,11 +301,14 @@ def derive_joints(spec: JointsSpec) -> JointsDesign:
     return JointsDesign(spec, tuple(designs))
 
 
-def parse_any_text(text: str, where: str = "spec") -> Spec | JointsSpec:
+def parse_any(data: dict[str, Any], source_sha256: str = "") -> Spec | JointsSpec:
     """A single-joint Spec, or a JointsSpec when the document states ``plant.joints``."""
-    data = parse_toml(text, where)
-    sha = hashlib.sha256(text.encode()).hexdigest()
-    return parse_joints_spec(data, sha) if is_joints_document(data) else parse_spec(data, sha)
+    return parse_joints_spec(data, source_sha256) if is_joints_document(data) else parse_spec(data, source_sha256)
+
+
+def parse_any_text(text: str, where: str = "spec") -> Spec | JointsSpec:
+    """:func:`parse_any` of a TOML text."""
+    return parse_any(parse_toml(text, where), hashlib.sha256(text.encode()).hexdigest())
 
 
 def load_any_spec(path: str | Path) -> Spec | JointsSpec:

@@ -22,7 +22,7 @@ BASE = {
     "controller": {"rho": "7/10", "poles": {"bandwidth": 60}, "u_min": -50, "u_max": 50},
     "observer": {"iota": "-2/15", "poles": {"bandwidth": 120}},
     "sampling": {"period": "1e-4"},
-    "joint": {"2": {"controller": {"poles": {"bandwidth": 40}}}},
+    "joint": {"1": {"controller": {"poles": {"bandwidth": 40}}}},
 }
 
 

@@ -21,31 +21,31 @@ def _scaled(m: re.Match, factor: float) -> str:
 
 
 def swap_reference_row(text: str) -> str:
-    """Joint 1's law reads joint 2's reference row (a swapped joint index)."""
-    return _once(r"v\[0\] = arm_j1_law_\(x \+ 0, r \+ 0\);", "v[0] = arm_j1_law_(x + 0, r + 3);", text)
+    """Joint 0's law reads joint 1's reference row (a swapped joint index)."""
+    return _once(r"v\[0\] = arm_j0_law_\(x \+ 0, r \+ 0\);", "v[0] = arm_j0_law_(x + 0, r + 3);", text)
 
 
 def swap_observer_measurement(text: str) -> str:
-    """Joint 1's observer is fed joint 2's measurement (a swapped joint index)."""
-    return _once(r"arm_j1_observe_\(s->xhat \+ 0, y\[0\], a\[0\]\);", "arm_j1_observe_(s->xhat + 0, y[1], a[0]);", text)
+    """Joint 0's observer is fed joint 1's measurement (a swapped joint index)."""
+    return _once(r"arm_j0_observe_\(s->xhat \+ 0, y\[0\], a\[0\]\);", "arm_j0_observe_(s->xhat + 0, y[1], a[0]);", text)
 
 
 def m0_off(text: str, kind: str, factor: float = 1 + 1e-6) -> str:
-    """One entry of M0 off by a relative 1e-6 (the constant M0_1_2, or the model's M0_11 constant)."""
+    """One entry of M0 off by a relative 1e-6 (the constant M0_01, or the constant part of the model's M0_00)."""
     if kind == "model":
         return _once(r"(m\[0\] = \(\(arm_real\))([-0-9.e]+)\)", lambda m: _scaled(m, factor), text)
-    return _once(r"(#define ARM_M0_1_2_ \(\(arm_real\))([-0-9.e]+)\)", lambda m: _scaled(m, factor), text)
+    return _once(r"(#define ARM_M0_0_1_ \(\(arm_real\))([-0-9.e]+)\)", lambda m: _scaled(m, factor), text)
 
 
 def drop_torque_coupling(text: str, kind: str) -> str:
-    """τ_1 without M0_12·v_2: the coupling term of τ = M0·v left out."""
-    term = r" \+ m\[1\] \* v\[1\]" if kind == "model" else r" \+ ARM_M0_1_2_ \* v\[1\]"
+    """τ_0 without M0_01·v_1: the coupling term of τ = M0·v left out."""
+    term = r" \+ m\[1\] \* v\[1\]" if kind == "model" else r" \+ ARM_M0_0_1_ \* v\[1\]"
     return _once(term, "", text)
 
 
 def drop_feed_coupling(text: str, kind: str) -> str:
-    """a_1 without its coupling to τ_2: the observers' feed M0⁻¹·τ with a term left out."""
-    term = r" - l_1_0 \* a\[1\]" if kind == "model" else r" \+ ARM_INV_M0_1_2_ \* tau\[1\]"
+    """a_0 without its coupling to τ_1: the observers' feed M0⁻¹·τ with a term left out."""
+    term = r" - l_1_0 \* a\[1\]" if kind == "model" else r" \+ ARM_INV_M0_0_1_ \* tau\[1\]"
     return _once(term, "", text)
 
 
@@ -55,8 +55,8 @@ def transpose_m0(text: str, kind: str) -> str:
     if kind == "model":
         text = _once(r"tau\[0\] = m\[0\] \* v\[0\] \+ m\[1\] \* v\[1\];", "tau[0] = m[0] * v[0] + m[2] * v[1];", text)
         return _once(r"tau\[1\] = m\[2\] \* v\[0\] \+ m\[3\] \* v\[1\];", "tau[1] = m[1] * v[0] + m[3] * v[1];", text)
-    text = _once(r"tau\[0\] = ARM_M0_1_1_ \* v\[0\] \+ ARM_M0_1_2_ \* v\[1\];", "tau[0] = ARM_M0_1_1_ * v[0] + ARM_M0_2_1_ * v[1];", text)
-    return _once(r"tau\[1\] = ARM_M0_2_1_ \* v\[0\] \+ ARM_M0_2_2_ \* v\[1\];", "tau[1] = ARM_M0_1_2_ * v[0] + ARM_M0_2_2_ * v[1];", text)
+    text = _once(r"tau\[0\] = ARM_M0_0_0_ \* v\[0\] \+ ARM_M0_0_1_ \* v\[1\];", "tau[0] = ARM_M0_0_0_ * v[0] + ARM_M0_1_0_ * v[1];", text)
+    return _once(r"tau\[1\] = ARM_M0_1_0_ \* v\[0\] \+ ARM_M0_1_1_ \* v\[1\];", "tau[1] = ARM_M0_0_1_ * v[0] + ARM_M0_1_1_ * v[1];", text)
 
 
 FAULTS = {

@@ -17,6 +17,7 @@ from spec_docs import example_doc, minimal_doc
 
 from rftc import SpecError, parse_spec
 from rftc.designer.arm_model import inertia
+from rftc.designer.joints import parse_any
 from rftc.designer.rig_arm import MAX_JOINTS, ArmRig
 from rftc.verification.plant_arm import arm_plant
 from rftc.verification.plant_kinds import plant_kind, rig_plant
@@ -44,7 +45,7 @@ def test_the_two_link_example_parses_with_the_numbers_derived_by_hand():
     I_0 = 0.25·0.3²/12 + 0.25·0.05625² + 0.15·0.09375² = 0.003984375; at q = 0
     M_11 = m L²/3 = 0.0135, M_01 = M_11 + m_1 l_0 c_1 = 0.0135 + 0.2·0.3·0.225 = 0.027,
     M_00 = m_0 c_0² + I_0 + m_1 (l_0² + c_1² + 2 l_0 c_1) + I_1 = 0.0795."""
-    rig = parse_spec(_example()).rig
+    rig = parse_any(_example()).rig
     assert isinstance(rig, ArmRig) and rig.channels == 2 and rig.inertia_ratio == Fraction(4, 5)
     link0, link1 = rig.nominal().links
     assert (
@@ -128,7 +129,7 @@ def test_one_joint_is_the_single_links_equation_by_hand():
 
 def test_the_step_matches_an_independent_integrator_on_two_joints():
     """20 samples of the RK4 step (u, load held) against scipy's DOP853 on the plant's rhs."""
-    rig = parse_spec(_example()).rig
+    rig = parse_any(_example()).rig
     ts = 1e-4
     plant = arm_plant(rig, ts, 4, (0.3, -0.5, -0.8, 1.5))
     rhs, p = rhs_function(plant.model), np.asarray(plant.params)
@@ -149,7 +150,7 @@ def test_the_step_matches_an_independent_integrator_on_two_joints():
 def test_each_joint_reads_through_its_own_encoder():
     doc = _example()
     doc["rig"]["sensor"] = {"kind": "encoder", "bits": 8}
-    plant = rig_plant(parse_spec(doc), 4)
+    plant = rig_plant(parse_any(doc), 4)
     quantum = 2 * math.pi / 256
     x = np.array([2.5 * quantum, 9.0, -0.3, 9.0])
     got = plant.outputs(x, np.zeros(2))
@@ -161,9 +162,9 @@ def test_channels_of_every_kind_and_noise_per_channel():
     assert parse_spec(example_doc()).rig.channels == 1 and parse_spec(minimal_doc()).rig.channels == 1
     single = rig_plant(parse_spec(example_doc()), 4)
     assert single.model.channels == 1 and single.model.output_states == (0,)
-    arm = rig_plant(parse_spec(_example()), 4)
+    arm = rig_plant(parse_any(_example()), 4)
     assert arm.model.channels == 2 and arm.model.output_states == (0, 2) and arm.model.nx == 4
-    noisy = parse_spec(dict(_example(), rig=dict(_example()["rig"], sensor={"kind": "noise", "sigma": "1e-3", "seed": 4}))).rig.sensor
+    noisy = parse_any(dict(_example(), rig=dict(_example()["rig"], sensor={"kind": "noise", "sigma": "1e-3", "seed": 4}))).rig.sensor
     one, two = noise_sequence(noisy, 10), noise_sequence(noisy, 10, 2)
     assert one.shape == (10,) and two.shape == (10, 2)
     assert one.tolist() == np.random.default_rng(4).standard_normal(10).tolist()

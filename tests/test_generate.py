@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = [
     ("examples/paper-manipulator.toml", "generated/paper", []),
     ("examples/paper-manipulator.toml", "generated/paper_gpic", ["--linear"]),
+    ("examples/two-link-arm.toml", "generated/two-link-arm", []),  # J = 2, M0(q) from the arm model
 ]
 REFRESH = "python -m pytest tests/test_generate.py --update-golden"
 DIFF_LINES = 60  # of the first differing file; enough to see what changed

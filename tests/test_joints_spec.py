@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import copy
+import tomllib
 from fractions import Fraction as F
+from pathlib import Path
 
 import pytest
 from joint_docs import BASE, doc
 
 from rftc.designer.errors import SpecError
-from rftc.designer.joints import derive_joints, is_joints_document, parse_joints_spec
+from rftc.designer.joints import JointsSpec, derive_joints, is_joints_document, load_any_spec, parse_joints_spec
 from rftc.designer.spec import parse_spec
 
 
@@ -23,7 +25,7 @@ def test_shared_sections_and_overrides_make_each_joint():
     spec = parse_joints_spec(copy.deepcopy(BASE))
     d = derive_joints(spec)
     assert spec.J == 2 and spec.inertia.kind == "matrix"
-    # joint 1: ω_c = 60 -> c = (3600, 120); joint 2 overrides the controller poles: ω_c = 40
+    # joint 0: ω_c = 60 -> c = (3600, 120); joint 1 overrides the controller poles: ω_c = 40
     assert d.joints[0].c == (3600, 120) and d.joints[1].c == (1600, 80)
     # the rest of the controller section is shared: ρ and the torque bounds
     assert d.joints[1].spec.controller.rho == F(7, 10) and d.joints[1].spec.controller.u_max == 50
@@ -32,13 +34,13 @@ def test_shared_sections_and_overrides_make_each_joint():
 
 
 def test_an_override_of_poles_by_gains_replaces_the_shared_poles():
-    data = doc(joint={"1": {"controller": {"gains": [100, 20]}}})
+    data = doc(joint={"0": {"controller": {"gains": [100, 20]}}})
     d = derive_joints(parse_joints_spec(data))
     assert d.joints[0].c == (100, 20) and d.joints[1].c == (3600, 120)
 
 
 def test_the_disturbance_order_may_differ_per_joint():
-    data = doc(joint={"2": {"disturbance": {"order": 1}, "observer": {"iota": "-2/7"}}})
+    data = doc(joint={"1": {"disturbance": {"order": 1}, "observer": {"iota": "-2/7"}}})
     d = derive_joints(parse_joints_spec(data))
     assert (d.joints[0].N, d.joints[1].N) == (5, 3)
 
@@ -46,13 +48,13 @@ def test_the_disturbance_order_may_differ_per_joint():
 @pytest.mark.parametrize(
     "joint, field",
     [
-        ({"2": {"observer": {"iota": "-1/4"}}}, "joint[2].observer.iota"),  # outside (-1/5, 0)
-        ({"2": {"observer": {"poles": [-1, -2]}}}, "joint[2].observer.poles"),  # 2 poles for N = 5
-        ({"1": {"controller": {"rho": "3/2"}}}, "joint[1].controller.rho"),
-        ({"2": {"controller": {"u_min": 60}}}, "joint[2].controller.u_max"),  # u_min >= u_max
-        ({"2": {"controller": {"typo": 1}}}, "joint[2].controller.typo"),
-        ({"3": {"controller": {"rho": "1/2"}}}, "joint.3"),  # only joints 1..J
-        ({"2": {"plant": {"order": 3}}}, "joint.2.plant"),  # n is shared: M0 couples q''
+        ({"1": {"observer": {"iota": "-1/4"}}}, "joint[1].observer.iota"),  # outside (-1/5, 0)
+        ({"1": {"observer": {"poles": [-1, -2]}}}, "joint[1].observer.poles"),  # 2 poles for N = 5
+        ({"0": {"controller": {"rho": "3/2"}}}, "joint[0].controller.rho"),
+        ({"1": {"controller": {"u_min": 60}}}, "joint[1].controller.u_max"),  # u_min >= u_max
+        ({"1": {"controller": {"typo": 1}}}, "joint[1].controller.typo"),
+        ({"2": {"controller": {"rho": "1/2"}}}, "joint.2"),  # only joints 0..J-1
+        ({"1": {"plant": {"order": 3}}}, "joint.1.plant"),  # n is shared: M0 couples q''
     ],
 )
 def test_errors_name_the_joint(joint, field):
@@ -61,13 +63,13 @@ def test_errors_name_the_joint(joint, field):
 
 def test_a_rule_of_the_shared_section_fails_at_the_first_joint():
     data = doc(observer={"iota": "-2/15", "poles": [-1, -2, -3]})
-    assert error_of(data).field == "joint[1].observer.poles"
+    assert error_of(data).field == "joint[0].observer.poles"
 
 
 def test_a_shared_iota_valid_for_one_joint_only_names_the_other():
-    # ι = -2/15 lies in (-1/N, 0) for joint 1's N = 5, not for joint 2's N = 8 (-1/8 > -2/15)
-    data = doc(joint={"2": {"disturbance": {"order": 6}}})
-    assert error_of(data).field == "joint[2].observer.iota"
+    # ι = -2/15 lies in (-1/N, 0) for joint 0's N = 5, not for joint 1's N = 8 (-1/8 > -2/15)
+    data = doc(joint={"1": {"disturbance": {"order": 6}}})
+    assert error_of(data).field == "joint[1].observer.iota"
 
 
 @pytest.mark.parametrize(
@@ -117,3 +119,16 @@ def test_a_single_joint_spec_is_not_a_joints_document_and_a_joints_spec_is_not_s
     with pytest.raises(SpecError) as info:
         parse_spec(copy.deepcopy(BASE))
     assert info.value.field == "plant.joints"
+
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
+
+
+def test_the_example_takes_m0_from_its_rig_and_the_rig_must_have_j_joints():
+    spec = load_any_spec(EXAMPLE)
+    assert isinstance(spec, JointsSpec) and spec.inertia.kind == "model" and spec.model == spec.rig.nominal()
+    data = tomllib.loads(EXAMPLE.read_text())
+    data["plant"]["joints"] = 3
+    with pytest.raises(SpecError) as info:
+        parse_joints_spec(data)
+    assert info.value.field == "rig.joints"

@@ -3,7 +3,7 @@
 Each joint's law (eq. 12, unit input gain: the commanded acceleration v_j) and observer
 (eq. 11, fed the applied acceleration a_j) are printed by the single-joint
 :class:`~rftc.designer.targets.c99_print.C99Printer`, each with its own tag
-(``NAME_j1_…``), so the law and the schemes live in one place. This module adds the
+(``NAME_j0_…``), so the law and the schemes live in one place. This module adds the
 coupling: τ = M0(q)·v, saturation of each τ_j, and a = M0(q)⁻¹·τ_sat.
 
 M0 is printed three ways (``rftc.designer.joints.Inertia``):
@@ -54,8 +54,8 @@ class JointContext:
 
 
 def joint_printer(design: JointsDesign, j: int) -> C99Printer:
-    """The printer of joint ``j`` (1-based): its constants and functions tagged ``NAME_jJ``."""
-    pr = C99Printer(design.joints[j - 1])
+    """The printer of joint ``j`` (0-based, as ``[[rig.joints]]``): its constants and functions tagged ``NAME_jJ``."""
+    pr = C99Printer(design.joints[j])
     pr.tag = f"{design.name}_j{j}"
     pr.estimate = "x"
     pr.nx_macro = pr.constant("NX")
@@ -63,7 +63,7 @@ def joint_printer(design: JointsDesign, j: int) -> C99Printer:
 
 
 def _joint(design: JointsDesign, j: int, offset: int) -> JointContext:
-    d = design.joints[j - 1]
+    d = design.joints[j]
     pr = joint_printer(design, j)
     scheme = get_scheme(d.spec.codegen.scheme)
     consts = [(pr.constant("NX"), str(d.N))]
@@ -158,7 +158,7 @@ def _inertia(design: JointsDesign) -> InertiaContext:
     def macro(prefix: str, value: Fraction, i: int, j: int, what: str) -> str | None:
         if value == 0:
             return None
-        key = f"{upper}_{prefix}_{i + 1}_{j + 1}_"
+        key = f"{upper}_{prefix}_{i}_{j}_"
         consts.append((key, f"(({real}){sc.literal(value, what)})"))
         return key
 
@@ -188,9 +188,9 @@ def render_context(design: JointsDesign) -> Mapping[str, object]:
     first = design.joints[0].spec
     sc = SCALARS[first.codegen.scalar]
     joints, offset = [], 0
-    for j in range(1, design.J + 1):
+    for j in range(design.J):
         joints.append(_joint(design, j, offset))
-        offset += design.joints[j - 1].N
+        offset += design.joints[j].N
     inertia = _inertia(design)
     scheme = get_scheme(first.codegen.scheme)
     pows = sum(pow_calls_per_step(d) for d in design.joints)
