@@ -21,7 +21,7 @@ from rftc.designer.spec_text import read_spec_text
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
-from rftc.pipeline import certified_design, generate, prepare_verify, verify_tasks
+from rftc.pipeline import certified_any, certified_design, generate, prepare_verify, verify_tasks
 
 if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
     from rftc.document import Section
@@ -217,6 +217,13 @@ def _precheck(out: str, design: Design, force: bool, with_c: bool) -> None:
 
 
 def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
+    from rftc.designer.joints import JointsDesign
+
+    chosen = certified_any(args.spec)
+    if isinstance(chosen, JointsDesign):
+        from rftc.joints_build import joints_build
+
+        return joints_build(args, command, with_c, chosen, read_spec_text(args.spec))
     design = _certified(args.spec)
     from rftc.designer.sensor_check import sensor_warning
 

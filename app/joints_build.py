@@ -1,0 +1,192 @@
+"""``rftc build`` / ``rftc report`` for a multi-joint spec: C, verification, experiments, report.
+
+A compact report (``templates/report/joints.*.jinja``): the design per joint, the
+verification of the C against the independent reference, each joint's peak error and
+roughness for the design, its decentralised twin and the linear baseline, the gain
+factor, one figure per joint. Written in one move like the single-joint build.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.designer.joints import JointsDesign
+from rftc.designer.targets import BANNER_MARK
+from rftc.designer.templating import render
+from rftc.joints_command import inertia_words
+from rftc.output import check_target, write_files
+
+DEG = 180 / math.pi
+LABELS = {
+    "design": "design, M0 as stated",
+    "decentralised": "design, M0 = diag M(0)",
+    "linear": "linear baseline (eq. 21)",
+    "linear_decentralised": "linear, M0 = diag M(0)",
+}
+
+
+def _figure(study, design: JointsDesign, j: int) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    experiments = list(study.runs["design"])
+    fig, axes = plt.subplots(len(experiments), 1, figsize=(8, 3 * len(experiments)), squeeze=False)
+    ts = float(design.spec.ts)
+    amplitude = float(design.spec.rig.joints[j].reference.amplitude)
+    lo, hi = study.window
+    for ax, exp in zip(axes[:, 0], experiments):
+        peaks, lost = [], []
+        for label, runs in study.runs.items():
+            e = runs[exp].error[:, j] * DEG
+            t = np.arange(e.size) * ts
+            peak = float(np.max(np.abs(e[(t >= lo) & (t <= hi)])))
+            # a run that left the amplitude is drawn, but the axis is scaled to the others
+            if not peak < amplitude:  # a run that left the amplitude is named, not drawn
+                lost.append(LABELS[label])
+                continue
+            k = slice(None, None, max(1, e.size // 4000))
+            ax.plot(t[k], e[k], lw=0.8, label=LABELS[label])
+            peaks.append(peak)
+        ax.set_xlim(0, t[-1])
+        if peaks:
+            ax.set_ylim(-1.2 * max(peaks), 1.2 * max(peaks))
+        ax.set_ylabel(f"q{j} - q{j},r [deg]")
+        ax.set_title(f"joint {j}, {exp}" + (f"; not drawn (error beyond the amplitude): {', '.join(lost)}" if lost else ""), fontsize=9)
+        ax.legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100, metadata={"Software": BANNER_MARK})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _tables(study, design: JointsDesign) -> tuple[list[dict], list[dict], list[dict]]:
+    from rftc.verification.joints_experiments import joint_metrics
+
+    ts = float(design.spec.ts)
+    rows = []
+    for exp in study.runs["design"]:
+        metrics = {label: joint_metrics(runs[exp], ts, study.window) for label, runs in study.runs.items()}
+        for j in range(design.J):
+            d, c, lin, lc = metrics["design"][j], metrics["decentralised"][j], metrics["linear"][j], metrics["linear_decentralised"][j]
+            rows.append(
+                {
+                    "experiment": exp,
+                    "joint": j,
+                    "design_deg": d.peak_error * DEG,
+                    "decentralised_deg": c.peak_error * DEG,
+                    "linear_deg": lin.peak_error * DEG,
+                    "linear_decentralised_deg": lc.peak_error * DEG,
+                    "ratio": d.peak_error / lin.peak_error if lin.peak_error > 0 else math.nan,
+                    "design_roughness": d.roughness,
+                    "decentralised_roughness": c.roughness,
+                    "linear_roughness": lin.roughness,
+                }
+            )
+    gain = []
+    for f, run in study.gain.items():
+        ms = joint_metrics(run, ts, study.window)
+        amplitude = [float(jt.reference.amplitude) for jt in design.spec.rig.joints]
+        gain.append(
+            {
+                "f": f,
+                "peaks_deg": [m.peak_error * DEG for m in ms],
+                "stable": all(m.finite and m.peak_error * DEG < a for m, a in zip(ms, amplitude)),
+            }
+        )
+    verifications = [
+        {
+            "name": v.name,
+            "replay_tau": v.replay_tau,
+            "replay_xhat": v.replay_xhat,
+            "closed_loop_dq": v.closed_loop_dq,
+            "bound_dq": v.bound_dq,
+            "passed": v.passed,
+        }
+        for v in study.verifications
+    ]
+    return rows, gain, verifications
+
+
+def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: JointsDesign, spec_text: str) -> int:
+    """Run everything and write DIR in one move; exit 1 when a verification check failed."""
+    if design.is_linear:
+        raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
+    if design.spec.rig is None or getattr(design.spec.rig, "kind", None) != "arm":
+        raise SpecError("rig.kind", 'a multi-joint build runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
+    start = time.perf_counter()
+    names = ["report.html", "report.md", "results.json", *(f"figures/joint{j}.png" for j in range(design.J))]
+    if with_c:
+        from rftc.designer.codegen import generate_files
+
+        names += [f"c/{d.name}/{f}" for d in (design, design.baseline()) for f in generate_files(d)]
+    check_target(args.output, names, args.force)
+    print(f"rftc {command}: [1/2] C, verification and experiments (C in the loop on the arm) ...", file=sys.stderr, flush=True)
+    from rftc.verification.joints_experiments import CLOSED_LOOP_S, GAIN_FACTORS, REPLAY_TOL, run_study
+
+    study = run_study(design)
+    print(f"rftc {command}: [2/2] report and figures ...", file=sys.stderr, flush=True)
+    rows, gain, verifications = _tables(study, design)
+    passed = all(v["passed"] for v in verifications)
+    files: dict[str, str | bytes] = {f"figures/joint{j}.png": _figure(study, design, j) for j in range(design.J)}
+    context = {
+        "name": design.name,
+        "J": design.J,
+        "inertia": inertia_words(design),
+        "joints": [
+            {"index": j, "c": [str(v) for v in d.c], "ell": [str(v) for v in d.ell], "rho": [str(v) for v in d.rho], "iota": str(d.spec.observer.iota)}
+            for j, d in enumerate(design.joints)
+        ],
+        "rows": rows,
+        "gain": gain,
+        "gain_factors": list(GAIN_FACTORS),
+        "verifications": verifications,
+        "passed": passed,
+        "gain_errors": {LABELS[k]: v for k, v in study.gain_errors.items()},
+        "window": study.window,
+        "replay_tol": REPLAY_TOL,
+        "closed_loop_s": CLOSED_LOOP_S,
+        "banner_mark": BANNER_MARK,
+        "spec_sha256": design.spec.source_sha256,
+        "spec_text": spec_text,
+    }
+    files["report.md"] = render("report/joints.md.jinja", template="joints.md.jinja", **context)
+    files["report.html"] = render("report/joints.html.jinja", template="joints.html.jinja", **context)
+    files["results.json"] = (
+        json.dumps(
+            {
+                "generator": BANNER_MARK,
+                "name": design.name,
+                "joints": design.J,
+                "window_s": list(study.window),
+                "experiments": rows,
+                "gain": gain,
+                "gain_errors": {k: list(v) for k, v in study.gain_errors.items()},
+                "verification": verifications,
+                "passed": passed,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
+    if with_c:
+        for name, generated in study.c_files.items():
+            files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
+    write_files(args.output, files, force=args.force)
+    out = Path(args.output)
+    print(f"rftc {command}: wrote {len(files)} files to {out} in {time.perf_counter() - start:.1f} s; open {out / 'report.html'} in a browser")
+    if not passed:
+        print(f"rftc {command}: verification failed; see the Verification section of the report", file=sys.stderr)
+        return EXIT_CHECK_FAILED
+    return EXIT_OK

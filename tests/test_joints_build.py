@@ -1,0 +1,49 @@
+"""``rftc build`` on the two-link example: C, verification, the experiments' goals."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from rftc.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "two-link-arm.toml"
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("out2")
+    assert main(["build", str(EXAMPLE), "-o", str(out)]) == 0
+    return out
+
+
+def test_build_writes_the_c_the_report_and_the_figures(built):
+    for name in ("report.html", "report.md", "results.json", "figures/joint0.png", "figures/joint1.png", "c/arm/arm.c", "c/arm_gpic/arm_gpic.c"):
+        assert (built / name).is_file(), name
+    # the C in c/arm is the golden one: the build generates what `rftc generate` does
+    assert (built / "c/arm/arm.c").read_text() == (ROOT / "generated/two-link-arm/arm.c").read_text()
+
+
+def test_the_c_passes_verification_against_the_reference(built):
+    results = json.loads((built / "results.json").read_text())
+    assert results["passed"] and [v["name"] for v in results["verification"]] == ["arm", "arm_gpic"]
+    assert all(v["replay_tau"] < 1e-12 and v["closed_loop_dq"] < v["bound_dq"] for v in results["verification"])
+
+
+def test_each_joint_peaks_below_a_tenth_of_the_baseline(built):
+    """Issue 12's goal with an ideal sensor, both experiments, every joint."""
+    rows = json.loads((built / "results.json").read_text())["experiments"]
+    assert {(r["experiment"], r["joint"]) for r in rows} == {("offload", 0), ("offload", 1), ("onload", 0), ("onload", 1)}
+    assert all(r["design_deg"] <= r["linear_deg"] / 10 for r in rows), rows
+
+
+def test_m0_of_q_absorbs_only_the_model_error(built):
+    """True arm = 0.8 × nominal ([rig] inertia_ratio): M_true⁻¹·M0(q) = 1.25·I at every q,
+    by hand; the decentralised M0 leaves a gain error far beyond the f = 5 that fails."""
+    errors = json.loads((built / "results.json").read_text())["gain_errors"]
+    assert errors["design"] == pytest.approx([1.25, 1.25], rel=1e-12)
+    lo, hi = errors["decentralised"]
+    assert lo < 1 < 5 < hi

@@ -1,0 +1,202 @@
+"""The arm's experiments and verification for a multi-joint design (``rftc build``).
+
+Experiments (C in the loop on the rig's true arm, ideal sensor, from rest at q = 0):
+1. offload: joint j tracks A_j·sin(2π f_j t) (its ``[[rig.joints]]`` reference: the two
+   joints at different frequencies); 2. onload: as 1 plus each joint's load step
+   (the elbow's in the example); 3. the gain factor: M0 replaced by f·M0 in the law and
+   the observers, f ∈ :data:`GAIN_FACTORS`. Each run is reported per joint: the peak
+   error over the window [2 s, duration] and the torque's roughness rms(Δτ)/rms(τ) there.
+Variants: the design, the same laws with M0 decentralised (the nominal M(0)'s diagonal),
+the linear baseline (eq. 21) with the design's M0, and the linear baseline decentralised.
+
+Verification: the C against the independent reference (``joints_reference``), on the same
+plant: a sample-synchronous replay of the C loop's recorded y, and the two closed loops
+side by side over :data:`CLOSED_LOOP_S`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+
+from rftc.designer.arm_model import ArmParams, Link
+from rftc.designer.codegen import generate_files
+from rftc.designer.joints import Inertia, JointsDesign, derive_joints
+from rftc.verification.joints_c import build_joints_library
+from rftc.verification.joints_cloop import ArmRun, JointsCLoop, reference_arm_loop
+from rftc.verification.joints_loop import reference_stepper, replay, sinusoids
+from rftc.verification.joints_reference import JointsReference
+from rftc.verification.plant_arm import arm_plant
+
+GAIN_FACTORS = (0.85, 0.9, 1.0, 5.0)  # the paper's experiment 3
+SUBSTEPS = 4
+REPLAY_TOL = 1e-12  # relative to each signal's range; measured ≤ 1e-15 (tests/test_joints_c.py)
+CLOSED_LOOP_S = 0.3  # the Python reference loop's horizon (about 1 s of wall time)
+CLOSED_LOOP_TOL = 1e-6  # max |q_C − q_ref| relative to the largest reference amplitude
+
+
+def rig_references(design: JointsDesign, samples: int) -> np.ndarray:
+    rig = design.spec.rig
+    amps = [float(j.reference.amplitude) * math.pi / 180 for j in rig.joints]
+    return sinusoids(amps, [float(j.reference.frequency) for j in rig.joints], design.n, float(design.spec.ts), samples)
+
+
+def rig_loads(design: JointsDesign, samples: int) -> np.ndarray:
+    rig, ts = design.spec.rig, float(design.spec.ts)
+    t = np.arange(samples) * ts
+    out = np.zeros((samples, design.J))
+    for j, joint in enumerate(rig.joints):
+        if joint.load is not None:
+            out[:, j] = np.where((t >= float(joint.load.start)) & (t < float(joint.load.stop)), float(joint.load.value), 0.0)
+    return out
+
+
+def has_load(design: JointsDesign) -> bool:
+    return any(j.load is not None for j in design.spec.rig.joints)
+
+
+def decentralised(design: JointsDesign) -> JointsDesign:
+    """The same laws with M0 the nominal arm's M(0) diagonal: no coupling in τ or in a."""
+    from rftc.designer.arm_model import inertia
+
+    m = inertia([Fraction(0)] * design.J, design.spec.rig.nominal(), _ExactCos())
+    diag = tuple(tuple(m[i][j] if i == j else Fraction(0) for j in range(design.J)) for i in range(design.J))
+    return derive_joints(design.spec.with_inertia(Inertia("diagonal", diag)))
+
+
+class _ExactCos:
+    """cos/sin at 0 exactly (M(0) in Fractions)."""
+
+    @staticmethod
+    def cos(x: object) -> Fraction:
+        if x != 0:
+            raise ValueError("exact cos only at 0")
+        return Fraction(1)
+
+    @staticmethod
+    def sin(x: object) -> Fraction:
+        if x != 0:
+            raise ValueError("exact sin only at 0")
+        return Fraction(0)
+
+
+def scaled(design: JointsDesign, f: Fraction) -> JointsDesign:
+    """The design with f·M0 in the law and the observers (experiment 3)."""
+    spec = design.spec
+    if spec.inertia.kind == "model":
+        assert spec.model is not None
+        links = tuple(Link(k.length, f * k.mass, k.com, f * k.inertia, f * k.armature) for k in spec.model.links)
+        return derive_joints(dataclasses.replace(spec, model=ArmParams(links, spec.model.gravity)))
+    assert spec.inertia.matrix is not None
+    m = tuple(tuple(f * v for v in row) for row in spec.inertia.matrix)
+    return derive_joints(spec.with_inertia(Inertia(spec.inertia.kind, m)))
+
+
+def gain_error_range(design: JointsDesign, m0: JointsDesign) -> tuple[float, float]:
+    """The least and largest eigenvalue of M_true(q)⁻¹·M0(q) over q_1..q_{J−1} on a grid
+    (M depends on q only through the angles between links): the gain factors the lumped
+    disturbance must absorb, f = 1 when M0 is exact (the single link's f of experiment 3)."""
+    from rftc.designer.arm_model import inertia
+    from rftc.verification.joints_reference import nominal_inertia
+
+    true = design.spec.rig.true_arm().map(float)
+    m0_of = nominal_inertia(m0)
+    lo, hi = math.inf, -math.inf
+    for angle in np.linspace(-math.pi, math.pi, 73):
+        q = np.array([0.0] + [angle] * (design.J - 1))
+        eig = np.linalg.eigvals(np.linalg.solve(np.array(inertia(list(q), true, math)), m0_of(q))).real
+        lo, hi = min(lo, float(eig.min())), max(hi, float(eig.max()))
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class JointMetrics:
+    peak_error: float  # rad, over the window
+    roughness: float  # rms(Δτ)/rms(τ) over the window
+    finite: bool
+
+
+def joint_metrics(run: ArmRun, ts: float, window: tuple[float, float]) -> list[JointMetrics]:
+    t = np.arange(run.q.shape[0]) * ts
+    inside = (t >= window[0]) & (t <= window[1])
+    out = []
+    for j in range(run.q.shape[1]):
+        e, u = run.error[inside, j], run.tau[inside, j]
+        finite = bool(np.all(np.isfinite(run.q[:, j])) and np.all(np.isfinite(run.tau[:, j])))
+        rms = float(np.sqrt(np.mean(u**2))) if finite else math.nan
+        out.append(
+            JointMetrics(float(np.max(np.abs(e))) if finite else math.inf, float(np.sqrt(np.mean(np.diff(u) ** 2))) / rms if rms > 0 else math.nan, finite)
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class Verification:
+    name: str
+    replay_tau: float
+    replay_xhat: float
+    closed_loop_dq: float  # rad
+    bound_dq: float  # rad
+
+    @property
+    def passed(self) -> bool:
+        return self.replay_tau <= REPLAY_TOL and self.replay_xhat <= REPLAY_TOL and self.closed_loop_dq <= self.bound_dq
+
+
+def verify_design(design: JointsDesign, files: dict[str, str], loop: JointsCLoop, recorded: ArmRun) -> Verification:
+    """Replay the C loop's y against the reference; then both closed loops side by side."""
+    ts = float(design.spec.ts)
+    ref = JointsReference(design)
+    lib = build_joints_library(files, design)
+    k = int(round(CLOSED_LOOP_S / ts))
+    rep = replay(lib, ref, recorded.q[: 2 * k], recorded.r[: 2 * k])
+    r = recorded.r[:k]
+    ref_run = reference_arm_loop(reference_stepper(ref, np.zeros(design.J)), loop.plant, r, ts)
+    c_run = loop.run(r, ts)
+    bound = CLOSED_LOOP_TOL * float(np.max(np.abs(r[:, :, 0])))
+    return Verification(design.name, rep.tau, rep.xhat, float(np.max(np.abs(c_run.q - ref_run.q))), bound)
+
+
+@dataclass(frozen=True)
+class Study:
+    """Every run of the build: {variant: {experiment: ArmRun}}, the gain sweep, the verifications."""
+
+    runs: dict[str, dict[str, ArmRun]]
+    gain: dict[float, ArmRun]
+    verifications: list[Verification]
+    window: tuple[float, float]
+    c_files: dict[str, dict[str, str]]
+    gain_errors: dict[str, tuple[float, float]]  # variant -> eigenvalue range of M_true⁻¹·M0
+
+
+def run_study(design: JointsDesign) -> Study:
+    rig, ts = design.spec.rig, float(design.spec.ts)
+    samples = int(round(float(rig.duration) / ts))
+    duration = float(rig.duration)
+    window = (2.0, duration) if duration > 4 else (duration / 2, duration)
+    r = rig_references(design, samples)
+    loads = rig_loads(design, samples)
+    plant = arm_plant(rig, ts, SUBSTEPS)
+    variants = {"design": design, "decentralised": decentralised(design), "linear": design.baseline(), "linear_decentralised": decentralised(design.baseline())}
+    runs: dict[str, dict[str, ArmRun]] = {}
+    loops: dict[str, JointsCLoop] = {}
+    c_files: dict[str, dict[str, str]] = {}
+    for label, d in variants.items():
+        files = dict(generate_files(d))
+        loops[label] = JointsCLoop(files, d, plant)
+        if label in ("design", "linear"):
+            c_files[d.name] = files
+        runs[label] = {"offload": loops[label].run(r, ts)}
+        if has_load(design):
+            runs[label]["onload"] = loops[label].run(r, ts, loads)
+    gain = {}
+    for f in GAIN_FACTORS:
+        d = scaled(design, Fraction(f).limit_denominator(100))
+        gain[f] = JointsCLoop(dict(generate_files(d)), d, plant).run(r, ts)
+    verifications = [verify_design(variants[k], c_files[variants[k].name], loops[k], runs[k]["offload"]) for k in ("design", "linear")]
+    errors = {k: gain_error_range(design, variants[k]) for k in ("design", "decentralised")}
+    return Study(runs, gain, verifications, window, c_files, errors)
