@@ -22,6 +22,9 @@ and c_i for a = i, link i's centre is p_i = Σ_{a≤i} r_{i,a}·(cos θ_a, sin �
 a constant plus Σ_{a>b} K_jk^{ab}·cos φ_ab with φ_ab = θ_a − θ_b = q_{b+1} + … + q_a.
 C(q, q̇)·q̇ = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q and C's matrix are the Christoffel symbols of that M;
 G = ∂V/∂q with V = −Σ_a W_a (g_x cos θ_a + g_y sin θ_a), W_a = m_a c_a + l_a Σ_{i>a} m_i.
+The sin and cos of a sum of angles are expanded by the addition formulas from those of
+the single q_j (for J = 2, M reads cos q_1 itself; for J = 3, cos(q_1 + q_2) becomes
+cos q_1 cos q_2 − sin q_1 sin q_2).
 """
 
 from __future__ import annotations
@@ -108,12 +111,33 @@ def _terms(p: ArmParams) -> tuple[Matrix, list[list[dict[tuple[int, int], Scalar
     return const, coef
 
 
-def _phi(q: Vector, a: int, b: int) -> Scalar:
-    """φ_ab = θ_a − θ_b = q_{b+1} + … + q_a (a > b)."""
-    out = q[b + 1]
-    for i in range(b + 2, a + 1):
-        out = out + q[i]
-    return out
+class _Angles:
+    """sin and cos of the partial sums q_{b+1} + … + q_a (b = −1: the absolute angle θ_a).
+
+    Built by the angle-addition formulas from sin q_j and cos q_j, each asked of ``ops`` at
+    most once: at most 2J transcendental calls per evaluation whatever J, where one call
+    per sum would be O(J²) (and the plant evaluates the rhs 16 times per sample).
+    """
+
+    def __init__(self, q: Vector, ops: Ops) -> None:
+        self._q, self._ops = q, ops
+        self._memo: dict[tuple[str, int, int], Scalar] = {}
+
+    def sin(self, b: int, a: int) -> Scalar:
+        return self._get("s", b, a)
+
+    def cos(self, b: int, a: int) -> Scalar:
+        return self._get("c", b, a)
+
+    def _get(self, f: str, b: int, a: int) -> Scalar:
+        key = (f, b, a)
+        if key not in self._memo:
+            if a == b + 1:
+                self._memo[key] = (self._ops.sin if f == "s" else self._ops.cos)(self._q[a])
+            else:  # sum to a − 1, then add q_a
+                s0, c0, sa, ca = self.sin(b, a - 1), self.cos(b, a - 1), self.sin(a - 1, a), self.cos(a - 1, a)
+                self._memo[key] = s0 * ca + c0 * sa if f == "s" else c0 * ca - s0 * sa
+        return self._memo[key]
 
 
 def _check(q: Vector, p: ArmParams) -> None:
@@ -136,13 +160,13 @@ def inertia(q: Vector, p: ArmParams, ops: Ops) -> Matrix:
     """
     _check(q, p)
     const, coef = _terms(p)
-    n = p.joints
+    n, angles = p.joints, _Angles(q, ops)
     out: Matrix = [[0] * n for _ in range(n)]
     for j in range(n):
         for k in range(j, n):
             value = const[j][k]
             for (a, b), c in coef[j][k].items():
-                value = value + c * ops.cos(_phi(q, a, b))
+                value = value + c * angles.cos(b, a)
             out[j][k] = value
             out[k][j] = value  # the same expression object: symmetric by construction
     return out
@@ -152,13 +176,13 @@ def inertia_derivative(q: Vector, p: ArmParams, ops: Ops, i: int) -> Matrix:
     """∂M/∂q_i, from the closed form (each cos φ_ab contributes −sin φ_ab when b < i ≤ a)."""
     _check(q, p)
     _, coef = _terms(p)
-    n = p.joints
+    n, angles = p.joints, _Angles(q, ops)
     out: Matrix = [[0] * n for _ in range(n)]
     for j in range(n):
         for k in range(n):
             for (a, b), c in coef[j][k].items():
                 if b < i <= a:
-                    out[j][k] = out[j][k] - c * ops.sin(_phi(q, a, b))
+                    out[j][k] = out[j][k] - c * angles.sin(b, a)
     return out
 
 
@@ -204,13 +228,6 @@ def _weights(p: ArmParams) -> Vector:
     return out
 
 
-def _thetas(q: Vector) -> Vector:
-    out: Vector = [q[0]]
-    for value in q[1:]:
-        out.append(out[-1] + value)
-    return out
-
-
 def gravity(q: Vector, p: ArmParams, ops: Ops) -> Vector:
     """G(q) = ∂V/∂q, the torques [N·m] the motors must give to hold the arm still.
 
@@ -218,8 +235,8 @@ def gravity(q: Vector, p: ArmParams, ops: Ops) -> Vector:
     """
     _check(q, p)
     gx, gy = p.gravity
-    theta, w = _thetas(q), _weights(p)
-    terms = [w[a] * (gx * ops.sin(theta[a]) - gy * ops.cos(theta[a])) for a in range(p.joints)]
+    angles, w = _Angles(q, ops), _weights(p)
+    terms = [w[a] * (gx * angles.sin(-1, a) - gy * angles.cos(-1, a)) for a in range(p.joints)]
     out: Vector = []
     for k in range(p.joints):
         acc = terms[k]
@@ -233,10 +250,10 @@ def potential_energy(q: Vector, p: ArmParams, ops: Ops) -> Scalar:
     """V(q) = −Σ_i m_i g·p_i [J], zero when every centre of mass is on the base's y axis."""
     _check(q, p)
     gx, gy = p.gravity
-    theta, w = _thetas(q), _weights(p)
+    angles, w = _Angles(q, ops), _weights(p)
     out: Scalar = 0
     for a in range(p.joints):
-        out = out - w[a] * (gx * ops.cos(theta[a]) + gy * ops.sin(theta[a]))
+        out = out - w[a] * (gx * angles.cos(-1, a) + gy * angles.sin(-1, a))
     return out
 
 

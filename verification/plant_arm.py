@@ -75,17 +75,31 @@ class ArmModel(PlantModel):
         at = len(_HEAD) + len(JOINT_PARAMS) * j + 5
         return p[at], p[at + 1], p[at + 2]
 
-    def disturbance(self, t: ca.SX, p: ca.SX) -> list[ca.SX]:
-        """w(t), one torque per joint."""
+    def _waves(self, p: ca.SX) -> list[list[tuple[ca.SX, ca.SX, ca.SX]]]:
+        """Per joint, its sinusoids' (A, ω, φ)."""
         at = len(_HEAD) + len(JOINT_PARAMS) * self.joints
         out = []
         for j in range(self.joints):
-            w = 0
-            for _ in range(self.n_sinusoids[j]):
-                w += p[at] * ca.sin(2 * ca.pi * p[at + 1] * t + p[at + 2])
-                at += 3
-            out.append(w)
+            out.append([(p[at + 3 * i], 2 * ca.pi * p[at + 3 * i + 1], p[at + 3 * i + 2]) for i in range(self.n_sinusoids[j])])
+            at += 3 * self.n_sinusoids[j]
         return out
+
+    def disturbance(self, t: ca.SX, p: ca.SX) -> list[ca.SX]:
+        """w(t), one torque per joint."""
+        return [sum((amp * ca.sin(omega * t + phase) for amp, omega, phase in waves), ca.SX(0)) for waves in self._waves(p)]
+
+    def disturbance_series(self, t: ca.SX, dt: ca.SX, count: int, p: ca.SX) -> list[list[ca.SX]]:
+        """w(t + i·dt) for i < count, each sinusoid rotated on by the addition formulas:
+        four sin/cos per sinusoid whatever the count, in place of one per time."""
+        series: list[list[ca.SX]] = [[ca.SX(0)] * self.joints for _ in range(count)]
+        for j, waves in enumerate(self._waves(p)):
+            for amp, omega, phase in waves:
+                s, c = ca.sin(omega * t + phase), ca.cos(omega * t + phase)
+                sd, cd = ca.sin(omega * dt), ca.cos(omega * dt)
+                for i in range(count):
+                    series[i][j] = series[i][j] + amp * s
+                    s, c = s * cd + c * sd, c * cd - s * sd
+        return series
 
     def _rhs(self, x: ca.SX, tau: list[ca.SX], w: list[ca.SX], p: ca.SX) -> ca.SX:
         arm = self.arm(p)
@@ -108,17 +122,16 @@ class ArmModel(PlantModel):
     def step_expr(self, x: ca.SX, u: ca.SX, t: ca.SX, load: ca.SX, p: ca.SX) -> ca.SX:
         h = p[0] / self.substeps
         tau = self._torque(u, load)
-        w_start = self.disturbance(t, p)
+        w = self.disturbance_series(t, h / 2, 2 * self.substeps + 1, p)  # at every stage time t + i·h/2
         for i in range(self.substeps):
-            t0 = t + i * h
-            w_mid, w_end = self.disturbance(t0 + h / 2, p), self.disturbance(t0 + h, p)
+            w_start, w_mid, w_end = w[2 * i], w[2 * i + 1], w[2 * i + 2]
             k1 = self._rhs(x, tau, w_start, p)
             k2 = self._rhs(x + h / 2 * k1, tau, w_mid, p)
             k3 = self._rhs(x + h / 2 * k2, tau, w_mid, p)
             k4 = self._rhs(x + h * k3, tau, w_end, p)
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            w_start = w_end
-        return x
+        # one evaluation of each repeated term (a stage's sin/cos, the parameters' products)
+        return ca.cse(x)
 
 
 def arm_values(arm: ArmParams) -> tuple[float, ...]:
