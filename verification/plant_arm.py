@@ -24,7 +24,7 @@ from rftc.designer.errors import SpecError
 from rftc.designer.rig_arm import ArmRig
 from rftc.designer.spec import Spec
 from rftc.verification.plant_manipulator import TORQUE
-from rftc.verification.plants import Channel, Plant, PlantKind, PlantModel
+from rftc.verification.plants import Channel, Plant, PlantKind, PlantModel, plant_functions
 from rftc.verification.sensors import SensorModel, sensor_model
 
 #: per joint in p: link length, mass, centre of mass, inertia, armature, viscous, Coulomb, v_ε
@@ -163,6 +163,22 @@ def arm_plant(rig: ArmRig, ts: Fraction | float, substeps: int = 4, x0: tuple[fl
     sensor, sensor_params = sensor_model(rig.sensor, rig.encoder_span)
     model = ArmModel(rig.channels, substeps, tuple(len(j.disturbance) for j in rig.joints), sensor)
     return Plant(model, (*params, *sensor_params), x0 if x0 is not None else (0.0,) * (2 * rig.channels))
+
+
+def open_loop(plant: Plant, t: np.ndarray, u: np.ndarray, load: np.ndarray | None = None) -> np.ndarray:
+    """States x_0..x_K of ``plant`` from its x0 under held torques u_k (K, channels) at t_k (K,).
+
+    One CasADi ``mapaccum`` of the plant's own step over the K samples (no Python loop per
+    sample): what a test or an open-loop study runs; a closed loop composes
+    ``plants.plant_functions(model)[0]`` with its controller instead.
+    """
+    model = plant.model
+    u = np.asarray(u, dtype=float).reshape(len(t), model.channels)
+    load = np.zeros_like(u) if load is None else np.asarray(load, dtype=float).reshape(u.shape)
+    step = plant_functions(model)[0].mapaccum("rftc_open_loop", len(t))
+    params = np.tile(np.asarray(plant.params)[:, None], (1, len(t)))
+    states = np.asarray(step(np.asarray(plant.x0), u.T, np.asarray(t, dtype=float)[None, :], load.T, params))
+    return np.vstack([np.asarray(plant.x0)[None, :], states.T])
 
 
 @dataclass(frozen=True)
