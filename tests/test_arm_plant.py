@@ -16,9 +16,8 @@ from scipy.integrate import solve_ivp
 from spec_docs import example_doc, minimal_doc
 
 from rftc import SpecError, parse_spec
-from rftc.designer.arm_model import inertia
+from rftc.designer.arm_model import inertia, kinetic_energy, potential_energy
 from rftc.designer.rig_arm import MAX_JOINTS, ArmRig
-from rftc.designer.arm_model import kinetic_energy, potential_energy
 from rftc.verification.plant_arm import arm_plant, open_loop
 from rftc.verification.plant_kinds import plant_kind, rig_plant
 from rftc.verification.plants import plant_functions, rhs_function
