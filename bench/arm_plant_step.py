@@ -19,13 +19,18 @@ import re
 import shutil
 import subprocess
 import tempfile
+import tomllib
 from pathlib import Path
 
 import casadi as ca
 
-from rftc.designer.spec import load_spec
+from rftc.designer.numbers import parse_number
+from rftc.designer.rig import parse_rig
+from rftc.designer.rig_arm import ArmRig
+from rftc.designer.table import Table
 from rftc.verification.cdriver import write_plant_c
-from rftc.verification.experiments import SUBSTEPS, rig_plant
+from rftc.verification.experiments import SUBSTEPS
+from rftc.verification.plant_arm import arm_plant
 from rftc.verification.plants import plant_functions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,8 +92,18 @@ def _accuracy(plant, samples: int = 2000) -> float:
     return worst
 
 
+def _arm(spec_path: Path) -> tuple[ArmRig, float]:
+    """The spec's ``[rig]`` (kind arm) and sampling period, read alone: whatever form its controller tables take."""
+    doc = tomllib.loads(spec_path.read_text())
+    rig = parse_rig(Table(doc["rig"], "rig"), 2, 3)
+    if not isinstance(rig, ArmRig):
+        raise SystemExit(f"{spec_path}: [rig] kind must be arm")
+    return rig, float(parse_number(doc["sampling"]["period"], "sampling.period"))
+
+
 def _row(spec_path: Path, substeps: int, samples: int, repeat: int, accuracy_samples: int) -> str:
-    plant = rig_plant(load_spec(spec_path), substeps)
+    rig, ts = _arm(spec_path)
+    plant = arm_plant(rig, ts, substeps)
     model = plant.model
     n_instr, n_trans = _counts(plant_functions(model)[0])
     with tempfile.TemporaryDirectory() as tmp:
@@ -127,7 +142,7 @@ def main() -> None:
     if args.smoke:
         args.samples, args.repeat, accuracy_samples = 1000, 1, 20
     spec_path = Path(args.spec)
-    print(f"arm plant step in C, {load_spec(spec_path).rig.channels} joints ({spec_path.name}); the loops' default is {SUBSTEPS} substeps")
+    print(f"arm plant step in C, {_arm(spec_path)[0].channels} joints ({spec_path.name}); the loops' default is {SUBSTEPS} substeps")
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; CPU time is the median of {args.repeat} runs of {args.samples} samples")
     print(
         "| RK4 substeps | CasADi instructions | sin/cos/tanh | machine instructions (callgrind) | CPU ns per sample | max q error vs DOP853, 2000 samples [rad] |"

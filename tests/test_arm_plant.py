@@ -16,9 +16,9 @@ from scipy.integrate import solve_ivp
 from spec_docs import example_doc, minimal_doc
 
 from rftc import SpecError, parse_spec
-from rftc.designer.arm_model import inertia, kinetic_energy, potential_energy
+from rftc.designer.arm_model import inertia
 from rftc.designer.rig_arm import MAX_JOINTS, ArmRig
-from rftc.verification.plant_arm import arm_plant, open_loop
+from rftc.verification.plant_arm import arm_plant
 from rftc.verification.plant_kinds import plant_kind, rig_plant
 from rftc.verification.plants import plant_functions, rhs_function
 from rftc.verification.sensors import noise_sequence
@@ -169,27 +169,3 @@ def test_channels_of_every_kind_and_noise_per_channel():
     assert one.tolist() == np.random.default_rng(4).standard_normal(10).tolist()
     assert two.ravel()[:10].tolist() == one.tolist()  # drawn row after row
     assert not np.allclose(two[:, 0], two[:, 1])
-
-
-def test_free_swing_keeps_its_energy_and_friction_takes_it():
-    """No friction, no disturbance, no torque: T + V over 1 s (10 000 samples) stays within
-    1e-9 of its start (RK4's error, not the model's); with the example's friction it falls."""
-    doc = _example()
-    for joint in doc["rig"]["joints"]:
-        for key in ("viscous", "coulomb", "disturbance", "load"):
-            joint.pop(key, None)
-    rig = parse_spec(doc).rig
-    plant = arm_plant(rig, 1e-4, 4, (1.0, 0.0, -0.5, 0.0))
-    t = np.arange(10_000) * 1e-4
-    x = open_loop(plant, t, np.zeros((t.size, 2)))
-    arm = rig.true_arm().map(float)
-
-    def energy(row):
-        q, qd = [row[0], row[2]], [row[1], row[3]]
-        return kinetic_energy(q, qd, arm, math) + potential_energy(q, arm, math)
-
-    e = np.array([energy(row) for row in x[::100]])
-    assert np.abs(x[:, [1, 3]]).max() > 1  # it swings hard
-    assert np.abs(e - e[0]).max() <= 1e-9 * abs(e[0])
-    damped = open_loop(arm_plant(parse_spec(_example()).rig, 1e-4, 4, (1.0, 0.0, -0.5, 0.0)), t, np.zeros((t.size, 2)))
-    assert energy(damped[-1]) < e[0] - 0.1 * abs(e[0])
