@@ -1,6 +1,7 @@
 """The arm plant against Pinocchio (a second method: spatial-algebra recursions, not a closed
 form): crba's M, rnea's inverse dynamics and aba's forward dynamics at 60 random states per
-arm, and the plant kind's own rhs (friction, disturbance and load included) through aba.
+arm (J = 1, 2, 3 by hand-picked parameters, 4 and 6 drawn at random), and the plant
+kind's own rhs (friction, disturbance and load included) through aba.
 
 Pinocchio is a test dependency (``pin`` in the test extras): its wheel has no CasADi
 bindings, so its numbers are compared with the CasADi functions' numbers.
@@ -15,7 +16,7 @@ import pinocchio as pin
 import pytest
 
 from rftc.designer.arm_model import ArmParams, Link
-from rftc.designer.rig_arm import ArmJoint, ArmRig
+from rftc.designer.rig_arm import MAX_JOINTS, ArmJoint, ArmRig
 from rftc.designer.rig_fields import Load, Reference, Sinusoid
 from rftc.designer.sensors import IdealSensor
 from rftc.verification.plant_arm import arm_functions, arm_plant, arm_values
@@ -78,6 +79,15 @@ def agreement(arm: ArmParams, seed: int = 2026) -> dict[str, float]:
 @pytest.mark.parametrize("name", list(ARMS))
 def test_crba_rnea_aba_agree_with_the_casadi_model(name):
     worst = agreement(ARMS[name])
+    assert max(worst.values()) <= TOLERANCE, worst
+
+
+@pytest.mark.parametrize("joints", [4, MAX_JOINTS])
+def test_random_arms_up_to_the_most_joints_agree(joints):
+    """Random lengths, masses, centres (0 allowed), inertias, armatures and gravity in the plane."""
+    rng = np.random.default_rng(joints)
+    links = tuple(Link(*rng.uniform([0.1, 0.1, 0.0, 1e-4, 0.0], [0.5, 1.0, 0.5, 1e-2, 1e-2])) for _ in range(joints))
+    worst = agreement(ArmParams(links, tuple(rng.uniform(-10, 10, 2))))
     assert max(worst.values()) <= TOLERANCE, worst
 
 
