@@ -14,7 +14,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
-from rftc.pipeline import certified_design, verify
+from rftc.designer.joints import JointsDesign
+from rftc.pipeline import certified_any, certified_design, verify
 from rftc.verification.paper_facts import PAPER_EXP1_BANDS, PAPER_KIND
 
 if TYPE_CHECKING:  # the CasADi-based modules load only when verify runs, not for every rftc command
@@ -91,6 +92,9 @@ def cmd_verify(args: argparse.Namespace) -> int:
     """Handler of ``rftc verify``; returns the exit code."""
     from rftc.verification.experiments import paper_experiment, sample_count
 
+    chosen = certified_any(args.spec)
+    if isinstance(chosen, JointsDesign):
+        return _verify_joints(args, chosen)
     design = certified_design(args.spec)
     given = None
     if args.c_dir is not None:
@@ -106,5 +110,32 @@ def cmd_verify(args: argparse.Namespace) -> int:
     if failed:
         names = ", ".join(f"{c.design}: {c.name}" for c in failed)
         print(f"rftc verify: {len(failed)} check{'s' if len(failed) > 1 else ''} failed ({names})", file=sys.stderr)
+        return EXIT_CHECK_FAILED
+    return EXIT_OK
+
+
+def _verify_joints(args: argparse.Namespace, design: JointsDesign) -> int:
+    """A multi-joint design: replay and closed loop of the design's and the baseline's C
+    against the independent reference of eq. 20 on the rig's arm (DESIGN.md §9)."""
+    from rftc.verification.joints_experiments import CLOSED_LOOP_S, REPLAY_TOL, verify_joints
+
+    if getattr(design.spec.rig, "kind", None) != "arm":
+        raise SpecError("rig.kind", 'a multi-joint verify runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
+    given: dict[str, dict[str, str]] = {}
+    if args.c_dir is not None:
+        folder = Path(args.c_dir)
+        if not (folder / f"{design.name}.h").is_file() or not (folder / f"{design.name}.c").is_file():
+            raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(folder))
+        for name in (design.name, f"{design.name}_gpic"):
+            if (folder / f"{name}.h").is_file() and (folder / f"{name}.c").is_file():
+                given[name] = {f"{name}.{ext}": (folder / f"{name}.{ext}").read_text() for ext in ("h", "c")}
+    results = verify_joints(design, given, args.experiment)
+    print(f"{'controller':<14}{'replay tau':>12}{'replay xhat':>13}{'loop |dq| rad':>15}{'bound rad':>11}  verdict")
+    for v in results:
+        print(f"{v.name:<14}{v.replay_tau:>12.2e}{v.replay_xhat:>13.2e}{v.closed_loop_dq:>15.2e}{v.bound_dq:>11.2e}  {'pass' if v.passed else 'FAIL'}")
+    print(f"replay bound {REPLAY_TOL:.0e} of each signal's range; closed loop over {CLOSED_LOOP_S} s on the arm, experiment {args.experiment}")
+    failed = [v.name for v in results if not v.passed]
+    if failed:
+        print(f"rftc verify: the C of {', '.join(failed)} disagrees with the reference", file=sys.stderr)
         return EXIT_CHECK_FAILED
     return EXIT_OK

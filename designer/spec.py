@@ -134,7 +134,7 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
     plant = top.table("plant")
     if plant.has("joints"):
         # parse_joints_spec takes these; a command that reached here takes one joint only
-        raise SpecError("plant.joints", "a multi-joint spec: this command takes single-joint specs (rftc design and rftc generate take both)")
+        raise SpecError("plant.joints", "a multi-joint spec: this command takes single-joint specs (rftc design, generate, verify, build and report take both)")
     n = plant.integer("order", minimum=1, maximum=MAX_ORDER)
     psi0 = plant.number("input_gain")
     if psi0 == 0:

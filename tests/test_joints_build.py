@@ -47,3 +47,30 @@ def test_m0_of_q_absorbs_only_the_model_error(built):
     assert errors["design"] == pytest.approx([1.25, 1.25], rel=1e-12)
     lo, hi = errors["decentralised"]
     assert lo < 1 < 5 < hi
+
+
+def test_verify_passes_and_a_planted_fault_fails_it(tmp_path, capsys):
+    assert main(["verify", str(EXAMPLE)]) == 0
+    faulty = tmp_path / "c"
+    faulty.mkdir()
+    for ext in ("h", "c"):
+        text = (ROOT / f"generated/two-link-arm/arm.{ext}").read_text()
+        if ext == "c":  # the coupling term of tau_0 left out
+            assert "tau[0] = m[0] * v[0] + m[1] * v[1];" in text
+            text = text.replace("tau[0] = m[0] * v[0] + m[1] * v[1];", "tau[0] = m[0] * v[0];")
+        (faulty / f"arm.{ext}").write_text(text)
+    capsys.readouterr()
+    assert main(["verify", str(EXAMPLE), "--c-dir", str(faulty)]) == 1
+    out = capsys.readouterr()
+    assert "FAIL" in out.out and "arm disagrees" in out.err
+
+
+def test_design_json_and_refusals(capsys):
+    assert main(["design", str(EXAMPLE), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["joints"] == 2 and data["inertia"]["kind"] == "model" and len(data["per_joint"]) == 2
+    assert data["per_joint"][0]["controller"]["gains"] == ["3600", "120"]
+    assert main(["generate", str(EXAMPLE), "-o", "/nonexistent/never", "--target", "python"]) == 2
+    assert "c99 only" in capsys.readouterr().err
+    assert main(["sweep", str(EXAMPLE), "-o", "/nonexistent/never", "--vary", "sensor.bits=8"]) == 2
+    assert "plant.joints" in capsys.readouterr().err

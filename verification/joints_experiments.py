@@ -200,3 +200,20 @@ def run_study(design: JointsDesign) -> Study:
     verifications = [verify_design(variants[k], c_files[variants[k].name], loops[k], runs[k]["offload"]) for k in ("design", "linear")]
     errors = {k: gain_error_range(design, variants[k]) for k in ("design", "decentralised")}
     return Study(runs, gain, verifications, window, c_files, errors)
+
+
+def verify_joints(design: JointsDesign, given: dict[str, dict[str, str]] | None = None, experiment: int = 1) -> list[Verification]:
+    """``rftc verify`` of a multi-joint design: the design's and the baseline's C (``given``
+    by design name, else generated) against the reference on the rig's arm (experiment 1,
+    or 2 with the loads)."""
+    rig, ts = design.spec.rig, float(design.spec.ts)
+    samples = 2 * int(round(CLOSED_LOOP_S / ts))
+    r = rig_references(design, samples)
+    loads = rig_loads(design, samples) if experiment == 2 else None
+    plant = arm_plant(rig, ts, SUBSTEPS)
+    out = []
+    for d in (design, design.baseline()):
+        files = (given or {}).get(d.name) or dict(generate_files(d))
+        loop = JointsCLoop(files, d, plant)
+        out.append(verify_design(d, files, loop, loop.run(r, ts, loads)))
+    return out
