@@ -8,6 +8,7 @@ import dataclasses
 import math
 import os
 import shutil
+from pathlib import Path
 from fractions import Fraction as F
 from functools import lru_cache
 
@@ -232,3 +233,20 @@ def test_the_reference_sees_an_m0_that_differs_from_the_c():
 
 def test_base_doc_is_unchanged():
     assert BASE["plant"]["joints"] == 2  # the fixtures above depend on J = 2
+
+
+def test_the_golden_two_link_arm_builds_strictly_and_its_example_tracks(tmp_path):
+    golden = Path(__file__).resolve().parents[1] / "generated" / "two-link-arm"
+    for f in golden.iterdir():
+        shutil.copy(f, tmp_path / f.name)
+    run(["gcc", *STRICT, "example_main.c", "arm.c", "-o", "ex", "-lm"], cwd=tmp_path)
+    out = run(["./ex"], cwd=tmp_path)
+    errors = [float(line.rsplit("=", 1)[1]) for line in out.splitlines() if "max |q - r|" in line]
+    assert len(errors) == 2 and max(errors) < 1e-3 and "faults 0" in out, out
+
+
+def test_init_with_a_non_finite_measurement_flags_it(tmp_path):
+    lib = library(design("model"), tmp_path)
+    s = lib.init(np.array([0.2, math.nan]))
+    x = lib.xhat(s)
+    assert s.fault == 1 and s.faults == 1 and x[0] == 0.2 and x[5] == 0.0 and np.all(np.isfinite(x))
