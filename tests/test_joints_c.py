@@ -8,9 +8,9 @@ import dataclasses
 import math
 import os
 import shutil
-from pathlib import Path
 from fractions import Fraction as F
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import pytest
