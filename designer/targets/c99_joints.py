@@ -29,7 +29,7 @@ from rftc.designer.joints import JointsDesign
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import get_scheme
 from rftc.designer.targets import BANNER_MARK
-from rftc.designer.targets.c99 import _constants, libm_calls_per_step, pow_calls_per_step
+from rftc.designer.targets.c99 import _constants, pow_calls_per_step
 from rftc.designer.targets.c99_print import SCALARS, C99Printer
 
 
@@ -50,7 +50,7 @@ class JointContext:
     u_min: str | None
     u_max: str | None
     kind: str
-    rows: list[tuple[str, str]]
+    rows: list[str]
 
 
 def joint_printer(design: JointsDesign, j: int) -> C99Printer:
@@ -69,12 +69,15 @@ def _joint(design: JointsDesign, j: int, offset: int) -> JointContext:
     consts = [(pr.constant("NX"), str(d.N))]
     consts += [(k, f"(({design.name}_real){v})") for k, v in _constants(d, pr) if not k.endswith("_INV_PSI0_")]
     ctrl = d.spec.controller
-    rows = [(f"c_{i}", ff(v)) for i, v in enumerate(d.c, 1)] + [(f"rho_{i}", ff(v)) for i, v in enumerate(d.rho, 1)]
-    rows += [(f"l_{k}", ff(v)) for k, v in enumerate(d.ell, 1)] + [(f"power of eq. {k}", ff(v)) for k, v in enumerate(d.varrho, 1)]
-    for key in ("u_min", "u_max"):
-        bound = getattr(ctrl, key)
-        if bound is not None:
-            rows.append((f"tau {key[2:]}", ff(bound)))
+    rows = [
+        f"c_1..c_{d.n} = {', '.join(map(ff, d.c))}; rho_1..rho_{d.n} = {', '.join(map(ff, d.rho))}",
+        f"l_1..l_{d.N} = {', '.join(map(ff, d.ell))}",
+        f"powers of eqs. 1..{d.N} = {', '.join(map(ff, d.varrho))}",
+    ]
+    if ctrl.u_min is not None or ctrl.u_max is not None:
+        lo = "-inf" if ctrl.u_min is None else ff(ctrl.u_min)
+        hi = "+inf" if ctrl.u_max is None else ff(ctrl.u_max)
+        rows.append(f"tau_{j} in [{lo}, {hi}]")
     return JointContext(
         index=j,
         tag=pr.tag,
@@ -194,8 +197,17 @@ def render_context(design: JointsDesign) -> Mapping[str, object]:
     inertia = _inertia(design)
     scheme = get_scheme(first.codegen.scheme)
     pows = sum(pow_calls_per_step(d) for d in design.joints)
-    libm = [sc.pow, sc.fabs, sc.copysign] + ([f"sin{sc.suffix}", f"cos{sc.suffix}"] if inertia.uses_q else [])
+    trig = [f"{fn}{sc.suffix}" for fn in ("sin", "cos") if any(f"{fn}{sc.suffix}(" in line for line in inertia.model_lines)]
+    libm = [sc.pow, sc.fabs, sc.copysign, *trig]
+    members = [
+        (f"{design.name}_real xhat[{design.name.upper()}_NX];", "the joints' estimates, one block per joint (above)"),
+        (f"{design.name}_real u[{design.name.upper()}_J];", "last applied torques (0 after init)"),
+        ("unsigned long faults;", "non-finite samples seen since init"),
+        ("int fault;", "1 if the last sample was non-finite, 2 if the law's torque was"),
+    ]
+    width = max(len(d) for d, _ in members)
     return {
+        "state_lines": [f"{d.ljust(width)} /* {doc} */" for d, doc in members],
         "name": design.name,
         "upper": design.name.upper(),
         "J": design.J,
@@ -216,7 +228,6 @@ def render_context(design: JointsDesign) -> Mapping[str, object]:
         + (f" ({scheme.title} evaluates each observer {scheme.evaluations} times)" if scheme.evaluations > 1 else ""),
         "math_functions": ", ".join(libm),
         "kind": "linear GPIO observers + GPI laws (eq. 21)" if design.is_linear else "finite-time FTSO (eq. 11) + FTOF laws (eq. 12)",
-        "libm": libm_calls_per_step(design.joints[0]),
     }
 
 

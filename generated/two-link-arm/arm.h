@@ -12,8 +12,8 @@
  * applied acceleration a_j = (M0(q)^-1 * tau_sat)_j. q is the measurement y.
  *
  * State: arm_state.xhat holds the joints' estimates one block after another:
- *   joint 0: xhat[0..4] = x^_0..x^_{1}, xi^_0..xi^_{2} (n = 2, m = 3; FTSO (eq. 11) + FTOF law (eq. 12))
- *   joint 1: xhat[5..9] = x^_0..x^_{1}, xi^_0..xi^_{2} (n = 2, m = 3; FTSO (eq. 11) + FTOF law (eq. 12))
+ *   joint 0: xhat[0..4] = x^_0..x^_1, xi^_0..xi^_2 (n = 2, m = 3; FTSO (eq. 11) + FTOF law (eq. 12))
+ *   joint 1: xhat[5..9] = x^_0..x^_1, xi^_0..xi^_2 (n = 2, m = 3; FTSO (eq. 11) + FTOF law (eq. 12))
  *
  * Call order, once per sample period ARM_TS = 1/10000 s:
  *   arm_init(&s, y0);           once, y0[ARM_J] the first measurement
@@ -30,12 +30,16 @@
  * A good sample sets fault = 0. Do not compile with -ffast-math.
  *
  * Scalar type: ARM_REAL (default double) sets the storage type; the maths functions
- * (pow, fabs, copysign, sin, cos) and literal suffixes were fixed when this file was generated.
+ * (pow, fabs, copysign, cos) and literal suffixes were fixed when this file was generated.
  * Cost: 6 pow calls per step; no heap, no globals, only <math.h>.
  *
  * Design numbers (exact):
- *   joint 0: c_1 = 3600, c_2 = 120, rho_1 = 7/13, rho_2 = 7/10, l_1 = 600, l_2 = 144000, l_3 = 17280000, l_4 = 1036800000, l_5 = 24883200000, power of eq. 1 = 13/15, power of eq. 2 = 11/15, power of eq. 3 = 3/5, power of eq. 4 = 7/15, power of eq. 5 = 1/3
- *   joint 1: c_1 = 3600, c_2 = 120, rho_1 = 7/13, rho_2 = 7/10, l_1 = 600, l_2 = 144000, l_3 = 17280000, l_4 = 1036800000, l_5 = 24883200000, power of eq. 1 = 13/15, power of eq. 2 = 11/15, power of eq. 3 = 3/5, power of eq. 4 = 7/15, power of eq. 5 = 1/3
+ *   joint 0: c_1..c_2 = 3600, 120; rho_1..rho_2 = 7/13, 7/10
+ *            l_1..l_5 = 600, 144000, 17280000, 1036800000, 24883200000
+ *            powers of eqs. 1..5 = 13/15, 11/15, 3/5, 7/15, 1/3
+ *   joint 1: c_1..c_2 = 3600, 120; rho_1..rho_2 = 7/13, 7/10
+ *            l_1..l_5 = 600, 144000, 17280000, 1036800000, 24883200000
+ *            powers of eqs. 1..5 = 13/15, 11/15, 3/5, 7/15, 1/3
  */
 #ifndef ARM_H
 #define ARM_H
@@ -57,8 +61,8 @@ extern "C" {
 typedef struct arm_state {
     arm_real xhat[ARM_NX]; /* the joints' estimates, one block per joint (above) */
     arm_real u[ARM_J];     /* last applied torques (0 after init) */
-    unsigned long faults;       /* non-finite samples seen since init */
-    int fault;                  /* 1 if the last sample was non-finite, 2 if the law was */
+    unsigned long faults;  /* non-finite samples seen since init */
+    int fault;             /* 1 if the last sample was non-finite, 2 if the law's torque was */
 } arm_state;
 
 /* Each joint's x^_0 = y0[j], every other estimate 0, torques 0, no faults. */
