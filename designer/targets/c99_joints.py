@@ -24,7 +24,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 
-from rftc.designer.inertia_c import inertia_lines
 from rftc.designer.joints import JointsDesign
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import get_scheme
@@ -151,6 +150,9 @@ def _inertia(design: JointsDesign) -> InertiaContext:
     if inertia.kind == "model":
         if design.spec.model is None:
             raise ValueError("M0 = model needs the nominal arm (JointsSpec.model)")
+        # sympy loads only for M0 = model: the target registry imports this module for every generate
+        from rftc.designer.inertia_c import inertia_lines
+
         lines = inertia_lines(design.spec.model, lambda v: f"(({real}){sc.literal(v, 'an arm-model constant')})", real, sc.ctype)
         tau = [f"tau[{i}] = {' + '.join(f'm[{i * big_j + j}] * v[{j}]' for j in range(big_j))};" for i in range(big_j)]
         return InertiaContext("model", [], lines, tau, _ldl_lines(big_j, real), True, "M0(q) of the arm model at the measured q; a by M0 = L*D*L^T, unrolled")
