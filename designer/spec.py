@@ -23,6 +23,8 @@ from rftc.designer.rig import Rig, parse_rig
 from rftc.designer.schemes import SCHEMES as SCHEME_REGISTRY
 from rftc.designer.spec_text import parse_toml, read_spec_text
 from rftc.designer.table import Table
+from rftc.designer.tunable import SCHEMES as TUNABLE_SCHEMES
+from rftc.designer.tunable import check_tunable
 
 MAX_ORDER = 32  # N = n + m; far beyond practice, it bounds the work of a malformed spec
 SCALARS = ("double", "float")
@@ -51,6 +53,8 @@ class CodegenSpec:
     scalar: str = "double"
     scheme: str = "euler"
     pow: str = "libm"
+    #: parameters of bandwidth-form families the C may change at run time (rftc.designer.tunable)
+    tunable: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         # dataclasses.replace runs this too, so an override (rftc generate --scheme, the
@@ -58,6 +62,12 @@ class CodegenSpec:
         for key, value, choices in (("scalar", self.scalar, SCALARS), ("scheme", self.scheme, SCHEMES), ("pow", self.pow, POWS)):
             if value not in choices:
                 raise SpecError(f"codegen.{key}", f"must be one of {', '.join(choices)}", value)
+        if self.tunable and self.scheme not in TUNABLE_SCHEMES:
+            raise SpecError(
+                "codegen.tunable",
+                f"works with codegen.scheme {' or '.join(TUNABLE_SCHEMES)} only (the implicit solve is sized for the spec's gains)",
+                self.scheme,
+            )
 
 
 @dataclass(frozen=True)
@@ -162,9 +172,9 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
     gen = top.table("codegen", required=False)
     codegen = CodegenSpec()
     if gen is not None:
-        codegen = CodegenSpec(
-            gen.string("scalar", "double", choices=SCALARS), gen.string("scheme", "euler", choices=SCHEMES), gen.string("pow", "libm", choices=POWS)
-        )
+        scheme = gen.string("scheme", "euler", choices=SCHEMES)
+        tunable = check_tunable(gen.raw("tunable", []), ctrl_poles, obs_poles, scheme)
+        codegen = CodegenSpec(gen.string("scalar", "double", choices=SCALARS), scheme, gen.string("pow", "libm", choices=POWS), tunable)
         gen.finish()
     rig = parse_rig(top.table("rig", required=False), n, m)
     top.finish()

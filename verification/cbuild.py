@@ -24,8 +24,8 @@ from pathlib import Path
 
 from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed, SpecError
-from rftc.designer.targets.c99 import STATE_LAYOUT
-from rftc.verification.cdriver import DRIVER_BASENAME, driver_source, write_driver, write_plant_c
+from rftc.designer.targets.c99 import state_layout
+from rftc.verification.cdriver import DRIVER_BASENAME, Setup, driver_source, write_driver, write_plant_c
 from rftc.verification.files import write_tree
 from rftc.verification.plants import PlantModel
 from rftc.verification.reference import SCHEMES
@@ -117,11 +117,12 @@ def plant_object(model: PlantModel) -> tuple[Path, Path]:
 _CTYPES: dict[str, type[ctypes._SimpleCData]] = {"unsigned long": ctypes.c_ulong, "int": ctypes.c_int}
 
 
-def state_type(nx: int, real: type[ctypes._SimpleCData]) -> type[ctypes.Structure]:
-    """ctypes mirror of ``NAME_state``, built member by member from the C99 target's layout."""
-    sizes = {"NX": nx}
+def state_type(nx: int, real: type[ctypes._SimpleCData], n: int = 0, np: int = 0) -> type[ctypes.Structure]:
+    """ctypes mirror of ``NAME_state``, built member by member from the C99 target's layout;
+    ``np`` > 0: a ``codegen.tunable`` build with ``np`` parameters (and plant order ``n``)."""
+    sizes = {"NX": nx, "N": n, "NP": np}
     fields = []
-    for f in STATE_LAYOUT:
+    for f in state_layout(np > 0):
         base = real if f.ctype == "real" else _CTYPES[f.ctype]
         fields.append((f.name, base if f.length is None else base * f.count(sizes)))
     return type("State", (ctypes.Structure,), {"_fields_": fields})
@@ -130,18 +131,22 @@ def state_type(nx: int, real: type[ctypes._SimpleCData]) -> type[ctypes.Structur
 class CLibrary:
     """A compiled controller (plus the driver, and the plant when asked for)."""
 
-    def __init__(self, path: Path, prefix: str, plant: PlantModel | None, law_after_observe: bool = False) -> None:
+    def __init__(self, path: Path, prefix: str, plant: PlantModel | None, law_after_observe: bool = False, setup: Setup = ()) -> None:
         self.path, self.prefix, self.plant = path, prefix, plant
         self.law_after_observe = law_after_observe  # the driver records x̂ after the step
+        self.setup = setup  # run-time settings applied after every init (codegen.tunable)
         self.lib = ctypes.CDLL(str(path))
-        self.n, self.m, self.nx = (getattr(self.lib, f"rftc_{k}")() for k in ("n", "m", "nx"))
+        self.n, self.m, self.nx, self.np = (getattr(self.lib, f"rftc_{k}")() for k in ("n", "m", "nx", "np"))
         real_size = self.lib.rftc_real_size()
         self.real: type[ctypes._SimpleCData] = {8: ctypes.c_double, 4: ctypes.c_float}.get(real_size)  # type: ignore[assignment]
         if self.real is None:
             raise CheckFailed(f"{prefix}_real has an unsupported size of {real_size} bytes")
-        self.State = state_type(self.nx, self.real)
+        self.State = state_type(self.nx, self.real, self.n, self.np)
         self.layout_ok = ctypes.sizeof(self.State) == self.lib.rftc_state_size()
         self._bind()
+        status = self.lib.rftc_setup_status()
+        if status:
+            raise CheckFailed(f"{prefix}: a run-time setting was refused ({', '.join(f'{p} = {v!r}' for p, v in setup)}: code {status})")
 
     def _bind(self) -> None:
         real, state_p = self.real, ctypes.POINTER(self.State)
@@ -151,6 +156,13 @@ class CLibrary:
         self._law = self._fn("law", real, [state_p, rvec])
         self._observe = self._fn("observe", None, [state_p, real, real])
         self._run = self._fn("run", None, [state_p, ctypes.c_long, rvec, rvec, rvec])
+        self._set = {p: self._fn(f"set_{p.replace('.', '_')}", ctypes.c_int, [state_p, real]) for p, _ in self.setup}
+
+    def set(self, state: ctypes.Structure, parameter: str, value: float) -> int:
+        """``<prefix>_set_<parameter>(state, value)``: 0, or the C's error code (gains kept)."""
+        fn = self._set.get(parameter) or self._fn(f"set_{parameter.replace('.', '_')}", ctypes.c_int, [ctypes.POINTER(self.State), self.real])
+        self._need(fn, f"set_{parameter.replace('.', '_')}")
+        return int(fn(ctypes.byref(state), value))  # type: ignore[misc]
 
     def _fn(self, name: str, restype: object, argtypes: list[object]) -> ctypes._CFuncPtr | None:
         fn = getattr(self.lib, f"{self.prefix}_{name}", None)
@@ -172,6 +184,8 @@ class CLibrary:
         self._need(self._init, "init")
         state = self.State()
         self._init(ctypes.byref(state), y0)
+        for parameter, value in self.setup:
+            self.set(state, parameter, value)
         return state
 
     def step(self, state: ctypes.Structure, y: float, r: list[float]) -> float:
@@ -198,11 +212,15 @@ class CLibrary:
         return [float(v) for v in u]
 
 
-def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = (), law_after_observe: bool = False) -> CLibrary:
+def build_library(
+    c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = (), law_after_observe: bool = False, setup: Setup = ()
+) -> CLibrary:
     """Compile ``c_dir/<prefix>.c`` with the driver (and ``plant``) and load it.
 
     ``law_after_observe``: the design's scheme takes the current sample order, so the
     driver records the estimate after each step (:func:`law_after_observe`).
+    ``setup``: (parameter, value) pairs of a ``codegen.tunable`` build, set after every
+    init, in the driver's loops and in :meth:`CLibrary.init` (a refused value: CheckFailed).
     The shared object is written to a fresh temporary folder that is removed once the
     library is loaded (Linux keeps the mapping alive).
     """
@@ -210,15 +228,15 @@ def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, def
     with tempfile.TemporaryDirectory(prefix="rftc-c-") as tmp:
         work = Path(tmp)
         if plant is None:
-            extra, include, defs = write_driver(prefix, None, work), [c_dir, work], defines
+            extra, include, defs = write_driver(prefix, None, work, setup), [c_dir, work], defines
         else:
             obj, plant_dir = plant_object(plant)
-            driver = write_tree(work, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant)})
+            driver = write_tree(work, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant, setup)})
             extra, include, defs = [*driver, obj], [c_dir, work, plant_dir], (*defines, "RFTC_WITH_PLANT")
         if law_after_observe:
             defs = (*defs, "RFTC_LAW_AFTER_OBSERVE")
         out = compile_shared([source, *extra], include, work / f"lib{prefix}.so", defs)
-        return CLibrary(out, prefix, plant, law_after_observe)
+        return CLibrary(out, prefix, plant, law_after_observe, setup)
 
 
 def law_after_observe(design: Design) -> bool:

@@ -33,6 +33,21 @@ int rftc_m(void) { return @U@_M; }
 int rftc_nx(void) { return @U@_NX; }
 int rftc_real_size(void) { return (int)sizeof(@P@_real); }
 int rftc_state_size(void) { return (int)sizeof(@P@_state); }
+#ifdef @U@_NP
+int rftc_np(void) { return @U@_NP; }
+#else
+int rftc_np(void) { return 0; }
+#endif
+
+/* Every init of the driver: NAME_init, then the run-time settings (codegen.tunable) it
+   is verified at. rftc_setup_status() is what those calls return, ORed (0: all taken). */
+static int rftc_init_(@P@_state *s, @P@_real y0)
+{
+    int status = 0;
+    @P@_init(s, y0);
+@SETUP@    return status;
+}
+int rftc_setup_status(void) { @P@_state s; return rftc_init_(&s, 0); }
 
 /* The estimate the law acts on in sample k: the state before the step in the predictor
    order, after it in the current order. */
@@ -53,7 +68,7 @@ void rftc_replay(long samples, const double *y, const double *r,
     @P@_real rk[@U@_N + 1];
     long k;
     int j;
-    @P@_init(&s, (@P@_real)y[0]);
+    (void)rftc_init_(&s, (@P@_real)y[0]);
     for (k = 0; k < samples; ++k) {
         RFTC_RECORD_BEFORE(s, xhat_out + k * @U@_NX);
         for (j = 0; j <= @U@_N; ++j) rk[j] = (@P@_real)r[k * (@U@_N + 1) + j];
@@ -73,7 +88,7 @@ void rftc_replay_sync(long samples, const double *y, const double *r, const doub
     @P@_real rk[@U@_N + 1];
     long k;
     int j;
-    @P@_init(&s, (@P@_real)y[0]);
+    (void)rftc_init_(&s, (@P@_real)y[0]);
     for (k = 0; k < samples; ++k) {
         for (j = 0; j < @U@_NX; ++j) s.xhat[j] = (@P@_real)xhat_ref[k * @U@_NX + j];
         s.u = (@P@_real)u_prev[k];
@@ -141,7 +156,7 @@ int rftc_closed_loop(long samples, const double *x0, const double *t, const doub
     for (j = 0; j < PNX; ++j) x[j] = x0[j];
     for (k = 0; k < samples; ++k) {
         if (rftc_read(k, x, noise[k], p, line, arg, res, iw, w, &y)) { status = 1; goto done; }
-        if (k == 0) @P@_init(&s, (@P@_real)y);
+        if (k == 0) (void)rftc_init_(&s, (@P@_real)y);
         for (j = 0; j < PNX; ++j) x_out[k * PNX + j] = x[j];
         RFTC_RECORD_BEFORE(s, xhat_out + k * @U@_NX);
         for (j = 0; j <= @U@_N; ++j) rk[j] = (@P@_real)r[k * (@U@_N + 1) + j];
@@ -185,9 +200,18 @@ done:
 """
 
 
-def driver_source(prefix: str, plant: PlantModel | None) -> str:
-    """The driver for the generated controller ``prefix``; with the loop when ``plant``."""
-    text = _DRIVER.replace("@P@", prefix).replace("@U@", prefix.upper())
+#: run-time settings of a tunable controller: (parameter, value) pairs, ``NAME_set_<parameter>(s, value)``
+Setup = tuple[tuple[str, float], ...]
+
+
+def _setup_lines(prefix: str, setup: Setup) -> str:
+    return "".join(f"    status |= {prefix}_set_{parameter.replace('.', '_')}(s, ({prefix}_real){value!r});\n" for parameter, value in setup)
+
+
+def driver_source(prefix: str, plant: PlantModel | None, setup: Setup = ()) -> str:
+    """The driver for the generated controller ``prefix``; with the loop when ``plant``;
+    every init followed by the ``setup`` calls."""
+    text = _DRIVER.replace("@SETUP@", _setup_lines(prefix, setup)).replace("@P@", prefix).replace("@U@", prefix.upper())
     text = text.replace("@DELAY@", str(plant.sensor.delay if plant is not None else 0))
     return text.replace("@PNX@", str(plant.nx if plant is not None else 1))
 
@@ -202,7 +226,7 @@ def write_plant_c(model: PlantModel, out_dir: Path) -> Path:
     return out_dir / f"{PLANT_BASENAME}.c"
 
 
-def write_driver(prefix: str, plant: PlantModel | None, out_dir: Path) -> list[Path]:
+def write_driver(prefix: str, plant: PlantModel | None, out_dir: Path, setup: Setup = ()) -> list[Path]:
     """Write the driver (and the plant C when ``plant``); return the C files to compile."""
-    [driver] = write_tree(out_dir, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant)})
+    [driver] = write_tree(out_dir, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant, setup)})
     return [driver] if plant is None else [driver, write_plant_c(plant, out_dir)]

@@ -43,6 +43,7 @@ from rftc.designer.errors import SpecError
 from rftc.designer.sensors import IDEAL
 from rftc.verification.c_loop import Replay, c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import CLibrary, build_library, law_after_observe
+from rftc.verification.cdriver import Setup
 from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, ideal_sensor, rig_plant, run_experiment
 from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
 from rftc.verification.reference import SCHEMES as REFERENCE_SCHEMES
@@ -240,8 +241,11 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
     ]
 
 
-def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, substeps: int = SUBSTEPS) -> VerificationReport:
+def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, substeps: int = SUBSTEPS, setup: Setup = ()) -> VerificationReport:
     """All checks of ``design`` against the C in ``c_dir`` on experiment ``exp``.
+
+    ``setup``: run-time settings of a ``codegen.tunable`` C, made after every init; the
+    reference is ``design``, which must then be the spec regenerated at those values.
 
     The comparisons use the ideal sensor: with an encoder a 1e-8 rad difference moves a
     reading by a whole count now and then, and the loops part ways. With any sensor but
@@ -262,7 +266,7 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     report.checks.append(Check(name, f"reference closed loop tracks {sym}_r", None, None, tracks, f"finite, |{sym} - {sym}_r| < A in the band window"))
     plant = rig_plant(ideal, substeps)
     start = time.perf_counter()
-    lib = build_library(c_dir, name, plant.model, law_after_observe=law_after_observe(design))
+    lib = build_library(c_dir, name, plant.model, law_after_observe=law_after_observe(design), setup=setup)
     report.timings["C build"] = time.perf_counter() - start
     orders = (lib.n, lib.m) == (design.n, design.m)
     report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
@@ -300,7 +304,7 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     if spec.rig is not None and spec.rig.sensor != IDEAL:
         sensed_ref = run_experiment(design, exp, substeps)
         sensed_plant = rig_plant(spec, substeps)
-        sensed_lib = build_library(c_dir, name, sensed_plant.model, law_after_observe=law_after_observe(design))
+        sensed_lib = build_library(c_dir, name, sensed_plant.model, law_after_observe=law_after_observe(design), setup=setup)
         ref_key, c_key = f"reference, {spec.rig.sensor.kind}", f"C, {spec.rig.sensor.kind}"
         report.bands[ref_key] = error_band(sensed_ref, exp.band_window, channel)
         report.bands[c_key] = error_band(c_closed_loop(sensed_lib, sensed_plant, signals), exp.band_window, channel)

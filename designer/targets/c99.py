@@ -31,6 +31,33 @@ STATE_LAYOUT = (
     StateField("faults", "unsigned long", None, "non-finite samples seen since init"),
     StateField("fault", "int", None, "1 if the last sample was non-finite"),
 )
+#: the members a ``codegen.tunable`` build appends (after the fixed ones, whose offsets stay)
+TUNABLE_LAYOUT = (
+    StateField("ell", "real", "NX", "l_1..l_N, the observer gains in use"),
+    StateField("c", "real", "N", "c_1..c_n, the controller gains in use"),
+    StateField("param", "real", "NP", "the tunable parameters' values, as codegen.tunable lists them"),
+)
+
+
+def state_layout(tunable: bool) -> tuple[StateField, ...]:
+    """The members of ``NAME_state``: with the gains and parameters when ``tunable``."""
+    return STATE_LAYOUT + TUNABLE_LAYOUT if tunable else STATE_LAYOUT
+
+
+@dataclass(frozen=True)
+class TunableC:
+    """What ``codegen.tunable`` adds to the templates (``c99_tune``); all empty when it is off."""
+
+    defines: list[str]
+    declarations: list[str]
+    init_lines: list[str]
+    functions: list[str]
+    observer_param: str
+    law_param: str
+    law_arg: str
+
+
+TUNABLE_OFF = TunableC([], [], [], [], "", "", "")
 
 
 @dataclass(frozen=True)
@@ -76,17 +103,19 @@ class RenderContext:
     psi0_exact: str
     saturation: str
     example_psi: str
+    tune: TunableC
 
 
 def _state_lines(design: Design) -> list[str]:
     """The members of ``NAME_state``, their comments aligned one column past the longest."""
     upper = design.name.upper()
     decls = []
-    for f in STATE_LAYOUT:
+    layout = state_layout(bool(design.spec.codegen.tunable))
+    for f in layout:
         ctype = f"{design.name}_real" if f.ctype == "real" else f.ctype
         decls.append(f"{ctype} {f.name}{'' if f.length is None else f'[{upper}_{f.length}]'};")
     width = max(map(len, decls))
-    return [f"{d.ljust(width)} /* {f.doc} */" for d, f in zip(decls, STATE_LAYOUT)]
+    return [f"{d.ljust(width)} /* {f.doc} */" for d, f in zip(decls, layout)]
 
 
 def _constants(design: Design, pr: C99Printer) -> list[tuple[str, str]]:
@@ -232,7 +261,16 @@ def render_context(design: Design) -> RenderContext:
         psi0_exact=ff(spec.psi0),
         saturation=saturation,
         example_psi=SCALARS["double"].literal(spec.psi0, "plant.input_gain"),
+        tune=_tunable(design, pr),
     )
+
+
+def _tunable(design: Design, pr: C99Printer) -> TunableC:
+    if not design.spec.codegen.tunable:
+        return TUNABLE_OFF
+    from rftc.designer.targets.c99_tune import tunable_c  # sympy: only for tunable builds
+
+    return tunable_c(design, pr.literal)
 
 
 def _context(design: Design) -> Mapping[str, object]:

@@ -117,6 +117,11 @@ class C99Printer:
         """The macro of a constant private to ``NAME.c`` (trailing ``_``)."""
         return f"{self.name.upper()}_{which}_"
 
+    def gain(self, symbol: str, k: int) -> str:
+        """Gain ``symbol``_k ("L" or "C"): a macro, or with ``codegen.tunable`` the array
+        the function was handed from the state (``rftc.designer.targets.c99_tune``)."""
+        return f"{symbol}[{k - 1}]" if self.design.spec.codegen.tunable else self.constant(f"{symbol}{k}")
+
     def rhs_lines(self) -> list[str]:
         """dx = f(x, y, u) of eq. (11); x, dx, y, u are the C names in the template."""
         design, name, sc = self.design, self.name, self.scalar
@@ -136,7 +141,7 @@ class C99Printer:
                 parts.append(f"x[{k}]")
             if k == n:
                 parts.append(f"{self.constant('PSI0')} * u")
-            parts.append(f"{self.constant(f'L{k}')} * {term}")
+            parts.append(f"{self.gain('L', k)} * {term}")
             lines.append(f"dx[{k - 1}] = {' + '.join(parts)};")
             if not linear and k < big_n:
                 lines.append(f"g *= t; /* sig(e)^({k + 1}*iota+1) */")
@@ -149,7 +154,7 @@ class C99Printer:
         lines = [f"{name}_real v = r[{n}] - x[{n}];", f"{name}_real d;"]
         for i in range(n):
             lines.append(f"d = x[{i}] - r[{i}];")
-            c = self.constant(f"C{i + 1}")
+            c = self.gain("C", i + 1)
             if design.rho[i] == 1:
                 lines.append(f"v -= {c} * d;")
             else:
@@ -192,7 +197,7 @@ class C99Printer:
         lines = [f"{name}_real {', '.join(f'{v}[{nx}]' for v in scheme.scratch)};"]
         for s in scheme.update:
             if isinstance(s, Evaluate):
-                lines.append(f"{name}_rhs_({self._vector(s.at)}, y, u, {s.out});")
+                lines.append(f"{name}_rhs_({self._vector(s.at)}, y, u, {s.out}{', s->ell' if self.design.spec.codegen.tunable else ''});")
             elif isinstance(s, Solve):
                 lines.append(f"{self.solve_name(s.step)}({self._vector(s.at)}, y, u, {s.out});")
             elif isinstance(s, Assign):

@@ -18,14 +18,14 @@ from dataclasses import asdict
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
 from rftc.designer.targets import StateField, Target
-from rftc.designer.targets.c99 import STATE_LAYOUT, STRICT_CFLAGS, render_context
+from rftc.designer.targets.c99 import STATE_LAYOUT, STRICT_CFLAGS, render_context, state_layout
 from rftc.designer.targets.c99_print import C99Printer
 
 #: ctypes spelling of the C types ``STATE_LAYOUT`` uses ("real" is the design's scalar)
 _CTYPES = {"real": "_REAL", "unsigned long": "ctypes.c_ulong", "int": "ctypes.c_int"}
 
 
-def state_fields(layout: tuple[StateField, ...] = STATE_LAYOUT) -> list[tuple[str, str]]:
+def state_fields(layout: tuple[StateField, ...] = STATE_LAYOUT, np: int = 0) -> list[tuple[str, str]]:
     """(member, ctypes type expression) of ``NAME_state``, in declaration order.
 
     Examples
@@ -33,7 +33,8 @@ def state_fields(layout: tuple[StateField, ...] = STATE_LAYOUT) -> list[tuple[st
     >>> state_fields()[:2]
     [('xhat', '_REAL * NX'), ('u', '_REAL')]
     """
-    return [(f.name, _CTYPES[f.ctype] + ("" if f.length is None else f" * {f.length}")) for f in layout]
+    # the module defines N and NX; a tunable build's parameter count is spelled as its number
+    return [(f.name, _CTYPES[f.ctype] + ("" if f.length is None else f" * {np if f.length == 'NP' else f.length}")) for f in layout]
 
 
 def check_module_name(name: str) -> None:
@@ -56,7 +57,7 @@ def _context(design: Design) -> Mapping[str, object]:
     single = design.spec.codegen.scalar == "float"
     return {
         **asdict(render_context(design)),
-        "state_fields": state_fields(),
+        "state_fields": state_fields(state_layout(bool(design.spec.codegen.tunable)), len(design.spec.codegen.tunable)),
         "real_ctype": "ctypes.c_float" if single else "ctypes.c_double",
         "dtype": "np.float32" if single else "np.float64",
         "ts_python": repr(float(design.spec.ts)),
