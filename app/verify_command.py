@@ -10,10 +10,13 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from fractions import Fraction
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.designer.numbers import parse_number
+from rftc.designer.tunable import at_values
 from rftc.pipeline import certified_design, verify
 from rftc.verification.paper_facts import PAPER_EXP1_BANDS, PAPER_KIND
 
@@ -39,7 +42,28 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "the baseline's C is taken from DIR too when NAME_gpic.h is there, else generated",
     )
     p.add_argument("--experiment", type=int, choices=(1, 2), default=1, help="paper experiment: 1 offload (default), 2 onload")
+    p.add_argument(
+        "--set",
+        metavar="PARAMETER=VALUE",
+        action="append",
+        default=[],
+        help="a codegen.tunable build: set PARAMETER (e.g. observer.bandwidth) to VALUE in the C after every init, "
+        "and check it against the reference of the spec regenerated at VALUE (repeatable)",
+    )
     p.set_defaults(func=cmd_verify)
+
+
+def parse_settings(pairs: list[str]) -> dict[str, Fraction]:
+    """``--set PARAMETER=VALUE`` pairs: exact values, no repeats (the names are checked against the spec later)."""
+    out: dict[str, Fraction] = {}
+    for pair in pairs:
+        key, eq, value = pair.partition("=")
+        if not eq or not key:
+            raise SpecError("--set", "must be PARAMETER=VALUE", pair)
+        if key in out:
+            raise SpecError("--set", "must not set a parameter twice", key)
+        out[key] = parse_number(value, f"--set {key}")
+    return out
 
 
 def _fmt(value: float | None) -> str:
@@ -92,6 +116,8 @@ def cmd_verify(args: argparse.Namespace) -> int:
     from rftc.verification.experiments import paper_experiment, sample_count
 
     design = certified_design(args.spec)
+    settings = parse_settings(args.set)
+    at_values(design.spec, settings)  # bad names or values: exit 2 before anything runs
     given = None
     if args.c_dir is not None:
         given = Path(args.c_dir)
@@ -100,7 +126,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
         if not (given / f"{design.name}.h").is_file() or not (given / f"{design.name}.c").is_file():
             raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(given))
     exp = paper_experiment(design.spec, args.experiment)
-    reports = verify(design, c_dir=given, experiment=args.experiment)
+    reports = verify(design, c_dir=given, experiment=args.experiment, settings=settings)
     print(format_reports(reports, exp, sample_count(exp.duration, design.spec.ts)))
     failed = [c for r in reports for c in r.checks if not c.passed]
     if failed:

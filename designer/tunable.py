@@ -10,8 +10,16 @@ that parsing a spec never imports sympy.
 
 from __future__ import annotations
 
+import dataclasses
+from fractions import Fraction
+from typing import TYPE_CHECKING
+
 from rftc.designer.errors import SpecError
+from rftc.designer.numbers import format_fraction
 from rftc.designer.polynomials import Characteristic
+
+if TYPE_CHECKING:
+    from rftc.designer.spec import Spec
 
 FIELD = "codegen.tunable"
 SECTIONS = ("observer", "controller")
@@ -96,3 +104,41 @@ def check_tunable(raw: object, controller: Characteristic, observer: Characteris
     if seen and scheme not in SCHEMES:
         raise SpecError(FIELD, f"works with codegen.scheme {' or '.join(SCHEMES)} only (the implicit solve is sized for the spec's gains)", scheme)
     return tuple(seen)
+
+
+def value_in_c(value: Fraction, scalar: str) -> Fraction:
+    """The exact value ``NAME_set_…`` receives for ``value``: the nearest double (float)."""
+    x = float(value)
+    if scalar == "float":
+        import numpy as np
+
+        x = float(np.float32(x))
+    return Fraction(x)
+
+
+def at_values(spec: Spec, settings: dict[str, Fraction]) -> Spec:
+    """``spec`` with the tunable parameters set to ``settings``: the spec a regeneration at
+    those values would read. SpecError for a name ``codegen.tunable`` does not list.
+
+    Examples
+    --------
+    >>> from rftc.designer.spec import load_spec
+    >>> spec = load_spec("examples/paper-manipulator.toml")
+    >>> at_values(spec, {"observer.bandwidth": Fraction(150)})
+    Traceback (most recent call last):
+    ...
+    rftc.designer.errors.SpecError: --set: must name a parameter of codegen.tunable (none), got observer.bandwidth
+    """
+    sections = {"controller": spec.controller, "observer": spec.observer}
+    for parameter, value in settings.items():
+        if parameter not in spec.codegen.tunable:
+            raise SpecError("--set", f"must name a parameter of codegen.tunable ({', '.join(spec.codegen.tunable) or 'none'})", parameter)
+        if not value > 0:
+            raise SpecError("--set", f"{parameter} must be > 0 (the certified set)", format_fraction(value))
+        section, key = parameter.split(".")
+        part = sections[section]
+        changed = {key: value}
+        if key == "bandwidth" and not part.poles.kappa_stated:
+            changed["kappa"] = value  # κ = ω where the spec does not state κ
+        sections[section] = dataclasses.replace(part, poles=dataclasses.replace(part.poles, **changed))
+    return dataclasses.replace(spec, controller=sections["controller"], observer=sections["observer"])  # type: ignore[arg-type]
