@@ -129,16 +129,21 @@ def at_values(spec: Spec, settings: dict[str, Fraction]) -> Spec:
     ...
     rftc.designer.errors.SpecError: --set: must name a parameter of codegen.tunable (none), got observer.bandwidth
     """
-    sections = {"controller": spec.controller, "observer": spec.observer}
+    chars = {"controller": spec.controller.poles, "observer": spec.observer.poles}
     for parameter, value in settings.items():
         if parameter not in spec.codegen.tunable:
             raise SpecError("--set", f"must name a parameter of codegen.tunable ({', '.join(spec.codegen.tunable) or 'none'})", parameter)
         if not value > 0:
             raise SpecError("--set", f"{parameter} must be > 0 (the certified set)", format_fraction(value))
         section, key = parameter.split(".")
-        part = sections[section]
-        changed = {key: value}
-        if key == "bandwidth" and not part.poles.kappa_stated:
-            changed["kappa"] = value  # κ = ω where the spec does not state κ
-        sections[section] = dataclasses.replace(part, poles=dataclasses.replace(part.poles, **changed))
-    return dataclasses.replace(spec, controller=sections["controller"], observer=sections["observer"])  # type: ignore[arg-type]
+        char = chars[section]
+        omega = value if key == "bandwidth" else char.bandwidth
+        zeta = value if key == "damping" else char.damping
+        # κ = ω where the spec does not state κ
+        kappa = value if key == "kappa" else (char.kappa if char.kappa_stated else omega)
+        chars[section] = dataclasses.replace(char, bandwidth=omega, damping=zeta, kappa=kappa)
+    return dataclasses.replace(
+        spec,
+        controller=dataclasses.replace(spec.controller, poles=chars["controller"]),
+        observer=dataclasses.replace(spec.observer, poles=chars["observer"]),
+    )

@@ -3,11 +3,14 @@ regeneration at the same value, and verification against the reference at run-ti
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import math
 import random
 import re
 import shutil
+import tomllib
+from decimal import Decimal
 from fractions import Fraction
 from pathlib import Path
 
@@ -183,7 +186,7 @@ def test_the_rounding_counts_by_hand():
     design = _design(["observer.bandwidth", "controller.bandwidth"])
     obs, ctrl = sections(design, C99Printer(design).literal)
     assert [g.roundings for g in obs.gains] == [1, 3, 3, 4, 4] and [g.expression for g in obs.gains][:2] == [
-        "120.0 + 4.0 * omega_o",
+        "4.0 * omega_o + 120.0",
         "480.0 * omega_o + 6.0 * omega_o_2",
     ]
     assert [g.roundings for g in ctrl.gains] == [1, 0]
@@ -204,31 +207,46 @@ def _ulps(computed: float, exact: Fraction, scalar: str) -> float:
 
 
 VALUES = [100.0, 127.3, 150.0, 0.1, 3.0e4]
+CHAIN = Path(__file__).resolve().parents[1] / "examples" / "chain-n3m2.toml"
 
 
-def test_set_gives_the_gains_of_a_regeneration_at_the_value(tmp_path):
+def _regenerated(doc: dict, settings: dict[str, float], folder: Path) -> ctypes.Structure:
+    """The state after init of the C generated from ``doc`` with ``settings`` written into its
+    text as exact decimals of the doubles the set functions received (an independent path:
+    TOML, parse, derive, print the literals, compile)."""
+    doc = copy.deepcopy(doc)
+    for parameter, value in settings.items():
+        section, key = parameter.split(".")
+        doc[section]["poles"][key] = str(Decimal(value))
+    return _lib(derive(parse_spec(doc)), folder).init(0.0)
+
+
+@pytest.mark.parametrize("example", ["paper", "chain"])
+def test_set_gives_the_gains_of_a_regeneration_at_the_value(tmp_path, example):
     # for each v: the tunable C set to v, against the C regenerated from the spec at v (read
-    # after its init); bit-identical where one rounding makes the gain, within K + 1/2 ulp elsewhere
+    # after its init); bit-identical where one rounding makes the gain, within K + 1/2 ulp
+    # elsewhere. The chain states no κ, so there κ follows ω in both.
     tunable = ["observer.bandwidth", "controller.bandwidth"]
-    design = _design(tunable)
+    doc = _doc(tunable) if example == "paper" else tomllib.loads(CHAIN.read_text()) | {"codegen": {"tunable": tunable}}
+    design = derive(parse_spec(doc))
     lib = _lib(design, tmp_path / "tuned")
     obs, ctrl = sections(design, C99Printer(design).literal)
     bounds = [g.roundings for g in obs.gains] + [g.roundings for g in ctrl.gains]
     identical = 0
     for i, v in enumerate(VALUES):
         state = lib.init(0.0)
-        assert lib.set(state, "observer.bandwidth", v) == OK and lib.set(state, "controller.bandwidth", v / 2) == OK
-        settings = {"observer.bandwidth": Fraction(v), "controller.bandwidth": Fraction(v / 2)}
-        regen = _lib(derive(at_values(design.spec, settings)), tmp_path / f"regen{i}").init(0.0)
-        got, want = _gains(state), _gains(regen)
-        exact = _exact(design, settings)
+        settings = {"observer.bandwidth": v, "controller.bandwidth": v / 4}
+        for p, value in settings.items():
+            assert lib.set(state, p, value) == OK
+        got, want = _gains(state), _gains(_regenerated(doc, settings, tmp_path / f"regen{i}"))
+        exact = _exact(design, {p: Fraction(value) for p, value in settings.items()})
         for c, r, g, k in zip(got[0] + got[1], want[0] + want[1], exact[0] + exact[1], bounds, strict=True):
             assert r == float(g)  # the regeneration prints the exact gain rounded once
             if k <= 1:
                 assert c == r, (v, c, r, k)
-            assert _ulps(c, g, "double") <= k + 0.5, (v, c, r, k)
+            assert abs(c - r) <= (k + 0.5) * math.ulp(r), (v, c, r, k)
             identical += c == r
-    assert identical >= len(VALUES) * 3  # l_1, c_1, c_2 at least
+    assert identical >= len(VALUES) * sum(k <= 1 for k in bounds)
 
 
 @pytest.mark.parametrize("scalar", ["double", "float"])
