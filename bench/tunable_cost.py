@@ -7,8 +7,7 @@ Run: python bench/tunable_cost.py [--smoke]
    ``--toggle-collect=<function>`` (inclusive), runs of K1 and K2 calls subtracted and
    divided by K2 − K1 (bench/runner.py's method). The set calls alternate between two
    values inside the certified set, so every call recomputes and stores the gains.
-2. Rounding: for R log-uniform values per parameter (seed 16), every parameter of the
-   row tunable, each gain as ``NAME_set_…`` computes it against the exact gain rounded
+2. Rounding: for R log-uniform values per tunable parameter of the row (seed 16), each gain as ``NAME_set_…`` computes it against the exact gain rounded
    once (what a regeneration at that value prints): the share that is bit-identical and
    the worst difference in ulp, beside the bound K + 1/2 (rftc.designer.targets.c99_tune).
 
@@ -147,15 +146,9 @@ def cost_rows(root: Path, k1: int, k2: int) -> list[list[str]]:
 def rounding_rows(root: Path, realisations: int) -> list[list[str]]:
     rows = []
     for scalar in ("double", "float"):
-        for i, (label, doc, _) in enumerate(cases(scalar)[2:4] + cases(scalar)[4:]):
-            spec_doc = dict(doc)
-            tunable = [
-                p
-                for p in ("observer.bandwidth", "observer.damping", "observer.kappa", "controller.bandwidth", "controller.damping")
-                if _tunable_ok(spec_doc, p)
-            ]
-            spec_doc = {**spec_doc, "codegen": {**spec_doc["codegen"], "tunable": tunable}}
-            design = derive(parse_spec(spec_doc))
+        for i, (label, doc, _) in enumerate(cases(scalar)):
+            tunable = list(doc["codegen"]["tunable"])
+            design = derive(parse_spec(doc))
             lib = build_library(_written(design, root / f"r{scalar}{i}"), design.name)
             secs = sections(design, C99Printer(design).literal)
             bounds = [(f"{g.symbol}", g.roundings) for sec in sorted(secs, key=lambda s: s.which != "observer") for g in sec.gains]
@@ -170,8 +163,9 @@ def rounding_rows(root: Path, realisations: int) -> list[list[str]]:
                     refused += 1  # a gain overflows the type (ω^N): outside what it can hold
                     continue
                 exact_design = derive(at_values(design.spec, {p: value_in_c(Fraction(v), scalar) for p, v in values.items()}))
-                exact = list(exact_design.ell) + list(exact_design.c)
-                got = list(state.ell) + list(state.c)
+                order = [sec.which for sec in sorted(secs, key=lambda s: s.which != "observer")]
+                exact = [g for w in order for g in (exact_design.ell if w == "observer" else exact_design.c)]
+                got = [g for w in order for g in (state.ell if w == "observer" else state.c)]
                 for j, (c, g) in enumerate(zip(got, exact, strict=True)):
                     if scalar == "float":
                         r = np.float32(float(g))
@@ -181,20 +175,10 @@ def rounding_rows(root: Path, realisations: int) -> list[list[str]]:
                     same[j] += ulps == 0
                     worst[j] = max(worst[j], ulps)
             taken = realisations - refused
-            design_label = label.split(",")[0]
+            design_label = label.replace("; obs. bandwidth", "")
             for j, (sym, k) in enumerate(bounds):
                 rows.append([design_label, scalar, str(taken), sym, str(k), f"{100 * same[j] / max(taken, 1):.0f}%", f"{worst[j]:.3g}", f"{k + 0.5:g}"])
     return rows
-
-
-def _tunable_ok(doc: dict, parameter: str) -> bool:
-    from rftc.designer.errors import SpecError
-
-    try:
-        parse_spec({**doc, "codegen": {**doc["codegen"], "tunable": [parameter]}})
-    except SpecError:
-        return False
-    return True
 
 
 def _written(design: Design, folder: Path) -> Path:
@@ -218,7 +202,7 @@ def main() -> None:
         )
         report.table(
             f"2. set gains against the exact gain rounded once: bit-identical share / worst ulp, {realisations} values per row (seed 16; values whose gains overflow the type are refused by the C and left out)",
-            ["design (every parameter tunable)", "scalar", "values", "gain", "K", "bit-identical", "worst ulp", "bound ulp"],
+            ["design, tunable", "scalar", "values", "gain", "K", "bit-identical", "worst ulp", "bound ulp"],
             rounding_rows(root, realisations),
         )
 

@@ -357,3 +357,32 @@ def test_the_python_target_mirrors_the_tunable_state(tmp_path):
     ctrl = module.Controller(0.0)
     # init writes the gains and the parameter where the mirror reads them
     assert list(ctrl._state.ell) == [float(v) for v in design.ell] and list(ctrl._state.c) == [3600.0, 120.0] and list(ctrl._state.param) == [120.0]
+    ctrl.set("observer.bandwidth", 130.0)
+    assert ctrl._state.ell[0] == 640.0 and list(ctrl._state.param) == [130.0]  # l_1 = 120 + 4·130
+    for bad, rule in (("observer.bandwidth", "outside the certified set"), ("controller.bandwidth", "must be one of observer.bandwidth")):
+        with pytest.raises(ValueError, match=rule):
+            ctrl.set(bad, -1.0)
+    assert ctrl._state.ell[0] == 640.0
+
+
+def test_the_fmu_and_cortex_targets_carry_the_tunable_c_and_build(tmp_path):
+    import subprocess
+    import sys
+    import zipfile
+
+    from rftc.designer.targets.cortex_m4f import CFLAGS, CPU_FLAGS
+    from rftc.pipeline import generate
+
+    design = _design(["observer.bandwidth"], "float")
+    c99 = generate_files(design)
+    fmu = generate(design, "fmu")["paper.fmu"]
+    (tmp_path / "paper.fmu").write_bytes(fmu)
+    with zipfile.ZipFile(tmp_path / "paper.fmu") as archive:
+        assert archive.read("sources/paper.c").decode() == c99["paper.c"]
+    proc = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(tmp_path / "paper.fmu")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    m4 = generate_files(design, "cortex-m4f")
+    assert m4["paper.c"] == c99["paper.c"]
+    if shutil.which("arm-none-eabi-gcc"):
+        write_tree(tmp_path / "m4", m4)
+        run(["arm-none-eabi-gcc", *CPU_FLAGS, *CFLAGS, "-Werror", "-c", "paper.c", "-o", "paper.o"], cwd=tmp_path / "m4")

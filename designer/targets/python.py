@@ -62,6 +62,7 @@ def _context(design: Design) -> Mapping[str, object]:
         "dtype": "np.float32" if single else "np.float64",
         "ts_python": repr(float(design.spec.ts)),
         "r_targets": ", ".join(f"b[{i}]" for i in range(design.n + 1)),
+        "tunable": repr(design.spec.codegen.tunable) if design.spec.codegen.tunable else "",
     }
 
 
