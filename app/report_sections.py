@@ -84,6 +84,14 @@ def c_section(designs: list[Design], c_facts: dict[str, dict]) -> Section:
         "No heap, no globals, only <math.h>. Step cost is measured by bench/step_cost.py (callgrind instructions and ns per step "
         "against CasADi's own codegen); it is not re-measured here."
     )
+    for d in designs:
+        if d.spec.codegen.tunable:
+            setters = ", ".join(f"{d.name}_set_{p.replace('.', '_')}" for p in d.spec.codegen.tunable)
+            sec.para(
+                f"{d.name} is tunable at run time (codegen.tunable: {', '.join(d.spec.codegen.tunable)}): {setters} recompute the gains "
+                "from the symbolic formulas and refuse values outside the certified set (every positive value). The verification "
+                "below is at the spec's values; rftc verify --set checks the C at another value against the reference regenerated there."
+            )
     return sec
 
 

@@ -1,4 +1,4 @@
-"""The C of ``codegen.tunable``: gains in the state, recomputed by ``NAME_set_<parameter>``.
+"""The C of ``codegen.tunable`` (a helper of the c99 target, no TARGET): gains in the state, recomputed by ``NAME_set_<parameter>``.
 
 The gains of a family in bandwidth form are polynomials in (ω, ζ[, κ]) with positive
 integer coefficients (``rftc.designer.symbolic``). The parameters not listed in
@@ -27,15 +27,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import TYPE_CHECKING
 
 import numpy as np
-import sympy
 
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
 from rftc.designer.numbers import format_fraction as ff
-from rftc.designer.symbolic import family
 from rftc.designer.targets.c99 import TUNABLE_OFF, TunableC
+
+if TYPE_CHECKING:
+    import sympy
 from rftc.designer.tunable import FIELD, OK, OUTSIDE, UNREPRESENTABLE, c_name, check_tunable, symbol_name
 
 #: the arrays of each section's gains: state member, size macro, the parameter name in the
@@ -106,6 +108,8 @@ def _power_name(var: str, k: int) -> str:
 
 def _gain_lines(expr: sympy.Expr, tuned: list[sympy.Symbol], pr_literal: object, ctype: str, powers: _Powers) -> tuple[str, int]:
     """The C of one gain and its rounding count K (module docstring)."""
+    import sympy
+
     poly = sympy.Poly(expr, *tuned)
     terms = []
     for exps, coeff in poly.terms():
@@ -143,6 +147,11 @@ class Section:
 
 def sections(design: Design, literal: object) -> list[Section]:
     """The tunable families of ``design``, controller gains c_1..c_n, observer ℓ_1..ℓ_N."""
+    # sympy loads only here: the target registry imports this module on every command
+    import sympy
+
+    from rftc.designer.symbolic import family
+
     spec = design.spec
     tunable = spec.codegen.tunable
     chars = {"observer": spec.observer.poles, "controller": spec.controller.poles}
