@@ -60,6 +60,9 @@ def format_summary(design: Design) -> str:
         f"conditions  {sum(c.holds for c in design.conditions)}/{len(design.conditions)} of the paper's rules hold",
         *_symbolic_lines(design),
     ]
+    if spec.codegen.tunable:
+        setters = ", ".join(f"{design.name}_set_{p.replace('.', '_')}" for p in spec.codegen.tunable)
+        lines.append(f"run-time    codegen.tunable: {', '.join(spec.codegen.tunable)} ({setters}: values > 0, the certified set)")
     if design.warnings:
         lines.append("warnings")
         lines += [f"  - {w}" for w in design.warnings]

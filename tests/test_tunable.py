@@ -386,3 +386,11 @@ def test_the_fmu_and_cortex_targets_carry_the_tunable_c_and_build(tmp_path):
     if shutil.which("arm-none-eabi-gcc"):
         write_tree(tmp_path / "m4", m4)
         run(["arm-none-eabi-gcc", *CPU_FLAGS, *CFLAGS, "-Werror", "-c", "paper.c", "-o", "paper.o"], cwd=tmp_path / "m4")
+
+
+def test_rftc_design_names_the_set_functions():
+    from rftc.designer.summary import format_summary
+
+    text = format_summary(_design(["observer.bandwidth", "controller.damping"]))
+    assert "run-time    codegen.tunable: observer.bandwidth, controller.damping (paper_set_observer_bandwidth, paper_set_controller_damping" in text
+    assert "run-time" not in format_summary(_design([]))
