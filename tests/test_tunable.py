@@ -124,6 +124,10 @@ def test_the_cli_exits_2_with_one_line(tmp_path, capsys):
     assert main(["generate", str(path), "-o", str(tmp_path / "out")]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["rftc generate: codegen.tunable[1]: must not repeat an earlier entry, got observer.kappa"] and not (tmp_path / "out").exists()
+    path = write(_doc(["observer.kappa"]), tmp_path / "good.toml")
+    assert main(["generate", str(path), "-o", str(tmp_path / "out"), "--scheme", "implicit"]) == EXIT_BAD_INPUT
+    assert capsys.readouterr().err.strip().startswith("rftc generate: codegen.tunable: works with codegen.scheme euler or rk4 only")
+    assert not (tmp_path / "out").exists()
 
 
 def test_an_empty_list_leaves_the_c_as_it_was():

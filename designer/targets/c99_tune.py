@@ -194,7 +194,9 @@ def _gain_function(design: Design, sec: Section) -> list[str]:
     _, size, _, symbol = _ARRAYS[sec.which]
     args = ", ".join(f"{sym} = p[{i}]" for i, _, sym in sec.parameters)
     lines = [
-        f"/* {symbol}_1..{symbol}_{len(sec.gains)} of the {sec.which}'s family at {args}" + (f" ({', '.join(sec.fixed)} as stated)" if sec.fixed else "") + ".",
+        f"/* {symbol}_1..{symbol}_{len(sec.gains)} of the {sec.which}'s family at {args}"
+        + (f" ({', '.join(sec.fixed)} from the spec)" if sec.fixed else "")
+        + ".",
         " * Every term is positive: the gain with K roundings is within K + 1/2 ulp of the exact",
         " * gain rounded once (a regeneration's literal), and equal to it for K <= 1 (c99_tune.py). */",
         f"static void {name}_{sec.which}_gains_(const {real} p[{upper}_NP], {real} g[{upper}_{size}])",
