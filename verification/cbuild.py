@@ -1,7 +1,8 @@
 """Compile a generated C folder with ``cc -O2 -std=c99 -shared -fPIC`` and load it (ctypes).
 
 The C API (DESIGN.md §5, design ``paper``): ``paper_real``, ``PAPER_N/M/NX``,
-``paper_state`` (members as ``rftc.designer.targets.c99.STATE_LAYOUT`` lists them),
+``paper_state`` (members as ``rftc.designer.targets.c99.state_layout`` lists them; a
+``codegen.tunable`` build, which the driver reports by ``rftc_np() > 0``, has more),
 ``paper_init``, ``paper_step``, ``paper_law``, ``paper_observe``, ``paper_run``. The struct is mirrored
 by a ctypes Structure built from that layout and N at run time, and checked against
 ``sizeof`` from the compiler.
