@@ -279,6 +279,8 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
 
 def validate_joints(spec: JointsSpec) -> JointsSpec:
     """The rules across joints (also after an override of codegen): ``spec`` unchanged."""
+    if spec.joints[0].codegen.tunable:
+        raise SpecError("codegen.tunable", "is single-joint for now: a multi-joint design's gains are compiled in", list(spec.joints[0].codegen.tunable))
     if spec.joints[0].codegen.scheme == "implicit":
         raise SpecError("codegen.scheme", "multi-joint designs take the explicit schemes (euler, rk4); implicit is single-joint for now", "implicit")
     return spec

@@ -99,6 +99,11 @@ def test_input_gain_is_refused_beside_joints():
     assert e.field == "plant.input_gain"
 
 
+def test_tunable_gains_are_refused_for_now():
+    data = doc(codegen={"tunable": ["observer.bandwidth"]})
+    assert error_of(data).field == "codegen.tunable"
+
+
 def test_the_implicit_scheme_is_refused_for_now():
     data = doc(codegen={"scheme": "implicit"})
     assert error_of(data).field == "codegen.scheme"
