@@ -4,7 +4,6 @@ states a result (each computed from a measured number, never written ahead of it
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable
 from functools import partial
 
@@ -90,12 +89,13 @@ def c_section(designs: list[Design], c_facts: dict[str, dict]) -> Section:
 def c_facts(designs: list[Design], c_files: dict[str, dict[str, str]]) -> dict[str, dict]:
     """Files, lines and pow calls of each design's C, for the report and results.json."""
     from rftc.designer.targets.c99 import pow_calls_per_step
+    from rftc.designer.targets.c99_print import call_sites
 
     return {
         d.name: {
             "files": sorted(c_files[d.name]),
             "lines": sum(t.count("\n") for t in c_files[d.name].values()),
-            "pow_in_source": len(re.findall(r"\bpowf?\(", c_files[d.name][f"{d.name}.c"])),
+            "pow_in_source": call_sites(c_files[d.name][f"{d.name}.c"], d.name, "pow"),
             "pow_calls_per_step": pow_calls_per_step(d),
         }
         for d in designs

@@ -33,8 +33,8 @@ def generate_files(design: Design, target: str = "c99") -> dict[str, str]:
     >>> files = generate_files(derive(load_spec("examples/paper-manipulator.toml")))
     >>> list(files)
     ['paper.h', 'paper.c', 'example_main.c', 'Makefile', 'CMakeLists.txt']
-    >>> files["paper.c"].count("pow(")
-    3
+    >>> files["paper.c"].count("paper_pow_(")  # the libm wrapper's definition, then its 3 calls
+    4
     """
     chosen = get_target(target)
     context = chosen.context(design)

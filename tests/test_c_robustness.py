@@ -32,8 +32,8 @@ int main(void)
         for (i = 0; i <= UNAME_N; ++i) r[i] = (lname_real)(0.05 * lcg(&seed));
         if (k % 997 == 0) r[0] = (lname_real)0;  /* exact zero errors exercise the e = 0 path */
         u = (double)lname_step(&st, (lname_real)(x[0] + 1e-6 * lcg(&seed)), r);
-        for (i = 0; i + 1 < UNAME_N; ++i) x[i] += UNAME_TS * x[i + 1];
-        x[UNAME_N - 1] += UNAME_TS * (u + xi + 0.1 * lcg(&seed));
+        for (i = 0; i + 1 < UNAME_N; ++i) x[i] += (double)UNAME_TS * x[i + 1];
+        x[UNAME_N - 1] += (double)UNAME_TS * (u + xi + 0.1 * lcg(&seed));
         if (!isfinite(x[0])) { printf("diverged at %ld\n", k); return 2; }
     }
     printf("ok %g %lu\n", (double)st.u, st.faults);

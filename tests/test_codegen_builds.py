@@ -22,6 +22,7 @@ from spec_docs import minimal_doc
 from rftc.designer.design import derive
 from rftc.designer.spec import parse_spec
 from rftc.designer.targets.c99 import libm_calls_per_step, pow_calls_per_step
+from rftc.designer.targets.c99_print import call_sites
 
 VARIANTS = list(itertools.product(range(1, 5), range(1, 5), ("ft", "lin"), ("double", "float"), ("euler", "rk4", "implicit")))
 
@@ -75,6 +76,7 @@ def _compile_all(tree: dict[str, Path], compiler: str, out: Path) -> None:
     def one(item):
         name, folder = item
         run([compiler, *STRICT, "-c", f"{name}.c", "-o", str(out / f"{name}.{compiler}.o")], cwd=folder)
+        run([compiler, *STRICT, "-c", "example_main.c", "-o", str(out / f"{name}.example.{compiler}.o")], cwd=folder)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         list(pool.map(one, sorted(tree.items())))
@@ -156,7 +158,7 @@ def test_pow_calls_are_one_plus_n_or_fewer(tree):
         n, m, kind, scalar, scheme = re.fullmatch(r"t(\d)(\d)_(\w+?)_(\w+?)_(\w+)", name).groups()
         design = variant_design(int(n), int(m), kind, scalar, scheme)
         text = (folder / f"{name}.c").read_text()
-        calls = len(re.findall(r"\bpowf?\(", text))
+        calls = call_sites(text, name, "pow")
         evaluations = {"euler": 1, "rk4": 4, "implicit": 0}[scheme]
         # pow appears once in the observer's right-hand side (evaluated 1 or 4 times) and
         # once per controller power; the linear design calls none. The implicit scheme has
@@ -166,8 +168,78 @@ def test_pow_calls_are_one_plus_n_or_fewer(tree):
         assert pow_calls_per_step(design) == (0 if kind == "lin" else evaluations + int(n))
         solves = int(scheme == "implicit" and kind == "ft")
         assert libm_calls_per_step(design) == {"pow": pow_calls_per_step(design), "log": solves, "exp": solves}
-        assert len(re.findall(r"\blogf?\(", text)) == len(re.findall(r"\bexpf?\(", text)) == solves, name
+        assert call_sites(text, name, "log") == call_sites(text, name, "exp") == solves, name
+        # the wrappers call libm at the generated type, each once
         fn = "powf(" if scalar == "float" else "pow("
-        assert kind == "lin" or fn in text
+        assert kind == "lin" or text.count(fn) == 1
         if scalar == "float":
             assert not re.search(r"\b(pow|fabs|copysign|log|exp)\(", text), name
+
+
+def _compilers() -> list[str]:
+    return ["gcc"] + (["clang"] if shutil.which("clang") else [])
+
+
+#: Variants the slower checks below take: every kind, scalar and scheme at two orders.
+SUBSET = [v for v in VARIANTS if (v[0], v[1]) in ((2, 3), (1, 4))]
+
+
+def test_strict_flags_include_the_embedded_warning_set():
+    # what embedded users compile with (issue 14): the matrix above builds under all of it
+    for flag in ("-Wconversion", "-Wdouble-promotion", "-Wshadow", "-Wstrict-prototypes", "-Wmissing-prototypes", "-Werror"):
+        assert flag in STRICT
+
+
+@pytest.mark.parametrize("target", ["fmu", "python", "cortex-m4f"])
+def test_every_target_that_carries_c_compiles_with_the_strict_flags(tmp_path, target):
+    from rftc.designer.codegen import generate_files
+    from rftc.verification.files import write_tree
+
+    def one(v):
+        design = variant_design(*v)
+        folder = tmp_path / design.name
+        write_tree(folder, generate_files(design, target=target))
+        # startup.c is the Cortex-M4F's reset handler: test_target_cortex cross-compiles it
+        sources = [p for p in folder.rglob("*.c") if p.name != "startup.c"]
+        for cc in _compilers():
+            run([cc, *STRICT, "-fsyntax-only", *{f"-I{p.parent}" for p in sources}, *map(str, sources)])
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(one, SUBSET))
+
+
+@pytest.mark.parametrize("override", ["float", "double", "long double"])
+def test_the_real_override_builds_with_the_strict_flags(tree, override):
+    # NAME_REAL is documented as the storage type: every variant, generated for the other
+    # type, still compiles clean, controller and example, with gcc and clang
+    def one(name: str) -> None:
+        for cc in _compilers():
+            run([cc, *STRICT, f"-D{name.upper()}_REAL={override}", "-fsyntax-only", f"{name}.c", "example_main.c"], cwd=tree[name])
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(one, [variant_design(*v).name for v in SUBSET if v[3] != override]))
+
+
+@pytest.mark.parametrize("override", ["double", "long double"])
+def test_a_float_design_stored_wider_still_tracks(tree, tmp_path, override):
+    name = "t23_ft_float_euler"
+    folder = tmp_path / name
+    shutil.copytree(tree[name], folder)
+    # make hands CFLAGS to the shell: the quotes keep "long double" one word
+    run(["make", "-s", "CC=gcc", "CFLAGS=" + " ".join([*STRICT, f"'-D{name.upper()}_REAL={override}'"])], cwd=folder)
+    out = run(["./example"], cwd=folder)
+    match = re.search(r"max \|y - r\| = (\S+), .*faults (\d+)", out)
+    assert match and float(match[1]) < 5e-2 and match[2] == "0", out
+
+
+def test_the_example_is_defined_behaviour_at_any_period(tmp_path):
+    # Ts = 1e-300: 2 s would be 2e300 samples, and (long)2e300 is undefined (UBSan's
+    # float-cast-overflow); the example caps the count before converting
+    doc = minimal_doc(1, 1)
+    doc["name"] = "tiny"
+    doc["sampling"]["period"] = "1e-300"
+    folder = write(derive(parse_spec(doc)), tmp_path / "tiny")
+    flags = ["-fsanitize=undefined,float-cast-overflow", "-fno-sanitize-recover=all", "-g"]
+    run(["gcc", *STRICT, *flags, "example_main.c", "tiny.c", "-o", "example", "-lm"], cwd=folder)
+    out = run(["./example"], cwd=folder)
+    assert "runtime error" not in out and out.startswith("tiny: 2000000 samples"), out

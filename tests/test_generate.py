@@ -11,6 +11,7 @@ import pytest
 from spec_docs import minimal_doc, write
 
 from rftc.cli import main
+from rftc.designer.targets.c99_print import call_sites
 
 ROOT = Path(__file__).resolve().parents[1]
 # Each bundled example, the folder of generated/ that holds its output, and the flags.
@@ -77,7 +78,8 @@ def test_a_stale_golden_file_fails_with_a_unified_diff(tmp_path):
 
 def test_paper_design_calls_pow_exactly_three_times():
     text = (ROOT / "generated/paper/paper.c").read_text()
-    assert len(re.findall(r"\bpow\(", text)) == 3  # 1 for the observer + n = 2 for the law
+    assert call_sites(text, "paper", "pow") == 3  # 1 for the observer + n = 2 for the law
+    assert len(re.findall(r"\bpow\(", text)) == 1  # inside the one wrapper of libm's pow
     assert not re.findall(r"\bpow", (ROOT / "generated/paper_gpic/paper_gpic.c").read_text())
 
 

@@ -37,6 +37,7 @@ from rftc.cli import main
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
 from rftc.designer.spec import load_spec
+from rftc.designer.targets.c99 import EXTRA_WARNINGS
 from rftc.designer.targets.cortex_m4f import CC, CFLAGS, QEMU, SIZE
 
 
@@ -56,7 +57,7 @@ pytestmark = pytest.mark.skipif(
     reason=f"needs {', '.join(MISSING)} (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)",
 )
 SAMPLES = 2000
-STRICT_ARM = " ".join((*CFLAGS, "-Werror"))
+STRICT_ARM = " ".join((*CFLAGS, *EXTRA_WARNINGS, "-Werror"))
 
 # pow from + - * / and bit operations only, so that both platforms compute the same bits.
 # Accurate to ~1e-15 for the arguments a controller passes (0 or positive normal x).

@@ -44,7 +44,7 @@ def test_registry_finds_the_c99_target_and_refuses_others(example_path):
         (Product(Vec("a"), Product(Vec("b"), Vec("c"))), "a[1] * (b[1] * c[1])"),
         (Sum(Vec("a"), Product(Num(2), Vec("b"))), "a[1] + 2 * b[1]"),
         (Product(Sum(Vec("a"), Vec("b")), Vec("c")), "(a[1] + b[1]) * c[1]"),
-        (Product(Step("TS"), Vec("xhat")), "PAPER_TS * s->xhat[1]"),
+        (Product(Step("TS"), Vec("xhat")), "PAPER_TS_ * s->xhat[1]"),
         (Product(Step("HALF_TS"), Vec("k1")), "PAPER_HALF_TS_ * k1[1]"),
     ],
 )

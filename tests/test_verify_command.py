@@ -152,7 +152,7 @@ def test_exp2log2_powers_keep_the_one_sample_replay_within_1e_14_and_verify_pass
     doc["codegen"]["pow"] = "exp2log2"
     design = derive(load_spec(write(doc, tmp_path / "e2l2.toml")))
     files = generate_files(design)
-    assert "exp2(PAPER_RHO1_ * log2(fabs(d)))" in files["paper.c"] and not re.search(r"\bpow\(", files["paper.c"])
+    assert "paper_exp2_(PAPER_RHO1_ * paper_log2_(paper_fabs_(d)))" in files["paper.c"] and not re.search(r"\bpow\(", files["paper.c"])
     assert "relative error up to about" in files["paper.h"]  # the header says what the powers cost in accuracy
     report = verify_design(design, write_tree(tmp_path / "c", files)[0].parent, "exp2log2", paper_experiment(design.spec, 1))
     rows = {c.name: c for c in report.checks}

@@ -16,12 +16,15 @@ from dataclasses import asdict, dataclass
 
 from rftc.designer.design import Design
 from rftc.designer.numbers import format_fraction as ff
-from rftc.designer.schemes import get_scheme
+from rftc.designer.schemes import TS, get_scheme
 from rftc.designer.targets import BANNER_MARK, StateField, Target
 from rftc.designer.targets.c99_print import POW_ACCURACY, SCALARS, C99Printer, SolveFunction
 
+#: Warnings beyond -Wall -Wextra -Wpedantic that embedded users turn on: every generated C
+#: file (controller, example, wrappers; double and float) is written to pass them too.
+EXTRA_WARNINGS = ("-Wconversion", "-Wdouble-promotion", "-Wshadow", "-Wstrict-prototypes", "-Wmissing-prototypes")
 #: The flags the generated C is written for; the test suite compiles with exactly these.
-STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2")
+STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", *EXTRA_WARNINGS, "-Werror", "-O2")
 
 #: ``NAME_state``, member by member: the header declares it from this list and
 #: ``rftc.verification.cbuild`` mirrors it in ctypes from this list.
@@ -65,6 +68,7 @@ class RenderContext:
     rhs_lines: list[str]
     law_lines: list[str]
     finite_test: str
+    math_lines: list[str]
     update_lines: list[str]
     solve_functions: list[SolveFunction]
     law_after_observe: bool
@@ -96,6 +100,7 @@ def _constants(design: Design, pr: C99Printer) -> list[tuple[str, str]]:
         (pr.constant("INV_PSI0"), pr.literal(1 / spec.psi0, "1/plant.input_gain")),
     ]
     scheme = get_scheme(spec.codegen.scheme)
+    out.append((pr.constant(TS), pr.literal(spec.ts, "sampling.period")))
     out += [(pr.constant(c.key), pr.literal(spec.ts * c.factor, c.what)) for c in scheme.constants]
     if spec.observer.iota != 0 and scheme.evaluations:
         out.append((pr.constant("IOTA"), pr.literal(spec.observer.iota, "observer.iota")))
@@ -201,6 +206,9 @@ def render_context(design: Design) -> RenderContext:
         lo = "-inf" if ctrl.u_min is None else ff(ctrl.u_min)
         hi = "+inf" if ctrl.u_max is None else ff(ctrl.u_max)
         saturation = f"[{lo}, {hi}]"
+    # printed first: math_lines lists the libm wrappers these lines call
+    rhs_lines = pr.rhs_lines() if scheme.evaluations else []
+    law_lines, update_lines, solve_functions = pr.law_lines(), pr.update_lines(scheme), pr.solve_functions(scheme)
     return RenderContext(
         name=name,
         upper=name.upper(),
@@ -218,11 +226,12 @@ def render_context(design: Design) -> RenderContext:
         ts=pr.literal(spec.ts, "sampling.period"),
         ts_exact=ff(spec.ts),
         constants=_constants(design, pr),
-        rhs_lines=pr.rhs_lines() if scheme.evaluations else [],
-        law_lines=pr.law_lines(),
+        rhs_lines=rhs_lines,
+        law_lines=law_lines,
         finite_test=finite,
-        update_lines=pr.update_lines(scheme),
-        solve_functions=pr.solve_functions(scheme),
+        math_lines=pr.math_lines(),
+        update_lines=update_lines,
+        solve_functions=solve_functions,
         law_after_observe=scheme.law_after_observe,
         zero=f"({name}_real)0",
         cost_note=_cost_note(design, pr),

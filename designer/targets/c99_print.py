@@ -17,6 +17,7 @@ s = |e|^(1/q) by multiplications only, then back substitution (``rftc.designer.i
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -80,6 +81,9 @@ class Scalar:
         return text + self.suffix
 
 
+#: The libm functions the generated C may call, in the order their wrappers are printed.
+_LIBM = ("pow", "exp2", "log2", "fabs", "copysign", "log", "exp")
+
 SCALARS = {
     "double": Scalar("double", "", 17, "pow", "fabs", "copysign", "log", "exp", "exp2", "log2"),
     "float": Scalar("float", "f", 9, "powf", "fabsf", "copysignf", "logf", "expf", "exp2f", "log2f"),
@@ -109,9 +113,35 @@ class C99Printer:
         self.scalar = SCALARS[design.spec.codegen.scalar]
         self.pow = design.spec.codegen.pow
         self._solves: dict[str, ChainSolve] = {}
+        self._used: set[str] = set()
 
     def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
         return self.scalar.literal(value, what)
+
+    def call(self, function: str, *args: str) -> str:
+        """A call of the file's wrapper of the libm function ``function`` (``"pow"``, ``"fabs"``, ...)."""
+        self._used.add(function)
+        return f"{self.name}_{function}_({', '.join(args)})"
+
+    def power(self, base: str, exponent: str) -> str:
+        """``base`` (≥ 0) to ``exponent`` by ``codegen.pow`` (:meth:`Scalar.power`), through the wrappers."""
+        if self.pow == "exp2log2":
+            return self.call("exp2", f"{exponent} * {self.call('log2', base)}")
+        return self.call("pow", base, exponent)
+
+    def math_lines(self) -> list[str]:
+        """The wrappers :meth:`call` has used: each converts to and from the libm function's own
+        type, so that a ``NAME_REAL`` other than ``codegen.scalar`` builds under -Wconversion
+        and -Wdouble-promotion; at the generated type every conversion is the identity."""
+        real, sc = f"{self.name}_real", self.scalar
+        out = []
+        for function in _LIBM:
+            if function in self._used:
+                params = ["x", "a"] if function in ("pow", "copysign") else ["x"]
+                args = ", ".join(f"({sc.ctype}){p}" for p in params)
+                decl = ", ".join(f"{real} {p}" for p in params)
+                out.append(f"static inline {real} {self.name}_{function}_({decl}) {{ return ({real}){getattr(sc, function)}({args}); }}")
+        return out
 
     def constant(self, which: str) -> str:
         """The macro of a constant private to ``NAME.c`` (trailing ``_``)."""
@@ -119,14 +149,14 @@ class C99Printer:
 
     def rhs_lines(self) -> list[str]:
         """dx = f(x, y, u) of eq. (11); x, dx, y, u are the C names in the template."""
-        design, name, sc = self.design, self.name, self.scalar
+        design, name = self.design, self.name
         n, big_n = design.n, design.N
         lines = [f"const {name}_real e = y - x[0];"]
         linear = design.spec.observer.iota == 0
         if not linear:
             lines += [
-                f"const {name}_real a = {sc.fabs}(e);",
-                f"const {name}_real t = (a > 0) ? {sc.power('a', self.constant('IOTA'), self.pow)} : ({name}_real)0;",
+                f"const {name}_real a = {self.call('fabs', 'e')};",
+                f"const {name}_real t = (a > 0) ? {self.power('a', self.constant('IOTA'))} : ({name}_real)0;",
                 f"{name}_real g = e * t; /* sig(e)^(iota+1) */",
             ]
         for k in range(1, big_n + 1):
@@ -144,7 +174,7 @@ class C99Printer:
 
     def law_lines(self) -> list[str]:
         """u = ψ0⁻¹·(r^(n) − Σ c_{i+1}·sig(x̂_i − r^(i))^ρ_{i+1} − ξ̂_0), eq. (12), then saturation."""
-        design, name, sc = self.design, self.name, self.scalar
+        design, name = self.design, self.name
         n = design.n
         lines = [f"{name}_real v = r[{n}] - x[{n}];", f"{name}_real d;"]
         for i in range(n):
@@ -153,8 +183,8 @@ class C99Printer:
             if design.rho[i] == 1:
                 lines.append(f"v -= {c} * d;")
             else:
-                power = sc.power(f"{sc.fabs}(d)", self.constant(f"RHO{i + 1}"), self.pow)
-                lines.append(f"v -= {c} * {sc.copysign}({power}, d);")
+                power = self.power(self.call("fabs", "d"), self.constant(f"RHO{i + 1}"))
+                lines.append(f"v -= {c} * {self.call('copysign', power, 'd')};")
         lines.append(f"v *= {self.constant('INV_PSI0')};")
         ctrl = design.spec.controller
         if ctrl.u_min is not None:
@@ -171,7 +201,9 @@ class C99Printer:
         if isinstance(e, Vec):
             return f"{self._vector(e.name)}[{j}]"
         if isinstance(e, Step):
-            return f"{self.name.upper()}_TS" if e.key == TS else self.constant(e.key)
+            # TS_ is NAME_TS cast to NAME_real, like every constant: an overriding NAME_REAL
+            # then meets no literal of the generated type's width
+            return self.constant(e.key)
         if isinstance(e, Num):
             return str(e.value)
         left, right = self.expression(e.left, j), self.expression(e.right, j)
@@ -288,21 +320,21 @@ class C99Printer:
             ]
             lines += [
                 "/* z = 0 gives e = 0 through sgn; w = 1 keeps the iteration finite meanwhile */",
-                f"const {real} w = (z != 0) ? {sc.fabs}(z) : ({real})1;",
+                f"const {real} w = (z != 0) ? {self.call('fabs', 'z')} : ({real})1;",
                 f"const {real} sgn = (z > 0) ? ({real})1 : ((z < 0) ? ({real})-1 : ({real})0);",
-                f"const {real} lw = {sc.log}(w);",
+                f"const {real} lw = {self.call('log', 'w')};",
                 f"{real} lam = lw * {self.constant('INV_D0')}, c, s, v, q, dq, sr, b, ph;",
                 "int i;",
             ]
             for k in range(1, big_n + 1):
                 lines.append(f"c = (lw - {self.constant(f'{key}_LNA{k}')}) * {self.constant(f'INV_D{k}')};")
                 lines.append("if (c < lam) lam = c;")
-            lines.append(f"s = {sc.exp}(lam); /* the least of the bounds s <= (|z|/a_k)^(1/(q - k*p)) */")
+            lines.append(f"s = {self.call('exp', 'lam')}; /* the least of the bounds s <= (|z|/a_k)^(1/(q - k*p)) */")
             newton = [*self._power_lines("v", "s", p), f"q = v + {self.constant(f'{key}_A1')};", f"dq = ({real})1;"]
             for k in range(2, big_n + 1):
                 newton += ["dq = dq * v + q;", f"q = q * v + {self.constant(f'{key}_A{k}')};"]
             newton += self._power_lines("sr", "s", r)
-            newton.append(f"s -= s * ((sr * q - w) / (sr * ({self.literal(r)} * q + {self.literal(p)} * v * dq)));")
+            newton.append(f"s -= s * ((sr * q - w) / (sr * (({real}){self.literal(r)} * q + ({real}){self.literal(p)} * v * dq)));")
             lines.append(f"for (i = 0; i < {its}; ++i) {{ /* Newton on s^{r}*Q(s^{p}) = |z|: a fixed count */")
             lines += [f"    {ln}" for ln in newton]
             lines.append("}")
@@ -317,6 +349,19 @@ class C99Printer:
                 lines.append(f"ph *= v; /* sig(e)^({f'{j + 1}*' if j else ''}iota+1) */")
             lines.append(f"k[{j}] = {' + '.join(parts)};")
         return SolveFunction(self.solve_name(step), comment, lines)
+
+
+def call_sites(text: str, name: str, function: str) -> int:
+    """Calls of design ``name``'s wrapper of the libm ``function`` in its C ``text`` (the
+    wrapper's own definition is not a call).
+
+    Examples
+    --------
+    >>> text = "static inline p_real p_pow_(p_real x, p_real a) { ... }\\n v = p_pow_(p_fabs_(d), R) + p_pow_(a, I);"
+    >>> call_sites(text, "p", "pow"), call_sites(text, "p", "fabs")
+    (2, 1)
+    """
+    return len(re.findall(rf"(?<!_real )\b{name}_{function}_\(", text))
 
 
 def _step_words(key: str) -> str:

@@ -17,7 +17,7 @@ from dataclasses import asdict
 
 from rftc.designer.design import Design
 from rftc.designer.targets import Target
-from rftc.designer.targets.c99 import STATE_LAYOUT, render_context
+from rftc.designer.targets.c99 import EXTRA_WARNINGS, STATE_LAYOUT, render_context
 from rftc.designer.targets.c99_print import C99Printer
 
 #: The cross compiler and the size tool (Debian: gcc-arm-none-eabi, libnewlib-arm-none-eabi).
@@ -60,6 +60,6 @@ TARGET = Target(
     ),
     context=_context,
     printer=C99Printer,
-    strict_flags=(*CPU_FLAGS, *CFLAGS, "-Werror"),
+    strict_flags=(*CPU_FLAGS, *CFLAGS, *EXTRA_WARNINGS, "-Werror"),
     state_layout=STATE_LAYOUT,
 )

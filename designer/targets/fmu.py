@@ -101,7 +101,7 @@ def variables(design: Design) -> list[Variable]:
         # the value the C computes with: the scalar type's literal, read back as a double
         literal = pr.literal(value, name)
         doc = f"{what} = {ff(value)} exactly; compiled into the controller (regenerate to change it)"
-        add(name, "Real", "parameter", "fixed", "exact", _double(float(literal.rstrip("f"))), doc, f"RFTC_FIXED_[{j}]", f"fixed {j}", literal)
+        add(name, "Real", "parameter", "fixed", "exact", _double(float(literal.rstrip("f"))), doc, f"(fmi2Real)RFTC_FIXED_[{j}]", f"fixed {j}", literal)
     y_index = "1"
     add(
         "fault",

@@ -4,7 +4,8 @@
 
 /*
  * Example: paper closing the loop around the nominal plant x^(2) = psi0*u + xi,
- * with a constant unknown disturbance xi, tracking r(t) = 0.1*sin(2*pi*t) for 2 s.
+ * with a constant unknown disturbance xi, tracking r(t) = 0.1*sin(2*pi*t) for 2 s (at most
+ * 2,000,000 samples: 2 s at Ts >= 1 us).
  * The plant is integrated by Euler with 10 substeps per sample, u held (zero-order hold).
  */
 #include <math.h>
@@ -16,26 +17,29 @@ int main(void)
 {
     const double psi0 = 240963.85542168675;
     const double w = 6.283185307179586, amplitude = 0.1, xi = 1.0;
-    const long steps = (long)(2.0 / PAPER_TS + 0.5);
+    const double ts = (double)PAPER_TS, max_steps = 2e6;
+    /* capped before the cast: converting a double beyond LONG_MAX to long is undefined */
+    const double span = 2.0 / ts < max_steps ? 2.0 / ts : max_steps;
+    const long steps = (long)(span + 0.5);
     double x[PAPER_N] = {0};
     paper_real r[PAPER_N + 1];
     paper_state s;
     long k;
     int i, sub;
-    const long last_second = steps - (long)(1.0 / PAPER_TS + 0.5);
+    const long last_second = steps - (long)(span / 2.0 + 0.5);
     double err = 0.0, xi_sum = 0.0;
     long xi_count = 0;
 
     paper_init(&s, (paper_real)x[0]);
     for (k = 0; k < steps; ++k) {
-        const double t = (double)k * PAPER_TS;
+        const double t = (double)k * ts;
         double u;
         for (i = 0; i <= PAPER_N; ++i) {
             r[i] = (paper_real)(amplitude * pow(w, i) * sin(w * t + i * 1.5707963267948966));
         }
         u = (double)paper_step(&s, (paper_real)x[0], r);
         for (sub = 0; sub < 10; ++sub) {
-            const double h = PAPER_TS / 10.0;
+            const double h = ts / 10.0;
             const double top = psi0 * u + xi;
             for (i = 0; i + 1 < PAPER_N; ++i) x[i] += h * x[i + 1];
             x[PAPER_N - 1] += h * top;

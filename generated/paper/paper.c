@@ -8,6 +8,7 @@
 
 #define PAPER_PSI0_ ((paper_real)240963.85542168675)
 #define PAPER_INV_PSI0_ ((paper_real)4.1500000000000001e-06)
+#define PAPER_TS_ ((paper_real)0.0001)
 #define PAPER_IOTA_ ((paper_real)-0.13333333333333333)
 #define PAPER_L1_ ((paper_real)600.0)
 #define PAPER_L2_ ((paper_real)144000.0)
@@ -19,6 +20,11 @@
 #define PAPER_RHO1_ ((paper_real)0.53846153846153844)
 #define PAPER_RHO2_ ((paper_real)0.69999999999999996)
 
+/* libm at the precision this file was generated for; PAPER_REAL changes the storage type only */
+static inline paper_real paper_pow_(paper_real x, paper_real a) { return (paper_real)pow((double)x, (double)a); }
+static inline paper_real paper_fabs_(paper_real x) { return (paper_real)fabs((double)x); }
+static inline paper_real paper_copysign_(paper_real x, paper_real a) { return (paper_real)copysign((double)x, (double)a); }
+
 /*
  * dx = f(x, y, u), eq. (11). Equation k carries l_k*sig(e)^(k*iota+1), built as
  * e*t^k with t = |e|^iota by repeated multiplication: one power call for all N terms.
@@ -26,8 +32,8 @@
 static void paper_rhs_(const paper_real x[PAPER_NX], paper_real y, paper_real u, paper_real dx[PAPER_NX])
 {
     const paper_real e = y - x[0];
-    const paper_real a = fabs(e);
-    const paper_real t = (a > 0) ? pow(a, PAPER_IOTA_) : (paper_real)0;
+    const paper_real a = paper_fabs_(e);
+    const paper_real t = (a > 0) ? paper_pow_(a, PAPER_IOTA_) : (paper_real)0;
     paper_real g = e * t; /* sig(e)^(iota+1) */
     dx[0] = x[1] + PAPER_L1_ * g;
     g *= t; /* sig(e)^(2*iota+1) */
@@ -62,9 +68,9 @@ static inline paper_real paper_law_(const paper_real x[PAPER_NX], const paper_re
     paper_real v = r[2] - x[2];
     paper_real d;
     d = x[0] - r[0];
-    v -= PAPER_C1_ * copysign(pow(fabs(d), PAPER_RHO1_), d);
+    v -= PAPER_C1_ * paper_copysign_(paper_pow_(paper_fabs_(d), PAPER_RHO1_), d);
     d = x[1] - r[1];
-    v -= PAPER_C2_ * copysign(pow(fabs(d), PAPER_RHO2_), d);
+    v -= PAPER_C2_ * paper_copysign_(paper_pow_(paper_fabs_(d), PAPER_RHO2_), d);
     v *= PAPER_INV_PSI0_;
     return v;
 }
@@ -73,11 +79,11 @@ static inline void paper_observe_(paper_state *s, paper_real y, paper_real u)
 {
     paper_real dx[PAPER_NX];
     paper_rhs_(s->xhat, y, u, dx);
-    s->xhat[0] += PAPER_TS * dx[0];
-    s->xhat[1] += PAPER_TS * dx[1];
-    s->xhat[2] += PAPER_TS * dx[2];
-    s->xhat[3] += PAPER_TS * dx[3];
-    s->xhat[4] += PAPER_TS * dx[4];
+    s->xhat[0] += PAPER_TS_ * dx[0];
+    s->xhat[1] += PAPER_TS_ * dx[1];
+    s->xhat[2] += PAPER_TS_ * dx[2];
+    s->xhat[3] += PAPER_TS_ * dx[3];
+    s->xhat[4] += PAPER_TS_ * dx[4];
 }
 
 paper_real paper_law(const paper_state *s, const paper_real r[PAPER_N + 1])

@@ -8,6 +8,7 @@
 
 #define PAPER_GPIC_PSI0_ ((paper_gpic_real)240963.85542168675)
 #define PAPER_GPIC_INV_PSI0_ ((paper_gpic_real)4.1500000000000001e-06)
+#define PAPER_GPIC_TS_ ((paper_gpic_real)0.0001)
 #define PAPER_GPIC_L1_ ((paper_gpic_real)600.0)
 #define PAPER_GPIC_L2_ ((paper_gpic_real)144000.0)
 #define PAPER_GPIC_L3_ ((paper_gpic_real)17280000.0)
@@ -63,11 +64,11 @@ static inline void paper_gpic_observe_(paper_gpic_state *s, paper_gpic_real y, p
 {
     paper_gpic_real dx[PAPER_GPIC_NX];
     paper_gpic_rhs_(s->xhat, y, u, dx);
-    s->xhat[0] += PAPER_GPIC_TS * dx[0];
-    s->xhat[1] += PAPER_GPIC_TS * dx[1];
-    s->xhat[2] += PAPER_GPIC_TS * dx[2];
-    s->xhat[3] += PAPER_GPIC_TS * dx[3];
-    s->xhat[4] += PAPER_GPIC_TS * dx[4];
+    s->xhat[0] += PAPER_GPIC_TS_ * dx[0];
+    s->xhat[1] += PAPER_GPIC_TS_ * dx[1];
+    s->xhat[2] += PAPER_GPIC_TS_ * dx[2];
+    s->xhat[3] += PAPER_GPIC_TS_ * dx[3];
+    s->xhat[4] += PAPER_GPIC_TS_ * dx[4];
 }
 
 paper_gpic_real paper_gpic_law(const paper_gpic_state *s, const paper_gpic_real r[PAPER_GPIC_N + 1])
