@@ -39,11 +39,20 @@ class ControllerSpec:
     u_max: Fraction | None = None
 
 
+#: Consecutive samples ``observer.innovation_limit`` rejects, by default, before the
+#: observer restarts from y: a burst of outliers is ridden through, a real jump of y
+#: (a step, a re-homed sensor) is followed 10 samples late.
+MAX_REJECTS = 10
+
+
 @dataclass(frozen=True)
 class ObserverSpec:
     iota: Fraction
     poles: Characteristic
     relax_parity: bool = False
+    #: |y − x̂_0| beyond this (the output's unit) rejects y; None: every finite y is taken
+    innovation_limit: Fraction | None = None
+    max_rejects: int = MAX_REJECTS
 
 
 @dataclass(frozen=True)
@@ -127,6 +136,18 @@ def _saturation(table: Table) -> tuple[Fraction | None, Fraction | None]:
     return u_min, u_max
 
 
+def _innovation(table: Table) -> tuple[Fraction | None, int]:
+    """``observer.innovation_limit`` (> 0, optional) and ``observer.max_rejects`` (needs the limit)."""
+    limit = table.number("innovation_limit", required=False)
+    if limit is not None and limit <= 0:
+        raise SpecError(table.field("innovation_limit"), "must be > 0 (in the output's unit)", format_fraction(limit))
+    if not table.has("max_rejects"):
+        return limit, MAX_REJECTS
+    if limit is None:
+        raise SpecError(table.field("max_rejects"), "needs observer.innovation_limit (it counts the samples the limit rejects)", table.raw("max_rejects"))
+    return limit, table.integer("max_rejects", minimum=1, maximum=1_000_000)
+
+
 def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
     """Validate a parsed TOML document; raise SpecError on the first broken rule."""
     top = Table(data, "")
@@ -153,6 +174,7 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
     relax = obs.boolean("relax_parity", False)
     require(iota_conditions(iota, n + m, relax))
     obs_poles = _characteristic(obs, n + m)
+    limit, max_rejects = _innovation(obs)
     obs.finish()
     sampling = top.table("sampling")
     ts = sampling.number("period")
@@ -174,7 +196,7 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
         m=m,
         psi0=psi0,
         controller=ControllerSpec(rho, ctrl_poles, u_min, u_max),
-        observer=ObserverSpec(iota, obs_poles, relax),
+        observer=ObserverSpec(iota, obs_poles, relax, limit, max_rejects),
         ts=ts,
         codegen=codegen,
         rig=rig,

@@ -122,13 +122,13 @@ def test_zero_error_gives_zero_correction(tmp_path, scheme):
 @pytest.mark.parametrize("scheme", ["euler", "implicit"])
 def test_overflowed_estimate_is_flagged_not_applied(tmp_path, scheme):
     """A diverged estimate makes the law non-finite: the step keeps the last u, fault = 2,
-    and (implicit, which corrects the estimate first) undoes its correction."""
+    and restarts the estimate from this y (DESIGN.md §3), so the next sample is good again."""
     design = _design(2, 3, scheme=scheme)
     ctrl = build_shared(design, tmp_path)
     state = ctrl.new_state([0.0] * design.N)
     ctrl.init(state, 0.0)
     good = ctrl.step(state, 0.0, [0.0, 0.0, 0.0])
     state.xhat[2] = math.inf  # ξ̂_0 has overflowed, as in a diverging loop
-    held = list(state.xhat)
-    assert ctrl.step(state, 0.0, [0.0, 0.0, 0.0]) == good
-    assert state.fault == 2 and state.faults == 1 and list(state.xhat) == held
+    assert ctrl.step(state, 0.25, [0.0, 0.0, 0.0]) == good
+    assert state.fault == 2 and state.faults == 1 and list(state.xhat) == [0.25] + [0.0] * (design.N - 1)
+    assert math.isfinite(ctrl.step(state, 0.25, [0.0, 0.0, 0.0])) and state.fault == 0 and state.faults == 1

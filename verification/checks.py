@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -232,6 +233,39 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
     ok = ok and lib.step(b, ref.y[k], [float("inf")] * (lib.n + 1)) == last_u and list(b.xhat) == held and b.faults == 2
     lib.step(b, ref.y[k], list(ref.r[k]))
     ok = ok and b.fault == 0 and b.faults == 2
+    return [*_api_rows(name, lib, ok, init_ok, worst, samples, run_ok, run_note), _restart_check(name, lib, ref, k)]
+
+
+def _restart_check(name: str, lib: CLibrary, ref: Trajectory, k: int) -> Check:
+    """A NaN in the last estimate: the step keeps the last u, restarts x̂ = (y, 0, …), flags
+    fault = 2; the next sample is good again (DESIGN.md §3). Exact: no reference needed."""
+    k = min(k, ref.y.size - 2)
+    c = lib.init(ref.y[0])
+    for j in range(k):
+        lib.step(c, ref.y[j], list(ref.r[j]))
+    c.xhat[lib.nx - 1], last_u, y = math.nan, c.u, lib.real(ref.y[k]).value
+    ok = lib.step(c, ref.y[k], list(ref.r[k])) == last_u and c.fault == 2 and list(c.xhat) == [y] + [0.0] * (lib.nx - 1)
+    ok = ok and math.isfinite(lib.step(c, ref.y[k + 1], list(ref.r[k + 1]))) and c.fault == 0
+    return Check(name, "NaN in x^: restart from y, flag", None, None, bool(ok), "fault = 2, then good")
+
+
+def innovation_check(design: Design, ref: Trajectory) -> Check | None:
+    """The largest |y − x̂_0| of the clean reference run against ``observer.innovation_limit``:
+    a limit that fires on clean signals rejects good samples (None without a limit).
+
+    Verify compares the C with the reference only on such clean runs, so the reference
+    need not model the limit: where it would act, this row fails first."""
+    limit = design.spec.observer.innovation_limit
+    if limit is None:
+        return None
+    before = ref.xhat[:, 0]  # predictor: the estimate before the step
+    if reference_scheme_of(design).law_after_observe:  # current: the row before, x̂_0 = y_0 first
+        before = np.concatenate([ref.y[:1], ref.xhat[:-1, 0]])
+    worst = float(np.abs(ref.y - before).max())
+    return _row(design.name, "innovation limit never fires on the clean run", worst, float(limit), "max |y - x^_0|, ideal sensor")
+
+
+def _api_rows(name: str, lib: CLibrary, ok: bool, init_ok: bool, worst: float, samples: int, run_ok: bool, run_note: str) -> list[Check]:
     return [
         Check(name, "init: x^ = (y0, 0, ...), u = 0", None, None, bool(init_ok), "no faults"),
         _row(name, "law + observe = step", worst, DOUBLE.replay, f"first {samples} samples"),
@@ -307,4 +341,7 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
         dev = band_deviation(report.bands[ref_key], report.bands[c_key])
         report.checks.append(_row(name, f"band with the {spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands"))
     report.checks += api_checks(name, lib, ref)
+    gate = innovation_check(design, ref)
+    if gate is not None:
+        report.checks.append(gate)
     return report

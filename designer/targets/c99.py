@@ -31,8 +31,9 @@ STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", *EXTRA_WARNINGS, 
 STATE_LAYOUT = (
     StateField("xhat", "real", "NX", "x^_0..x^_{n-1}, xi^_0..xi^_{m-1}"),
     StateField("u", "real", None, "last applied input (0 after init)"),
-    StateField("faults", "unsigned long", None, "non-finite samples seen since init"),
-    StateField("fault", "int", None, "1 if the last sample was non-finite"),
+    StateField("faults", "unsigned long", None, "faulty samples since init (fault != 0)"),
+    StateField("fault", "int", None, "the last sample: 0 good, 1 non-finite y or r, 2 restarted, 3 y rejected"),
+    StateField("rejects", "int", None, "samples the innovation limit rejected in a row"),
 )
 
 
@@ -68,6 +69,10 @@ class RenderContext:
     rhs_lines: list[str]
     law_lines: list[str]
     finite_test: str
+    estimate_test: str
+    gate_test: str
+    innovation_limit: str
+    max_rejects: int
     math_lines: list[str]
     update_lines: list[str]
     solve_functions: list[SolveFunction]
@@ -111,6 +116,8 @@ def _constants(design: Design, pr: C99Printer) -> list[tuple[str, str]]:
         bound = getattr(spec.controller, key)
         if bound is not None:
             out.append((pr.constant(key.upper()), pr.literal(bound, f"controller.{key}")))
+    if spec.observer.innovation_limit is not None:
+        out.append((pr.constant("INNOVATION_LIMIT"), pr.literal(spec.observer.innovation_limit, "observer.innovation_limit")))
     return out + pr.solve_constants(scheme)
 
 
@@ -200,6 +207,9 @@ def render_context(design: Design) -> RenderContext:
     scheme = get_scheme(spec.codegen.scheme)
     name = design.name
     finite = " + ".join(["y * 0"] + [f"r[{i}] * 0" for i in range(design.n + 1)])
+    estimate = " + ".join(["u * 0"] + [f"s->xhat[{j}] * 0" for j in range(design.N)])
+    limit = spec.observer.innovation_limit
+    gate = "" if limit is None else f"{pr.call('fabs', 'y - s->xhat[0]')} > {pr.constant('INNOVATION_LIMIT')}"
     ctrl = spec.controller
     saturation = "none"
     if ctrl.u_min is not None or ctrl.u_max is not None:
@@ -229,6 +239,10 @@ def render_context(design: Design) -> RenderContext:
         rhs_lines=rhs_lines,
         law_lines=law_lines,
         finite_test=finite,
+        estimate_test=estimate,
+        gate_test=gate,
+        innovation_limit="" if limit is None else ff(limit),
+        max_rejects=spec.observer.max_rejects,
         math_lines=pr.math_lines(),
         update_lines=update_lines,
         solve_functions=solve_functions,

@@ -110,7 +110,7 @@ def variables(design: Design) -> list[Variable]:
         "discrete",
         "calculated",
         "",
-        "0 after a good sample, 1 after a non-finite y or r, 2 after a non-finite u",
+        "0 after a good sample, 1 after a non-finite y or r, 2 after a restart of the estimate from y, 3 after a y the innovation limit rejected",
         "(fmi2Integer)c->d.s.fault",
     )
     add("faults", "Integer", "output", "discrete", "calculated", "", "faulty samples since initialization (saturates at 2^31 - 1)", "rftc_faults_(c)")

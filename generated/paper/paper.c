@@ -53,6 +53,7 @@ void paper_init(paper_state *s, paper_real y0)
     s->u = (paper_real)0;
     s->faults = 0;
     s->fault = 0;
+    s->rejects = 0;
     if (isfinite(y0)) {
         s->xhat[0] = y0;
     } else {
@@ -73,6 +74,16 @@ static inline paper_real paper_law_(const paper_real x[PAPER_NX], const paper_re
     v -= PAPER_C2_ * paper_copysign_(paper_pow_(paper_fabs_(d), PAPER_RHO2_), d);
     v *= PAPER_INV_PSI0_;
     return v;
+}
+
+/* The restart of a step that cannot go on from its estimate: x^ = (y, 0, ..., 0), as
+ * paper_init leaves it from a finite y; u and the fault count are kept. */
+static void paper_restart_(paper_state *s, paper_real y)
+{
+    int j;
+    s->xhat[0] = y;
+    for (j = 1; j < PAPER_NX; ++j) s->xhat[j] = (paper_real)0;
+    s->rejects = 0;
 }
 
 static inline void paper_observe_(paper_state *s, paper_real y, paper_real u)
@@ -108,8 +119,10 @@ paper_real paper_step(paper_state *s, paper_real y, const paper_real r[PAPER_N +
         return s->u;
     }
     u = paper_law_(s->xhat, r);
-    if (!isfinite(u)) {
-        /* The estimate itself has overflowed (a diverging loop): flag it, keep the last u. */
+    /* z*0 again: u or any estimate NaN or infinite (an overflow, a corrupted state) would
+     * stay so for good; restart from this finite y instead, keep the last u, flag it. */
+    if (!isfinite(u * 0 + s->xhat[0] * 0 + s->xhat[1] * 0 + s->xhat[2] * 0 + s->xhat[3] * 0 + s->xhat[4] * 0)) {
+        paper_restart_(s, y);
         s->fault = 2;
         s->faults += 1;
         return s->u;

@@ -18,12 +18,15 @@
  * advances the observer over one period with y_k and the applied u_k held
  * (euler, eq. 11). Apply the returned u until the next sample.
  *
- * Non-finite input: if y or any r[i] is NaN or infinite, the step changes nothing,
- * returns the last applied u, sets s.fault = 1 and counts it in s.faults; if the law
- * itself yields a non-finite u (the estimate has overflowed: the loop is diverging) it
- * does the same with s.fault = 2. A good sample sets s.fault = 0. paper_init with a
- * non-finite y0 starts from x^_0 = 0 and flags fault = 1. The input test relies on IEEE
- * semantics: do not compile with -ffast-math (or -ffinite-math-only).
+ * Faults (s.fault after each step; each fault != 0 counts in s.faults):
+ *   1  y or some r[i] is NaN or infinite: the step changes nothing, returns the last u.
+ *   2  restart: u or some estimate came out NaN or infinite (an overflow, e.g. after a
+ *      huge finite y, or a corrupted state): the step returns the last u and restarts
+ *      the estimate from this y, x^ = (y, 0, ..., 0); the next good sample runs from there.
+ *   (no observer.innovation_limit: every finite y is taken, fault 3 never occurs)
+ * A good sample sets s.fault = 0. paper_init with a non-finite y0 starts from x^_0 = 0
+ * and flags fault = 1. The tests rely on IEEE semantics: do not compile with
+ * -ffast-math (or -ffinite-math-only).
  *
  * Scalar type: PAPER_REAL (default double) sets the storage type only; the maths
  * functions (pow, fabs, copysign) and literal suffixes were fixed when this file was
@@ -69,8 +72,9 @@ extern "C" {
 typedef struct paper_state {
     paper_real xhat[PAPER_NX]; /* x^_0..x^_{n-1}, xi^_0..xi^_{m-1} */
     paper_real u;              /* last applied input (0 after init) */
-    unsigned long faults;      /* non-finite samples seen since init */
-    int fault;                 /* 1 if the last sample was non-finite */
+    unsigned long faults;      /* faulty samples since init (fault != 0) */
+    int fault;                 /* the last sample: 0 good, 1 non-finite y or r, 2 restarted, 3 y rejected */
+    int rejects;               /* samples the innovation limit rejected in a row */
 } paper_state;
 
 /* x^_0 = y0, every other estimate 0, u = 0, no faults. */

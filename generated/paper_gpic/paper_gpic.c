@@ -38,6 +38,7 @@ void paper_gpic_init(paper_gpic_state *s, paper_gpic_real y0)
     s->u = (paper_gpic_real)0;
     s->faults = 0;
     s->fault = 0;
+    s->rejects = 0;
     if (isfinite(y0)) {
         s->xhat[0] = y0;
     } else {
@@ -58,6 +59,16 @@ static inline paper_gpic_real paper_gpic_law_(const paper_gpic_real x[PAPER_GPIC
     v -= PAPER_GPIC_C2_ * d;
     v *= PAPER_GPIC_INV_PSI0_;
     return v;
+}
+
+/* The restart of a step that cannot go on from its estimate: x^ = (y, 0, ..., 0), as
+ * paper_gpic_init leaves it from a finite y; u and the fault count are kept. */
+static void paper_gpic_restart_(paper_gpic_state *s, paper_gpic_real y)
+{
+    int j;
+    s->xhat[0] = y;
+    for (j = 1; j < PAPER_GPIC_NX; ++j) s->xhat[j] = (paper_gpic_real)0;
+    s->rejects = 0;
 }
 
 static inline void paper_gpic_observe_(paper_gpic_state *s, paper_gpic_real y, paper_gpic_real u)
@@ -93,8 +104,10 @@ paper_gpic_real paper_gpic_step(paper_gpic_state *s, paper_gpic_real y, const pa
         return s->u;
     }
     u = paper_gpic_law_(s->xhat, r);
-    if (!isfinite(u)) {
-        /* The estimate itself has overflowed (a diverging loop): flag it, keep the last u. */
+    /* z*0 again: u or any estimate NaN or infinite (an overflow, a corrupted state) would
+     * stay so for good; restart from this finite y instead, keep the last u, flag it. */
+    if (!isfinite(u * 0 + s->xhat[0] * 0 + s->xhat[1] * 0 + s->xhat[2] * 0 + s->xhat[3] * 0 + s->xhat[4] * 0)) {
+        paper_gpic_restart_(s, y);
         s->fault = 2;
         s->faults += 1;
         return s->u;
