@@ -21,7 +21,7 @@ typedef @U@_REAL @P@_real;
 #define @U@_N @N@
 #define @U@_M @M@
 #define @U@_NX @NX@
-typedef struct { @P@_real xhat[@U@_NX]; @P@_real u; unsigned long faults; int fault; int rejects; } @P@_state;
+typedef struct { @P@_real xhat[@U@_NX]; @P@_real u; unsigned long faults; int fault; int rejects; @P@_real xhat0_lo; } @P@_state;
 void @P@_init(@P@_state *s, @P@_real y0);
 @P@_real @P@_law(const @P@_state *s, const @P@_real r[@U@_N + 1]);
 void @P@_observe(@P@_state *s, @P@_real y, @P@_real u);
@@ -53,7 +53,7 @@ static void rhs(const @P@_real *x, @P@_real y, @P@_real u, @P@_real *d) {
 void @P@_init(@P@_state *s, @P@_real y0) {
     int k;
     for (k = 0; k < @U@_NX; ++k) s->xhat[k] = 0;
-    s->xhat[0] = y0; s->u = 0; s->faults = 0; s->fault = 0; s->rejects = 0;
+    s->xhat[0] = y0; s->u = 0; s->faults = 0; s->fault = 0; s->rejects = 0; s->xhat0_lo = 0;
 }
 @P@_real @P@_law(const @P@_state *s, const @P@_real r[@U@_N + 1]) {
     @P@_real v = r[@U@_N] - s->xhat[@U@_N], u;

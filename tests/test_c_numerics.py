@@ -80,9 +80,11 @@ def test_step_matches_the_paper(tmp_path, n, m, scheme, linear, scalar):
         x, u_last = list(state.xhat), state.u
         y, r = ctrl.real(y).value, [ctrl.real(v).value for v in r]
         u = ctrl.step(state, y, r)
+        # float builds hold x̂_0 as xhat[0] + xhat0_lo (two floats; 0 in double)
+        estimate = [state.xhat[0] + state.xhat0_lo, *state.xhat[1:]]
         if implicit:  # current order: the estimate from y and the last u, then the law on it
             x_ref = pe.observer_step(x, y, u_last, ell, powers, psi0, n, ts, scheme)
-            law_at, fed = list(state.xhat), u_last
+            law_at, fed = estimate, u_last
         else:
             law_at, fed = x, u
         u_ref = pe.law(law_at, r, c, rho, psi0, n, u_min, u_max)
@@ -112,7 +114,7 @@ def test_step_matches_the_paper(tmp_path, n, m, scheme, linear, scalar):
         if implicit:
             dy += 8 * eps * sum(ts**i * (abs(x[i]) + (ts * abs(psi0 * fed) if i == n - 1 else 0.0)) for i in range(design.N))
         moved = [pe.observer_step(x, y + sign * dy, fed, ell, powers, psi0, n, ts, scheme) for sign in (-1, 1)]
-        for j, (got, want, s) in enumerate(zip(state.xhat, x_ref, scale)):
+        for j, (got, want, s) in enumerate(zip(estimate, x_ref, scale)):
             conditioning = max(abs(mv[j] - want) for mv in moved)
             assert abs(got - want) <= bound * 4 * s + conditioning, (j, got, want, s, conditioning)
         assert state.fault == 0 and state.u == u

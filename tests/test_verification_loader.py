@@ -73,7 +73,7 @@ def test_layout_mismatch_is_detected(tmp_path, example_path):
     design = derive(load_spec(example_path))
     c_dir = write_fake_c(design, tmp_path)
     header = c_dir / "paper.h"
-    header.write_text(header.read_text().replace("int rejects; }", "int rejects; double extra; }"))
+    header.write_text(header.read_text().replace("xhat0_lo; }", "xhat0_lo; double extra; }"))
     lib = build_library(c_dir, "paper")
     assert not lib.layout_ok
     with pytest.raises(CheckFailed, match="layout"):

@@ -78,6 +78,7 @@ void rftc_replay_sync(long samples, const double *y, const double *r, const doub
         for (j = 0; j < @U@_NX; ++j) s.xhat[j] = (@P@_real)xhat_ref[k * @U@_NX + j];
         s.u = (@P@_real)u_prev[k];
         s.fault = 0;
+        s.xhat0_lo = 0; /* float builds: x^_0 is xhat[0] exactly, as the reference has it */
         for (j = 0; j <= @U@_N; ++j) rk[j] = (@P@_real)r[k * (@U@_N + 1) + j];
         u_out[k] = (double)@P@_step(&s, (@P@_real)y[k], rk);
         for (j = 0; j < @U@_NX; ++j) xnext_out[k * @U@_NX + j] = (double)s.xhat[j];

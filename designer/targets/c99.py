@@ -34,6 +34,7 @@ STATE_LAYOUT = (
     StateField("faults", "unsigned long", None, "faulty samples since init (fault != 0)"),
     StateField("fault", "int", None, "the last sample: 0 good, 1 non-finite y or r, 2 restarted, 3 y rejected"),
     StateField("rejects", "int", None, "samples the innovation limit rejected in a row"),
+    StateField("xhat0_lo", "real", None, "float builds: x^_0 = xhat[0] + xhat0_lo exactly; 0 in double"),
 )
 
 
@@ -70,6 +71,8 @@ class RenderContext:
     law_lines: list[str]
     finite_test: str
     estimate_test: str
+    law_param: str
+    law_arg: str
     gate_test: str
     innovation_limit: str
     max_rejects: int
@@ -240,6 +243,8 @@ def render_context(design: Design) -> RenderContext:
         law_lines=law_lines,
         finite_test=finite,
         estimate_test=estimate,
+        law_param=f", {name}_real x0_lo" if pr.scalar.ctype == "float" else "",
+        law_arg=", s->xhat0_lo" if pr.scalar.ctype == "float" else "",
         gate_test=gate,
         innovation_limit="" if limit is None else ff(limit),
         max_rejects=spec.observer.max_rejects,

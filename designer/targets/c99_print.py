@@ -174,11 +174,13 @@ class C99Printer:
 
     def law_lines(self) -> list[str]:
         """u = ψ0⁻¹·(r^(n) − Σ c_{i+1}·sig(x̂_i − r^(i))^ρ_{i+1} − ξ̂_0), eq. (12), then saturation."""
-        design, name = self.design, self.name
+        design, name, sc = self.design, self.name, self.scalar
         n = design.n
         lines = [f"{name}_real v = r[{n}] - x[{n}];", f"{name}_real d;"]
         for i in range(n):
-            lines.append(f"d = x[{i}] - r[{i}];")
+            # float: x^_0 is xhat[0] + x0_lo (update_lines); x[0] - r[0] is exact near r, then the low part
+            low = " + x0_lo" if i == 0 and sc.ctype == "float" else ""
+            lines.append(f"d = x[{i}] - r[{i}]{low};")
             c = self.constant(f"C{i + 1}")
             if design.rho[i] == 1:
                 lines.append(f"v -= {c} * d;")
@@ -231,7 +233,30 @@ class C99Printer:
                 lines += [f"{s.out}[{j}] = {self.expression(s.value, j)};" for j in states]
             elif isinstance(s, Advance):
                 lines += [f"s->xhat[{j}] += {self.expression(s.value, j)};" for j in states]
-        return lines
+        return self._offset(lines) if self.scalar.ctype == "float" else lines
+
+    def _offset(self, lines: list[str]) -> list[str]:
+        """Float: the update in coordinates relative to hi = xhat[0], with x^_0 kept as the
+        unevaluated sum xhat[0] + xhat0_lo of two floats.
+
+        x^_0 enters eq. (11) only through e = y − x^_0, so shifting y and x^_0 by hi changes
+        nothing in exact arithmetic; in float it keeps the update's small increments
+        Ts·dx_0 from being rounded away against a large |x^_0| (at 1000 rad one ulp is
+        6.1e-5 rad). y − hi is exact near hi (Sterbenz); TwoSum, which needs no FMA and
+        is exact in round-to-nearest, splits the new x^_0 back into two floats."""
+        real = f"{self.name}_real"
+        return [
+            f"const {real} x0_hi = s->xhat[0]; /* x^_0 = x0_hi + xhat0_lo: the update runs on x^_0 - x0_hi */",
+            f"{real} x0_sum, x0_part;",
+            lines[0],
+            "y -= x0_hi;",
+            "s->xhat[0] = s->xhat0_lo;",
+            *lines[1:],
+            "x0_sum = x0_hi + s->xhat[0]; /* TwoSum: x0_sum + xhat0_lo = x0_hi + xhat[0] exactly */",
+            "x0_part = x0_sum - x0_hi;",
+            "s->xhat0_lo = (x0_hi - (x0_sum - x0_part)) + (s->xhat[0] - x0_part);",
+            "s->xhat[0] = x0_sum;",
+        ]
 
     # ---- implicit stages -------------------------------------------------------------
 

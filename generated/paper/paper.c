@@ -54,6 +54,7 @@ void paper_init(paper_state *s, paper_real y0)
     s->faults = 0;
     s->fault = 0;
     s->rejects = 0;
+    s->xhat0_lo = (paper_real)0;
     if (isfinite(y0)) {
         s->xhat[0] = y0;
     } else {
@@ -84,6 +85,7 @@ static void paper_restart_(paper_state *s, paper_real y)
     s->xhat[0] = y;
     for (j = 1; j < PAPER_NX; ++j) s->xhat[j] = (paper_real)0;
     s->rejects = 0;
+    s->xhat0_lo = (paper_real)0;
 }
 
 static inline void paper_observe_(paper_state *s, paper_real y, paper_real u)

@@ -75,6 +75,7 @@ typedef struct paper_state {
     unsigned long faults;      /* faulty samples since init (fault != 0) */
     int fault;                 /* the last sample: 0 good, 1 non-finite y or r, 2 restarted, 3 y rejected */
     int rejects;               /* samples the innovation limit rejected in a row */
+    paper_real xhat0_lo;       /* float builds: x^_0 = xhat[0] + xhat0_lo exactly; 0 in double */
 } paper_state;
 
 /* x^_0 = y0, every other estimate 0, u = 0, no faults. */

@@ -39,6 +39,7 @@ void paper_gpic_init(paper_gpic_state *s, paper_gpic_real y0)
     s->faults = 0;
     s->fault = 0;
     s->rejects = 0;
+    s->xhat0_lo = (paper_gpic_real)0;
     if (isfinite(y0)) {
         s->xhat[0] = y0;
     } else {
@@ -69,6 +70,7 @@ static void paper_gpic_restart_(paper_gpic_state *s, paper_gpic_real y)
     s->xhat[0] = y;
     for (j = 1; j < PAPER_GPIC_NX; ++j) s->xhat[j] = (paper_gpic_real)0;
     s->rejects = 0;
+    s->xhat0_lo = (paper_gpic_real)0;
 }
 
 static inline void paper_gpic_observe_(paper_gpic_state *s, paper_gpic_real y, paper_gpic_real u)
