@@ -87,7 +87,8 @@ def test_a_nan_in_the_estimate_restarts_it_from_y(built, scalar, scheme, j):
     ctrl, psi0 = built(scalar=scalar, scheme=scheme)
     clean, _ = _loop(ctrl, psi0)
     err, faults = _loop(ctrl, psi0, corrupt=(HIT, j))
-    # flagged on the sample itself (the estimate is tested before it is used), then good
+    # flagged on the sample itself (u and the estimates u does not read are tested before
+    # the predictor order's update), then good
     assert list(np.flatnonzero(faults)) == [HIT]
     assert faults[HIT] == 2
     assert _recovery(err, clean) < RECOVERED_WITHIN and np.abs(err).max() < WORST

@@ -237,13 +237,13 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
 
 
 def _restart_check(name: str, lib: CLibrary, ref: Trajectory, k: int) -> Check:
-    """A NaN in the last estimate: the step keeps the last u, restarts x̂ = (y, 0, …), flags
-    fault = 2; the next sample is good again (DESIGN.md §3). Exact: no reference needed."""
+    """A NaN in x̂_0: the step keeps the last u, restarts x̂ = (y, 0, …), flags fault = 2;
+    the next sample is good again (DESIGN.md §3). Exact: no reference needed."""
     k = min(k, ref.y.size - 2)
     c = lib.init(ref.y[0])
     for j in range(k):
         lib.step(c, ref.y[j], list(ref.r[j]))
-    c.xhat[lib.nx - 1], last_u, y = math.nan, c.u, lib.real(ref.y[k]).value
+    c.xhat[0], last_u, y = math.nan, c.u, lib.real(ref.y[k]).value
     ok = lib.step(c, ref.y[k], list(ref.r[k])) == last_u and c.fault == 2 and list(c.xhat) == [y] + [0.0] * (lib.nx - 1)
     ok = ok and math.isfinite(lib.step(c, ref.y[k + 1], list(ref.r[k + 1]))) and c.fault == 0
     return Check(name, "NaN in x^: restart from y, flag", None, None, bool(ok), "fault = 2, then good")

@@ -210,7 +210,9 @@ def render_context(design: Design) -> RenderContext:
     scheme = get_scheme(spec.codegen.scheme)
     name = design.name
     finite = " + ".join(["y * 0"] + [f"r[{i}] * 0" for i in range(design.n + 1)])
-    estimate = " + ".join(["u * 0"] + [f"s->xhat[{j}] * 0" for j in range(design.N)])
+    # the law reads x^_0..x^_{n-1} and xi^_0, so u is non-finite when any of them is; the
+    # rest are tested by z*0 (NaN exactly for NaN or inf), added to u so nothing overflows
+    estimate = " + ".join(["u"] + [f"s->xhat[{j}] * 0" for j in range(design.n + 1, design.N)])
     limit = spec.observer.innovation_limit
     gate = "" if limit is None else f"{pr.call('fabs', 'y - s->xhat[0]')} > {pr.constant('INNOVATION_LIMIT')}"
     ctrl = spec.controller

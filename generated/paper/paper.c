@@ -121,9 +121,10 @@ paper_real paper_step(paper_state *s, paper_real y, const paper_real r[PAPER_N +
         return s->u;
     }
     u = paper_law_(s->xhat, r);
-    /* z*0 again: u or any estimate NaN or infinite (an overflow, a corrupted state) would
-     * stay so for good; restart from this finite y instead, keep the last u, flag it. */
-    if (!isfinite(u * 0 + s->xhat[0] * 0 + s->xhat[1] * 0 + s->xhat[2] * 0 + s->xhat[3] * 0 + s->xhat[4] * 0)) {
+    /* u or an estimate NaN or infinite (an overflow, e.g. after a huge finite y, or a
+     * corrupted state) would stay so for good: restart from this finite y instead, keep
+     * the last u, flag it. u covers the estimates the law reads; z*0 the others. */
+    if (!isfinite(u + s->xhat[3] * 0 + s->xhat[4] * 0)) {
         paper_restart_(s, y);
         s->fault = 2;
         s->faults += 1;
