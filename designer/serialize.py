@@ -80,6 +80,8 @@ def design_to_dict(design: Design) -> dict[str, Any]:
             "powers": _exact(design.varrho),
             "powers_float": _floats(design.varrho),
             "stated_as": _statement(spec.observer.poles),
+            "innovation_limit": None if spec.observer.innovation_limit is None else format_fraction(spec.observer.innovation_limit),
+            "max_rejects": None if spec.observer.innovation_limit is None else spec.observer.max_rejects,
         },
         "hurwitz": {
             "controller": _certificate(design.hurwitz_controller, design.roots_confirmed_controller),

@@ -99,6 +99,7 @@ VARIANTS = {
     "float": lambda d: d["codegen"].update(scalar="float"),
     "saturated": lambda d: d["controller"].update(u_min="-2e-4", u_max="2e-4"),
     "encoder": lambda d: d["rig"].update(sensor={"kind": "encoder", "bits": 16}),
+    "innovation_limit": lambda d: d["observer"].update(innovation_limit="0.01"),
 }
 
 
@@ -114,6 +115,15 @@ def test_spec_variants_pass_and_rk4_faults_still_fail(variant, tmp_path, capsys)
     if variant == "rk4":
         copy = write_mutant(derive(load_spec(spec_path)), tmp_path / "c", "sign_eq3")
         assert main(["verify", str(spec_path), "--c-dir", str(copy)]) == 1
+
+
+def test_an_innovation_limit_the_clean_run_reaches_fails_verify(tmp_path, capsys):
+    # the clean run's largest |y − x̂_0| is far above 1e-12 rad: such a limit would reject
+    # good samples, and the C would part from the reference, which does not model it
+    doc = example_doc()
+    doc["observer"]["innovation_limit"] = "1e-12"
+    assert main(["verify", str(write(doc, tmp_path / "tight.toml"))]) == 1
+    assert "innovation limit never fires on the clean run" in capsys.readouterr().out
 
 
 def _example_lasting(seconds: str, folder) -> str:
