@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from c_harness import STRICT, run, write
 from conftest import shared_folder
-from spec_docs import minimal_doc
+from spec_docs import example_doc, minimal_doc
 
 from rftc.designer.design import derive
 from rftc.designer.spec import parse_spec
@@ -243,3 +243,24 @@ def test_the_example_is_defined_behaviour_at_any_period(tmp_path):
     run(["gcc", *STRICT, *flags, "example_main.c", "tiny.c", "-o", "example", "-lm"], cwd=folder)
     out = run(["./example"], cwd=folder)
     assert "runtime error" not in out and out.startswith("tiny: 2000000 samples"), out
+
+
+@pytest.mark.parametrize("scalar", ["double", "float"])
+def test_tunable_c_builds_with_the_strict_flags_and_any_real(tmp_path, scalar):
+    # codegen.tunable adds set functions and gains in the state: the same flags, the same
+    # NAME_REAL promise, for the controller and the FMU wrapper around it
+    from rftc.designer.codegen import generate_files
+    from rftc.verification.files import write_tree
+
+    doc = example_doc()
+    doc["name"] = f"tu_{scalar}"
+    doc["codegen"] = {"scalar": scalar, "tunable": ["observer.bandwidth", "controller.bandwidth", "observer.kappa"]}
+    doc["observer"]["innovation_limit"] = "0.5"
+    design = derive(parse_spec(doc))
+    for target in ("c99", "fmu"):
+        folder = write_tree(tmp_path / target, generate_files(design, target=target))[0].parent
+        sources = sorted(str(p) for p in folder.rglob("*.c"))
+        for cc in _compilers():
+            for real in ("", "float", "double", "long double"):
+                override = [f"-D{design.name.upper()}_REAL={real}"] if real else []
+                run([cc, *STRICT, *override, "-fsyntax-only", f"-I{folder}", f"-I{folder / 'sources'}", *sources])
