@@ -266,7 +266,7 @@ def tunable_c(design: Design, literal: object) -> TunableC:
     init += [f"s->c[{i}] = {upper}_C{i + 1}_;" for i in range(design.n)]
     for j, p in enumerate(spec.codegen.tunable):
         section, key = p.split(".")
-        init.append(f"s->param[{j}] = {literal(getattr(chars[section], key), p)}; /* {p} */")  # type: ignore[operator]
+        init.append(f"s->param[{j}] = {literal(getattr(chars[section], key), p)}; /* {p} */")
     functions: list[str] = []
     for sec in secs:
         functions += ["", *_gain_function(design, sec)]
