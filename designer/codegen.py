@@ -46,8 +46,8 @@ def generate_files(design: Design | JointsDesign, target: str = "c99") -> dict[s
     >>> files = generate_files(derive(load_spec("examples/paper-manipulator.toml")))
     >>> list(files)
     ['paper.h', 'paper.c', 'example_main.c', 'Makefile', 'CMakeLists.txt']
-    >>> files["paper.c"].count("pow(")
-    3
+    >>> files["paper.c"].count("paper_pow_(")  # the libm wrapper's definition, then its 3 calls
+    4
     """
     if isinstance(design, JointsDesign):
         return generate_joint_files(design, target)

@@ -32,8 +32,8 @@ int main(void)
         for (i = 0; i <= UNAME_N; ++i) r[i] = (lname_real)(0.05 * lcg(&seed));
         if (k % 997 == 0) r[0] = (lname_real)0;  /* exact zero errors exercise the e = 0 path */
         u = (double)lname_step(&st, (lname_real)(x[0] + 1e-6 * lcg(&seed)), r);
-        for (i = 0; i + 1 < UNAME_N; ++i) x[i] += UNAME_TS * x[i + 1];
-        x[UNAME_N - 1] += UNAME_TS * (u + xi + 0.1 * lcg(&seed));
+        for (i = 0; i + 1 < UNAME_N; ++i) x[i] += (double)UNAME_TS * x[i + 1];
+        x[UNAME_N - 1] += (double)UNAME_TS * (u + xi + 0.1 * lcg(&seed));
         if (!isfinite(x[0])) { printf("diverged at %ld\n", k); return 2; }
     }
     printf("ok %g %lu\n", (double)st.u, st.faults);
@@ -122,13 +122,13 @@ def test_zero_error_gives_zero_correction(tmp_path, scheme):
 @pytest.mark.parametrize("scheme", ["euler", "implicit"])
 def test_overflowed_estimate_is_flagged_not_applied(tmp_path, scheme):
     """A diverged estimate makes the law non-finite: the step keeps the last u, fault = 2,
-    and (implicit, which corrects the estimate first) undoes its correction."""
+    and restarts the estimate from this y (DESIGN.md §3), so the next sample is good again."""
     design = _design(2, 3, scheme=scheme)
     ctrl = build_shared(design, tmp_path)
     state = ctrl.new_state([0.0] * design.N)
     ctrl.init(state, 0.0)
     good = ctrl.step(state, 0.0, [0.0, 0.0, 0.0])
     state.xhat[2] = math.inf  # ξ̂_0 has overflowed, as in a diverging loop
-    held = list(state.xhat)
-    assert ctrl.step(state, 0.0, [0.0, 0.0, 0.0]) == good
-    assert state.fault == 2 and state.faults == 1 and list(state.xhat) == held
+    assert ctrl.step(state, 0.25, [0.0, 0.0, 0.0]) == good
+    assert state.fault == 2 and state.faults == 1 and list(state.xhat) == [0.25] + [0.0] * (design.N - 1)
+    assert math.isfinite(ctrl.step(state, 0.25, [0.0, 0.0, 0.0])) and state.fault == 0 and state.faults == 1

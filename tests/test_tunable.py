@@ -318,7 +318,7 @@ def test_verify_at_a_value_fails_when_the_set_function_has_a_wrong_coefficient(t
 
     files = generate_files(tuned_paper)
     source = files["paper.c"]
-    planted = source.replace("480.0 * omega_o + 6.0 * omega_o_2", "480.0 * omega_o + 6.00001 * omega_o_2")
+    planted = source.replace("(paper_real)480.0 * omega_o + (paper_real)6.0 * omega_o_2", "(paper_real)480.0 * omega_o + (paper_real)6.00001 * omega_o_2")
     assert planted != source
     write_tree(tmp_path, {**files, "paper.c": planted})
     reports = verify(tuned_paper, c_dir=tmp_path, settings={"observer.bandwidth": Fraction(130)})

@@ -16,20 +16,25 @@ from dataclasses import asdict, dataclass
 
 from rftc.designer.design import Design
 from rftc.designer.numbers import format_fraction as ff
-from rftc.designer.schemes import get_scheme
+from rftc.designer.schemes import TS, get_scheme
 from rftc.designer.targets import BANNER_MARK, StateField, Target
 from rftc.designer.targets.c99_print import POW_ACCURACY, SCALARS, C99Printer, SolveFunction
 
+#: Warnings beyond -Wall -Wextra -Wpedantic that embedded users turn on: every generated C
+#: file (controller, example, wrappers; double and float) is written to pass them too.
+EXTRA_WARNINGS = ("-Wconversion", "-Wdouble-promotion", "-Wshadow", "-Wstrict-prototypes", "-Wmissing-prototypes")
 #: The flags the generated C is written for; the test suite compiles with exactly these.
-STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2")
+STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", *EXTRA_WARNINGS, "-Werror", "-O2")
 
 #: ``NAME_state``, member by member: the header declares it from this list and
 #: ``rftc.verification.cbuild`` mirrors it in ctypes from this list.
 STATE_LAYOUT = (
     StateField("xhat", "real", "NX", "x^_0..x^_{n-1}, xi^_0..xi^_{m-1}"),
     StateField("u", "real", None, "last applied input (0 after init)"),
-    StateField("faults", "unsigned long", None, "non-finite samples seen since init"),
-    StateField("fault", "int", None, "1 if the last sample was non-finite"),
+    StateField("faults", "unsigned long", None, "faulty samples since init (fault != 0)"),
+    StateField("fault", "int", None, "the last sample: 0 good, 1 non-finite y or r, 2 restarted, 3 y rejected"),
+    StateField("rejects", "int", None, "samples the innovation limit rejected in a row"),
+    StateField("xhat0_lo", "real", None, "float builds: x^_0 = xhat[0] + xhat0_lo exactly; 0 in double"),
 )
 #: the members a ``codegen.tunable`` build appends (after the fixed ones, whose offsets stay)
 TUNABLE_LAYOUT = (
@@ -92,6 +97,13 @@ class RenderContext:
     rhs_lines: list[str]
     law_lines: list[str]
     finite_test: str
+    estimate_test: str
+    law_param: str
+    law_arg: str
+    gate_test: str
+    innovation_limit: str
+    max_rejects: int
+    math_lines: list[str]
     update_lines: list[str]
     solve_functions: list[SolveFunction]
     law_after_observe: bool
@@ -125,6 +137,7 @@ def _constants(design: Design, pr: C99Printer) -> list[tuple[str, str]]:
         (pr.constant("INV_PSI0"), pr.literal(1 / spec.psi0, "1/plant.input_gain")),
     ]
     scheme = get_scheme(spec.codegen.scheme)
+    out.append((pr.constant(TS), pr.literal(spec.ts, "sampling.period")))
     out += [(pr.constant(c.key), pr.literal(spec.ts * c.factor, c.what)) for c in scheme.constants]
     if spec.observer.iota != 0 and scheme.evaluations:
         out.append((pr.constant("IOTA"), pr.literal(spec.observer.iota, "observer.iota")))
@@ -135,6 +148,8 @@ def _constants(design: Design, pr: C99Printer) -> list[tuple[str, str]]:
         bound = getattr(spec.controller, key)
         if bound is not None:
             out.append((pr.constant(key.upper()), pr.literal(bound, f"controller.{key}")))
+    if spec.observer.innovation_limit is not None:
+        out.append((pr.constant("INNOVATION_LIMIT"), pr.literal(spec.observer.innovation_limit, "observer.innovation_limit")))
     return out + pr.solve_constants(scheme)
 
 
@@ -224,12 +239,20 @@ def render_context(design: Design) -> RenderContext:
     scheme = get_scheme(spec.codegen.scheme)
     name = design.name
     finite = " + ".join(["y * 0"] + [f"r[{i}] * 0" for i in range(design.n + 1)])
+    # the law reads x^_0..x^_{n-1} and xi^_0, so u is non-finite when any of them is; the
+    # rest are tested by z*0 (NaN exactly for NaN or inf), added to u so nothing overflows
+    estimate = " + ".join(["u"] + [f"s->xhat[{j}] * 0" for j in range(design.n + 1, design.N)])
+    limit = spec.observer.innovation_limit
+    gate = "" if limit is None else f"{pr.call('fabs', 'y - s->xhat[0]')} > {pr.constant('INNOVATION_LIMIT')}"
     ctrl = spec.controller
     saturation = "none"
     if ctrl.u_min is not None or ctrl.u_max is not None:
         lo = "-inf" if ctrl.u_min is None else ff(ctrl.u_min)
         hi = "+inf" if ctrl.u_max is None else ff(ctrl.u_max)
         saturation = f"[{lo}, {hi}]"
+    # printed first: math_lines lists the libm wrappers these lines call
+    rhs_lines = pr.rhs_lines() if scheme.evaluations else []
+    law_lines, update_lines, solve_functions = pr.law_lines(), pr.update_lines(scheme), pr.solve_functions(scheme)
     return RenderContext(
         name=name,
         upper=name.upper(),
@@ -247,11 +270,18 @@ def render_context(design: Design) -> RenderContext:
         ts=pr.literal(spec.ts, "sampling.period"),
         ts_exact=ff(spec.ts),
         constants=_constants(design, pr),
-        rhs_lines=pr.rhs_lines() if scheme.evaluations else [],
-        law_lines=pr.law_lines(),
+        rhs_lines=rhs_lines,
+        law_lines=law_lines,
         finite_test=finite,
-        update_lines=pr.update_lines(scheme),
-        solve_functions=pr.solve_functions(scheme),
+        estimate_test=estimate,
+        law_param=f", {name}_real x0_lo" if pr.scalar.ctype == "float" else "",
+        law_arg=", s->xhat0_lo" if pr.scalar.ctype == "float" else "",
+        gate_test=gate,
+        innovation_limit="" if limit is None else ff(limit),
+        max_rejects=spec.observer.max_rejects,
+        math_lines=pr.math_lines(),
+        update_lines=update_lines,
+        solve_functions=solve_functions,
         law_after_observe=scheme.law_after_observe,
         zero=f"({name}_real)0",
         cost_note=_cost_note(design, pr),

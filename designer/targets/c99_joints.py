@@ -198,6 +198,12 @@ def render_context(design: JointsDesign) -> Mapping[str, object]:
         offset += design.joints[j].N
     inertia = _inertia(design)
     scheme = get_scheme(first.codegen.scheme)
+    # every joint's printer calls the file's libm wrappers (C99Printer.call); print each once
+    math_lines: list[str] = []
+    for j in range(design.J):
+        pr = joint_printer(design, j)
+        pr.rhs_lines(), pr.law_lines(scaled=False), pr.update_lines(scheme)
+        math_lines += [line for line in pr.math_lines() if line not in math_lines]
     pows = sum(pow_calls_per_step(d) for d in design.joints)
     trig = [f"{fn}{sc.suffix}" for fn in ("sin", "cos") if any(f"{fn}{sc.suffix}(" in line for line in inertia.model_lines)]
     libm = [sc.pow, sc.fabs, sc.copysign, *trig]
@@ -229,6 +235,7 @@ def render_context(design: JointsDesign) -> Mapping[str, object]:
         "cost_note": f"{pows} pow call{'s' if pows != 1 else ''} per step"
         + (f" ({scheme.title} evaluates each observer {scheme.evaluations} times)" if scheme.evaluations > 1 else ""),
         "math_functions": ", ".join(libm),
+        "math_lines": math_lines,
         "kind": "linear GPIO observers + GPI laws (eq. 21)" if design.is_linear else "finite-time FTSO (eq. 11) + FTOF laws (eq. 12)",
     }
 

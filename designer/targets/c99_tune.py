@@ -238,6 +238,14 @@ def tunable_c(design: Design, literal: object) -> TunableC:
         return TUNABLE_OFF
     check_tunable(list(spec.codegen.tunable), spec.controller.poles, spec.observer.poles, spec.codegen.scheme)
     name, upper, real = design.name, design.name.upper(), f"{design.name}_real"
+
+    printed = literal
+
+    def cast(value: object, what: str) -> str:
+        # cast like every constant: an overriding NAME_REAL then meets no bare literal
+        return f"({real}){printed(value, what)}"  # type: ignore[operator]
+
+    literal = cast
     secs = sections(design, literal)
     chars = {"observer": spec.observer.poles, "controller": spec.controller.poles}
     defines = [
@@ -258,7 +266,7 @@ def tunable_c(design: Design, literal: object) -> TunableC:
     init += [f"s->c[{i}] = {upper}_C{i + 1}_;" for i in range(design.n)]
     for j, p in enumerate(spec.codegen.tunable):
         section, key = p.split(".")
-        init.append(f"s->param[{j}] = {literal(getattr(chars[section], key), p)}; /* {p} */")  # type: ignore[operator]
+        init.append(f"s->param[{j}] = {literal(getattr(chars[section], key), p)}; /* {p} */")
     functions: list[str] = []
     for sec in secs:
         functions += ["", *_gain_function(design, sec)]

@@ -7,9 +7,15 @@
 #include "arm.h"
 
 
+/* libm at the precision this file was generated for */
+static inline arm_real arm_pow_(arm_real x, arm_real a) { return (arm_real)pow((double)x, (double)a); }
+static inline arm_real arm_fabs_(arm_real x) { return (arm_real)fabs((double)x); }
+static inline arm_real arm_copysign_(arm_real x, arm_real a) { return (arm_real)copysign((double)x, (double)a); }
+
 /* ---- joint 0: FTSO (eq. 11) + FTOF law (eq. 12) ---- */
 #define ARM_J0_NX_ 5
 #define ARM_J0_PSI0_ ((arm_real)1.0)
+#define ARM_J0_TS_ ((arm_real)0.0001)
 #define ARM_J0_IOTA_ ((arm_real)-0.13333333333333333)
 #define ARM_J0_L1_ ((arm_real)600.0)
 #define ARM_J0_L2_ ((arm_real)144000.0)
@@ -25,8 +31,8 @@
 static void arm_j0_rhs_(const arm_real x[ARM_J0_NX_], arm_real y, arm_real u, arm_real dx[ARM_J0_NX_])
 {
     const arm_real e = y - x[0];
-    const arm_real a = fabs(e);
-    const arm_real t = (a > 0) ? pow(a, ARM_J0_IOTA_) : (arm_real)0;
+    const arm_real a = arm_fabs_(e);
+    const arm_real t = (a > 0) ? arm_pow_(a, ARM_J0_IOTA_) : (arm_real)0;
     arm_real g = e * t; /* sig(e)^(iota+1) */
     dx[0] = x[1] + ARM_J0_L1_ * g;
     g *= t; /* sig(e)^(2*iota+1) */
@@ -45,9 +51,9 @@ static inline arm_real arm_j0_law_(const arm_real x[ARM_J0_NX_], const arm_real 
     arm_real v = r[2] - x[2];
     arm_real d;
     d = x[0] - r[0];
-    v -= ARM_J0_C1_ * copysign(pow(fabs(d), ARM_J0_RHO1_), d);
+    v -= ARM_J0_C1_ * arm_copysign_(arm_pow_(arm_fabs_(d), ARM_J0_RHO1_), d);
     d = x[1] - r[1];
-    v -= ARM_J0_C2_ * copysign(pow(fabs(d), ARM_J0_RHO2_), d);
+    v -= ARM_J0_C2_ * arm_copysign_(arm_pow_(arm_fabs_(d), ARM_J0_RHO2_), d);
     return v;
 }
 
@@ -55,16 +61,17 @@ static inline void arm_j0_observe_(arm_real x[ARM_J0_NX_], arm_real y, arm_real 
 {
     arm_real dx[ARM_J0_NX_];
     arm_j0_rhs_(x, y, u, dx);
-    x[0] += ARM_TS * dx[0];
-    x[1] += ARM_TS * dx[1];
-    x[2] += ARM_TS * dx[2];
-    x[3] += ARM_TS * dx[3];
-    x[4] += ARM_TS * dx[4];
+    x[0] += ARM_J0_TS_ * dx[0];
+    x[1] += ARM_J0_TS_ * dx[1];
+    x[2] += ARM_J0_TS_ * dx[2];
+    x[3] += ARM_J0_TS_ * dx[3];
+    x[4] += ARM_J0_TS_ * dx[4];
 }
 
 /* ---- joint 1: FTSO (eq. 11) + FTOF law (eq. 12) ---- */
 #define ARM_J1_NX_ 5
 #define ARM_J1_PSI0_ ((arm_real)1.0)
+#define ARM_J1_TS_ ((arm_real)0.0001)
 #define ARM_J1_IOTA_ ((arm_real)-0.13333333333333333)
 #define ARM_J1_L1_ ((arm_real)600.0)
 #define ARM_J1_L2_ ((arm_real)144000.0)
@@ -80,8 +87,8 @@ static inline void arm_j0_observe_(arm_real x[ARM_J0_NX_], arm_real y, arm_real 
 static void arm_j1_rhs_(const arm_real x[ARM_J1_NX_], arm_real y, arm_real u, arm_real dx[ARM_J1_NX_])
 {
     const arm_real e = y - x[0];
-    const arm_real a = fabs(e);
-    const arm_real t = (a > 0) ? pow(a, ARM_J1_IOTA_) : (arm_real)0;
+    const arm_real a = arm_fabs_(e);
+    const arm_real t = (a > 0) ? arm_pow_(a, ARM_J1_IOTA_) : (arm_real)0;
     arm_real g = e * t; /* sig(e)^(iota+1) */
     dx[0] = x[1] + ARM_J1_L1_ * g;
     g *= t; /* sig(e)^(2*iota+1) */
@@ -100,9 +107,9 @@ static inline arm_real arm_j1_law_(const arm_real x[ARM_J1_NX_], const arm_real 
     arm_real v = r[2] - x[2];
     arm_real d;
     d = x[0] - r[0];
-    v -= ARM_J1_C1_ * copysign(pow(fabs(d), ARM_J1_RHO1_), d);
+    v -= ARM_J1_C1_ * arm_copysign_(arm_pow_(arm_fabs_(d), ARM_J1_RHO1_), d);
     d = x[1] - r[1];
-    v -= ARM_J1_C2_ * copysign(pow(fabs(d), ARM_J1_RHO2_), d);
+    v -= ARM_J1_C2_ * arm_copysign_(arm_pow_(arm_fabs_(d), ARM_J1_RHO2_), d);
     return v;
 }
 
@@ -110,11 +117,11 @@ static inline void arm_j1_observe_(arm_real x[ARM_J1_NX_], arm_real y, arm_real 
 {
     arm_real dx[ARM_J1_NX_];
     arm_j1_rhs_(x, y, u, dx);
-    x[0] += ARM_TS * dx[0];
-    x[1] += ARM_TS * dx[1];
-    x[2] += ARM_TS * dx[2];
-    x[3] += ARM_TS * dx[3];
-    x[4] += ARM_TS * dx[4];
+    x[0] += ARM_J1_TS_ * dx[0];
+    x[1] += ARM_J1_TS_ * dx[1];
+    x[2] += ARM_J1_TS_ * dx[2];
+    x[3] += ARM_J1_TS_ * dx[3];
+    x[4] += ARM_J1_TS_ * dx[4];
 }
 
 /* M0(q): M0(q) of the arm model at the measured q; a by M0 = L*D*L^T, unrolled. */

@@ -35,8 +35,11 @@ static void solve(double m[J][J], double b[J])
 int main(void)
 {
     const double w = 6.283185307179586, amplitude = 0.1, xi = 1.0;
-    const long steps = (long)(2.0 / ARM_TS + 0.5);
-    const long last_second = steps - (long)(1.0 / ARM_TS + 0.5);
+    const double ts = (double)ARM_TS, max_steps = 2e6;
+    /* capped before the cast: converting a double beyond LONG_MAX to long is undefined */
+    const double span = 2.0 / ts < max_steps ? 2.0 / ts : max_steps;
+    const long steps = (long)(span + 0.5);
+    const long last_second = steps - (long)(span / 2.0 + 0.5);
     double x[J][N] = {{0}};
     double err[J] = {0};
     arm_real y[J], r[J * (N + 1)], tau[J], m0[J * J];
@@ -47,7 +50,7 @@ int main(void)
     for (j = 0; j < J; ++j) y[j] = (arm_real)x[j][0];
     arm_init(&s, y);
     for (k = 0; k < steps; ++k) {
-        const double t = (double)k * ARM_TS;
+        const double t = (double)k * ts;
         for (j = 0; j < J; ++j) {
             const double wj = w * (j + 1);
             for (i = 0; i <= N; ++i) r[j * (N + 1) + i] = (arm_real)(amplitude * pow(wj, i) * sin(wj * t + i * 1.5707963267948966));
@@ -55,7 +58,7 @@ int main(void)
         }
         arm_step(&s, y, r, tau);
         for (sub = 0; sub < 10; ++sub) {
-            const double h = ARM_TS / 10.0;
+            const double h = ts / 10.0;
             double m[J][J], acc[J];
             for (j = 0; j < J; ++j) y[j] = (arm_real)x[j][0];
             arm_inertia(y, m0);
