@@ -187,7 +187,7 @@ class C99Printer:
 
         ``scaled=False`` stops at v = r^(n) − Σ … − ξ̂_0, the commanded n-th derivative: a
         multi-joint law scales by M0(q) and saturates the torque instead (eq. 20)."""
-        design, name, sc = self.design, self.name, self.scalar
+        design, name = self.design, self.name
         n = design.n
         lines = [f"{name}_real v = r[{n}] - x[{n}];", f"{name}_real d;"]
         for i in range(n):
