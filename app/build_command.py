@@ -30,6 +30,9 @@ if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
     from rftc.verification.finite_time import FiniteTimeStudy
     from rftc.verification.suite import Suite
 
+#: encoder zero offsets per row of the sensor-robustness section, unless --sensor-realisations
+SENSOR_REALISATIONS = 8
+
 
 class Progress:
     """Numbered progress lines on stderr with the time each step took."""
@@ -60,7 +63,7 @@ def _certified(spec_path: str) -> Design:
 
 
 def produce(
-    design: Design, spec_text: str, progress: Progress, sensor_realisations: int = 8, period_study: bool = False
+    design: Design, spec_text: str, progress: Progress, sensor_realisations: int = SENSOR_REALISATIONS, period_study: bool = False
 ) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design.
 
@@ -232,10 +235,11 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
         print(f"rftc {command}: warning: {warning}", file=sys.stderr)
     spec_text = read_spec_text(args.spec)
     _precheck(args.output, design, args.force, with_c)
-    if args.sensor_realisations < 0:
-        raise SpecError("--sensor-realisations", "must be >= 0", args.sensor_realisations)
-    progress = Progress(command, 5 + bool(args.sensor_realisations) + bool(args.period_study))
-    files, passed, c_files = produce(design, spec_text, progress, args.sensor_realisations, args.period_study)
+    realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
+    if realisations < 0:
+        raise SpecError("--sensor-realisations", "must be >= 0", realisations)
+    progress = Progress(command, 5 + bool(realisations) + bool(args.period_study))
+    files, passed, c_files = produce(design, spec_text, progress, realisations, args.period_study)
     if with_c:
         for name, generated in c_files.items():
             files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
@@ -279,9 +283,9 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument(
             "--sensor-realisations",
             type=int,
-            default=8,
+            default=None,  # None: SENSOR_REALISATIONS; a multi-joint build refuses any value it would ignore
             metavar="K",
-            help="encoder zero offsets per row of the sensor-robustness section (default 8; 0 leaves the section out)",
+            help=f"encoder zero offsets per row of the sensor-robustness section (default {SENSOR_REALISATIONS}; 0 leaves the section out; single-joint specs)",
         )
         p.add_argument(
             "--period-study",

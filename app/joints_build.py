@@ -125,6 +125,11 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
         raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
     if design.spec.rig is None or getattr(design.spec.rig, "kind", None) != "arm":
         raise SpecError("rig.kind", 'a multi-joint build runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
+    # the multi-joint report has neither section these options size: refuse, not ignore
+    if args.sensor_realisations is not None:
+        raise SpecError("--sensor-realisations", "is single-joint for now: the multi-joint report has no sensor-robustness section", args.sensor_realisations)
+    if args.period_study:
+        raise SpecError("--period-study", "is single-joint for now: the multi-joint report has no sample-period study")
     start = time.perf_counter()
     names = ["report.html", "report.md", "results.json", *(f"figures/joint{j}.png" for j in range(design.J))]
     if with_c:

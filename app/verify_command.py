@@ -145,6 +145,10 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign) -> int:
     against the independent reference of eq. 20 on the rig's arm (DESIGN.md §9)."""
     from rftc.verification.joints_experiments import CLOSED_LOOP_S, REPLAY_TOL, verify_joints
 
+    if args.set:
+        # a malformed pair gets its own message first; a well-formed one has nothing to set
+        key = next(iter(parse_settings(args.set)))
+        raise SpecError("--set", "must name a parameter of codegen.tunable (none: a multi-joint design's gains are compiled in)", key)
     if getattr(design.spec.rig, "kind", None) != "arm":
         raise SpecError("rig.kind", 'a multi-joint verify runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
     given: dict[str, dict[str, str]] = {}

@@ -27,7 +27,7 @@ from rftc.designer.arm_model import ArmParams
 from rftc.designer.design import Design, derive
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.names import BASELINE_SUFFIX
-from rftc.designer.numbers import format_fraction, parse_number
+from rftc.designer.numbers import decimal_exponent, format_fraction, in_double_range, parse_number
 from rftc.designer.rig import Rig, parse_rig
 from rftc.designer.spec import Spec, parse_spec
 from rftc.designer.spec_text import parse_toml, read_spec_text
@@ -203,6 +203,13 @@ def parse_inertia(raw: object, joints: int, field: str = "plant.inertia") -> Ine
                     raise SpecError(f"{field}[{i}][{j}]", f"must equal {field}[{j}][{i}] (an inertia matrix is symmetric)", format_fraction(m[i][j]))
         if any(d <= 0 for d in _ldl_pivots(m)):
             raise SpecError(field, "must be positive definite (an inertia matrix is)")
+        # the C holds M0^-1 as constants (a = M0^-1 tau): a near-singular M0 can invert past a double
+        for i, row in enumerate(_inverse(m)):
+            for j, v in enumerate(row):
+                if not in_double_range(v):
+                    raise SpecError(
+                        field, f"must have an inverse a double can hold (entries within [1e-300, 1e300]); entry [{i}][{j}] is about 1e{decimal_exponent(v)}"
+                    )
         return Inertia("matrix", m)
     diagonal = _matrix_row(raw, field, joints)
     for i, d in enumerate(diagonal):

@@ -38,9 +38,14 @@ def _decimal(text: str, field: str) -> Fraction:
 
 
 def _in_range(number: Fraction, field: str, value: object) -> Fraction:
-    if number != 0 and not _SMALLEST <= abs(number) <= _LARGEST:
+    if not in_double_range(number):
         raise SpecError(field, "must be 0 or of magnitude within [1e-300, 1e300]", value)
     return number
+
+
+def in_double_range(value: Fraction) -> bool:
+    """True when ``value`` is 0 or of a magnitude :func:`parse_number` accepts, [1e-300, 1e300]."""
+    return value == 0 or _SMALLEST <= abs(value) <= _LARGEST
 
 
 def printable(value: Fraction) -> bool:

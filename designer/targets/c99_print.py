@@ -26,6 +26,7 @@ import numpy as np
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
 from rftc.designer.implicit import ChainSolve, chain_solve
+from rftc.designer.numbers import decimal_exponent
 from rftc.designer.schemes import ESTIMATE, TS, Advance, Assign, Evaluate, Expr, Num, Product, Scheme, Solve, Step, Sum, Vec
 
 
@@ -74,7 +75,11 @@ class Scalar:
         except (OverflowError, FloatingPointError):
             x = math.inf
         if not math.isfinite(x) or (x == 0 and value != 0):
-            raise SpecError("codegen.scalar", f"{self.ctype} cannot hold {what} (overflows or underflows to 0)", f"{float(value):.6g}")
+            try:
+                shown = f"{float(value):.6g}"
+            except OverflowError:  # a Fraction past a double's range: its exponent
+                shown = f"about 1e{decimal_exponent(Fraction(value))}"
+            raise SpecError("codegen.scalar", f"{self.ctype} cannot hold {what} (overflows or underflows to 0)", shown)
         text = format(x, f".{self.digits}g")
         if not any(ch in text for ch in ".e"):
             text += ".0"

@@ -1,0 +1,76 @@
+"""Multi-joint inputs that escaped the bad-input rule (exit 2, one line, nothing written):
+an M0 whose inverse a double cannot hold, and command-line options a multi-joint command
+used to ignore without a word."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import tomli_w
+from joint_docs import doc
+
+from rftc.cli import main
+
+ARM_EXAMPLE = "examples/two-link-arm.toml"
+
+
+def _bad(argv: list[str], capsys, command: str) -> str:
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and captured.err.startswith(f"rftc {command}: "), captured.err
+    assert "Traceback" not in captured.err and "internal error" not in captured.err
+    return captured.err
+
+
+def _near_singular(tmp_path):
+    # det = (2e-300)^2 - (2e-300 - 1e-320)^2 ≈ 4e-620: the exact inverse has entries of
+    # about 2e-300 / 4e-620 = 5e319, past the largest double (1.8e308), so no C can hold it
+    off = "1.99999999999999999999e-300"
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(doc(plant={"order": 2, "joints": 2, "inertia": [["2e-300", off], [off, "2e-300"]]})))
+    return path
+
+
+def test_m0_whose_inverse_overflows_a_double_is_exit_2(tmp_path, capsys):
+    path = _near_singular(tmp_path)
+    assert "plant.inertia" in _bad(["design", str(path)], capsys, "design")
+    out = tmp_path / "out"
+    assert "plant.inertia" in _bad(["generate", str(path), "-o", str(out)], capsys, "generate")
+    assert not out.exists()
+
+
+def test_a_near_singular_m0_a_double_can_invert_still_designs(tmp_path, capsys):
+    # the inverse of [[1, a], [a, 1]] with 1 - a = 1e-21 has entries about 5e20: fine in a double
+    a = "0.999999999999999999999"
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(doc(plant={"order": 2, "joints": 2, "inertia": [[1, a], [a, 1]]})))
+    assert main(["generate", str(path), "-o", str(tmp_path / "out")]) == 0
+
+
+def test_verify_set_on_a_multi_joint_spec_is_exit_2(capsys):
+    # a multi-joint design takes no codegen.tunable: a --set used to be dropped silently
+    # (verify ran the untuned C and passed, exit 0)
+    err = _bad(["verify", ARM_EXAMPLE, "--set", "observer.bandwidth=130"], capsys, "verify")
+    assert "--set" in err
+    assert "--set" in _bad(["verify", ARM_EXAMPLE, "--set", "observer.bandwidth="], capsys, "verify")
+
+
+def test_build_options_a_multi_joint_build_has_no_use_for_are_exit_2(tmp_path, capsys):
+    # the multi-joint report has no sensor-robustness section and no period study: the
+    # options used to be ignored (even --sensor-realisations -1), the build ran and wrote DIR
+    out = tmp_path / "out"
+    for command, extra in (("build", ["--sensor-realisations", "-1"]), ("report", ["--sensor-realisations", "3"]), ("build", ["--period-study"])):
+        err = _bad([command, ARM_EXAMPLE, "-o", str(out), *extra], capsys, command)
+        assert extra[0] in err
+        assert not out.exists()
+
+
+def test_a_literal_past_a_double_is_a_spec_error_not_an_overflow():
+    # the message used to print float(value), which raises for a Fraction past 1.8e308
+    import pytest
+
+    from rftc.designer.errors import SpecError
+    from rftc.designer.targets.c99_print import SCALARS
+
+    with pytest.raises(SpecError, match=r"got about 1e(399|400)$"):
+        SCALARS["double"].literal(Fraction(10) ** 400)
