@@ -8,6 +8,7 @@ from fractions import Fraction
 
 import tomli_w
 from joint_docs import doc
+from spec_docs import example_doc
 
 from rftc.cli import main
 
@@ -74,3 +75,14 @@ def test_a_literal_past_a_double_is_a_spec_error_not_an_overflow():
 
     with pytest.raises(SpecError, match=r"got about 1e(399|400)$"):
         SCALARS["double"].literal(Fraction(10) ** 400)
+
+
+def test_verify_set_a_float_build_cannot_hold_is_exit_2(tmp_path, capsys):
+    # ω_o = 1e20 gives l_5 = 1e100 > FLT_MAX: the C's set function refuses it (code 2);
+    # that used to be exit 1, a failed check, though the input is what cannot be built
+    data = example_doc()
+    data["codegen"] = {"scalar": "float", "tunable": ["observer.bandwidth"]}
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(data))
+    err = _bad(["verify", str(path), "--set", "observer.bandwidth=1e20"], capsys, "verify")
+    assert "--set" in err and "float" in err

@@ -26,6 +26,7 @@ from pathlib import Path
 from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.targets.c99 import state_layout
+from rftc.designer.tunable import UNREPRESENTABLE
 from rftc.verification.cdriver import DRIVER_BASENAME, Setup, driver_source, write_driver, write_plant_c
 from rftc.verification.files import write_tree
 from rftc.verification.plants import PlantModel
@@ -146,6 +147,12 @@ class CLibrary:
         self.layout_ok = ctypes.sizeof(self.State) == self.lib.rftc_state_size()
         self._bind()
         status = self.lib.rftc_setup_status()
+        if status == UNREPRESENTABLE:
+            # a --set value whose gains the C's real type cannot hold: the input is at fault, not the C
+            shown = ", ".join(f"{p} = {v!r}" for p, v in setup)
+            raise SpecError(
+                "--set", f"the gains at {shown} overflow or underflow the C's {self.real.__name__.removeprefix('c_')} (its set function refused them)"
+            )
         if status:
             raise CheckFailed(f"{prefix}: a run-time setting was refused ({', '.join(f'{p} = {v!r}' for p, v in setup)}: code {status})")
 
