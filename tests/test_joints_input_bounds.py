@@ -4,8 +4,11 @@ used to ignore without a word."""
 
 from __future__ import annotations
 
+import tomllib
 from fractions import Fraction
+from pathlib import Path
 
+import pytest
 import tomli_w
 from joint_docs import doc
 from spec_docs import example_doc
@@ -68,8 +71,6 @@ def test_build_options_a_multi_joint_build_has_no_use_for_are_exit_2(tmp_path, c
 
 def test_a_literal_past_a_double_is_a_spec_error_not_an_overflow():
     # the message used to print float(value), which raises for a Fraction past 1.8e308
-    import pytest
-
     from rftc.designer.errors import SpecError
     from rftc.designer.targets.c99_print import SCALARS
 
@@ -86,3 +87,46 @@ def test_verify_set_a_float_build_cannot_hold_is_exit_2(tmp_path, capsys):
     path.write_text(tomli_w.dumps(data))
     err = _bad(["verify", str(path), "--set", "observer.bandwidth=1e20"], capsys, "verify")
     assert "--set" in err and "float" in err
+
+
+def _arm(tmp_path, sampling_period: str | None = None, duration: str | None = None):
+    data = tomllib.loads(Path(ARM_EXAMPLE).read_text())
+    if sampling_period is not None:
+        data["sampling"]["period"] = sampling_period
+    if duration is not None:
+        data["rig"]["duration"] = duration
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("period", "duration", "field"),
+    [
+        ("1e-300", None, "rig.duration"),  # 6e300 samples: was exit 3, numpy's maximum size
+        ("1", None, "rig.duration"),  # 0.3 s at 1 s: no sample; was exit 3, an IndexError
+        ("0.2", None, "rig.duration"),  # 30 samples of the 6 s run: verify compared 3 and passed
+        ("0.01", "1000", "sampling.period"),  # the run is long enough; the 0.3 s closed loop has 30 samples
+    ],
+)
+def test_multi_joint_verify_refuses_runs_without_enough_or_with_too_many_samples(tmp_path, capsys, period, duration, field):
+    err = _bad(["verify", str(_arm(tmp_path, period, duration))], capsys, "verify")
+    assert f": {field}: " in err
+
+
+@pytest.mark.parametrize("duration", ["1e300", "1e-5"])
+def test_multi_joint_build_refuses_a_bad_duration_before_its_first_step(tmp_path, capsys, duration):
+    # was exit 3 after the first progress line (numpy's maximum size; an IndexError)
+    out = tmp_path / "out"
+    assert "rig.duration" in _bad(["build", str(_arm(tmp_path, duration=duration)), "-o", str(out)], capsys, "build")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("key", "value"), [("duration", "1e300"), ("period", "1e-300")])
+def test_single_joint_verify_refuses_a_run_of_too_many_samples(tmp_path, capsys, key, value):
+    # 6e300 samples: was exit 3 (numpy's maximum size), or a MemoryError for fewer
+    data = example_doc()
+    (data["rig"] if key == "duration" else data["sampling"])[key] = value
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(data))
+    assert "rig.duration: must be at most 10000000 sampling periods" in _bad(["verify", str(path)], capsys, "verify")

@@ -23,7 +23,7 @@ from rftc.designer.rig import Rig
 from rftc.designer.sensors import IDEAL, Sensor
 from rftc.designer.spec import Spec
 from rftc.verification.paper_facts import BAND_START
-from rftc.verification.plant_kinds import PLANT_KINDS, plant_kind
+from rftc.verification.plant_kinds import PLANT_KINDS, check_duration, plant_kind
 from rftc.verification.plant_kinds import rig_plant as _kind_plant
 from rftc.verification.plants import Channel, Plant
 from rftc.verification.reference import ReferenceController
@@ -106,6 +106,7 @@ def load_schedule(rig: Rig, ts: Fraction, samples: int) -> np.ndarray:
 def experiment_signals(spec: Spec, exp: Experiment) -> Signals:
     """t_k = k·Ts, the sinusoid reference in model units, the load schedule, the sensor's draws."""
     rig = require_rig(spec)
+    check_duration(exp.duration, spec.ts)  # before arrays of that many samples are made
     samples = sample_count(exp.duration, spec.ts)
     t = np.arange(samples) * float(spec.ts)
     r = sinusoid_reference(spec.n, exp.amplitude_model, float(exp.frequency), t)

@@ -25,12 +25,14 @@ import numpy as np
 
 from rftc.designer.arm_model import ArmParams, Link
 from rftc.designer.codegen import generate_files
+from rftc.designer.errors import SpecError
 from rftc.designer.joints import Inertia, JointsDesign, derive_joints
 from rftc.verification.joints_c import build_joints_library
 from rftc.verification.joints_cloop import ArmRun, JointsCLoop, reference_arm_loop
 from rftc.verification.joints_loop import reference_stepper, replay, sinusoids
 from rftc.verification.joints_reference import JointsReference
 from rftc.verification.plant_arm import arm_plant
+from rftc.verification.plant_kinds import MAX_SAMPLES, MIN_SAMPLES, check_duration
 
 GAIN_FACTORS = (0.85, 0.9, 1.0, 5.0)  # the paper's experiment 3
 SUBSTEPS = 4
@@ -147,6 +149,19 @@ class Verification:
         return self.replay_tau <= REPLAY_TOL and self.replay_xhat <= REPLAY_TOL and self.closed_loop_dq <= self.bound_dq
 
 
+def check_horizons(design: JointsDesign) -> None:
+    """The rig's run and the closed-loop check's CLOSED_LOOP_S each span MIN_SAMPLES to
+    MAX_SAMPLES samples (as a single-joint run), or a SpecError; before any array is made."""
+    ts = design.spec.ts
+    check_duration(design.spec.rig.duration, ts)
+    horizon = Fraction(str(CLOSED_LOOP_S))
+    if not MIN_SAMPLES * ts <= horizon <= MAX_SAMPLES * ts:
+        rule = (
+            f"must lie in [{CLOSED_LOOP_S / MAX_SAMPLES:g}, {CLOSED_LOOP_S / MIN_SAMPLES:g}] s: a multi-joint verification's closed loop runs {CLOSED_LOOP_S} s"
+        )
+        raise SpecError("sampling.period", f"{rule}, {MIN_SAMPLES} to {MAX_SAMPLES} samples", f"{float(ts):g}")
+
+
 def verify_design(design: JointsDesign, files: dict[str, str], loop: JointsCLoop, recorded: ArmRun) -> Verification:
     """Replay the C loop's y against the reference; then both closed loops side by side."""
     ts = float(design.spec.ts)
@@ -174,6 +189,7 @@ class Study:
 
 
 def run_study(design: JointsDesign) -> Study:
+    check_horizons(design)
     rig, ts = design.spec.rig, float(design.spec.ts)
     samples = int(round(float(rig.duration) / ts))
     duration = float(rig.duration)
@@ -206,6 +222,7 @@ def verify_joints(design: JointsDesign, given: dict[str, dict[str, str]] | None 
     """``rftc verify`` of a multi-joint design: the design's and the baseline's C (``given``
     by design name, else generated) against the reference on the rig's arm (experiment 1,
     or 2 with the loads)."""
+    check_horizons(design)
     rig, ts = design.spec.rig, float(design.spec.ts)
     samples = 2 * int(round(CLOSED_LOOP_S / ts))
     r = rig_references(design, samples)

@@ -7,6 +7,8 @@ one line here.
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 from rftc.designer.errors import SpecError
 from rftc.designer.spec import Spec
 from rftc.verification.plant_arm import ARM
@@ -17,15 +19,24 @@ from rftc.verification.plants import Plant, PlantKind
 PLANT_KINDS: dict[str, PlantKind] = {"manipulator": MANIPULATOR, "chain": CHAIN, "arm": ARM}
 #: a run shorter than this many samples has no steady state to measure a band over
 MIN_SAMPLES = 100
+#: a run longer than this many samples is refused before its arrays are allocated (8 bytes ×
+#: states × samples each: 10^7 samples of the example's 5 states are 400 MB per signal)
+MAX_SAMPLES = 10_000_000
+
+
+def check_duration(duration: Fraction, ts: Fraction, field: str = "rig.duration") -> None:
+    """A run of ``duration`` at ``ts`` has MIN_SAMPLES to MAX_SAMPLES samples, or a SpecError naming ``field``."""
+    if duration < MIN_SAMPLES * ts:
+        raise SpecError(field, f"must be at least {MIN_SAMPLES} sampling periods ({float(MIN_SAMPLES * ts):g} s)", f"{float(duration):g}")
+    if duration > MAX_SAMPLES * ts:
+        raise SpecError(field, f"must be at most {MAX_SAMPLES} sampling periods ({float(MAX_SAMPLES * ts):g} s)", f"{float(duration):g}")
 
 
 def plant_kind(spec: Spec) -> PlantKind:
     """The kind of the spec's rig after the rules of every kind and its own, or a SpecError."""
     if spec.rig is None:  # only a Spec built by hand: parse_spec gives every spec a rig
         raise SpecError("rig", "is required to run the experiments (DESIGN.md §4); add a [rig] section")
-    if spec.rig.duration < MIN_SAMPLES * spec.ts:
-        rule = f"must be at least {MIN_SAMPLES} sampling periods ({float(MIN_SAMPLES * spec.ts):g} s)"
-        raise SpecError("rig.duration", rule, f"{float(spec.rig.duration):g}")
+    check_duration(spec.rig.duration, spec.ts)
     kind = PLANT_KINDS[spec.rig.kind]
     kind.check(spec)
     return kind
