@@ -137,9 +137,9 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
 
         names += [f"c/{d.name}/{f}" for d in (design, design.baseline()) for f in generate_files(d)]
     check_target(args.output, names, args.force)
-    from rftc.verification.joints_experiments import CLOSED_LOOP_S, GAIN_FACTORS, REPLAY_TOL, check_horizons, run_study
+    from rftc.verification.joints_experiments import CLOSED_LOOP_S, GAIN_FACTORS, REPLAY_TOL, check_run, run_study
 
-    check_horizons(design)  # a bad duration or period is exit 2 before the first step
+    check_run(design)  # a bad duration or period is exit 2 before the first step
     print(f"rftc {command}: [1/2] C, verification and experiments (C in the loop on the arm) ...", file=sys.stderr, flush=True)
 
     study = run_study(design)

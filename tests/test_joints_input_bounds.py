@@ -130,3 +130,27 @@ def test_single_joint_verify_refuses_a_run_of_too_many_samples(tmp_path, capsys,
     path = tmp_path / "s.toml"
     path.write_text(tomli_w.dumps(data))
     assert "rig.duration: must be at most 10000000 sampling periods" in _bad(["verify", str(path)], capsys, "verify")
+
+
+def test_a_reference_past_nyquist_is_exit_2_for_one_joint(tmp_path, capsys):
+    # 1e300 Hz: its derivatives A·ω^i overflowed, exit 3
+    data = example_doc()
+    data["rig"]["reference"]["frequency"] = "1e300"
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(data))
+    assert "rig.reference.frequency: must be below the Nyquist" in _bad(["verify", str(path)], capsys, "verify")
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "field"),
+    [
+        ("reference", {"amplitude_deg": 5, "frequency": "1e300"}, "rig.joints[1].reference.frequency"),  # was exit 3
+        ("disturbance", [{"amplitude": 1, "frequency": 6000}], "rig.joints[1].disturbance[0].frequency"),  # 6 kHz > 5 kHz: was run, exit 0
+    ],
+)
+def test_multi_joint_sinusoids_past_nyquist_are_exit_2(tmp_path, capsys, key, value, field):
+    data = tomllib.loads(Path(ARM_EXAMPLE).read_text())
+    data["rig"]["joints"][1][key] = value
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(data))
+    assert f"{field}: must be below the Nyquist" in _bad(["verify", str(path)], capsys, "verify")

@@ -106,7 +106,8 @@ def load_schedule(rig: Rig, ts: Fraction, samples: int) -> np.ndarray:
 def experiment_signals(spec: Spec, exp: Experiment) -> Signals:
     """t_k = k·Ts, the sinusoid reference in model units, the load schedule, the sensor's draws."""
     rig = require_rig(spec)
-    check_duration(exp.duration, spec.ts)  # before arrays of that many samples are made
+    plant_kind(spec)  # the rig's rules (its run's length, the Nyquist rate) before any array is made
+    check_duration(exp.duration, spec.ts)
     samples = sample_count(exp.duration, spec.ts)
     t = np.arange(samples) * float(spec.ts)
     r = sinusoid_reference(spec.n, exp.amplitude_model, float(exp.frequency), t)

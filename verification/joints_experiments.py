@@ -32,7 +32,7 @@ from rftc.verification.joints_cloop import ArmRun, JointsCLoop, reference_arm_lo
 from rftc.verification.joints_loop import reference_stepper, replay, sinusoids
 from rftc.verification.joints_reference import JointsReference
 from rftc.verification.plant_arm import arm_plant
-from rftc.verification.plant_kinds import MAX_SAMPLES, MIN_SAMPLES, check_duration
+from rftc.verification.plant_kinds import MAX_SAMPLES, MIN_SAMPLES, plant_kind
 
 GAIN_FACTORS = (0.85, 0.9, 1.0, 5.0)  # the paper's experiment 3
 SUBSTEPS = 4
@@ -149,11 +149,12 @@ class Verification:
         return self.replay_tau <= REPLAY_TOL and self.replay_xhat <= REPLAY_TOL and self.closed_loop_dq <= self.bound_dq
 
 
-def check_horizons(design: JointsDesign) -> None:
-    """The rig's run and the closed-loop check's CLOSED_LOOP_S each span MIN_SAMPLES to
-    MAX_SAMPLES samples (as a single-joint run), or a SpecError; before any array is made."""
+def check_run(design: JointsDesign) -> None:
+    """The arm rig's rules as for one joint (plant.order 2, the run's length, every sinusoid
+    below Nyquist), and CLOSED_LOOP_S of MIN_SAMPLES to MAX_SAMPLES samples, or a
+    SpecError; before any array is made."""
+    plant_kind(dataclasses.replace(design.spec.joints[0], rig=design.spec.rig))
     ts = design.spec.ts
-    check_duration(design.spec.rig.duration, ts)
     horizon = Fraction(str(CLOSED_LOOP_S))
     if not MIN_SAMPLES * ts <= horizon <= MAX_SAMPLES * ts:
         rule = (
@@ -189,7 +190,7 @@ class Study:
 
 
 def run_study(design: JointsDesign) -> Study:
-    check_horizons(design)
+    check_run(design)
     rig, ts = design.spec.rig, float(design.spec.ts)
     samples = int(round(float(rig.duration) / ts))
     duration = float(rig.duration)
@@ -222,7 +223,7 @@ def verify_joints(design: JointsDesign, given: dict[str, dict[str, str]] | None 
     """``rftc verify`` of a multi-joint design: the design's and the baseline's C (``given``
     by design name, else generated) against the reference on the rig's arm (experiment 1,
     or 2 with the loads)."""
-    check_horizons(design)
+    check_run(design)
     rig, ts = design.spec.rig, float(design.spec.ts)
     samples = 2 * int(round(CLOSED_LOOP_S / ts))
     r = rig_references(design, samples)

@@ -24,7 +24,7 @@ from rftc.designer.errors import SpecError
 from rftc.designer.rig_arm import ArmRig
 from rftc.designer.spec import Spec
 from rftc.verification.plant_manipulator import TORQUE
-from rftc.verification.plants import Channel, Plant, PlantKind, PlantModel, plant_functions
+from rftc.verification.plants import Channel, Plant, PlantKind, PlantModel, check_nyquist, plant_functions
 from rftc.verification.sensors import SensorModel, sensor_model
 
 #: per joint in p: link length, mass, centre of mass, inertia, armature, viscous, Coulomb, v_ε
@@ -220,6 +220,7 @@ def _check(spec: Spec) -> None:
     if spec.n != 2:
         raise SpecError("plant.order", "must be 2 for the arm rig (each joint: q'' = M0(q)^-1 tau + xi)", spec.n)
     for j, joint in enumerate(_rig(spec).joints):
+        check_nyquist(joint.reference.frequency, spec.ts, f"rig.joints[{j}].reference.frequency")
         for i, s in enumerate(joint.disturbance):
             if 2 * s.frequency * spec.ts >= 1:
                 raise SpecError(

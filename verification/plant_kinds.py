@@ -14,7 +14,7 @@ from rftc.designer.spec import Spec
 from rftc.verification.plant_arm import ARM
 from rftc.verification.plant_chain import CHAIN
 from rftc.verification.plant_manipulator import MANIPULATOR
-from rftc.verification.plants import Plant, PlantKind
+from rftc.verification.plants import Plant, PlantKind, check_nyquist
 
 PLANT_KINDS: dict[str, PlantKind] = {"manipulator": MANIPULATOR, "chain": CHAIN, "arm": ARM}
 #: a run shorter than this many samples has no steady state to measure a band over
@@ -37,6 +37,7 @@ def plant_kind(spec: Spec) -> PlantKind:
     if spec.rig is None:  # only a Spec built by hand: parse_spec gives every spec a rig
         raise SpecError("rig", "is required to run the experiments (DESIGN.md §4); add a [rig] section")
     check_duration(spec.rig.duration, spec.ts)
+    check_nyquist(spec.rig.reference.frequency, spec.ts, "rig.joints[0].reference.frequency" if spec.rig.kind == "arm" else "rig.reference.frequency")
     kind = PLANT_KINDS[spec.rig.kind]
     kind.check(spec)
     return kind

@@ -28,6 +28,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from rftc.designer.errors import SpecError
 from rftc.designer.rig import Rig
 from rftc.designer.spec import Spec
 from rftc.verification.sensors import SensorModel
@@ -218,3 +219,10 @@ def _registered_kind(key: str) -> PlantKind:
     from rftc.verification.plant_kinds import PLANT_KINDS
 
     return PLANT_KINDS[key]
+
+
+def check_nyquist(frequency: Fraction, ts: Fraction, field: str) -> None:
+    """A sinusoid the loop samples lies below the Nyquist frequency, or a SpecError naming ``field``
+    (a reference past it is no signal the sampled law can track, and 1e300 Hz overflows its derivatives)."""
+    if 2 * frequency * ts >= 1:
+        raise SpecError(field, "must be below the Nyquist frequency 1/(2*sampling.period)", f"{float(frequency):g}")
