@@ -154,3 +154,18 @@ def test_multi_joint_sinusoids_past_nyquist_are_exit_2(tmp_path, capsys, key, va
     path = tmp_path / "s.toml"
     path.write_text(tomli_w.dumps(data))
     assert f"{field}: must be below the Nyquist" in _bad(["verify", str(path)], capsys, "verify")
+
+
+def test_verify_set_with_a_c_dir_that_is_not_a_tunable_build_names_the_missing_function(tmp_path, capsys):
+    # the driver calls paper_set_observer_bandwidth, which that C lacks: was exit 3, an
+    # OSError from ctypes ("undefined symbol"); now the link fails, a check (exit 1)
+    c_dir = tmp_path / "c"
+    assert main(["generate", "examples/paper-manipulator.toml", "-o", str(c_dir)]) == 0
+    data = example_doc()
+    data["codegen"] = {"tunable": ["observer.bandwidth"]}
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(data))
+    capsys.readouterr()
+    assert main(["verify", str(path), "--c-dir", str(c_dir), "--set", "observer.bandwidth=130"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "undefined reference to `paper_set_observer_bandwidth'" in err, err

@@ -51,13 +51,15 @@ def _compiler() -> str:
 
 
 def _compile_error(stderr: str) -> CheckFailed:
-    errors = [ln for ln in stderr.splitlines() if "error" in ln] or stderr.splitlines() or ["(no output)"]
+    errors = [ln for ln in stderr.splitlines() if "error" in ln or "undefined reference" in ln] or stderr.splitlines() or ["(no output)"]
     return CheckFailed(f"C does not compile: {errors[0].strip()}")
 
 
 def compile_shared(sources: list[Path], include: list[Path], out: Path, defines: tuple[str, ...] = ()) -> Path:
     """Run the C compiler; a failed compile is a CheckFailed with the first error line."""
-    cmd = [_compiler(), *CC_FLAGS, *(f"-D{d}" for d in defines), *(f"-I{p}" for p in include), "-o", str(out), *map(str, sources), "-lm"]
+    # --no-undefined: a function the driver calls and the C lacks (a --c-dir C that is not a
+    # codegen.tunable build) fails here, with its name, instead of when ctypes loads the library
+    cmd = [_compiler(), *CC_FLAGS, "-Wl,--no-undefined", *(f"-D{d}" for d in defines), *(f"-I{p}" for p in include), "-o", str(out), *map(str, sources), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise _compile_error(proc.stderr)
