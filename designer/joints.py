@@ -258,6 +258,7 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
     per_joint: dict[int, dict[str, Any]] = {}
     if overrides is not None:
         for key in [str(j) for j in range(joints)]:
+            overrides.raw(key, required=False)  # known: an unknown index's error lists 0..J-1
             if overrides.has(key):
                 section = overrides.table(key)
                 for s in JOINT_SECTIONS:

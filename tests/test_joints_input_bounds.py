@@ -169,3 +169,10 @@ def test_verify_set_with_a_c_dir_that_is_not_a_tunable_build_names_the_missing_f
     assert main(["verify", str(path), "--c-dir", str(c_dir), "--set", "observer.bandwidth=130"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "undefined reference to `paper_set_observer_bandwidth'" in err, err
+
+
+def test_an_override_of_a_joint_that_does_not_exist_lists_the_joints_that_do(tmp_path, capsys):
+    # "joint.2: is not a known key (known here: none)" told the user nothing
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(doc(joint={"2": {"controller": {"rho": "1/2"}}})))
+    assert "joint.2: is not a known key (known here: 0, 1)" in _bad(["design", str(path)], capsys, "design")
