@@ -176,3 +176,20 @@ def test_an_override_of_a_joint_that_does_not_exist_lists_the_joints_that_do(tmp
     path = tmp_path / "s.toml"
     path.write_text(tomli_w.dumps(doc(joint={"2": {"controller": {"rho": "1/2"}}})))
     assert "joint.2: is not a known key (known here: 0, 1)" in _bad(["design", str(path)], capsys, "design")
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"observer": {"iota": "-2/15", "poles": {"bandwidth": 120}, "innovation_limit": "0.1"}},
+        {"joint": {"1": {"observer": {"innovation_limit": "0.1", "max_rejects": 3}}}},
+    ],
+    ids=["shared", "joint 1"],
+)
+def test_an_innovation_limit_the_multi_joint_c_would_ignore_is_exit_2(tmp_path, capsys, changes):
+    # the multi-joint C has no fault 3: the key was accepted and the C took every y
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(doc(**changes)))
+    out = tmp_path / "out"
+    assert "observer.innovation_limit: is single-joint for now" in _bad(["generate", str(path), "-o", str(out)], capsys, "generate")
+    assert not out.exists()
