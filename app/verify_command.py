@@ -39,6 +39,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "the baseline's C is taken from DIR too when NAME_gpic.h is there, else generated",
     )
     p.add_argument("--experiment", type=int, choices=(1, 2), default=1, help="paper experiment: 1 offload (default), 2 onload")
+    p.add_argument(
+        "--time-limit",
+        metavar="SECONDS",
+        help="the longest one check's run of the C may take before it is stopped and the check fails (default: 10 s + 0.1 ms per sample of the experiment)",
+    )
     p.set_defaults(func=cmd_verify)
 
 
@@ -87,10 +92,24 @@ def format_reports(reports: list[VerificationReport], exp: Experiment, samples: 
     return "\n".join(lines)
 
 
+def _seconds(text: str | None) -> float | None:
+    """``--time-limit``: a positive, finite number of seconds (None: the default)."""
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise SpecError("--time-limit", "must be a positive number of seconds", text)
+    return value
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     """Handler of ``rftc verify``; returns the exit code."""
     from rftc.verification.experiments import paper_experiment, sample_count
 
+    time_limit = _seconds(args.time_limit)
     design = certified_design(args.spec)
     given = None
     if args.c_dir is not None:
@@ -100,7 +119,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
         if not (given / f"{design.name}.h").is_file() or not (given / f"{design.name}.c").is_file():
             raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(given))
     exp = paper_experiment(design.spec, args.experiment)
-    reports = verify(design, c_dir=given, experiment=args.experiment)
+    reports = verify(design, c_dir=given, experiment=args.experiment, time_limit=time_limit)
     print(format_reports(reports, exp, sample_count(exp.duration, design.spec.ts)))
     failed = [c for r in reports for c in r.checks if not c.passed]
     if failed:

@@ -75,12 +75,34 @@ IMPLICIT_MUTATIONS = {
 }
 
 
+def at_step_entry(text: str, prefix: str, statement: str) -> str:
+    """``statement`` first in ``<prefix>_step``'s body (with <stdlib.h> included)."""
+    text = _sub_once(r"#include <math.h>\n", "#include <math.h>\n#include <stdlib.h>\n", text)
+    return _sub_once(rf"({prefix}_real {prefix}_step\([^)]*\)\n\{{\n)", lambda m: f"{m.group(1)}    {statement}\n", text)
+
+
+def constructor(text: str, body: str) -> str:
+    """A function the loader runs when the shared object is loaded, before any call."""
+    return text + f"\n#include <stdlib.h>\n__attribute__((constructor)) static void rftc_test_planted(void) {{ {body} }}\n"
+
+
+#: C that takes down the process running it, rather than computing a wrong u: what
+#: ``rftc verify`` must survive (it runs the C in a child process, ``verification/c_child.py``).
+CRASHES = {
+    "null_write": lambda t, p: at_step_entry(t, p, "*(volatile int *)0 = 0;"),
+    "abort": lambda t, p: at_step_entry(t, p, "abort();"),
+    "endless_loop": lambda t, p: at_step_entry(t, p, "for (;;) {}"),
+    "exit": lambda t, p: at_step_entry(t, p, "exit(3);"),
+    "abort_on_load": lambda t, p: constructor(t, "abort();"),
+}
+
+
 def write_mutant(design: Design, out_dir: Path, mutation: str | None) -> Path:
     """The generated files of ``design`` in ``out_dir``, with ``mutation`` applied to NAME.c."""
     files = generate_files(design)
     source = f"{design.name}.c"
     if mutation is not None:
-        mutated = (MUTATIONS | IMPLICIT_MUTATIONS)[mutation](files[source], design.name)
+        mutated = (MUTATIONS | IMPLICIT_MUTATIONS | CRASHES)[mutation](files[source], design.name)
         assert mutated != files[source]
         files[source] = mutated
     write_tree(out_dir, files)

@@ -54,8 +54,12 @@ def _compile_error(stderr: str) -> CheckFailed:
 
 
 def compile_shared(sources: list[Path], include: list[Path], out: Path, defines: tuple[str, ...] = ()) -> Path:
-    """Run the C compiler; a failed compile is a CheckFailed with the first error line."""
-    cmd = [_compiler(), *CC_FLAGS, *(f"-D{d}" for d in defines), *(f"-I{p}" for p in include), "-o", str(out), *map(str, sources), "-lm"]
+    """Run the C compiler; a failed compile is a CheckFailed with the first error line.
+
+    ``include`` folders are searched for quoted includes only (``-iquote``)."""
+    # -iquote, not -I: a folder is searched for #include "..." only, so a math.h beside the
+    # C under test cannot stand in for the system's <math.h>
+    cmd = [_compiler(), *CC_FLAGS, *(f"-D{d}" for d in defines), *(f"-iquote{p}" for p in include), "-o", str(out), *map(str, sources), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise _compile_error(proc.stderr)
@@ -198,26 +202,37 @@ class CLibrary:
         return [float(v) for v in u]
 
 
-def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = (), law_after_observe: bool = False) -> CLibrary:
-    """Compile ``c_dir/<prefix>.c`` with the driver (and ``plant``) and load it.
+def compile_library(
+    c_dir: Path, prefix: str, work: Path, plant: PlantModel | None = None, defines: tuple[str, ...] = (), law_after_observe: bool = False
+) -> Path:
+    """Compile ``c_dir/<prefix>.c`` with the driver (and ``plant``) into ``work/lib<prefix>.so``.
 
     ``law_after_observe``: the design's scheme takes the current sample order, so the
     driver records the estimate after each step (:func:`law_after_observe`).
+    Nothing is loaded: :func:`build_library` loads into this process,
+    ``rftc.verification.c_child`` only ever in child processes.
+    """
+    source = c_sources(c_dir, prefix)
+    if plant is None:
+        extra, include, defs = write_driver(prefix, None, work), [c_dir, work], defines
+    else:
+        obj, plant_dir = plant_object(plant)
+        driver = write_tree(work, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant)})
+        extra, include, defs = [*driver, obj], [c_dir, work, plant_dir], (*defines, "RFTC_WITH_PLANT")
+    if law_after_observe:
+        defs = (*defs, "RFTC_LAW_AFTER_OBSERVE")
+    return compile_shared([source, *extra], include, work / f"lib{prefix}.so", defs)
+
+
+def build_library(c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = (), law_after_observe: bool = False) -> CLibrary:
+    """Compile (:func:`compile_library`) and load into this process: for C that rftc
+    generated itself. C a user hands to ``rftc verify`` runs in ``c_child`` instead.
+
     The shared object is written to a fresh temporary folder that is removed once the
     library is loaded (Linux keeps the mapping alive).
     """
-    source = c_sources(c_dir, prefix)
     with tempfile.TemporaryDirectory(prefix="rftc-c-") as tmp:
-        work = Path(tmp)
-        if plant is None:
-            extra, include, defs = write_driver(prefix, None, work), [c_dir, work], defines
-        else:
-            obj, plant_dir = plant_object(plant)
-            driver = write_tree(work, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant)})
-            extra, include, defs = [*driver, obj], [c_dir, work, plant_dir], (*defines, "RFTC_WITH_PLANT")
-        if law_after_observe:
-            defs = (*defs, "RFTC_LAW_AFTER_OBSERVE")
-        out = compile_shared([source, *extra], include, work / f"lib{prefix}.so", defs)
+        out = compile_library(c_dir, prefix, Path(tmp), plant, defines, law_after_observe)
         return CLibrary(out, prefix, plant, law_after_observe)
 
 

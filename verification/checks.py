@@ -41,8 +41,9 @@ import numpy as np
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
 from rftc.designer.sensors import IDEAL
+from rftc.verification.c_child import IsolatedLibrary, default_time_limit, isolated_library
 from rftc.verification.c_loop import Replay, c_closed_loop, replay, replay_sync
-from rftc.verification.cbuild import CLibrary, build_library, law_after_observe
+from rftc.verification.cbuild import CLibrary, law_after_observe
 from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, ideal_sensor, rig_plant, run_experiment
 from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
 from rftc.verification.reference import SCHEMES as REFERENCE_SCHEMES
@@ -141,12 +142,17 @@ def _saturates(design: Design, u: np.ndarray) -> bool:
     return any(np.any(u == float(v)) for v in limits)
 
 
-def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerances, report: VerificationReport, spread: Spread | None = None) -> list[Check]:
+def _replays(lib: CLibrary, ref: Trajectory) -> tuple[Replay, Replay]:
+    return replay_sync(lib, ref.y, ref.r, ref.xhat, ref.u), replay(lib, ref.y, ref.r)
+
+
+def replay_checks(
+    design: Design, lib: IsolatedLibrary, ref: Trajectory, tol: Tolerances, report: VerificationReport, spread: Spread | None = None
+) -> list[Check]:
     """One-sample and free-running replay of the reference's (y_k, r_k); the free run may
     widen to the reference's own ``spread`` (``roundoff.py``)."""
     name = design.name
-    sync = replay_sync(lib, ref.y, ref.r, ref.xhat, ref.u)
-    free = replay(lib, ref.y, ref.r)
+    sync, free = lib.call("replay", lambda c: _replays(c, ref))
     report.timings["C replay"] = sync.seconds + free.seconds
     c_after, start, ref_after = sync_steps(lib, sync, ref)
     steps_ref = ref_after - start
@@ -168,7 +174,7 @@ def replay_checks(design: Design, lib: CLibrary, ref: Trajectory, tol: Tolerance
     return rows
 
 
-def _residual_row(design: Design, lib: CLibrary, sync: Replay, ref: Trajectory) -> Check:
+def _residual_row(design: Design, lib: IsolatedLibrary, sync: Replay, ref: Trajectory) -> Check:
     """Backward Euler's equations at every sample of the one-sample replay (implicit_checks)."""
     c_after, start, _ = sync_steps(lib, sync, ref)
     rows = slice(0, c_after.shape[0]) if lib.law_after_observe else slice(1, None)
@@ -179,14 +185,14 @@ def _residual_row(design: Design, lib: CLibrary, sync: Replay, ref: Trajectory) 
     return _row(design.name, "backward Euler residual, every sample", ratio, RESIDUAL_UNITS, "units of its round-off bound")
 
 
-def _solve_row(design: Design, lib: CLibrary) -> Check:
-    dev, where = solve_deviation(design, lib)
+def _solve_row(design: Design, lib: IsolatedLibrary) -> Check:
+    dev, where = lib.call("implicit solve", lambda c: solve_deviation(design, c))
     low, high = sweep_points(design).__abs__().min(), sweep_points(design).__abs__().max()
     tol = solve_tolerance(design)
     return _row(design.name, "implicit solve from x^ = 0, |z| sweep", dev, tol, f"rel. per component; |z| in [{low:.0e}, {high:.0e}]; worst at {where:.1e}")
 
 
-def sync_steps(lib: CLibrary, sync: Replay, ref: Trajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def sync_steps(lib: CLibrary | IsolatedLibrary, sync: Replay, ref: Trajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(C's state after sample k, the state it started from, the reference's after it),
     over the samples where the reference has the state after: predictor order, the law's
     x̂ of row k+1; current order, row k itself."""
@@ -240,12 +246,16 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
     ]
 
 
-def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, substeps: int = SUBSTEPS) -> VerificationReport:
+def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, substeps: int = SUBSTEPS, time_limit: float | None = None) -> VerificationReport:
     """All checks of ``design`` against the C in ``c_dir`` on experiment ``exp``.
 
     The comparisons use the ideal sensor: with an encoder a 1e-8 rad difference moves a
     reading by a whole count now and then, and the loops part ways. With any sensor but
     the ideal one, both bands are reported as information.
+
+    The C runs in child processes (``c_child``), each check's run limited to
+    ``time_limit`` seconds (default ``c_child.default_time_limit`` of the experiment's
+    samples); a crash, an early exit or a run out of time is a CheckFailed naming the check.
     """
     if exp.gain_factor != 1:
         raise SpecError("experiment", "verify compares the C of the spec itself; the gain factor must be 1", str(exp.gain_factor))
@@ -253,28 +263,39 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     tol = FLOAT if spec.codegen.scalar == "float" else IMPLICIT_DOUBLE if reference_scheme_of(design).backward_euler else DOUBLE
     report = VerificationReport(name, source)
     ideal = ideal_sensor(spec)
-    channel, sym = exp.channel, exp.channel.symbol
+    sym = exp.channel.symbol
     ref = run_experiment(dataclasses.replace(design, spec=ideal), exp, substeps)
     report.timings["reference"] = ref.seconds
+    seconds = default_time_limit(ref.y.size) if time_limit is None else time_limit
     # A loop that does not track at all makes every later comparison meaningless.
     window = (ref.t >= exp.band_window[0]) & (ref.t <= exp.band_window[1])
     tracks = bool(np.isfinite(ref.x).all() and np.isfinite(ref.u).all()) and float(np.abs(ref.error[window]).max()) < exp.amplitude_model
     report.checks.append(Check(name, f"reference closed loop tracks {sym}_r", None, None, tracks, f"finite, |{sym} - {sym}_r| < A in the band window"))
     plant = rig_plant(ideal, substeps)
     start = time.perf_counter()
-    lib = build_library(c_dir, name, plant.model, law_after_observe=law_after_observe(design))
-    report.timings["C build"] = time.perf_counter() - start
-    orders = (lib.n, lib.m) == (design.n, design.m)
-    report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
-    if not orders:
-        return report  # the buffers below are sized from the design; stop before misusing them
+    with isolated_library(c_dir, name, plant.model, law_after_observe(design), seconds) as lib:
+        report.timings["C build"] = time.perf_counter() - start
+        orders = (lib.n, lib.m) == (design.n, design.m)
+        report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
+        if orders:  # the buffers below are sized from the design; stop before misusing them
+            _c_checks(design, c_dir, exp, substeps, lib, ref, tol, report)
+    return report
+
+
+def _c_checks(
+    design: Design, c_dir: Path, exp: Experiment, substeps: int, lib: IsolatedLibrary, ref: Trajectory, tol: Tolerances, report: VerificationReport
+) -> None:
+    """verify_design's checks of the C whose orders match the design."""
+    spec, name, channel, sym = design.spec, design.name, exp.channel, exp.channel.symbol
+    ideal = ideal_sensor(spec)
+    plant = rig_plant(ideal, substeps)
     signals = experiment_signals(spec, exp)
     ref_band = error_band(ref, exp.band_window, channel)
     spread = Spread(dataclasses.replace(design, spec=ideal), plant, signals, ref, exp.band_window, ref_band, channel.scale, spec.codegen.scalar)
     report.checks += replay_checks(design, lib, ref, tol, report, spread)
     if reference_scheme_of(design).backward_euler:
         report.checks.append(_solve_row(design, lib))
-    run = c_closed_loop(lib, plant, signals)
+    run = lib.call("closed loop", lambda c: c_closed_loop(c, plant, signals))
     report.timings["C closed loop"] = run.seconds
     window_words = f"t in [{exp.band_window[0]:g}, {exp.band_window[1]:g}] s"
     report.bands["reference"], report.bands["C"] = ref_band, error_band(run, exp.band_window, channel)
@@ -300,11 +321,11 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     if spec.rig is not None and spec.rig.sensor != IDEAL:
         sensed_ref = run_experiment(design, exp, substeps)
         sensed_plant = rig_plant(spec, substeps)
-        sensed_lib = build_library(c_dir, name, sensed_plant.model, law_after_observe=law_after_observe(design))
         ref_key, c_key = f"reference, {spec.rig.sensor.kind}", f"C, {spec.rig.sensor.kind}"
         report.bands[ref_key] = error_band(sensed_ref, exp.band_window, channel)
-        report.bands[c_key] = error_band(c_closed_loop(sensed_lib, sensed_plant, signals), exp.band_window, channel)
+        with isolated_library(c_dir, name, sensed_plant.model, law_after_observe(design), lib.seconds) as sensed_lib:
+            sensed = sensed_lib.call("closed loop with the sensor", lambda c: c_closed_loop(c, sensed_plant, signals))
+        report.bands[c_key] = error_band(sensed, exp.band_window, channel)
         dev = band_deviation(report.bands[ref_key], report.bands[c_key])
         report.checks.append(_row(name, f"band with the {spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands"))
-    report.checks += api_checks(name, lib, ref)
-    return report
+    report.checks += lib.call("C API", lambda c: api_checks(name, c, ref))

@@ -1,0 +1,198 @@
+"""The C under test runs in forked child processes with a time limit, never in rftc's own.
+
+``rftc verify --c-dir`` compiles and runs C it is handed. Loaded into the verifying
+process, a NULL write in ``NAME_step`` ended rftc with 139 and no line, ``abort()`` with
+134, an endless loop hung it. Here each check that calls the C forks a child for it: the
+child loads the shared object (its constructors run there), makes the calls and sends the
+result back through a pipe; the parent waits at most the time limit, then kills the
+child's process group. A child that dies by a signal, ends the process itself or runs out
+of time becomes one ``CheckFailed`` naming the check and the reason (exit 1).
+
+This contains accidents, not an attacker: the child is rftc's own user with its files and
+network, and whatever the C does before it crashes (a constructor calling ``system()``)
+it does. Only verify C you trust (README, "rftc verify").
+
+A fork, not a fresh interpreter: the child starts with the reference's arrays and CasADi
+already in memory, so nothing is pickled on the way in and nothing is imported again
+(about 2 ms of CPU per fork, against ~0.5 s for an interpreter that imports numpy and
+CasADi); only the result comes back pickled.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import faulthandler
+import os
+import pickle
+import resource
+import select
+import signal
+import struct
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TypeVar
+
+from rftc.designer.errors import CheckFailed
+from rftc.verification.cbuild import CLibrary, compile_library
+from rftc.verification.plants import PlantModel
+
+T = TypeVar("T")
+
+#: The default time limit of one check's run of the C: BASE_SECONDS plus SECONDS_PER_SAMPLE
+#: per sample of the experiment. rftc's own C runs the paper's 60 000-sample closed loop
+#: in ~0.04 s (1.5e6 samples/s, plant included), so the default of 16 s leaves a factor of
+#: ~400 for slower C, a loaded machine and the Python around the calls.
+BASE_SECONDS = 10.0
+SECONDS_PER_SAMPLE = 1e-4
+_HEADER = struct.Struct("<Q")  # the length of the pickled result, ahead of it
+_POLL = 0.1  # s between looks at a child that has closed nothing yet
+_EXIT_PICKLE_FAILED = 70
+
+
+def default_time_limit(samples: int) -> float:
+    """The time limit (s) of one run of the C over ``samples`` samples."""
+    return BASE_SECONDS + SECONDS_PER_SAMPLE * samples
+
+
+def run_in_child(label: str, seconds: float, fn: Callable[[], T]) -> T:
+    """``fn()`` in a forked child; its result, or the exception it raised, comes back here.
+
+    A child killed by a signal, ended early (``exit()`` in the C) or still running after
+    ``seconds`` is a CheckFailed: "<label> failed: <reason>".
+    """
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child never returns into the caller
+        os.close(read)
+        _child(write, fn)
+    os.close(write)
+    with contextlib.suppress(OSError):  # the child does the same; whichever runs first
+        os.setpgid(pid, pid)
+    payload, ended = None, False
+    try:
+        payload, ended = _collect(read, pid, time.monotonic() + seconds)
+    finally:
+        os.close(read)
+        # Before the child is reaped its pid, and so its group's id, cannot be reused: the
+        # kill reaches the child (out of time) and whatever the C started, nothing else.
+        _kill_group(pid)
+        _, status = os.waitpid(pid, 0)
+    if not ended:
+        raise CheckFailed(f"{label} failed: the C did not finish within the time limit of {seconds:g} s and was stopped (--time-limit sets it)")
+    if payload is not None and os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0:
+        ok, value = pickle.loads(payload)
+        if ok:
+            return value  # type: ignore[no-any-return]
+        raise value
+    raise CheckFailed(f"{label} failed: {_reason(status)}")
+
+
+def _child(write: int, fn: Callable[[], object]) -> None:
+    code = _EXIT_PICKLE_FAILED
+    try:
+        os.setpgid(0, 0)  # its own group: a kill of the group reaches what the C starts
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # a crash leaves no core file behind
+        faulthandler.disable()  # the C's crash is reported by the parent, without a Python dump
+        os.dup2(2, 1)  # the C's printf goes to stderr, never into rftc's stdout (a table, --json)
+        try:
+            outcome: tuple[bool, object] = (True, fn())
+        except BaseException as exc:  # noqa: BLE001 - every outcome goes back to the parent
+            outcome = (False, exc)
+        try:
+            payload = pickle.dumps(outcome, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as exc:  # noqa: BLE001 - an exception that does not pickle: its text does
+            payload = pickle.dumps((False, RuntimeError(f"in the child: {outcome[1]!r}; {exc}")))
+        with os.fdopen(write, "wb") as out:
+            out.write(_HEADER.pack(len(payload)) + payload)
+        code = 0
+    finally:
+        os._exit(code)  # no atexit handlers, no interpreter shutdown: they belong to the parent
+
+
+def _collect(read: int, pid: int, deadline: float) -> tuple[bytes | None, bool]:
+    """(the pickled result, or None when it did not all arrive; whether the child ended
+    before ``deadline``). The child is left to be reaped."""
+    data = bytearray()
+    while not _complete(data):
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return None, False
+        ready, _, _ = select.select([read], [], [], min(left, _POLL))
+        chunk = os.read(read, 1 << 20) if ready else None
+        if chunk:
+            data += chunk
+        elif chunk == b"" or _ended(pid):  # every writer closed, or the child died while
+            break  # something it started holds the pipe
+    while not _ended(pid):  # the result is in (or never will be): the child is about to end
+        if time.monotonic() >= deadline:
+            return None, False
+        time.sleep(0.005)
+    return (bytes(data[_HEADER.size :]) if _complete(data) else None), True
+
+
+def _complete(data: bytearray) -> bool:
+    return len(data) >= _HEADER.size and len(data) >= _HEADER.size + _HEADER.unpack_from(data)[0]
+
+
+def _ended(pid: int) -> bool:
+    """Whether the child has ended, without reaping it."""
+    return os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is not None
+
+
+def _kill_group(pid: int) -> None:
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(pid, signal.SIGKILL)
+    with contextlib.suppress(ProcessLookupError, ChildProcessError):
+        os.kill(pid, signal.SIGKILL)  # when the child died before it made its group
+
+
+def _reason(status: int) -> str:
+    if os.WIFSIGNALED(status):
+        number = os.WTERMSIG(status)
+        name = signal.Signals(number).name if number in signal.valid_signals() else f"signal {number}"
+        return f"the C was killed by {name} ({signal.strsignal(number) or 'unknown signal'})"
+    if os.WIFEXITED(status) and os.WEXITSTATUS(status) == _EXIT_PICKLE_FAILED:
+        return "the C's results could not be sent back from the child process"
+    return f"the C ended the process with exit status {os.waitstatus_to_exitcode(status)} before the check finished"
+
+
+@dataclass(frozen=True)
+class IsolatedLibrary:
+    """A compiled controller that is only ever loaded in children: what the driver reports
+    of it (from one load, the check 'load'), and :meth:`call` for everything else."""
+
+    path: Path
+    prefix: str
+    plant: PlantModel | None
+    law_after_observe: bool
+    seconds: float  # time limit of one call
+    n: int
+    m: int
+    nx: int
+    real: type
+    layout_ok: bool
+
+    def call(self, check: str, fn: Callable[[CLibrary], T]) -> T:
+        """``fn(library)`` in a child that loads the library; ``check`` names it in an error."""
+        return run_in_child(f"{self.prefix}: check '{check}'", self.seconds, lambda: fn(_load(self.path, self.prefix, self.plant, self.law_after_observe)))
+
+
+def _load(path: Path, prefix: str, plant: PlantModel | None, law_after_observe: bool) -> CLibrary:
+    return CLibrary(path, prefix, plant, law_after_observe)
+
+
+@contextlib.contextmanager
+def isolated_library(c_dir: Path, prefix: str, plant: PlantModel | None, law_after_observe: bool, seconds: float) -> Iterator[IsolatedLibrary]:
+    """Compile ``c_dir/<prefix>.c`` (``cbuild.compile_library``) and learn its orders in a
+    child; the shared object lives in a temporary folder until the block ends."""
+    with tempfile.TemporaryDirectory(prefix="rftc-c-") as tmp:
+        path = compile_library(c_dir, prefix, Path(tmp), plant, law_after_observe=law_after_observe)
+
+        def facts(lib: CLibrary) -> tuple[int, int, int, type, bool]:
+            return lib.n, lib.m, lib.nx, lib.real, lib.layout_ok
+
+        n, m, nx, real, layout_ok = run_in_child(f"{prefix}: check 'load'", seconds, lambda: facts(_load(path, prefix, plant, law_after_observe)))
+        yield IsolatedLibrary(path, prefix, plant, law_after_observe, seconds, n, m, nx, real, layout_ok)
