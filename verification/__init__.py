@@ -12,7 +12,8 @@ below load their modules, and CasADi, on first use.
 - ``build_library(c_dir, name, plant.model)``, ``c_closed_loop(lib, plant, signals)``,
   ``replay(lib, y, r)``, ``replay_sync(...)``, ``run_c_experiment(design, c_dir, exp)``.
 - ``verify_design(design, c_dir, source, exp) -> VerificationReport``: the checks of
-  ``rftc verify`` (its table is printed by ``rftc.verify_command.format_reports``).
+  ``rftc verify`` (its table is printed by ``rftc.verify_command.format_reports``); the C
+  runs in child processes with a time limit (``c_child``).
 """
 
 from __future__ import annotations

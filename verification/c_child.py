@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import faulthandler
+import gc
 import os
 import pickle
 import resource
@@ -47,7 +48,7 @@ T = TypeVar("T")
 #: ~400 for slower C, a loaded machine and the Python around the calls.
 BASE_SECONDS = 10.0
 SECONDS_PER_SAMPLE = 1e-4
-_HEADER = struct.Struct("<Q")  # the length of the pickled result, ahead of it
+_HEADER = struct.Struct("<Q")  # the length of the pickled result, sent once it is written
 _POLL = 0.1  # s between looks at a child that has closed nothing yet
 _EXIT_PICKLE_FAILED = 70
 
@@ -63,39 +64,65 @@ def run_in_child(label: str, seconds: float, fn: Callable[[], T]) -> T:
     A child killed by a signal, ended early (``exit()`` in the C) or still running after
     ``seconds`` is a CheckFailed: "<label> failed: <reason>".
     """
-    read, write = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the child never returns into the caller
-        os.close(read)
-        _child(write, fn)
-    os.close(write)
-    with contextlib.suppress(OSError):  # the child does the same; whichever runs first
-        os.setpgid(pid, pid)
-    payload, ended = None, False
+    result = _result_file()
     try:
-        payload, ended = _collect(read, pid, time.monotonic() + seconds)
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child never returns into the caller
+            os.close(read)
+            _child(write, result, fn)
+        os.close(write)
+        with contextlib.suppress(OSError):  # the child does the same; whichever runs first
+            os.setpgid(pid, pid)
+        length, ended = None, False
+        try:
+            length, ended = _wait(read, pid, time.monotonic() + seconds)
+        finally:
+            os.close(read)
+            # Before the child is reaped its pid, and so its group's id, cannot be reused: the
+            # kill reaches the child (out of time) and whatever the C started, nothing else.
+            _kill_group(pid)
+            _, status = os.waitpid(pid, 0)
+        if not ended:
+            raise CheckFailed(f"{label} failed: the C did not finish within the time limit of {seconds:g} s and was stopped (--time-limit sets it)")
+        if length is not None and os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0:
+            ok, value = pickle.loads(_read(result, length))
+            if ok:
+                return value  # type: ignore[no-any-return]
+            raise value
+        raise CheckFailed(f"{label} failed: {_reason(status)}")
     finally:
-        os.close(read)
-        # Before the child is reaped its pid, and so its group's id, cannot be reused: the
-        # kill reaches the child (out of time) and whatever the C started, nothing else.
-        _kill_group(pid)
-        _, status = os.waitpid(pid, 0)
-    if not ended:
-        raise CheckFailed(f"{label} failed: the C did not finish within the time limit of {seconds:g} s and was stopped (--time-limit sets it)")
-    if payload is not None and os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0:
-        ok, value = pickle.loads(payload)
-        if ok:
-            return value  # type: ignore[no-any-return]
-        raise value
-    raise CheckFailed(f"{label} failed: {_reason(status)}")
+        os.close(result)
 
 
-def _child(write: int, fn: Callable[[], object]) -> None:
+def _result_file() -> int:
+    """A file in memory for the child's pickled result: through a pipe, 64 KiB at a time,
+    the 12 MB of a replay cost ~50 ms of CPU; through a shared file a few."""
+    if hasattr(os, "memfd_create"):
+        return os.memfd_create("rftc-c-child-result", os.MFD_CLOEXEC)
+    fd, name = tempfile.mkstemp(prefix="rftc-c-child-")
+    os.unlink(name)
+    return fd
+
+
+def _read(fd: int, length: int) -> bytes:
+    parts, done = [], 0
+    while done < length:
+        part = os.pread(fd, length - done, done)
+        if not part:
+            raise CheckFailed("the C's results were cut short in the child process")
+        parts.append(part)
+        done += len(part)
+    return b"".join(parts)
+
+
+def _child(write: int, result: int, fn: Callable[[], object]) -> None:
     code = _EXIT_PICKLE_FAILED
     try:
         os.setpgid(0, 0)  # its own group: a kill of the group reaches what the C starts
         resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # a crash leaves no core file behind
         faulthandler.disable()  # the C's crash is reported by the parent, without a Python dump
+        gc.disable()  # a short life: a collection would only touch (and copy) the parent's pages
         os.dup2(2, 1)  # the C's printf goes to stderr, never into rftc's stdout (a table, --json)
         try:
             outcome: tuple[bool, object] = (True, fn())
@@ -105,36 +132,34 @@ def _child(write: int, fn: Callable[[], object]) -> None:
             payload = pickle.dumps(outcome, protocol=pickle.HIGHEST_PROTOCOL)
         except Exception as exc:  # noqa: BLE001 - an exception that does not pickle: its text does
             payload = pickle.dumps((False, RuntimeError(f"in the child: {outcome[1]!r}; {exc}")))
-        with os.fdopen(write, "wb") as out:
-            out.write(_HEADER.pack(len(payload)) + payload)
+        view, done = memoryview(payload), 0
+        while done < len(payload):
+            done += os.write(result, view[done:])
+        os.write(write, _HEADER.pack(len(payload)))  # 8 bytes: written whole; the parent may read
         code = 0
     finally:
         os._exit(code)  # no atexit handlers, no interpreter shutdown: they belong to the parent
 
 
-def _collect(read: int, pid: int, deadline: float) -> tuple[bytes | None, bool]:
-    """(the pickled result, or None when it did not all arrive; whether the child ended
+def _wait(read: int, pid: int, deadline: float) -> tuple[int | None, bool]:
+    """(the length of the child's result, or None when it sent none; whether the child ended
     before ``deadline``). The child is left to be reaped."""
-    data = bytearray()
-    while not _complete(data):
+    data = b""
+    while len(data) < _HEADER.size:
         left = deadline - time.monotonic()
         if left <= 0:
             return None, False
         ready, _, _ = select.select([read], [], [], min(left, _POLL))
-        chunk = os.read(read, 1 << 20) if ready else None
+        chunk = os.read(read, _HEADER.size - len(data)) if ready else None
         if chunk:
             data += chunk
         elif chunk == b"" or _ended(pid):  # every writer closed, or the child died while
-            break  # something it started holds the pipe
+            break  # something it forked holds the pipe
     while not _ended(pid):  # the result is in (or never will be): the child is about to end
         if time.monotonic() >= deadline:
             return None, False
-        time.sleep(0.005)
-    return (bytes(data[_HEADER.size :]) if _complete(data) else None), True
-
-
-def _complete(data: bytearray) -> bool:
-    return len(data) >= _HEADER.size and len(data) >= _HEADER.size + _HEADER.unpack_from(data)[0]
+        time.sleep(0.002)
+    return (_HEADER.unpack(data)[0] if len(data) == _HEADER.size else None), True
 
 
 def _ended(pid: int) -> bool:

@@ -5,6 +5,10 @@ The C API (DESIGN.md §5, design ``paper``): ``paper_real``, ``PAPER_N/M/NX``,
 ``paper_init``, ``paper_step``, ``paper_law``, ``paper_observe``, ``paper_run``. The struct is mirrored
 by a ctypes Structure built from that layout and N at run time, and checked against
 ``sizeof`` from the compiler.
+``build_library`` loads the library into this process: for C that rftc generated itself
+(the experiments, the sweeps). ``rftc verify`` only compiles here (``compile_library``) and
+runs the C in child processes (``c_child``), so C that crashes or hangs cannot take rftc
+with it. The C's folders are searched for quoted includes only (``-iquote``).
 Everything compiled goes into a temporary folder, never beside the sources. The plant's
 C (CasADi's codegen, the costliest file to compile) is compiled once per plant model and
 process into an object file that every library of that model links; ``start_plant_object``
