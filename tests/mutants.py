@@ -83,7 +83,7 @@ def at_step_entry(text: str, prefix: str, statement: str) -> str:
 
 def constructor(text: str, body: str) -> str:
     """A function the loader runs when the shared object is loaded, before any call."""
-    return text + f"\n#include <stdlib.h>\n__attribute__((constructor)) static void rftc_test_planted(void) {{ {body} }}\n"
+    return text + f"\n#include <stdio.h>\n#include <stdlib.h>\n__attribute__((constructor)) static void rftc_test_planted(void) {{ {body} }}\n"
 
 
 #: C that takes down the process running it, rather than computing a wrong u: what

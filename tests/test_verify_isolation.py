@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from cli_process import RFTC
 from conftest import EXAMPLE
-from mutants import CRASHES, write_mutant
+from mutants import CRASHES, constructor, write_mutant
 
 from rftc.cli import main
 from rftc.designer.design import derive
@@ -90,6 +90,16 @@ def test_a_math_h_beside_the_c_does_not_replace_the_system_header(design, tmp_pa
     done = _verify([str(EXAMPLE), "--c-dir", str(c_dir)])
     assert done.returncode == 0, done.stderr
     assert "FAIL" not in done.stdout and done.stderr == ""
+
+
+def test_what_the_c_prints_goes_to_stderr_not_into_the_table(design, tmp_path):
+    c_dir = write_mutant(design, tmp_path / "c", None)
+    source = c_dir / f"{design.name}.c"
+    source.write_text(constructor(source.read_text(), 'puts("printed by the C under test"); fflush(stdout);'))
+    done = _verify([str(EXAMPLE), "--c-dir", str(c_dir)])
+    assert done.returncode == 0, done.stderr
+    assert "printed by the C under test" not in done.stdout
+    assert "printed by the C under test" in done.stderr
 
 
 def test_the_generated_c_includes_its_own_header_with_quotes(design):
