@@ -3,9 +3,9 @@
 ``rftc verify --c-dir`` compiles and runs C it is handed. Loaded into the verifying
 process, a NULL write in ``NAME_step`` ended rftc with 139 and no line, ``abort()`` with
 134, an endless loop hung it. Here each check that calls the C forks a child for it: the
-child loads the shared object (its constructors run there), makes the calls and sends the
-result back through a pipe; the parent waits at most the time limit, then kills the
-child's process group. A child that dies by a signal, ends the process itself or runs out
+child loads the shared object (its constructors run there), makes the calls, writes the
+pickled result into a memfd and its length into a pipe; the parent waits at most the time
+limit, then kills the child's process group. A child that dies by a signal, ends the process itself or runs out
 of time becomes one ``CheckFailed`` naming the check and the reason (exit 1).
 
 This contains accidents, not an attacker: the child is rftc's own user with its files and
@@ -14,7 +14,7 @@ it does. Only verify C you trust (README, "rftc verify").
 
 A fork, not a fresh interpreter: the child starts with the reference's arrays and CasADi
 already in memory, so nothing is pickled on the way in and nothing is imported again
-(about 2 ms of CPU per fork, against ~0.5 s for an interpreter that imports numpy and
+(about 2.5 ms of CPU per fork, against ~0.5 s for an interpreter that imports numpy and
 CasADi); only the result comes back pickled.
 """
 
@@ -67,7 +67,12 @@ def run_in_child(label: str, seconds: float, fn: Callable[[], T]) -> T:
     result = _result_file()
     try:
         read, write = os.pipe()
-        pid = os.fork()
+        try:
+            pid = os.fork()
+        except OSError:
+            os.close(read)
+            os.close(write)
+            raise
         if pid == 0:  # the child never returns into the caller
             os.close(read)
             _child(write, result, fn)
