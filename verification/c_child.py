@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import faulthandler
 import gc
+import mmap
 import os
 import pickle
 import resource
@@ -49,6 +50,7 @@ T = TypeVar("T")
 BASE_SECONDS = 10.0
 SECONDS_PER_SAMPLE = 1e-4
 _HEADER = struct.Struct("<Q")  # the length of the pickled result, sent once it is written
+_ALIGN = 64  # bytes: each array of the result starts on a cache line
 _POLL = 0.1  # s between looks at a child that has closed nothing yet
 _EXIT_PICKLE_FAILED = 70
 
@@ -91,7 +93,7 @@ def run_in_child(label: str, seconds: float, fn: Callable[[], T]) -> T:
         if not ended:
             raise CheckFailed(f"{label} failed: the C did not finish within the time limit of {seconds:g} s and was stopped (--time-limit sets it)")
         if length is not None and os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0:
-            ok, value = pickle.loads(_read(result, length))
+            ok, value = _unpack(result, length)
             if ok:
                 return value  # type: ignore[no-any-return]
             raise value
@@ -101,8 +103,8 @@ def run_in_child(label: str, seconds: float, fn: Callable[[], T]) -> T:
 
 
 def _result_file() -> int:
-    """A file in memory for the child's pickled result: through a pipe, 64 KiB at a time,
-    the 12 MB of a replay cost ~50 ms of CPU; through a shared file a few."""
+    """A file in memory for the child's result: through a pipe, 64 KiB at a time, the 12 MB
+    of a replay cost ~50 ms of CPU; written once into a memfd and mapped here, a few."""
     if hasattr(os, "memfd_create"):
         return os.memfd_create("rftc-c-child-result", os.MFD_CLOEXEC)
     fd, name = tempfile.mkstemp(prefix="rftc-c-child-")
@@ -110,15 +112,45 @@ def _result_file() -> int:
     return fd
 
 
-def _read(fd: int, length: int) -> bytes:
-    parts, done = [], 0
-    while done < length:
-        part = os.pread(fd, length - done, done)
-        if not part:
-            raise CheckFailed("the C's results were cut short in the child process")
-        parts.append(part)
-        done += len(part)
-    return b"".join(parts)
+def _pack(outcome: object, fd: int) -> int:
+    """Write ``outcome`` into ``fd``: the table of parts (their count and lengths), the pickle
+    without its arrays, then each array's bytes (pickle's out-of-band buffers, so the arrays
+    are copied once, straight from their memory), each part at an offset aligned to _ALIGN.
+    Returns where the last part ends."""
+    buffers: list[pickle.PickleBuffer] = []
+    meta = pickle.dumps(outcome, protocol=5, buffer_callback=buffers.append)
+    parts = [memoryview(meta), *(b.raw() for b in buffers)]
+    table = struct.pack(f"<{len(parts) + 1}Q", len(parts), *(p.nbytes for p in parts))
+    end = _write(fd, memoryview(table), 0)
+    for part in parts:
+        end = _write(fd, part, _aligned(end))
+    return end
+
+
+def _write(fd: int, data: memoryview, offset: int) -> int:
+    done = 0
+    while done < data.nbytes:
+        done += os.pwrite(fd, data[done:], offset + done)
+    return offset + done
+
+
+def _aligned(offset: int) -> int:
+    return -(-offset // _ALIGN) * _ALIGN
+
+
+def _unpack(fd: int, length: int) -> tuple[bool, object]:
+    """The outcome _pack wrote. The arrays are not copied: they are views of a private
+    (copy-on-write) mapping of ``fd``, which lives as long as they do."""
+    if os.fstat(fd).st_size < length:  # a mapping past the end would be SIGBUS on reading
+        raise CheckFailed("the C's results were cut short in the child process")
+    mapped = memoryview(mmap.mmap(fd, length, access=mmap.ACCESS_COPY))
+    (count,) = struct.unpack_from("<Q", mapped)
+    sizes = struct.unpack_from(f"<{count}Q", mapped, 8)
+    offset, parts = _aligned(8 * (count + 1)), []
+    for size in sizes:
+        parts.append(mapped[offset : offset + size])
+        offset = _aligned(offset + size)
+    return pickle.loads(parts[0], buffers=parts[1:])  # type: ignore[no-any-return]
 
 
 def _child(write: int, result: int, fn: Callable[[], object]) -> None:
@@ -134,13 +166,10 @@ def _child(write: int, result: int, fn: Callable[[], object]) -> None:
         except BaseException as exc:  # noqa: BLE001 - every outcome goes back to the parent
             outcome = (False, exc)
         try:
-            payload = pickle.dumps(outcome, protocol=pickle.HIGHEST_PROTOCOL)
+            length = _pack(outcome, result)
         except Exception as exc:  # noqa: BLE001 - an exception that does not pickle: its text does
-            payload = pickle.dumps((False, RuntimeError(f"in the child: {outcome[1]!r}; {exc}")))
-        view, done = memoryview(payload), 0
-        while done < len(payload):
-            done += os.write(result, view[done:])
-        os.write(write, _HEADER.pack(len(payload)))  # 8 bytes: written whole; the parent may read
+            length = _pack((False, RuntimeError(f"in the child: {outcome[1]!r}; {exc}")), result)
+        os.write(write, _HEADER.pack(length))  # 8 bytes: written whole; the parent may read
         code = 0
     finally:
         os._exit(code)  # no atexit handlers, no interpreter shutdown: they belong to the parent
