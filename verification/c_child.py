@@ -4,8 +4,8 @@
 process, a NULL write in ``NAME_step`` ended rftc with 139 and no line, ``abort()`` with
 134, an endless loop hung it. Here each check that calls the C forks a child for it: the
 child loads the shared object (its constructors run there), makes the calls, writes the
-pickled result into a memfd and its length into a pipe; the parent waits at most the time
-limit, then kills the child's process group. A child that dies by a signal, ends the process itself or runs out
+result into a memfd and its length into a pipe; the parent waits at most the time limit,
+then kills the child's process group. A child that dies by a signal, ends the process itself or runs out
 of time becomes one ``CheckFailed`` naming the check and the reason (exit 1).
 
 This contains accidents, not an attacker: the child is rftc's own user with its files and
@@ -104,7 +104,7 @@ def run_in_child(label: str, seconds: float, fn: Callable[[], T]) -> T:
 
 def _result_file() -> int:
     """A file in memory for the child's result: through a pipe, 64 KiB at a time, the 12 MB
-    of a replay cost ~50 ms of CPU; written once into a memfd and mapped here, a few."""
+    of a replay cost ~55 ms of CPU; written once into a memfd and mapped here, ~10 ms."""
     if hasattr(os, "memfd_create"):
         return os.memfd_create("rftc-c-child-result", os.MFD_CLOEXEC)
     fd, name = tempfile.mkstemp(prefix="rftc-c-child-")
