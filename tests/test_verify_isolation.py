@@ -106,10 +106,11 @@ def test_the_generated_c_includes_its_own_header_with_quotes(design):
     """-iquote finds only quoted includes: the generated C must name its header so."""
     from rftc.designer.codegen import generate_files
 
-    files = generate_files(design)
-    for name in (f"{design.name}.c", "example_main.c"):
-        assert f'#include "{design.name}.h"' in files[name]
-        assert f"#include <{design.name}.h>" not in files[name]
+    for d in (design, design.baseline()):
+        files = generate_files(d)
+        for name in (f"{d.name}.c", "example_main.c"):
+            assert f'#include "{d.name}.h"' in files[name]
+            assert f"#include <{d.name}.h>" not in files[name]
 
 
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "soon", ""])

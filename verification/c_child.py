@@ -93,7 +93,10 @@ def run_in_child(label: str, seconds: float, fn: Callable[[], T]) -> T:
         if not ended:
             raise CheckFailed(f"{label} failed: the C did not finish within the time limit of {seconds:g} s and was stopped (--time-limit sets it)")
         if length is not None and os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0:
-            ok, value = _unpack(result, length)
+            try:
+                ok, value = _unpack(result, length)
+            except (pickle.UnpicklingError, struct.error, ValueError, EOFError) as exc:  # the C wrote over them
+                raise CheckFailed(f"{label} failed: the C's results came back unreadable ({exc})") from None
             if ok:
                 return value  # type: ignore[no-any-return]
             raise value
@@ -142,7 +145,7 @@ def _unpack(fd: int, length: int) -> tuple[bool, object]:
     """The outcome _pack wrote. The arrays are not copied: they are views of a private
     (copy-on-write) mapping of ``fd``, which lives as long as they do."""
     if os.fstat(fd).st_size < length:  # a mapping past the end would be SIGBUS on reading
-        raise CheckFailed("the C's results were cut short in the child process")
+        raise ValueError("cut short")
     mapped = memoryview(mmap.mmap(fd, length, access=mmap.ACCESS_COPY))
     (count,) = struct.unpack_from("<Q", mapped)
     sizes = struct.unpack_from(f"<{count}Q", mapped, 8)
