@@ -46,6 +46,7 @@ from rftc.verification.c_loop import Replay, c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import CLibrary, law_after_observe
 from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, ideal_sensor, rig_plant, run_experiment
 from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
+from rftc.verification.plants import Plant
 from rftc.verification.reference import SCHEMES as REFERENCE_SCHEMES
 from rftc.verification.reference import ReferenceScheme
 from rftc.verification.reference_loop import Trajectory
@@ -278,17 +279,25 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
         orders = (lib.n, lib.m) == (design.n, design.m)
         report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
         if orders:  # the buffers below are sized from the design; stop before misusing them
-            _c_checks(design, c_dir, exp, substeps, lib, ref, tol, report)
+            _c_checks(design, c_dir, exp, substeps, lib, plant, ref, tol, report)
     return report
 
 
 def _c_checks(
-    design: Design, c_dir: Path, exp: Experiment, substeps: int, lib: IsolatedLibrary, ref: Trajectory, tol: Tolerances, report: VerificationReport
+    design: Design,
+    c_dir: Path,
+    exp: Experiment,
+    substeps: int,
+    lib: IsolatedLibrary,
+    plant: Plant,
+    ref: Trajectory,
+    tol: Tolerances,
+    report: VerificationReport,
 ) -> None:
-    """verify_design's checks of the C whose orders match the design."""
+    """verify_design's checks of the C whose orders match the design (``plant``: the rig
+    with the ideal sensor, the one ``lib`` was built for)."""
     spec, name, channel, sym = design.spec, design.name, exp.channel, exp.channel.symbol
     ideal = ideal_sensor(spec)
-    plant = rig_plant(ideal, substeps)
     signals = experiment_signals(spec, exp)
     ref_band = error_band(ref, exp.band_window, channel)
     spread = Spread(dataclasses.replace(design, spec=ideal), plant, signals, ref, exp.band_window, ref_band, channel.scale, spec.codegen.scalar)
