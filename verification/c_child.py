@@ -39,6 +39,7 @@ from typing import TypeVar
 
 from rftc.designer.errors import CheckFailed
 from rftc.verification.cbuild import CLibrary, compile_library
+from rftc.verification.cdriver import Setup
 from rftc.verification.plants import PlantModel
 
 T = TypeVar("T")
@@ -230,6 +231,7 @@ class IsolatedLibrary:
     prefix: str
     plant: PlantModel | None
     law_after_observe: bool
+    setup: Setup  # run-time settings of a codegen.tunable build, made after every init
     seconds: float  # time limit of one call
     n: int
     m: int
@@ -239,22 +241,26 @@ class IsolatedLibrary:
 
     def call(self, check: str, fn: Callable[[CLibrary], T]) -> T:
         """``fn(library)`` in a child that loads the library; ``check`` names it in an error."""
-        return run_in_child(f"{self.prefix}: check '{check}'", self.seconds, lambda: fn(_load(self.path, self.prefix, self.plant, self.law_after_observe)))
+        return run_in_child(
+            f"{self.prefix}: check '{check}'", self.seconds, lambda: fn(_load(self.path, self.prefix, self.plant, self.law_after_observe, self.setup))
+        )
 
 
-def _load(path: Path, prefix: str, plant: PlantModel | None, law_after_observe: bool) -> CLibrary:
-    return CLibrary(path, prefix, plant, law_after_observe)
+def _load(path: Path, prefix: str, plant: PlantModel | None, law_after_observe: bool, setup: Setup) -> CLibrary:
+    return CLibrary(path, prefix, plant, law_after_observe, setup)
 
 
 @contextlib.contextmanager
-def isolated_library(c_dir: Path, prefix: str, plant: PlantModel | None, law_after_observe: bool, seconds: float) -> Iterator[IsolatedLibrary]:
+def isolated_library(
+    c_dir: Path, prefix: str, plant: PlantModel | None, law_after_observe: bool, seconds: float, setup: Setup = ()
+) -> Iterator[IsolatedLibrary]:
     """Compile ``c_dir/<prefix>.c`` (``cbuild.compile_library``) and learn its orders in a
     child; the shared object lives in a temporary folder until the block ends."""
     with tempfile.TemporaryDirectory(prefix="rftc-c-") as tmp:
-        path = compile_library(c_dir, prefix, Path(tmp), plant, law_after_observe=law_after_observe)
+        path = compile_library(c_dir, prefix, Path(tmp), plant, law_after_observe=law_after_observe, setup=setup)
 
         def facts(lib: CLibrary) -> tuple[int, int, int, type, bool]:
             return lib.n, lib.m, lib.nx, lib.real, lib.layout_ok
 
-        n, m, nx, real, layout_ok = run_in_child(f"{prefix}: check 'load'", seconds, lambda: facts(_load(path, prefix, plant, law_after_observe)))
-        yield IsolatedLibrary(path, prefix, plant, law_after_observe, seconds, n, m, nx, real, layout_ok)
+        n, m, nx, real, layout_ok = run_in_child(f"{prefix}: check 'load'", seconds, lambda: facts(_load(path, prefix, plant, law_after_observe, setup)))
+        yield IsolatedLibrary(path, prefix, plant, law_after_observe, setup, seconds, n, m, nx, real, layout_ok)

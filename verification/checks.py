@@ -44,6 +44,7 @@ from rftc.designer.sensors import IDEAL
 from rftc.verification.c_child import IsolatedLibrary, default_time_limit, isolated_library
 from rftc.verification.c_loop import Replay, c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import CLibrary, law_after_observe
+from rftc.verification.cdriver import Setup
 from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, ideal_sensor, rig_plant, run_experiment
 from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
 from rftc.verification.plants import Plant
@@ -247,8 +248,13 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
     ]
 
 
-def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, substeps: int = SUBSTEPS, time_limit: float | None = None) -> VerificationReport:
+def verify_design(
+    design: Design, c_dir: Path, source: str, exp: Experiment, substeps: int = SUBSTEPS, setup: Setup = (), time_limit: float | None = None
+) -> VerificationReport:
     """All checks of ``design`` against the C in ``c_dir`` on experiment ``exp``.
+
+    ``setup``: run-time settings of a ``codegen.tunable`` C, made after every init; the
+    reference is ``design``, which must then be the spec regenerated at those values.
 
     The comparisons use the ideal sensor: with an encoder a 1e-8 rad difference moves a
     reading by a whole count now and then, and the loops part ways. With any sensor but
@@ -274,7 +280,7 @@ def verify_design(design: Design, c_dir: Path, source: str, exp: Experiment, sub
     report.checks.append(Check(name, f"reference closed loop tracks {sym}_r", None, None, tracks, f"finite, |{sym} - {sym}_r| < A in the band window"))
     plant = rig_plant(ideal, substeps)
     start = time.perf_counter()
-    with isolated_library(c_dir, name, plant.model, law_after_observe(design), seconds) as lib:
+    with isolated_library(c_dir, name, plant.model, law_after_observe(design), seconds, setup) as lib:
         report.timings["C build"] = time.perf_counter() - start
         orders = (lib.n, lib.m) == (design.n, design.m)
         report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
@@ -332,7 +338,7 @@ def _c_checks(
         sensed_plant = rig_plant(spec, substeps)
         ref_key, c_key = f"reference, {spec.rig.sensor.kind}", f"C, {spec.rig.sensor.kind}"
         report.bands[ref_key] = error_band(sensed_ref, exp.band_window, channel)
-        with isolated_library(c_dir, name, sensed_plant.model, law_after_observe(design), lib.seconds) as sensed_lib:
+        with isolated_library(c_dir, name, sensed_plant.model, law_after_observe(design), lib.seconds, lib.setup) as sensed_lib:
             sensed = sensed_lib.call("closed loop with the sensor", lambda c: c_closed_loop(c, sensed_plant, signals))
         report.bands[c_key] = error_band(sensed, exp.band_window, channel)
         dev = band_deviation(report.bands[ref_key], report.bands[c_key])
