@@ -17,6 +17,7 @@ s = |e|^(1/q) by multiplications only, then back substitution (``rftc.designer.i
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -80,6 +81,9 @@ class Scalar:
         return text + self.suffix
 
 
+#: The libm functions the generated C may call, in the order their wrappers are printed.
+_LIBM = ("pow", "exp2", "log2", "fabs", "copysign", "log", "exp")
+
 SCALARS = {
     "double": Scalar("double", "", 17, "pow", "fabs", "copysign", "log", "exp", "exp2", "log2"),
     "float": Scalar("float", "f", 9, "powf", "fabsf", "copysignf", "logf", "expf", "exp2f", "log2f"),
@@ -109,13 +113,44 @@ class C99Printer:
         self.scalar = SCALARS[design.spec.codegen.scalar]
         self.pow = design.spec.codegen.pow
         self._solves: dict[str, ChainSolve] = {}
+        # A multi-joint controller prints one design per joint into one file: each joint's
+        # constants and functions carry its own tag, and its estimate is a slice (c99_joints)
+        self.tag = design.name
+        self.estimate = "s->xhat"
+        self.nx_macro = f"{design.name.upper()}_NX"
+        self._used: set[str] = set()
 
     def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
         return self.scalar.literal(value, what)
 
+    def call(self, function: str, *args: str) -> str:
+        """A call of the file's wrapper of the libm function ``function`` (``"pow"``, ``"fabs"``, ...)."""
+        self._used.add(function)
+        return f"{self.name}_{function}_({', '.join(args)})"
+
+    def power(self, base: str, exponent: str) -> str:
+        """``base`` (≥ 0) to ``exponent`` by ``codegen.pow`` (:meth:`Scalar.power`), through the wrappers."""
+        if self.pow == "exp2log2":
+            return self.call("exp2", f"{exponent} * {self.call('log2', base)}")
+        return self.call("pow", base, exponent)
+
+    def math_lines(self) -> list[str]:
+        """The wrappers :meth:`call` has used: each converts to and from the libm function's own
+        type, so that a ``NAME_REAL`` other than ``codegen.scalar`` builds under -Wconversion
+        and -Wdouble-promotion; at the generated type every conversion is the identity."""
+        real, sc = f"{self.name}_real", self.scalar
+        out = []
+        for function in _LIBM:
+            if function in self._used:
+                params = ["x", "a"] if function in ("pow", "copysign") else ["x"]
+                args = ", ".join(f"({sc.ctype}){p}" for p in params)
+                decl = ", ".join(f"{real} {p}" for p in params)
+                out.append(f"static inline {real} {self.name}_{function}_({decl}) {{ return ({real}){getattr(sc, function)}({args}); }}")
+        return out
+
     def constant(self, which: str) -> str:
         """The macro of a constant private to ``NAME.c`` (trailing ``_``)."""
-        return f"{self.name.upper()}_{which}_"
+        return f"{self.tag.upper()}_{which}_"
 
     def gain(self, symbol: str, k: int) -> str:
         """Gain ``symbol``_k ("L" or "C"): a macro, or with ``codegen.tunable`` the array
@@ -124,14 +159,14 @@ class C99Printer:
 
     def rhs_lines(self) -> list[str]:
         """dx = f(x, y, u) of eq. (11); x, dx, y, u are the C names in the template."""
-        design, name, sc = self.design, self.name, self.scalar
+        design, name = self.design, self.name
         n, big_n = design.n, design.N
         lines = [f"const {name}_real e = y - x[0];"]
         linear = design.spec.observer.iota == 0
         if not linear:
             lines += [
-                f"const {name}_real a = {sc.fabs}(e);",
-                f"const {name}_real t = (a > 0) ? {sc.power('a', self.constant('IOTA'), self.pow)} : ({name}_real)0;",
+                f"const {name}_real a = {self.call('fabs', 'e')};",
+                f"const {name}_real t = (a > 0) ? {self.power('a', self.constant('IOTA'))} : ({name}_real)0;",
                 f"{name}_real g = e * t; /* sig(e)^(iota+1) */",
             ]
         for k in range(1, big_n + 1):
@@ -147,19 +182,26 @@ class C99Printer:
                 lines.append(f"g *= t; /* sig(e)^({k + 1}*iota+1) */")
         return lines
 
-    def law_lines(self) -> list[str]:
-        """u = ψ0⁻¹·(r^(n) − Σ c_{i+1}·sig(x̂_i − r^(i))^ρ_{i+1} − ξ̂_0), eq. (12), then saturation."""
-        design, name, sc = self.design, self.name, self.scalar
+    def law_lines(self, scaled: bool = True) -> list[str]:
+        """u = ψ0⁻¹·(r^(n) − Σ c_{i+1}·sig(x̂_i − r^(i))^ρ_{i+1} − ξ̂_0), eq. (12), then saturation.
+
+        ``scaled=False`` stops at v = r^(n) − Σ … − ξ̂_0, the commanded n-th derivative: a
+        multi-joint law scales by M0(q) and saturates the torque instead (eq. 20)."""
+        design, name = self.design, self.name
         n = design.n
         lines = [f"{name}_real v = r[{n}] - x[{n}];", f"{name}_real d;"]
         for i in range(n):
-            lines.append(f"d = x[{i}] - r[{i}];")
+            # float: x^_0 is xhat[0] + x0_lo (update_lines); x[0] - r[0] is exact near r, then the low part
+            low = " + x0_lo" if i == 0 and self.two_float_estimate() else ""
+            lines.append(f"d = x[{i}] - r[{i}]{low};")
             c = self.gain("C", i + 1)
             if design.rho[i] == 1:
                 lines.append(f"v -= {c} * d;")
             else:
-                power = sc.power(f"{sc.fabs}(d)", self.constant(f"RHO{i + 1}"), self.pow)
-                lines.append(f"v -= {c} * {sc.copysign}({power}, d);")
+                power = self.power(self.call("fabs", "d"), self.constant(f"RHO{i + 1}"))
+                lines.append(f"v -= {c} * {self.call('copysign', power, 'd')};")
+        if not scaled:
+            return lines
         lines.append(f"v *= {self.constant('INV_PSI0')};")
         ctrl = design.spec.controller
         if ctrl.u_min is not None:
@@ -169,14 +211,16 @@ class C99Printer:
         return lines
 
     def _vector(self, name: str) -> str:
-        return "s->xhat" if name == ESTIMATE else name
+        return self.estimate if name == ESTIMATE else name
 
     def expression(self, e: Expr, j: int) -> str:
         """Component ``j`` of ``e``, parenthesised exactly where the tree needs it."""
         if isinstance(e, Vec):
             return f"{self._vector(e.name)}[{j}]"
         if isinstance(e, Step):
-            return f"{self.name.upper()}_TS" if e.key == TS else self.constant(e.key)
+            # TS_ is NAME_TS cast to NAME_real, like every constant: an overriding NAME_REAL
+            # then meets no literal of the generated type's width
+            return self.constant(e.key)
         if isinstance(e, Num):
             return str(e.value)
         left, right = self.expression(e.left, j), self.expression(e.right, j)
@@ -193,24 +237,52 @@ class C99Printer:
         """The observer update of ``scheme``, unrolled: gcc -O2 leaves these short loops
         rolled, and the rolled loop cost ~25 instructions per step of the paper's design
         (bench/step_cost.py)."""
-        name, nx, states = self.name, f"{self.name.upper()}_NX", range(self.design.N)
+        name, nx, states = self.name, self.nx_macro, range(self.design.N)
         lines = [f"{name}_real {', '.join(f'{v}[{nx}]' for v in scheme.scratch)};"]
         for s in scheme.update:
             if isinstance(s, Evaluate):
-                lines.append(f"{name}_rhs_({self._vector(s.at)}, y, u, {s.out}{', s->ell' if self.design.spec.codegen.tunable else ''});")
+                lines.append(f"{self.tag}_rhs_({self._vector(s.at)}, y, u, {s.out}{', s->ell' if self.design.spec.codegen.tunable else ''});")
             elif isinstance(s, Solve):
                 lines.append(f"{self.solve_name(s.step)}({self._vector(s.at)}, y, u, {s.out});")
             elif isinstance(s, Assign):
                 lines += [f"{s.out}[{j}] = {self.expression(s.value, j)};" for j in states]
             elif isinstance(s, Advance):
-                lines += [f"s->xhat[{j}] += {self.expression(s.value, j)};" for j in states]
-        return lines
+                lines += [f"{self.estimate}[{j}] += {self.expression(s.value, j)};" for j in states]
+        return self._offset(lines) if self.two_float_estimate() else lines
+
+    def two_float_estimate(self) -> bool:
+        """Float keeps x^_0 as two floats (:meth:`_offset`); that pair lives in the
+        single-joint state only, so a multi-joint float build runs on one float x^_0."""
+        return self.scalar.ctype == "float" and self.estimate == "s->xhat"
+
+    def _offset(self, lines: list[str]) -> list[str]:
+        """Float: the update in coordinates relative to hi = xhat[0], with x^_0 kept as the
+        unevaluated sum xhat[0] + xhat0_lo of two floats.
+
+        x^_0 enters eq. (11) only through e = y − x^_0, so shifting y and x^_0 by hi changes
+        nothing in exact arithmetic; in float it keeps the update's small increments
+        Ts·dx_0 from being rounded away against a large |x^_0| (at 1000 rad one ulp is
+        6.1e-5 rad). y − hi is exact near hi (Sterbenz); TwoSum, which needs no FMA and
+        is exact in round-to-nearest, splits the new x^_0 back into two floats."""
+        real = f"{self.name}_real"
+        return [
+            f"const {real} x0_hi = s->xhat[0]; /* x^_0 = x0_hi + xhat0_lo: the update runs on x^_0 - x0_hi */",
+            f"{real} x0_sum, x0_part;",
+            lines[0],
+            "y -= x0_hi;",
+            "s->xhat[0] = s->xhat0_lo;",
+            *lines[1:],
+            "x0_sum = x0_hi + s->xhat[0]; /* TwoSum: x0_sum + xhat0_lo = x0_hi + xhat[0] exactly */",
+            "x0_part = x0_sum - x0_hi;",
+            "s->xhat0_lo = (x0_hi - (x0_sum - x0_part)) + (s->xhat[0] - x0_part);",
+            "s->xhat[0] = x0_sum;",
+        ]
 
     # ---- implicit stages -------------------------------------------------------------
 
     def solve_name(self, step: Step) -> str:
         """The static function that solves the implicit stages of step ``step``."""
-        return f"{self.name}_solve_{step.key.lower()}_"
+        return f"{self.tag}_solve_{step.key.lower()}_"
 
     def chain_solve(self, scheme: Scheme, step: Step) -> ChainSolve:
         """The numbers of the implicit solve with step ``step`` (cached per step)."""
@@ -293,21 +365,21 @@ class C99Printer:
             ]
             lines += [
                 "/* z = 0 gives e = 0 through sgn; w = 1 keeps the iteration finite meanwhile */",
-                f"const {real} w = (z != 0) ? {sc.fabs}(z) : ({real})1;",
+                f"const {real} w = (z != 0) ? {self.call('fabs', 'z')} : ({real})1;",
                 f"const {real} sgn = (z > 0) ? ({real})1 : ((z < 0) ? ({real})-1 : ({real})0);",
-                f"const {real} lw = {sc.log}(w);",
+                f"const {real} lw = {self.call('log', 'w')};",
                 f"{real} lam = lw * {self.constant('INV_D0')}, c, s, v, q, dq, sr, b, ph;",
                 "int i;",
             ]
             for k in range(1, big_n + 1):
                 lines.append(f"c = (lw - {self.constant(f'{key}_LNA{k}')}) * {self.constant(f'INV_D{k}')};")
                 lines.append("if (c < lam) lam = c;")
-            lines.append(f"s = {sc.exp}(lam); /* the least of the bounds s <= (|z|/a_k)^(1/(q - k*p)) */")
+            lines.append(f"s = {self.call('exp', 'lam')}; /* the least of the bounds s <= (|z|/a_k)^(1/(q - k*p)) */")
             newton = [*self._power_lines("v", "s", p), f"q = v + {self.constant(f'{key}_A1')};", f"dq = ({real})1;"]
             for k in range(2, big_n + 1):
                 newton += ["dq = dq * v + q;", f"q = q * v + {self.constant(f'{key}_A{k}')};"]
             newton += self._power_lines("sr", "s", r)
-            newton.append(f"s -= s * ((sr * q - w) / (sr * ({self.literal(r)} * q + {self.literal(p)} * v * dq)));")
+            newton.append(f"s -= s * ((sr * q - w) / (sr * (({real}){self.literal(r)} * q + ({real}){self.literal(p)} * v * dq)));")
             lines.append(f"for (i = 0; i < {its}; ++i) {{ /* Newton on s^{r}*Q(s^{p}) = |z|: a fixed count */")
             lines += [f"    {ln}" for ln in newton]
             lines.append("}")
@@ -322,6 +394,19 @@ class C99Printer:
                 lines.append(f"ph *= v; /* sig(e)^({f'{j + 1}*' if j else ''}iota+1) */")
             lines.append(f"k[{j}] = {' + '.join(parts)};")
         return SolveFunction(self.solve_name(step), comment, lines)
+
+
+def call_sites(text: str, name: str, function: str) -> int:
+    """Calls of design ``name``'s wrapper of the libm ``function`` in its C ``text`` (the
+    wrapper's own definition is not a call).
+
+    Examples
+    --------
+    >>> text = "static inline p_real p_pow_(p_real x, p_real a) { ... }\\n v = p_pow_(p_fabs_(d), R) + p_pow_(a, I);"
+    >>> call_sites(text, "p", "pow"), call_sites(text, "p", "fabs")
+    (2, 1)
+    """
+    return len(re.findall(rf"(?<!_real )\b{name}_{function}_\(", text))
 
 
 def _step_words(key: str) -> str:

@@ -101,7 +101,7 @@ def variables(design: Design) -> list[Variable]:
         # the value the C computes with: the scalar type's literal, read back as a double
         literal = pr.literal(value, name)
         doc = f"{what} = {ff(value)} exactly; compiled into the controller (regenerate to change it)"
-        add(name, "Real", "parameter", "fixed", "exact", _double(float(literal.rstrip("f"))), doc, f"RFTC_FIXED_[{j}]", f"fixed {j}", literal)
+        add(name, "Real", "parameter", "fixed", "exact", _double(float(literal.rstrip("f"))), doc, f"(fmi2Real)RFTC_FIXED_[{j}]", f"fixed {j}", literal)
     y_index = "1"
     add(
         "fault",
@@ -110,7 +110,7 @@ def variables(design: Design) -> list[Variable]:
         "discrete",
         "calculated",
         "",
-        "0 after a good sample, 1 after a non-finite y or r, 2 after a non-finite u",
+        "0 after a good sample, 1 after a non-finite y or r, 2 after a restart of the estimate from y, 3 after a y the innovation limit rejected",
         "(fmi2Integer)c->d.s.fault",
     )
     add("faults", "Integer", "output", "discrete", "calculated", "", "faulty samples since initialization (saturates at 2^31 - 1)", "rftc_faults_(c)")

@@ -8,6 +8,7 @@
 
 #define PAPER_GPIC_PSI0_ ((paper_gpic_real)240963.85542168675)
 #define PAPER_GPIC_INV_PSI0_ ((paper_gpic_real)4.1500000000000001e-06)
+#define PAPER_GPIC_TS_ ((paper_gpic_real)0.0001)
 #define PAPER_GPIC_L1_ ((paper_gpic_real)600.0)
 #define PAPER_GPIC_L2_ ((paper_gpic_real)144000.0)
 #define PAPER_GPIC_L3_ ((paper_gpic_real)17280000.0)
@@ -37,6 +38,8 @@ void paper_gpic_init(paper_gpic_state *s, paper_gpic_real y0)
     s->u = (paper_gpic_real)0;
     s->faults = 0;
     s->fault = 0;
+    s->rejects = 0;
+    s->xhat0_lo = (paper_gpic_real)0;
     if (isfinite(y0)) {
         s->xhat[0] = y0;
     } else {
@@ -59,15 +62,26 @@ static inline paper_gpic_real paper_gpic_law_(const paper_gpic_real x[PAPER_GPIC
     return v;
 }
 
+/* The restart of a step that cannot go on from its estimate: x^ = (y, 0, ..., 0), as
+ * paper_gpic_init leaves it from a finite y; u and the fault count are kept. */
+static void paper_gpic_restart_(paper_gpic_state *s, paper_gpic_real y)
+{
+    int j;
+    s->xhat[0] = y;
+    for (j = 1; j < PAPER_GPIC_NX; ++j) s->xhat[j] = (paper_gpic_real)0;
+    s->rejects = 0;
+    s->xhat0_lo = (paper_gpic_real)0;
+}
+
 static inline void paper_gpic_observe_(paper_gpic_state *s, paper_gpic_real y, paper_gpic_real u)
 {
     paper_gpic_real dx[PAPER_GPIC_NX];
     paper_gpic_rhs_(s->xhat, y, u, dx);
-    s->xhat[0] += PAPER_GPIC_TS * dx[0];
-    s->xhat[1] += PAPER_GPIC_TS * dx[1];
-    s->xhat[2] += PAPER_GPIC_TS * dx[2];
-    s->xhat[3] += PAPER_GPIC_TS * dx[3];
-    s->xhat[4] += PAPER_GPIC_TS * dx[4];
+    s->xhat[0] += PAPER_GPIC_TS_ * dx[0];
+    s->xhat[1] += PAPER_GPIC_TS_ * dx[1];
+    s->xhat[2] += PAPER_GPIC_TS_ * dx[2];
+    s->xhat[3] += PAPER_GPIC_TS_ * dx[3];
+    s->xhat[4] += PAPER_GPIC_TS_ * dx[4];
 }
 
 paper_gpic_real paper_gpic_law(const paper_gpic_state *s, const paper_gpic_real r[PAPER_GPIC_N + 1])
@@ -92,8 +106,11 @@ paper_gpic_real paper_gpic_step(paper_gpic_state *s, paper_gpic_real y, const pa
         return s->u;
     }
     u = paper_gpic_law_(s->xhat, r);
-    if (!isfinite(u)) {
-        /* The estimate itself has overflowed (a diverging loop): flag it, keep the last u. */
+    /* u or an estimate NaN or infinite (an overflow, e.g. after a huge finite y, or a
+     * corrupted state) would stay so for good: restart from this finite y instead, keep
+     * the last u, flag it. u covers the estimates the law reads; z*0 the others. */
+    if (!isfinite(u + s->xhat[3] * 0 + s->xhat[4] * 0)) {
+        paper_gpic_restart_(s, y);
         s->fault = 2;
         s->faults += 1;
         return s->u;
