@@ -144,6 +144,8 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
         "name": design.name,
         "J": design.J,
         "inertia": inertia_words(design),
+        "sensor": design.spec.rig.sensor.describe(),
+        "sensor_words": design.spec.rig.sensor.kind,
         "joints": [
             {"index": j, "c": [str(v) for v in d.c], "ell": [str(v) for v in d.ell], "rho": [str(v) for v in d.rho], "iota": str(d.spec.observer.iota)}
             for j, d in enumerate(design.joints)

@@ -1,6 +1,7 @@
 """The arm's experiments and verification for a multi-joint design (``rftc build``).
 
-Experiments (C in the loop on the rig's true arm, ideal sensor, from rest at q = 0):
+Experiments (C in the loop on the rig's true arm read through the rig's sensor, from rest
+at q = 0):
 1. offload: joint j tracks A_j·sin(2π f_j t) (its ``[[rig.joints]]`` reference: the two
    joints at different frequencies); 2. onload: as 1 plus each joint's load step
    (the elbow's in the example); 3. the gain factor: M0 replaced by f·M0 in the law and
@@ -10,8 +11,10 @@ Variants: the design, the same laws with M0 decentralised (the nominal M(0)'s di
 the linear baseline (eq. 21) with the design's M0, and the linear baseline decentralised.
 
 Verification: the C against the independent reference (``joints_reference``), on the same
-plant: a sample-synchronous replay of the C loop's recorded y, and the two closed loops
-side by side over :data:`CLOSED_LOOP_S`.
+plant with an ideal sensor (as for one joint, ``checks.verify_design``: with an encoder a
+1e-8 rad difference moves a reading by a count now and then and the loops part ways): a
+sample-synchronous replay of the C loop's recorded y, and the two closed loops side by
+side over :data:`CLOSED_LOOP_S`.
 """
 
 from __future__ import annotations
@@ -26,11 +29,14 @@ import numpy as np
 from rftc.designer.arm_model import ArmParams, Link
 from rftc.designer.codegen import generate_files
 from rftc.designer.joints import Inertia, JointsDesign, derive_joints
+from rftc.designer.sensors import IDEAL
 from rftc.verification.joints_c import build_joints_library
 from rftc.verification.joints_cloop import ArmRun, JointsCLoop, reference_arm_loop
 from rftc.verification.joints_loop import reference_stepper, replay, sinusoids
 from rftc.verification.joints_reference import JointsReference
 from rftc.verification.plant_arm import arm_plant
+from rftc.verification.plants import Plant
+from rftc.verification.sensors import noise_sequence
 
 GAIN_FACTORS = (0.85, 0.9, 1.0, 5.0)  # the paper's experiment 3
 SUBSTEPS = 4
@@ -153,7 +159,7 @@ def verify_design(design: JointsDesign, files: dict[str, str], loop: JointsCLoop
     ref = JointsReference(design)
     lib = build_joints_library(files, design)
     k = int(round(CLOSED_LOOP_S / ts))
-    rep = replay(lib, ref, recorded.q[: 2 * k], recorded.r[: 2 * k])
+    rep = replay(lib, ref, recorded.y[: 2 * k], recorded.r[: 2 * k])
     r = recorded.r[:k]
     ref_run = reference_arm_loop(reference_stepper(ref, np.zeros(design.J)), loop.plant, r, ts)
     c_run = loop.run(r, ts)
@@ -181,25 +187,36 @@ def run_study(design: JointsDesign) -> Study:
     r = rig_references(design, samples)
     loads = rig_loads(design, samples)
     plant = arm_plant(rig, ts, SUBSTEPS)
+    noise = noise_sequence(rig.sensor, samples, design.J)
+    ideal = plant if rig.sensor == IDEAL else _ideal_plant(design)
     variants = {"design": design, "decentralised": decentralised(design), "linear": design.baseline(), "linear_decentralised": decentralised(design.baseline())}
     runs: dict[str, dict[str, ArmRun]] = {}
-    loops: dict[str, JointsCLoop] = {}
+    verifications: list[Verification] = []
     c_files: dict[str, dict[str, str]] = {}
     for label, d in variants.items():
         files = dict(generate_files(d))
-        loops[label] = JointsCLoop(files, d, plant)
+        loop = JointsCLoop(files, d, plant)
+        runs[label] = {"offload": loop.run(r, ts, None, noise)}
+        if has_load(design):
+            runs[label]["onload"] = loop.run(r, ts, loads, noise)
         if label in ("design", "linear"):
             c_files[d.name] = files
-        runs[label] = {"offload": loops[label].run(r, ts)}
-        if has_load(design):
-            runs[label]["onload"] = loops[label].run(r, ts, loads)
+            if ideal is not plant:
+                loop = JointsCLoop(files, d, ideal)
+            recorded = runs[label]["offload"] if ideal is plant else loop.run(r[: 2 * int(round(CLOSED_LOOP_S / ts))], ts)
+            verifications.append(verify_design(d, files, loop, recorded))
     gain = {}
     for f in GAIN_FACTORS:
         d = scaled(design, Fraction(f).limit_denominator(100))
-        gain[f] = JointsCLoop(dict(generate_files(d)), d, plant).run(r, ts)
-    verifications = [verify_design(variants[k], c_files[variants[k].name], loops[k], runs[k]["offload"]) for k in ("design", "linear")]
+        gain[f] = JointsCLoop(dict(generate_files(d)), d, plant).run(r, ts, None, noise)
     errors = {k: gain_error_range(design, variants[k]) for k in ("design", "decentralised")}
     return Study(runs, gain, verifications, window, c_files, errors)
+
+
+def _ideal_plant(design: JointsDesign) -> Plant:
+    """The rig's arm read through an ideal sensor: what the verification compares on."""
+    rig = design.spec.rig
+    return arm_plant(dataclasses.replace(rig, sensor=IDEAL), float(design.spec.ts), SUBSTEPS)
 
 
 def verify_joints(design: JointsDesign, given: dict[str, dict[str, str]] | None = None, experiment: int = 1) -> list[Verification]:
@@ -210,7 +227,7 @@ def verify_joints(design: JointsDesign, given: dict[str, dict[str, str]] | None 
     samples = 2 * int(round(CLOSED_LOOP_S / ts))
     r = rig_references(design, samples)
     loads = rig_loads(design, samples) if experiment == 2 else None
-    plant = arm_plant(rig, ts, SUBSTEPS)
+    plant = _ideal_plant(design)
     out = []
     for d in (design, design.baseline()):
         files = (given or {}).get(d.name) or dict(generate_files(d))
