@@ -53,7 +53,7 @@ def test_an_encoder_quantises_every_joint_and_delays_it(delay):
 
 
 def test_a_noise_sensor_adds_its_seeded_draws_per_joint():
-    run, rig = _run(_with_sensor('{ kind = "noise", sigma = "1e-4", seed = 7 }'))
+    run, _ = _run(_with_sensor('{ kind = "noise", sigma = "1e-4", seed = 7 }'))
     nu = np.random.default_rng(7).standard_normal((SAMPLES, 2))
     np.testing.assert_allclose(run.y, run.q + 1e-4 * nu, rtol=0, atol=1e-15)
 

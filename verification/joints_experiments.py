@@ -223,7 +223,7 @@ def verify_joints(design: JointsDesign, given: dict[str, dict[str, str]] | None 
     """``rftc verify`` of a multi-joint design: the design's and the baseline's C (``given``
     by design name, else generated) against the reference on the rig's arm (experiment 1,
     or 2 with the loads)."""
-    rig, ts = design.spec.rig, float(design.spec.ts)
+    ts = float(design.spec.ts)
     samples = 2 * int(round(CLOSED_LOOP_S / ts))
     r = rig_references(design, samples)
     loads = rig_loads(design, samples) if experiment == 2 else None
