@@ -137,7 +137,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     time_limit = _seconds(args.time_limit)
     chosen = certified_any(args.spec)
     if isinstance(chosen, JointsDesign):
-        return _verify_joints(args, chosen)
+        return _verify_joints(args, chosen, time_limit)
     design = certified_design(args.spec)
     settings = parse_settings(args.set)
     at_values(design.spec, settings)  # bad names or values: exit 2 before anything runs
@@ -159,9 +159,12 @@ def cmd_verify(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _verify_joints(args: argparse.Namespace, design: JointsDesign) -> int:
+def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: float | None) -> int:
     """A multi-joint design: replay and closed loop of the design's and the baseline's C
-    against the independent reference of eq. 20 on the rig's arm (DESIGN.md §9)."""
+    against the independent reference of eq. 20 on the rig's arm (DESIGN.md §9). The
+    verification runs in one forked child with a time limit, as a single joint's checks
+    do one by one (``c_child``): a crash, abort or hang of the C is one line and exit 1."""
+    from rftc.verification.c_child import default_time_limit, run_in_child
     from rftc.verification.joints_experiments import CLOSED_LOOP_S, REPLAY_TOL, verify_joints
 
     if getattr(design.spec.rig, "kind", None) != "arm":
@@ -174,7 +177,9 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign) -> int:
         for name in (design.name, f"{design.name}_gpic"):
             if (folder / f"{name}.h").is_file() and (folder / f"{name}.c").is_file():
                 given[name] = {f"{name}.{ext}": (folder / f"{name}.{ext}").read_text() for ext in ("h", "c")}
-    results = verify_joints(design, given, args.experiment)
+    samples = 2 * int(round(CLOSED_LOOP_S / float(design.spec.ts)))
+    limit = time_limit if time_limit is not None else default_time_limit(samples) + 60  # + the reference's Python loop
+    results = run_in_child(f"{design.name}: check 'replay and closed loop'", limit, lambda: verify_joints(design, given, args.experiment))
     print(f"{'controller':<14}{'replay tau':>12}{'replay xhat':>13}{'loop |dq| rad':>15}{'bound rad':>11}  verdict")
     for v in results:
         print(f"{v.name:<14}{v.replay_tau:>12.2e}{v.replay_xhat:>13.2e}{v.closed_loop_dq:>15.2e}{v.bound_dq:>11.2e}  {'pass' if v.passed else 'FAIL'}")

@@ -159,3 +159,25 @@ def test_a_child_past_its_time_is_killed_with_what_it_started(tmp_path):
     while _processes_naming(marker) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _processes_naming(marker) == []
+
+
+ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
+
+
+@pytest.mark.parametrize(
+    ("statement", "reason"), [("*(volatile int *)0 = 0;", "the C was killed by SIGSEGV"), ("for (;;) {}", "the C did not finish within the time limit")]
+)
+def test_a_multi_joint_c_that_crashes_or_hangs_is_exit_1_with_one_line(tmp_path, statement, reason):
+    c_dir = tmp_path / "c"
+    assert main(["generate", str(ARM), "-o", str(c_dir)]) == 0
+    source = c_dir / "arm.c"
+    text = source.read_text()
+    entry = "void arm_step(arm_state *s, const arm_real y[ARM_J], const arm_real r[ARM_J * (ARM_N + 1)], arm_real tau[ARM_J])\n{\n"
+    assert entry in text
+    source.write_text(text.replace(entry, entry + f"    {statement}\n", 1))
+    limit = ["--time-limit", "20"] if "for" in statement else []
+    done = _verify([str(ARM), "--c-dir", str(c_dir), *limit])
+    assert done.returncode == 1, done.stderr
+    assert done.stderr.count("\n") == 1, done.stderr
+    assert done.stderr.startswith(f"rftc verify: arm: check 'replay and closed loop' failed: {reason}"), done.stderr
+    assert "Traceback" not in done.stderr + done.stdout
