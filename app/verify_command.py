@@ -51,6 +51,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="a codegen.tunable build: set PARAMETER (e.g. observer.bandwidth) to VALUE in the C after every init, "
         "and check it against the reference of the spec regenerated at VALUE (repeatable)",
     )
+    p.add_argument(
+        "--time-limit",
+        metavar="SECONDS",
+        help="the longest one check's run of the C may take before it is stopped and the check fails (default: 10 s + 0.1 ms per sample of the experiment)",
+    )
     p.set_defaults(func=cmd_verify)
 
 
@@ -112,13 +117,27 @@ def format_reports(reports: list[VerificationReport], exp: Experiment, samples: 
     return "\n".join(lines)
 
 
+def _seconds(text: str | None) -> float | None:
+    """``--time-limit``: a positive, finite number of seconds (None: the default)."""
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise SpecError("--time-limit", "must be a positive number of seconds", text)
+    return value
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     """Handler of ``rftc verify``; returns the exit code."""
     from rftc.verification.experiments import paper_experiment, sample_count
 
+    time_limit = _seconds(args.time_limit)
     chosen = certified_any(args.spec)
     if isinstance(chosen, JointsDesign):
-        return _verify_joints(args, chosen)
+        return _verify_joints(args, chosen, time_limit)
     design = certified_design(args.spec)
     settings = parse_settings(args.set)
     at_values(design.spec, settings)  # bad names or values: exit 2 before anything runs
@@ -130,7 +149,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
         if not (given / f"{design.name}.h").is_file() or not (given / f"{design.name}.c").is_file():
             raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(given))
     exp = paper_experiment(design.spec, args.experiment)
-    reports = verify(design, c_dir=given, experiment=args.experiment, settings=settings)
+    reports = verify(design, c_dir=given, experiment=args.experiment, settings=settings, time_limit=time_limit)
     print(format_reports(reports, exp, sample_count(exp.duration, design.spec.ts)))
     failed = [c for r in reports for c in r.checks if not c.passed]
     if failed:
@@ -140,10 +159,13 @@ def cmd_verify(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _verify_joints(args: argparse.Namespace, design: JointsDesign) -> int:
+def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: float | None) -> int:
     """A multi-joint design: replay and closed loop of the design's and the baseline's C
-    against the independent reference of eq. 20 on the rig's arm (DESIGN.md §9)."""
-    from rftc.verification.joints_experiments import CLOSED_LOOP_S, REPLAY_TOL, verify_joints
+    against the independent reference of eq. 20 on the rig's arm (DESIGN.md §9). The
+    verification runs in one forked child with a time limit, as a single joint's checks
+    do one by one (``c_child``): a crash, abort or hang of the C is one line and exit 1."""
+    from rftc.verification.c_child import default_time_limit, run_in_child
+    from rftc.verification.joints_experiments import CLOSED_LOOP_S, REPLAY_TOL, check_run, verify_joints
 
     if args.set:
         # a malformed pair gets its own message first; a well-formed one has nothing to set
@@ -159,7 +181,10 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign) -> int:
         for name in (design.name, f"{design.name}_gpic"):
             if (folder / f"{name}.h").is_file() and (folder / f"{name}.c").is_file():
                 given[name] = {f"{name}.{ext}": (folder / f"{name}.{ext}").read_text() for ext in ("h", "c")}
-    results = verify_joints(design, given, args.experiment)
+    check_run(design)  # the run's lengths and rates: exit 2 before the child forks
+    samples = 2 * int(round(CLOSED_LOOP_S / float(design.spec.ts)))
+    limit = time_limit if time_limit is not None else default_time_limit(samples) + 60  # + the reference's Python loop
+    results = run_in_child(f"{design.name}: check 'replay and closed loop'", limit, lambda: verify_joints(design, given, args.experiment))
     print(f"{'controller':<14}{'replay tau':>12}{'replay xhat':>13}{'loop |dq| rad':>15}{'bound rad':>11}  verdict")
     for v in results:
         print(f"{v.name:<14}{v.replay_tau:>12.2e}{v.replay_xhat:>13.2e}{v.closed_loop_dq:>15.2e}{v.bound_dq:>11.2e}  {'pass' if v.passed else 'FAIL'}")

@@ -6,6 +6,10 @@ The C API (DESIGN.md §5, design ``paper``): ``paper_real``, ``PAPER_N/M/NX``,
 ``paper_init``, ``paper_step``, ``paper_law``, ``paper_observe``, ``paper_run``. The struct is mirrored
 by a ctypes Structure built from that layout and N at run time, and checked against
 ``sizeof`` from the compiler.
+``build_library`` loads the library into this process: for C that rftc generated itself
+(the experiments, the sweeps). ``rftc verify`` only compiles here (``compile_library``) and
+runs the C in child processes (``c_child``), so C that crashes or hangs cannot take rftc
+with it. The C's folders are searched for quoted includes only (``-iquote``).
 Everything compiled goes into a temporary folder, never beside the sources. The plant's
 C (CasADi's codegen, the costliest file to compile) is compiled once per plant model and
 process into an object file that every library of that model links; ``start_plant_object``
@@ -56,10 +60,24 @@ def _compile_error(stderr: str) -> CheckFailed:
 
 
 def compile_shared(sources: list[Path], include: list[Path], out: Path, defines: tuple[str, ...] = ()) -> Path:
-    """Run the C compiler; a failed compile is a CheckFailed with the first error line."""
-    # --no-undefined: a function the driver calls and the C lacks (a --c-dir C that is not a
-    # codegen.tunable build) fails here, with its name, instead of when ctypes loads the library
-    cmd = [_compiler(), *CC_FLAGS, "-Wl,--no-undefined", *(f"-D{d}" for d in defines), *(f"-I{p}" for p in include), "-o", str(out), *map(str, sources), "-lm"]
+    """Run the C compiler; a failed compile is a CheckFailed with the first error line.
+
+    ``include`` folders are searched for quoted includes only (``-iquote``)."""
+    # -iquote, not -I: a folder is searched for #include "..." only, so a math.h beside the
+    # C under test cannot stand in for the system's <math.h>. --no-undefined: a function the
+    # driver calls and the C lacks (a --c-dir C that is not a codegen.tunable build) fails
+    # here, with its name, instead of when ctypes loads the library
+    cmd = [
+        _compiler(),
+        *CC_FLAGS,
+        "-Wl,--no-undefined",
+        *(f"-D{d}" for d in defines),
+        *(f"-iquote{p}" for p in include),
+        "-o",
+        str(out),
+        *map(str, sources),
+        "-lm",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise _compile_error(proc.stderr)
@@ -222,30 +240,47 @@ class CLibrary:
         return [float(v) for v in u]
 
 
-def build_library(
-    c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = (), law_after_observe: bool = False, setup: Setup = ()
-) -> CLibrary:
-    """Compile ``c_dir/<prefix>.c`` with the driver (and ``plant``) and load it.
+def compile_library(
+    c_dir: Path,
+    prefix: str,
+    work: Path,
+    plant: PlantModel | None = None,
+    defines: tuple[str, ...] = (),
+    law_after_observe: bool = False,
+    setup: Setup = (),
+) -> Path:
+    """Compile ``c_dir/<prefix>.c`` with the driver (and ``plant``) into ``work/lib<prefix>.so``.
 
     ``law_after_observe``: the design's scheme takes the current sample order, so the
     driver records the estimate after each step (:func:`law_after_observe`).
     ``setup``: (parameter, value) pairs of a ``codegen.tunable`` build, set after every
     init, in the driver's loops and in :meth:`CLibrary.init` (a refused value: CheckFailed).
+    Nothing is loaded: :func:`build_library` loads into this process,
+    ``rftc.verification.c_child`` only ever in child processes.
+    """
+    source = c_sources(c_dir, prefix)
+    if plant is None:
+        extra, include, defs = write_driver(prefix, None, work, setup), [c_dir, work], defines
+    else:
+        obj, plant_dir = plant_object(plant)
+        driver = write_tree(work, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant, setup)})
+        extra, include, defs = [*driver, obj], [c_dir, work, plant_dir], (*defines, "RFTC_WITH_PLANT")
+    if law_after_observe:
+        defs = (*defs, "RFTC_LAW_AFTER_OBSERVE")
+    return compile_shared([source, *extra], include, work / f"lib{prefix}.so", defs)
+
+
+def build_library(
+    c_dir: Path, prefix: str, plant: PlantModel | None = None, defines: tuple[str, ...] = (), law_after_observe: bool = False, setup: Setup = ()
+) -> CLibrary:
+    """Compile (:func:`compile_library`) and load into this process: for C that rftc
+    generated itself. C a user hands to ``rftc verify`` runs in ``c_child`` instead.
+
     The shared object is written to a fresh temporary folder that is removed once the
     library is loaded (Linux keeps the mapping alive).
     """
-    source = c_sources(c_dir, prefix)
     with tempfile.TemporaryDirectory(prefix="rftc-c-") as tmp:
-        work = Path(tmp)
-        if plant is None:
-            extra, include, defs = write_driver(prefix, None, work, setup), [c_dir, work], defines
-        else:
-            obj, plant_dir = plant_object(plant)
-            driver = write_tree(work, {f"{DRIVER_BASENAME}.c": driver_source(prefix, plant, setup)})
-            extra, include, defs = [*driver, obj], [c_dir, work, plant_dir], (*defines, "RFTC_WITH_PLANT")
-        if law_after_observe:
-            defs = (*defs, "RFTC_LAW_AFTER_OBSERVE")
-        out = compile_shared([source, *extra], include, work / f"lib{prefix}.so", defs)
+        out = compile_library(c_dir, prefix, Path(tmp), plant, defines, law_after_observe, setup)
         return CLibrary(out, prefix, plant, law_after_observe, setup)
 
 
