@@ -9,7 +9,7 @@ diagonal) and the linear baseline:
 - ns per step: the median of R timed ``arm_run`` calls over K recorded samples
   (clock_gettime in the driver), i.e. the controller alone in a C loop;
 - samples/s of C in the loop: the generated step and the arm plant's CasADi-generated
-  RK4 step (4 substeps, as verification uses, and 1) in one C loop
+  RK4 step (4, 2 and 1 substeps) in one C loop
   (``verification/joints_cloop.py``), median of R runs.
 Timings depend on the machine and its load (the load average is printed); instruction
 counts do not.
@@ -133,15 +133,15 @@ def main() -> None:
             out = subprocess.run([str(exe), "time", str(args.samples), str(args.reps)], check=True, capture_output=True, text=True, cwd=folder).stdout
             ns = statistics.median(float(line.split()[1]) for line in out.splitlines() if line.startswith("ns"))
             rates = {}
-            for sub in (4, 1):
+            for sub in (4, 2, 1):
                 lp = JointsCLoop(files, d, arm_plant(rig, ts, sub), folder / f"loop{sub}")
                 rates[sub] = statistics.median(args.samples / lp.run(r, ts).seconds for _ in range(max(3, args.reps // 2)))
-            rows.append((label, instructions, ns, 1e9 / ns, rates[4], rates[1]))
+            rows.append((label, instructions, ns, 1e9 / ns, rates[4], rates[2], rates[1]))
     load = os.getloadavg()
     print(f"J = 2, {args.samples} samples, median of {args.reps}; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} (2 cores)")
-    print(f"{'controller':<16}{'instr/step':>12}{'ns/step':>10}{'steps/s':>12}{'loop/s (4 sub)':>16}{'loop/s (1 sub)':>16}")
-    for label, ins, ns, sps, r4, r1 in rows:
-        print(f"{label:<16}{ins:>12.0f}{ns:>10.1f}{sps:>12.3g}{r4:>16.3g}{r1:>16.3g}")
+    print(f"{'controller':<16}{'instr/step':>12}{'ns/step':>10}{'steps/s':>12}{'loop/s (4 sub)':>16}{'loop/s (2 sub)':>16}{'loop/s (1 sub)':>16}")
+    for label, ins, ns, sps, r4, r2, r1 in rows:
+        print(f"{label:<16}{ins:>12.0f}{ns:>10.1f}{sps:>12.3g}{r4:>16.3g}{r2:>16.3g}{r1:>16.3g}")
     print(f"goal: C in the loop >= {GOAL_C_LOOP:.0e} samples/s")
 
 
