@@ -18,7 +18,7 @@ from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.numbers import parse_number
 from rftc.designer.tunable import at_values
-from rftc.pipeline import certified_any, certified_design, verify
+from rftc.pipeline import certified_any, verify
 from rftc.verification.paper_facts import PAPER_EXP1_BANDS, PAPER_KIND
 
 if TYPE_CHECKING:  # the CasADi-based modules load only when verify runs, not for every rftc command
@@ -138,7 +138,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     chosen = certified_any(args.spec)
     if isinstance(chosen, JointsDesign):
         return _verify_joints(args, chosen, time_limit)
-    design = certified_design(args.spec)
+    design = chosen
     settings = parse_settings(args.set)
     at_values(design.spec, settings)  # bad names or values: exit 2 before anything runs
     given = None

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -90,7 +90,6 @@ class RefState:
     u: np.ndarray
     fault: int = 0
     faults: int = 0
-    history: list[int] = field(default_factory=list)
 
     def flat(self) -> np.ndarray:
         return np.concatenate(self.xhat)

@@ -50,6 +50,7 @@ class JointContext:
     u_max: str | None
     kind: str
     rows: list[str]
+    math_lines: list[str]  # the libm wrappers this joint's lines call (C99Printer.math_lines)
 
 
 def joint_printer(design: JointsDesign, j: int) -> C99Printer:
@@ -92,6 +93,7 @@ def _joint(design: JointsDesign, j: int, offset: int) -> JointContext:
         u_max=None if ctrl.u_max is None else pr.constant("U_MAX"),
         kind="linear GPIO + GPI (eq. 21)" if d.is_linear else "FTSO (eq. 11) + FTOF law (eq. 12)",
         rows=rows,
+        math_lines=pr.math_lines(),  # after every line above is printed
     )
 
 
@@ -198,12 +200,10 @@ def render_context(design: JointsDesign) -> Mapping[str, object]:
         offset += design.joints[j].N
     inertia = _inertia(design)
     scheme = get_scheme(first.codegen.scheme)
-    # every joint's printer calls the file's libm wrappers (C99Printer.call); print each once
+    # every joint's lines call the file's libm wrappers (C99Printer.call): print each once
     math_lines: list[str] = []
-    for j in range(design.J):
-        pr = joint_printer(design, j)
-        pr.rhs_lines(), pr.law_lines(scaled=False), pr.update_lines(scheme)
-        math_lines += [line for line in pr.math_lines() if line not in math_lines]
+    for jt in joints:
+        math_lines += [line for line in jt.math_lines if line not in math_lines]
     pows = sum(pow_calls_per_step(d) for d in design.joints)
     trig = [f"{fn}{sc.suffix}" for fn in ("sin", "cos") if any(f"{fn}{sc.suffix}(" in line for line in inertia.model_lines)]
     libm = [sc.pow, sc.fabs, sc.copysign, *trig]
