@@ -71,13 +71,15 @@ def produce(
     section); ``period_study``: add the sample-period study (``rftc.period_section``).
     Everything independent shares one pool and is queued before anything is awaited, so
     that no worker idles at a step's end while there is work: the bisections and the linear
-    prediction first (the longest tasks), the finite-time study, the robustness compiles,
-    the verifications, the experiments, then the robustness runs and the figures as soon as
-    what they need is there. A step's timing is when its results were in.
+    prediction first (the longest tasks), the finite-time study (its figure drawn in the same
+    task), the robustness compiles, the verifications, the experiments, then the robustness
+    runs, the experiments' figures and the robustness figure as soon as what they need is
+    there; the main process writes the report's text while the workers draw. A step's timing
+    is when its results were in.
     """
     prepare_verify(design)  # the plant's C compiles while the report's modules load
+    from rftc.finite_time_section import study_with_figure
     from rftc.results import dumps, results_document
-    from rftc.verification.finite_time import finite_time_study
     from rftc.verification.pool import Pool, call
     from rftc.verification.suite import assemble_suite, suite_tasks
 
@@ -97,7 +99,7 @@ def produce(
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp, Pool() as pool:
         checks = verify_tasks(design, Path(tmp), c_files)  # before the workers fork: compiles the plant's C once
         suite_futures = [pool.submit(call, t) for t in order[:3]]
-        studying = pool.submit(finite_time_study, design)
+        studying = pool.submit(study_with_figure, design)
         compiles = [pool.submit(call, t) for t in sweep.compile_tasks()] if plan is not None else []
         verify_futures = [pool.submit(call, t) for t in checks]
         suite_futures += [pool.submit(call, t) for t in order[3:]]
@@ -114,15 +116,16 @@ def produce(
         exp_sections, figure_jobs = experiment_sections(suite)
         drawn = {path: pool.submit(call, job) for path, job in figure_jobs.items()}
         progress.step("the finite-time claim: FTSO and GPIO on the exact chain at Ts and Ts/2")
-        study = studying.result()
+        study, claim_figures = studying.result()
         progress.finish_step()
         if plan is not None:
-            from rftc.robustness import BITS
+            from rftc.robustness import BITS, robustness_figures
             from rftc.robustness import table as robustness_table
 
             progress.step(f"sensor robustness: experiment 1 with encoders of 2^{BITS[0]}…2^{BITS[-1]} counts, C in the loop")
             rows = [row for i, f in runs for row in with_point(i, f.result())]
             robustness = robustness_table(design, plan, rows, time.perf_counter() - progress.last)
+            drawn.update({path: pool.submit(call, job) for path, job in robustness_figures(robustness, (design.name, designs[1].name)).items()})
             progress(f"{len(rows)} runs")
             progress.finish_step()
         periods = None
@@ -133,8 +136,9 @@ def produce(
             periods = period_section(design)
             progress.finish_step()
         progress.step("figures, report.html, report.md, results.json")
-        figures = {path: f.result() for path, f in drawn.items()}
-        files, passed, facts = documents(design, spec_text, c_files, reports, suite, study, robustness, periods, exp_sections, figures)
+        files, passed, facts = report_texts(design, spec_text, c_files, reports, suite, study, robustness, periods, exp_sections)
+        files.update(claim_figures)
+        files.update({path: f.result() for path, f in drawn.items()})
     progress.finish_step()
     document = results_document(suite, reports, facts, dict(progress.timings), study)
     if robustness is not None:
@@ -157,7 +161,32 @@ def documents(
     exp_sections: list[Section],
     figures: dict[str, bytes],
 ) -> tuple[dict[str, str | bytes], bool, dict[str, dict]]:
-    """report.html and report.md around ``exp_sections`` (and the ``figures`` they show);
+    """report.html and report.md around ``exp_sections``, and every figure they show:
+    ``figures`` (the experiments' at least), and those of the finite-time claim and the
+    sensor robustness drawn here unless ``figures`` has them; whether every check passed;
+    the facts of the C for results.json."""
+    from rftc.finite_time_section import claim_figures
+    from rftc.robustness import robustness_figures
+
+    files, passed, facts = report_texts(design, spec_text, c_files, reports, suite, study, robustness, periods, exp_sections)
+    jobs = {**claim_figures(study), **(robustness_figures(robustness, (design.name, design.baseline().name)) if robustness is not None else {})}
+    files.update({path: job() for path, job in jobs.items() if path not in figures})
+    files.update(figures)
+    return files, passed, facts
+
+
+def report_texts(
+    design: Design,
+    spec_text: str,
+    c_files: dict[str, dict[str, str]],
+    reports: list[VerificationReport],
+    suite: Suite,
+    study: FiniteTimeStudy,
+    robustness: Robustness | None,
+    periods: Section | None,
+    exp_sections: list[Section],
+) -> tuple[dict[str, str | bytes], bool, dict[str, dict]]:
+    """report.html and report.md around ``exp_sections`` (without the figures they show);
     whether every check passed; the facts of the C for results.json."""
     from rftc.document import as_context
     from rftc.finite_time_section import finite_time_section
@@ -165,8 +194,7 @@ def documents(
     from rftc.symbolic_section import symbolic_section
 
     designs = [design, design.baseline()]
-    claim, claim_figures = finite_time_section(study, suite.kind.key)
-    figures = {**figures, **claim_figures}
+    claim = finite_time_section(study, suite.kind.key)
     facts = c_facts(designs, c_files)
     sections = [
         *design_section(design, spec_text),
@@ -179,9 +207,7 @@ def documents(
     if robustness is not None:
         from rftc.robustness import robustness_section
 
-        rob_section, rob_figures = robustness_section(robustness, design, (design.name, designs[1].name))
-        sections.append(rob_section)
-        figures = {**figures, **rob_figures}
+        sections.append(robustness_section(robustness, design, (design.name, designs[1].name)))
     if periods is not None:
         sections.append(periods)
     sections.append(discussion_section(suite))
@@ -202,7 +228,7 @@ def documents(
         "banner_mark": BANNER_MARK,
         "spec_sha256": design.spec.source_sha256,
     }
-    files: dict[str, str | bytes] = dict(figures)
+    files: dict[str, str | bytes] = {}
     files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
     return files, passed, facts

@@ -5,14 +5,21 @@ follow the measured numbers."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from functools import partial
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
 
 from rftc.document import Section, verdict
 from rftc.figures import _png as png
+from rftc.figures import fixed_margins
 from rftc.verification.chain import SETTLE_FACTOR, initial_state
-from rftc.verification.finite_time import DURATION, FLOOR_WINDOW, Estimate, FiniteTimeStudy
+from rftc.verification.finite_time import DURATION, FLOOR_WINDOW, Estimate, FiniteTimeStudy, finite_time_study
+
+if TYPE_CHECKING:
+    from rftc.designer.design import Design
 
 FIGURE = "figures/finite_time.png"
 #: relative floors below this are round-off, not discretisation: their factors are not judged
@@ -61,8 +68,20 @@ def within_bounds(e: Estimate) -> bool | None:
     return bool(SLACK * 2 <= e.ft_floor_factor <= e.ft_bound / SLACK)
 
 
-def finite_time_section(study: FiniteTimeStudy, spec_kind: str) -> tuple[Section, dict[str, bytes]]:
-    """The section and its figure."""
+def study_with_figure(design: Design) -> tuple[FiniteTimeStudy, dict[str, bytes]]:
+    """The study of ``design`` and its figure: one task of the build's pool, which draws the
+    figure where the study's runs already are instead of sending them to another worker."""
+    study = finite_time_study(design)
+    return study, {FIGURE: claim_figure(study)}
+
+
+def claim_figures(study: FiniteTimeStudy) -> dict[str, Callable[[], bytes]]:
+    """The section's figure as a job (path -> the call that draws it)."""
+    return {FIGURE: partial(claim_figure, study)}
+
+
+def finite_time_section(study: FiniteTimeStudy, spec_kind: str) -> Section:
+    """The section (its figure: ``claim_figures``)."""
     d, b = study.design, study.baseline
     n, m = d.n, d.m
     sec = Section("The finite-time claim: FTSO against GPIO where Assumption 1 holds exactly", "finite-time")
@@ -120,13 +139,12 @@ def finite_time_section(study: FiniteTimeStudy, spec_kind: str) -> tuple[Section
     )
     sec.para(_floors_compared(study))
     sec.para(_floor_sentence(study))
-    figures = {FIGURE: _figure(study)}
     sec.figure(
         FIGURE,
         f"Estimation error of every estimate relative to max|truth|, log scale, Ts = {study.ts:g} s: {d.name}'s FTSO and {b.name}'s GPIO; "
         "each point is the largest error over its stretch of samples; dashed: the threshold, dotted: when each settles.",
     )
-    return sec, figures
+    return sec
 
 
 def _floors_compared(study: FiniteTimeStudy) -> str:
@@ -184,7 +202,8 @@ def _envelope(t: np.ndarray, error: np.ndarray, buckets: int) -> tuple[np.ndarra
     return t[: count * size : size], tops
 
 
-def _figure(study: FiniteTimeStudy) -> bytes:
+def claim_figure(study: FiniteTimeStudy) -> bytes:
+    """Every estimate's error relative to max|truth|, log scale, FTSO and GPIO, one panel each."""
     count = len(study.estimates)
     end = max((t for e in study.estimates for t in (e.ft_settle, e.linear_settle) if math.isfinite(t)), default=DURATION)
     t_max = min(DURATION, max(0.5, 1.5 * end))
@@ -202,8 +221,6 @@ def _figure(study: FiniteTimeStudy) -> bytes:
     axes[0, 0].legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("t [s]")
     axes[-1, 0].set_xlim(0, t_max)
-    fig.suptitle(f"{study.design.name} (FTSO) and {study.baseline.name} (GPIO): |estimate − truth| / max|truth|, largest per {t_max / _BUCKETS * 1e3:.2g} ms")
-    height = fig.get_figheight()
-    # fixed margins (in inches, so any number of panels fits): tight_layout costs a third of the figure's time
-    fig.subplots_adjust(left=0.12, right=0.98, top=1 - 0.5 / height, bottom=0.5 / height, hspace=0.25)
+    title = f"{study.design.name} (FTSO) and {study.baseline.name} (GPIO): |estimate − truth| / max|truth|, largest per {t_max / _BUCKETS * 1e3:.2g} ms"
+    fixed_margins(fig, left=1.08, right=0.18, top=0.5, bottom=0.5, hgap=0.31, title=title)
     return png(fig)

@@ -39,6 +39,8 @@ def _figure(study, design: JointsDesign, j: int) -> bytes:
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from rftc.figures import fixed_margins
+
     experiments = list(study.runs["design"])
     fig, axes = plt.subplots(len(experiments), 1, figsize=(8, 3 * len(experiments)), squeeze=False)
     ts = float(design.spec.ts)
@@ -64,7 +66,7 @@ def _figure(study, design: JointsDesign, j: int) -> bytes:
         ax.set_title(f"joint {j}, {exp}" + (f"; not drawn (error beyond the amplitude): {', '.join(lost)}" if lost else ""), fontsize=9)
         ax.legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("t [s]")
-    fig.tight_layout()
+    fixed_margins(fig, left=1.0, right=0.15, top=0.35, bottom=0.55, hgap=0.6)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100, metadata={"Software": BANNER_MARK})
     plt.close(fig)

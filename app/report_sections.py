@@ -13,7 +13,7 @@ from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.spec import Spec
 from rftc.designer.targets.c99 import STRICT_CFLAGS
 from rftc.document import Cell, Section, verdict
-from rftc.figures import experiment_figure, sweep_figure
+from rftc.figures import curves, experiment_figure, sweep_figure
 from rftc.verification.checks import VerificationReport
 from rftc.verification.metrics import RunMetrics
 from rftc.verification.paper_facts import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_KIND, PAPER_REFERENCE, is_paper_design, printed_values
@@ -206,7 +206,9 @@ def experiment_sections(suite: Suite) -> tuple[list[Section], FigureJobs]:
         _metrics_table(sec, comp, names, kind)
         sec.para(comparison_sentence(comp, names, kind.output.inline))
         src = figure_path(comp.key)
-        figures[src] = partial(experiment_figure, (comp.design.traj, comp.design.xi), (comp.baseline.traj, comp.baseline.xi), comp.title, names, kind)
+        figures[src] = partial(
+            experiment_figure, curves(comp.design.traj, comp.design.xi), curves(comp.baseline.traj, comp.baseline.xi), comp.title, names, kind
+        )
         sec.figure(
             src,
             f"{comp.title}: reference and {sym}, tracking error, {kind.input.quantity}, {sym} and {hat}, ξ̂_0 and the true ξ; "
@@ -260,7 +262,7 @@ def _sweep_section(suite: Suite, names: tuple[str, str], figures: FigureJobs) ->
         )
     for label, comps in ((names[0], "design"), (names[1], "baseline")):
         src = figure_path(SWEEP_FIGURES[comps])
-        runs = [(float(c.experiment.gain_factor), getattr(c, comps).traj) for c in sw.comparisons]
+        runs = [(float(c.experiment.gain_factor), curves(getattr(c, comps).traj)[0]) for c in sw.comparisons]
         figures[src] = partial(sweep_figure, runs, f"{label}: f-sweep (cf. Fig. 7)", suite.kind)
         sec.figure(src, f"{label}: reference and {suite.kind.output.symbol}, error, {suite.kind.input.quantity} for each f (cf. the paper's Fig. 7).")
     return sec

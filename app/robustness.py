@@ -14,12 +14,13 @@ import math
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 from rftc.designer.design import Design
 from rftc.designer.sensor_check import count_level, sensor_resolution
 from rftc.document import Section
-from rftc.figures import _png, plt
+from rftc.figures import _png, fixed_margins, plt
 from rftc.sweep import SweepProgress, Work, batch_size, dask_client, run_work, run_work_on_pool
 from rftc.sweep_plan import PointSpec, build_point
 from rftc.sweep_stats import by_point, point_stats
@@ -202,12 +203,20 @@ def robustness_figure(rob: Robustness, names: tuple[str, str]) -> bytes:
         ax.set_xticks(bits)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    fig.suptitle(f"Experiment 1 with an encoder: median (line) and quartiles (band) over {rob.realisations} encoder offsets")
-    fig.tight_layout()
+    title = f"Experiment 1 with an encoder: median (line) and quartiles (band) over {rob.realisations} encoder offsets"
+    # wgap: a log axis spanning less than a decade labels its minor ticks too ("2×10⁻¹")
+    fixed_margins(fig, left=0.8, right=0.15, top=0.5, bottom=0.6, wgap=0.95, title=title)
     return _png(fig)
 
 
-def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) -> tuple[Section, dict[str, bytes]]:
+def robustness_figures(rob: Robustness, names: tuple[str, str]) -> dict[str, Callable[[], bytes]]:
+    """The section's figure as a job (path -> the call that draws it): the build draws it on
+    its pool as soon as the last row is in."""
+    return {FIGURE: partial(robustness_figure, rob, names)}
+
+
+def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) -> Section:
+    """The section (its figure: ``robustness_figures``)."""
     sec = Section("Sensor robustness", "sensor-robustness")
     sec.para(
         f"Experiment 1 with an encoder of 2^b {rob.kind.encoder_counts} in place of the rig's sensor, the generated C in the loop, "
@@ -262,4 +271,4 @@ def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) 
         + "; R is the ratio of the observer's to the law's bandwidth at one count."
     )
     sec.figure(FIGURE, "Peak error (left, with the half-count floor) and roughness (right) vs encoder bits, design and baseline.")
-    return sec, {FIGURE: robustness_figure(rob, names)}
+    return sec

@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 from rftc.designer.design import derive
-from rftc.finite_time_section import LINEAR_ROUND_OFF, ROUND_OFF, SLACK, _polynomial, finite_time_section, sooner
+from rftc.finite_time_section import LINEAR_ROUND_OFF, ROUND_OFF, SLACK, _polynomial, claim_figures, finite_time_section, sooner
 from rftc.verification.chain import chain_run, chain_spec, floors
 from rftc.verification.finite_time import FLOOR_WINDOW, at_period, finite_time_study, homogeneity_factor
 
@@ -100,10 +100,10 @@ def test_sentences_follow_the_numbers():
 
 def test_the_section_states_the_studys_numbers(studies):
     s = studies[2, 3]
-    sec, figures = finite_time_section(s, "manipulator")
+    sec = finite_time_section(s, "manipulator")
     text = " ".join(b.text for b in sec.blocks)
     assert f"{s.settle(False, True):.3g} s with the FTSO and {s.settle(True, True):.3g} s with the GPIO" in text
     assert "not this spec's manipulator rig" in text
-    assert figures["figures/finite_time.png"].startswith(b"\x89PNG")
+    assert claim_figures(s)["figures/finite_time.png"]().startswith(b"\x89PNG")
     rows = next(b for b in sec.blocks if b.kind == "table").rows
     assert [r[0].text for r in rows] == ["x̂_0", "x̂_1", "ξ̂_0", "ξ̂_1", "ξ̂_2"]
