@@ -14,12 +14,15 @@ import numpy as np
 
 from rftc.designer.errors import SpecError
 from rftc.designer.numbers import parse_number
-from rftc.figures import _png, plt
+from rftc.figures import _png, fixed_margins, plt
 from rftc.sweep_plan import Axis
 from rftc.sweep_stats import spread
 
-PANELS = (("peak_error", "peak |e| over the band window (output unit: deg for an angle)"), ("roughness", "roughness rms(Δu)/rms(u)"))
+# on two lines: on one, the first label was longer than its panel is high
+PANELS = (("peak_error", "peak |e| over the band window\n(output unit: deg for an angle)"), ("roughness", "roughness rms(Δu)/rms(u)"))
 _MAX_LINES = 6
+#: inches, for two-line labels beside 8-character ticks or log minor ticks ("6×10⁻³")
+_MARGINS = {"left": 1.2, "right": 0.15, "top": 0.5, "bottom": 0.6, "wgap": 1.2}
 
 
 def _numeric(values: Sequence[object]) -> list[float] | None:
@@ -69,8 +72,7 @@ def metric_figure(axis: Axis, others: Sequence[Axis], rows: Sequence[dict[str, o
             ax.set_xticks(xs, [_label(v) for v in axis.values])
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    fig.suptitle(f"sweep over {axis.name}: median (line) and quartiles (band) over runs")
-    fig.tight_layout()
+    fixed_margins(fig, title=f"sweep over {axis.name}: median (line) and quartiles (band) over runs", **_MARGINS)
     return _png(fig)
 
 
@@ -110,8 +112,7 @@ def scatter_figure(axis: Axis, rows: Sequence[dict[str, object]], overrides: dic
         ax.set_xlabel(axis.name)
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-    fig.suptitle(f"sweep over {axis.name} (random draws): one dot per run")
-    fig.tight_layout()
+    fixed_margins(fig, title=f"sweep over {axis.name} (random draws): one dot per run", **_MARGINS)
     return _png(fig)
 
 

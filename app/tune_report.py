@@ -13,7 +13,7 @@ from typing import Any
 from rftc.designer.errors import SpecError
 from rftc.designer.numbers import parse_number
 from rftc.document import Cell, Section, verdict
-from rftc.figures import _png, plt
+from rftc.figures import _png, fixed_margins, plt
 from rftc.sweep_plan import put
 from rftc.toml_out import dumps
 from rftc.toml_out import value as value_text
@@ -96,7 +96,7 @@ def pareto_figure(result: TuneResult, floor_deg: float | None, sensor: str) -> b
     ax.set_title(f"rftc tune, {sensor}: every candidate (medians over realisations)", fontsize=10)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    fig.tight_layout()
+    fixed_margins(fig, left=0.95, right=0.2, top=0.4, bottom=0.6)
     return _png(fig)
 
 

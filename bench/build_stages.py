@@ -52,7 +52,7 @@ LABELS = {
     "linear": "python-control prediction + margins at f = 1 (fresh process)",
     "finite-time study": "finite-time claim: FTSO and GPIO at Ts and Ts/2 (one task)",
     "robustness": "sensor robustness: 144 C-in-the-loop runs, 2 compiles",
-    "figures + documents": "5 figures + HTML/Markdown",
+    "figures + documents": "6 figures (on the pool) + HTML/Markdown",
     "total": "total: rftc build (fresh process)",
     "total, --sensor-realisations 0": "total without the sensor-robustness section",
 }
@@ -88,6 +88,7 @@ LINEAR = (
 def measure(spec_path: str, repeat: int, workers: int | None) -> dict[str, tuple[float, float | None]]:
     """{stage: (median wall s, median CPU s or None)}."""
     from rftc.build_command import documents
+    from rftc.finite_time_section import claim_figures
     from rftc.pipeline import certified_design, generate, verify
     from rftc.report_sections import experiment_sections
     from rftc.robustness import sensor_robustness
@@ -121,8 +122,11 @@ def measure(spec_path: str, repeat: int, workers: int | None) -> dict[str, tuple
             return sensor_robustness(design, spec_text, pool=pool)
 
     def figures_and_documents() -> object:
+        # every figure on the pool (the build draws the claim's in the study's task, and
+        # writes the text while the workers draw); no robustness figure, as before
         with Pool(workers) as pool:
             sections, jobs = experiment_sections(suite)
+            jobs = {**jobs, **claim_figures(study)}
             figures = dict(zip(jobs, pool.map(call, jobs.values())))
             return documents(design, spec_text, c_files, reports, suite, study, None, None, sections, figures)
 

@@ -195,3 +195,61 @@ def test_the_check_sees_a_clipped_label(drawn, monkeypatch):
     assert any("runs into axes" in f for f in faults)
     fixed_margins(fig, left=1.1, right=0.15, top=0.7, bottom=0.55, hgap=0.22, wgap=1.1)
     assert layout_faults(fig) == []
+
+
+def _sweep_rows(axis_a, axis_b):
+    rng = np.random.default_rng(0)
+    rows, overrides = [], {}
+    for p, (a, b) in enumerate((a, b) for a in axis_a.values for b in axis_b.values):
+        overrides[p] = {axis_a.keys[0]: a, axis_b.keys[0]: b}
+        for _ in range(3):
+            rows.append(
+                {
+                    "point": p,
+                    "peak_error": float(rng.uniform(2e-3, 9e-3)),
+                    "roughness": float(rng.uniform(0.06, 0.5)),
+                    "diverged": False,
+                    "certified": True,
+                    "stable": True,
+                }
+            )
+    return rows, overrides
+
+
+@pytest.mark.parametrize("values", [("-1/5", "-1/4", "-1/3"), ("0.00015", "0.00025", "0.0005")], ids=["fractions", "8-char values"])
+def test_sweep_metric_figure_fits(drawn, values):
+    from rftc.sweep_figures import metric_figure
+    from rftc.sweep_plan import Axis
+
+    a, b = Axis(("observer.iota",), values), Axis(("rig.sensor.bits",), (12, 14, 16, 18))
+    rows, overrides = _sweep_rows(a, b)
+    fig = drawn(metric_figure, a, [b], rows, overrides)
+    assert layout_faults(fig) == []
+
+
+def test_sweep_scatter_figure_fits(drawn):
+    from fractions import Fraction
+
+    from rftc.sweep_figures import scatter_figure
+    from rftc.sweep_plan import Axis
+
+    a = Axis(("observer.bandwidth",), law="uniform", low=Fraction(20), high=Fraction(60))
+    b = Axis(("rig.sensor.bits",), (12, 14))
+    rows, overrides = _sweep_rows(Axis(a.keys, ("21.5", "33", "58.25")), b)
+    fig = drawn(scatter_figure, a, rows, overrides)
+    assert layout_faults(fig) == []
+
+
+def test_tune_pareto_figure_fits(drawn):
+    from rftc.tune_report import pareto_figure
+
+    rng = np.random.default_rng(1)
+
+    def cand(peak, rough):
+        stats = {"peak_error": peak, "roughness": rough}
+        return SimpleNamespace(median=lambda metric: stats[metric])
+
+    cands = [cand(float(p), float(r)) for p, r in zip(rng.uniform(1e-3, 5e-2, 40), rng.uniform(1e-3, 0.6, 40))]
+    result = SimpleNamespace(candidates=cands, original=cands[0], baseline=cands[1], chosen=cands[2], settings=SimpleNamespace(max_roughness=0.1))
+    fig = drawn(pareto_figure, result, 3e-3, "encoder:14")
+    assert layout_faults(fig) == []
