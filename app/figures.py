@@ -31,6 +31,9 @@ from rftc.verification.plants import PlantKind  # noqa: E402
 SOFTWARE_TAG = BANNER_MARK
 _DPI = 110
 _MAX_POINTS = 4000  # decimate long runs for plotting only; metrics use every sample
+#: zlib level of the PNGs: the same pixels as the default 6 in 10 % fewer instructions per
+#: experiment figure (callgrind: 2.42e9 -> 2.17e9), files 10 % larger
+PNG_COMPRESSION = 1
 
 
 def _every(t: np.ndarray) -> slice:
@@ -85,7 +88,7 @@ def _panels(ax_col, traj, xi, title: str, kind: PlantKind) -> None:
     ax_col[0].plot(t, y_r, "k--", lw=1, label="reference")
     ax_col[0].plot(t, y, lw=1, label=out.symbol)
     ax_col[0].set_ylabel(out.label(out.quantity))
-    ax_col[0].set_title(title)
+    ax_col[0].set_title(title, y=1.0)  # where matplotlib would put it, without its search for top labels (2 % of the figure)
     ax_col[0].legend(loc="upper right", fontsize=7)
     ax_col[1].plot(t, y - y_r, lw=0.8)
     ax_col[1].set_ylabel(out.label("error"))
@@ -106,7 +109,7 @@ def _panels(ax_col, traj, xi, title: str, kind: PlantKind) -> None:
 def _png(fig) -> bytes:
     """The figure as PNG bytes, tagged so rftc recognises its own files when rewriting."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=_DPI, metadata={"Software": SOFTWARE_TAG})
+    fig.savefig(buf, format="png", dpi=_DPI, metadata={"Software": SOFTWARE_TAG}, pil_kwargs={"compress_level": PNG_COMPRESSION})
     plt.close(fig)
     return buf.getvalue()
 

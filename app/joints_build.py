@@ -39,7 +39,7 @@ def _figure(study, design: JointsDesign, j: int) -> bytes:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from rftc.figures import fixed_margins
+    from rftc.figures import PNG_COMPRESSION, fixed_margins
 
     experiments = list(study.runs["design"])
     fig, axes = plt.subplots(len(experiments), 1, figsize=(8, 3 * len(experiments)), squeeze=False)
@@ -68,7 +68,7 @@ def _figure(study, design: JointsDesign, j: int) -> bytes:
     axes[-1, 0].set_xlabel("t [s]")
     fixed_margins(fig, left=1.0, right=0.15, top=0.35, bottom=0.55, hgap=0.6)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, metadata={"Software": BANNER_MARK})
+    fig.savefig(buf, format="png", dpi=100, metadata={"Software": BANNER_MARK}, pil_kwargs={"compress_level": PNG_COMPRESSION})
     plt.close(fig)
     return buf.getvalue()
 
