@@ -9,7 +9,8 @@ Margins are fixed, in inches (``fixed_margins``), never found by ``tight_layout`
 draws the whole figure once more before the PNG is drawn (a third of a figure's time), and
 inches keep room for the labels whatever the number of panels. The margins hold the widest
 tick labels a ScalarFormatter writes (8 characters, "−0.00015"); tests/test_figure_layout.py
-draws every figure on data that makes such labels and checks that no text leaves the canvas
+draws every figure of the reports (all but the sweep's stability map, whose category labels
+have any length) on data that make such labels and checks that no text leaves the canvas
 or runs into a neighbouring panel.
 """
 
