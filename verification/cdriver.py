@@ -103,36 +103,7 @@ void rftc_replay_sync(long samples, const double *y, const double *r, const doub
 #ifdef RFTC_WITH_PLANT
 #include "rftc_plant.h"
 #define PNX @PNX@
-#define DELAY @DELAY@ /* the sensor's delay, samples */
-
-static int rftc_work(casadi_int *na, casadi_int *nr, casadi_int *niw, casadi_int *nw)
-{
-    casadi_int a2, r2, iw2, w2;
-    rftc_plant_work(na, nr, niw, nw);
-    rftc_sensor_work(&a2, &r2, &iw2, &w2);
-    if (a2 > *na) *na = a2;
-    if (r2 > *nr) *nr = r2;
-    if (iw2 > *niw) *niw = iw2;
-    if (w2 > *nw) *nw = w2;
-    return 0;
-}
-
-/* Sensor with its delay line: m_k = sensor(x_k, nu_k) goes in at slot k mod (DELAY+1) and
-   the reading is m_{max(k-DELAY, 0)}, at slot (k+1) mod (DELAY+1); the line starts full
-   of m_0. Returns 0, or 1 when the CasADi sensor reports an error. */
-static int rftc_read(long k, const double *x, double nu, const double *p, double *line,
-                     const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, double *y)
-{
-    double m;
-    int j;
-    arg[0] = x; arg[1] = &nu; arg[2] = p; res[0] = &m;
-    if (rftc_sensor(arg, res, iw, w, 0)) return 1;
-    if (k == 0) for (j = 0; j <= DELAY; ++j) line[j] = m;
-    line[k % (DELAY + 1)] = m;
-    *y = line[(k + 1) % (DELAY + 1)];
-    return 0;
-}
-
+@SENSOR_LINE@
 /* Closed loop: y_k = delayed sensor(x_k, nu_k); u_k = step(y_k, r_k);
    x_{k+1} = plant(x_k, u_k, t_k, load_k). Returns 0, or 1 when a CasADi function reports an
    error or memory runs out. */
@@ -142,7 +113,7 @@ int rftc_closed_loop(long samples, const double *x0, const double *t, const doub
 {
     casadi_int na, nr, niw, nw;
     const casadi_real **arg;
-    casadi_real **res, *w, x[PNX], xn[PNX], y, u, tk, lk, line[DELAY + 1];
+    casadi_real **res, *w, x[PNX], xn[PNX], y, u, tk, lk, line[DELAY + 1][CH];
     casadi_int *iw;
     @P@_state s;
     @P@_real rk[@U@_N + 1];
@@ -156,7 +127,7 @@ int rftc_closed_loop(long samples, const double *x0, const double *t, const doub
     if (!arg || !res || !iw || !w) { status = 1; goto done; }
     for (j = 0; j < PNX; ++j) x[j] = x0[j];
     for (k = 0; k < samples; ++k) {
-        if (rftc_read(k, x, noise[k], p, line, arg, res, iw, w, &y)) { status = 1; goto done; }
+        if (rftc_read(k, x, noise + k, p, line, arg, res, iw, w, &y)) { status = 1; goto done; }
         if (k == 0) (void)rftc_init_(&s, (@P@_real)y);
         for (j = 0; j < PNX; ++j) x_out[k * PNX + j] = x[j];
         RFTC_RECORD_BEFORE(s, xhat_out + k * @U@_NX);
@@ -181,7 +152,7 @@ int rftc_measure(long samples, const double *x, const double *noise, const doubl
 {
     casadi_int na, nr, niw, nw;
     const casadi_real **arg;
-    casadi_real **res, *w, line[DELAY + 1];
+    casadi_real **res, *w, line[DELAY + 1][CH];
     casadi_int *iw;
     long k;
     int status = 0;
@@ -192,13 +163,55 @@ int rftc_measure(long samples, const double *x, const double *noise, const doubl
     w = malloc(sizeof(*w) * (size_t)(nw + 1));
     if (!arg || !res || !iw || !w) { status = 1; goto done; }
     for (k = 0; k < samples; ++k)
-        if (rftc_read(k, x + k * PNX, noise[k], p, line, arg, res, iw, w, &y_out[k])) { status = 1; goto done; }
+        if (rftc_read(k, x + k * PNX, noise + k, p, line, arg, res, iw, w, &y_out[k])) { status = 1; goto done; }
 done:
     free(arg); free(res); free(iw); free(w);
     return status;
 }
 #endif
 """
+
+
+#: The sensor's delay line and the work sizes of plant and sensor together, for a sensor of
+#: CH channels (1 here, J in the multi-joint driver ``joints_cloop``): one copy for both.
+_SENSOR_LINE = r"""#define DELAY @DELAY@ /* the sensor's delay, samples */
+#define CH @CH@ /* the sensor's channels: readings per sample */
+
+/* CasADi's work sizes of the plant step and the sensor: the larger of the two in each. */
+static void rftc_work(casadi_int *na, casadi_int *nr, casadi_int *niw, casadi_int *nw)
+{
+    casadi_int a2, r2, iw2, w2;
+    rftc_plant_work(na, nr, niw, nw);
+    rftc_sensor_work(&a2, &r2, &iw2, &w2);
+    if (a2 > *na) *na = a2;
+    if (r2 > *nr) *nr = r2;
+    if (iw2 > *niw) *niw = iw2;
+    if (w2 > *nw) *nw = w2;
+}
+
+/* Sensor with its delay line: m_k = sensor(x_k, nu_k) (CH readings, one draw nu per
+   channel) goes in at slot k mod (DELAY+1) and the reading y is m_{max(k-DELAY, 0)}, at
+   slot (k+1) mod (DELAY+1); the line starts full of m_0. Returns 0, or 1 when the CasADi
+   sensor reports an error. */
+static int rftc_read(long k, const double *x, const double *nu, const double *p, double line[][CH],
+                     const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, double *y)
+{
+    double m[CH];
+    int i, j;
+    arg[0] = x; arg[1] = nu; arg[2] = p; res[0] = m;
+    if (rftc_sensor(arg, res, iw, w, 0)) return 1;
+    if (k == 0) for (i = 0; i <= DELAY; ++i) for (j = 0; j < CH; ++j) line[i][j] = m[j];
+    for (j = 0; j < CH; ++j) line[k % (DELAY + 1)][j] = m[j];
+    for (j = 0; j < CH; ++j) y[j] = line[(k + 1) % (DELAY + 1)][j];
+    return 0;
+}
+"""
+
+
+def sensor_line_source(channels: int, delay: int) -> str:
+    """C of the sensor's delay line (``rftc_read``) and the merged work sizes
+    (``rftc_work``) for a sensor of ``channels`` readings delayed ``delay`` samples."""
+    return _SENSOR_LINE.replace("@CH@", str(channels)).replace("@DELAY@", str(delay))
 
 
 #: run-time settings of a tunable controller: (parameter, value) pairs, ``NAME_set_<parameter>(s, value)``
@@ -213,7 +226,7 @@ def driver_source(prefix: str, plant: PlantModel | None, setup: Setup = ()) -> s
     """The driver for the generated controller ``prefix``; with the loop when ``plant``;
     every init followed by the ``setup`` calls."""
     text = _DRIVER.replace("@SETUP@", _setup_lines(prefix, setup)).replace("@P@", prefix).replace("@U@", prefix.upper())
-    text = text.replace("@DELAY@", str(plant.sensor.delay if plant is not None else 0))
+    text = text.replace("@SENSOR_LINE@", sensor_line_source(1, plant.sensor.delay if plant is not None else 0))
     return text.replace("@PNX@", str(plant.nx if plant is not None else 1))
 
 
