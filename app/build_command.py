@@ -14,14 +14,14 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.designer.joints import JointsDesign
 from rftc.designer.spec_text import read_spec_text
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
-from rftc.pipeline import certified_any, certified_design, generate, prepare_verify, verify_tasks
+from rftc.pipeline import CFiles, certified_any, generate, prepare_verify, verify_tasks
 
 if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
     from rftc.document import Section
@@ -55,18 +55,25 @@ class Progress:
         print(f"rftc {self.command}:       {message}", file=sys.stderr, flush=True)
 
 
-def _certified(spec_path: str) -> Design:
-    design = certified_design(spec_path)
+def _certified(spec_path: str) -> Design | JointsDesign:
+    """The spec's design of either form, loaded and certified once; a linear one is exit 2."""
+    design = certified_any(spec_path)
     if design.is_linear:
         raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
     return design
 
 
 def produce(
-    design: Design, spec_text: str, progress: Progress, sensor_realisations: int = SENSOR_REALISATIONS, period_study: bool = False
+    design: Design,
+    spec_text: str,
+    progress: Progress,
+    sensor_realisations: int = SENSOR_REALISATIONS,
+    period_study: bool = False,
+    c_files: dict[str, dict[str, str]] | None = None,
 ) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design.
 
+    ``c_files``: the C of both designs when already generated (``generate_both``).
     ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no
     section); ``period_study``: add the sample-period study (``rftc.period_section``).
     Everything independent shares one pool and is queued before anything is awaited, so
@@ -83,7 +90,7 @@ def produce(
 
     designs = [design, design.baseline()]
     progress.step("generate C for the design and its baseline")
-    c_files = {d.name: generate(d) for d in designs}
+    c_files = c_files if c_files is not None else {d.name: generate(d) for d in designs}  # type: ignore[misc]
     progress.finish_step()
     robustness = plan = None
     if sensor_realisations:
@@ -208,52 +215,60 @@ def documents(
     return files, passed, facts
 
 
-def _precheck(out: str, design: Design, force: bool, with_c: bool) -> None:
-    """Refuse a DIR holding foreign files where rftc will write, before the long steps run."""
-    from rftc.report_sections import figure_paths
-    from rftc.robustness import FIGURE as ROBUSTNESS_FIGURE
+def generate_both(design: Design | JointsDesign) -> dict[str, dict[str, str]]:
+    """The C of the design and of its linear baseline, by design name: generated once per
+    build, for the folder's check and for what the build verifies and writes."""
+    return {d.name: dict(generate(d)) for d in (design, design.baseline())}  # type: ignore[misc]
 
-    names = ["report.html", "report.md", "results.json", *figure_paths(design.spec), ROBUSTNESS_FIGURE]
-    if with_c:
-        names += [f"c/{d.name}/{f}" for d in (design, design.baseline()) for f in generate_files(d)]
+
+def precheck(out: str, figures: list[str], c_files: CFiles | None, force: bool) -> None:
+    """Refuse a DIR holding foreign files where rftc will write, before the long steps run:
+    the report's files, ``figures`` and, unless None, the C under ``c/NAME/``."""
+    names = ["report.html", "report.md", "results.json", *figures]
+    names += [f"c/{name}/{fname}" for name, generated in (c_files or {}).items() for fname in generated]
     check_target(out, names, force)
 
 
-def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
-    from rftc.designer.joints import JointsDesign
-
-    chosen = certified_any(args.spec)
-    if isinstance(chosen, JointsDesign):
-        from rftc.joints_build import joints_build
-
-        return joints_build(args, command, with_c, chosen, read_spec_text(args.spec))
-    design = _certified(args.spec)
-    from rftc.designer.sensor_check import sensor_warning
-
-    warning = sensor_warning(design)
-    if warning:
-        print(f"rftc {command}: warning: {warning}", file=sys.stderr)
-    spec_text = read_spec_text(args.spec)
-    _precheck(args.output, design, args.force, with_c)
-    realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
-    if realisations < 0:
-        raise SpecError("--sensor-realisations", "must be >= 0", realisations)
-    progress = Progress(command, 5 + bool(realisations) + bool(args.period_study))
-    files, passed, c_files = produce(design, spec_text, progress, realisations, args.period_study)
-    if with_c:
-        for name, generated in c_files.items():
-            files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
+def finish(command: str, args: argparse.Namespace, files: dict[str, str | bytes], c_files: CFiles | None, passed: bool, start: float) -> int:
+    """Write ``files`` (and, unless None, ``c_files`` under ``c/NAME/``) into DIR in one move,
+    say so, and return the exit code: 1 when a verification check failed."""
+    for name, generated in (c_files or {}).items():
+        files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
     out = Path(args.output)
     write_files(args.output, files, force=args.force)
-    total = time.perf_counter() - progress.start
+    total = time.perf_counter() - start
     print(
         f"rftc {command}: wrote {len(files)} files to {out} in {total:.1f} s; open {out / 'report.html'} in a browser"
-        + (f"; the C is in {out / 'c'}" if with_c else "")
+        + (f"; the C is in {out / 'c'}" if c_files else "")
     )
     if not passed:
         print(f"rftc {command}: verification failed; see the Verification section of the report", file=sys.stderr)
         return EXIT_CHECK_FAILED
     return EXIT_OK
+
+
+def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
+    design = _certified(args.spec)
+    c_files = generate_both(design)
+    spec_text = read_spec_text(args.spec)
+    if not isinstance(design, Design):
+        from rftc.joints_build import joints_build
+
+        return joints_build(args, command, with_c, design, spec_text, c_files)
+    from rftc.designer.sensor_check import sensor_warning
+    from rftc.report_sections import figure_paths
+    from rftc.robustness import FIGURE as ROBUSTNESS_FIGURE
+
+    warning = sensor_warning(design)
+    if warning:
+        print(f"rftc {command}: warning: {warning}", file=sys.stderr)
+    precheck(args.output, [*figure_paths(design.spec), ROBUSTNESS_FIGURE], c_files if with_c else None, args.force)
+    realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
+    if realisations < 0:
+        raise SpecError("--sensor-realisations", "must be >= 0", realisations)
+    progress = Progress(command, 5 + bool(realisations) + bool(args.period_study))
+    files, passed, _ = produce(design, spec_text, progress, realisations, args.period_study, c_files)
+    return finish(command, args, files, c_files if with_c else None, passed, progress.start)
 
 
 def cmd_report(args: argparse.Namespace) -> int:

@@ -14,14 +14,14 @@ import json
 import math
 import sys
 import time
-from pathlib import Path
 
-from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.build_command import finish, precheck
+from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.joints_command import inertia_words
-from rftc.output import check_target, write_files
+from rftc.pipeline import CFiles
 
 DEG = 180 / math.pi
 LABELS = {
@@ -119,10 +119,10 @@ def _tables(study, design: JointsDesign) -> tuple[list[dict], list[dict], list[d
     return rows, gain, verifications
 
 
-def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: JointsDesign, spec_text: str) -> int:
-    """Run everything and write DIR in one move; exit 1 when a verification check failed."""
-    if design.is_linear:
-        raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
+def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: JointsDesign, spec_text: str, c_files: CFiles) -> int:
+    """Run everything and write DIR in one move; exit 1 when a verification check failed.
+    ``design`` is certified and not linear (``build_command``); ``c_files`` its C and its
+    baseline's (``build_command.generate_both``)."""
     if design.spec.rig is None or getattr(design.spec.rig, "kind", None) != "arm":
         raise SpecError("rig.kind", 'a multi-joint build runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
     # the multi-joint report has neither section these options size: refuse, not ignore
@@ -131,18 +131,13 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
     if args.period_study:
         raise SpecError("--period-study", "is single-joint for now: the multi-joint report has no sample-period study")
     start = time.perf_counter()
-    names = ["report.html", "report.md", "results.json", *(f"figures/joint{j}.png" for j in range(design.J))]
-    if with_c:
-        from rftc.designer.codegen import generate_files
-
-        names += [f"c/{d.name}/{f}" for d in (design, design.baseline()) for f in generate_files(d)]
-    check_target(args.output, names, args.force)
+    precheck(args.output, [f"figures/joint{j}.png" for j in range(design.J)], c_files if with_c else None, args.force)
     from rftc.verification.joints_experiments import CLOSED_LOOP_S, GAIN_FACTORS, REPLAY_TOL, check_run, run_study
 
     check_run(design)  # a bad duration or period is exit 2 before the first step
     print(f"rftc {command}: [1/2] C, verification and experiments (C in the loop on the arm) ...", file=sys.stderr, flush=True)
 
-    study = run_study(design)
+    study = run_study(design, c_files)
     print(f"rftc {command}: [2/2] report and figures ...", file=sys.stderr, flush=True)
     rows, gain, verifications = _tables(study, design)
     passed = all(v["passed"] for v in verifications)
@@ -189,13 +184,4 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
         )
         + "\n"
     )
-    if with_c:
-        for name, generated in study.c_files.items():
-            files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
-    write_files(args.output, files, force=args.force)
-    out = Path(args.output)
-    print(f"rftc {command}: wrote {len(files)} files to {out} in {time.perf_counter() - start:.1f} s; open {out / 'report.html'} in a browser")
-    if not passed:
-        print(f"rftc {command}: verification failed; see the Verification section of the report", file=sys.stderr)
-        return EXIT_CHECK_FAILED
-    return EXIT_OK
+    return finish(command, args, files, study.c_files if with_c else None, passed, start)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -195,7 +196,14 @@ class Study:
     gain_errors: dict[str, tuple[float, float]]  # variant -> eigenvalue range of M_true⁻¹·M0
 
 
-def run_study(design: JointsDesign) -> Study:
+#: the variants whose C is verified against the reference and written by a build
+_VERIFIED = ("design", "linear")
+
+
+def run_study(design: JointsDesign, given: Mapping[str, Mapping[str, str]] | None = None) -> Study:
+    """Every run of the multi-joint report; the C of the design and of its baseline (the
+    variants verified and written) taken from ``given`` (by design name) when there, else
+    generated."""
     check_run(design)
     rig, ts = design.spec.rig, float(design.spec.ts)
     samples = int(round(float(rig.duration) / ts))
@@ -211,12 +219,13 @@ def run_study(design: JointsDesign) -> Study:
     verifications: list[Verification] = []
     c_files: dict[str, dict[str, str]] = {}
     for label, d in variants.items():
-        files = dict(generate_files(d))
+        # the decentralised twins share their designs' names, not their C
+        files = dict(given[d.name]) if given is not None and label in _VERIFIED and d.name in given else dict(generate_files(d))
         loop = JointsCLoop(files, d, plant)
         runs[label] = {"offload": loop.run(r, ts, None, noise)}
         if has_load(design):
             runs[label]["onload"] = loop.run(r, ts, loads, noise)
-        if label in ("design", "linear"):
+        if label in _VERIFIED:
             c_files[d.name] = files
             if ideal is not plant:
                 loop = JointsCLoop(files, d, ideal)
