@@ -25,6 +25,20 @@ from rftc.sweep_stats import by_point, point_stats
 ROW_TAIL = ("realisation", "seed")
 
 
+def add_cluster_options(p: argparse.ArgumentParser) -> None:
+    """``--scheduler`` and ``--workers``: where the runs of ``rftc sweep`` and ``rftc tune`` go
+    (``rftc.sweep.dask_client``); check them with :func:`check_cluster_options`."""
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler (default: a LocalCluster)")
+    p.add_argument("--workers", type=int, metavar="N", help="LocalCluster worker processes (default: every core)")
+
+
+def check_cluster_options(args: argparse.Namespace) -> None:
+    """SpecError (exit 2) for ``--workers`` below 1, before anything runs (``dask_client``
+    would read 0 as "every core")."""
+    if args.workers is not None and args.workers < 1:
+        raise SpecError("--workers", "must be >= 1", args.workers)
+
+
 def read_spec_data(path: str) -> tuple[str, dict[str, Any]]:
     """The spec's text and TOML data; SpecError when it cannot be read or is not a valid spec."""
     text = read_spec_text(path)
@@ -64,8 +78,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.realisations < 1:
         raise SpecError("--realisations", "must be >= 1", args.realisations)
-    if args.workers is not None and args.workers < 1:
-        raise SpecError("--workers", "must be >= 1", args.workers)
+    check_cluster_options(args)
     text, base = read_spec_data(args.spec)
     axes = [parse_vary(v) for v in args.vary]
     keys = [k for a in axes for k in a.keys]
@@ -139,8 +152,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=int, default=0, metavar="S", help="random draws of the uniform:/loguniform:/int: axes")
     p.add_argument("--seed", type=int, default=0, help="seed of the random draws and the realisations (default 0)")
     p.add_argument("--experiment", type=int, choices=(1, 2, 3), default=1, help="the paper's experiment (default 1, offload)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler (default: a LocalCluster)")
-    p.add_argument("--workers", type=int, metavar="N", help="LocalCluster worker processes (default: every core)")
+    add_cluster_options(p)
     p.add_argument("--batch", type=int, metavar="B", help="realisations per task (default: about 4e5 samples a task)")
     p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
     p.add_argument("--resume", action="store_true", help="continue the sweep in DIR: skip every run runs.csv holds")

@@ -27,7 +27,7 @@ from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.document import as_context
 from rftc.output import check_target, write_files
-from rftc.sweep_command import read_spec_data
+from rftc.sweep_command import add_cluster_options, check_cluster_options, read_spec_data
 from rftc.sweep_plan import build_point
 from rftc.sweep_stats import point_stats
 
@@ -140,6 +140,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from rftc.verification.experiments import paper_experiment, sample_count
 
     sensor = parse_sensor_choice(args.sensor)
+    check_cluster_options(args)
     if args.realisations < 1:
         raise SpecError("--realisations", "must be >= 1", args.realisations)
     if args.budget < 3:
@@ -216,8 +217,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--realisations", type=int, default=8, metavar="K", help="realisations of the sensor per finalist (default 8; screening uses K/2)")
     p.add_argument("--gain-interval", default="0.85:1.2", metavar="LOW:HIGH", help="gain factors f a finalist must stay bounded at (default 0.85:1.2)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search and of the realisations (default 0)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler (default: a LocalCluster)")
-    p.add_argument("--workers", type=int, metavar="N", help="LocalCluster worker processes (default: every core)")
+    add_cluster_options(p)
     p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
     p.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not write")
     p.set_defaults(func=cmd_tune)

@@ -180,3 +180,21 @@ def test_bad_tune_input_exits_2_and_writes_nothing(tmp_path, capsys, extra, fiel
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"rftc tune: {field}")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["tune", "sweep"])
+@pytest.mark.parametrize("workers", ["0", "-3"])
+def test_workers_below_one_exit_2_before_any_cluster_starts(tmp_path, capsys, monkeypatch, command, workers):
+    import rftc.sweep
+
+    def no_cluster(*args, **kwargs):
+        raise AssertionError("a cluster was started")
+
+    # `workers or default_workers()` would take 0 for "every core": the check must come first
+    monkeypatch.setattr(rftc.sweep, "dask_client", no_cluster)
+    out = tmp_path / "t"
+    extra = ["--sensor", "encoder:12", "--budget", "3", "--realisations", "1"] if command == "tune" else []
+    assert main([command, str(EXAMPLE), "--workers", workers, "-o", str(out), *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"rftc {command}: --workers"), err
+    assert not out.exists()
