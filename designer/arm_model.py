@@ -159,8 +159,12 @@ def inertia(q: Vector, p: ArmParams, ops: Ops) -> Matrix:
     J lists of J scalars, M[j][k].
     """
     _check(q, p)
-    const, coef = _terms(p)
-    n, angles = p.joints, _Angles(q, ops)
+    return _inertia(_terms(p), _Angles(q, ops))
+
+
+def _inertia(terms: tuple[Matrix, list[list[dict[tuple[int, int], Scalar]]]], angles: _Angles) -> Matrix:
+    const, coef = terms
+    n = len(const)
     out: Matrix = [[0] * n for _ in range(n)]
     for j in range(n):
         for k in range(j, n):
@@ -175,8 +179,11 @@ def inertia(q: Vector, p: ArmParams, ops: Ops) -> Matrix:
 def inertia_derivative(q: Vector, p: ArmParams, ops: Ops, i: int) -> Matrix:
     """∂M/∂q_i, from the closed form (each cos φ_ab contributes −sin φ_ab when b < i ≤ a)."""
     _check(q, p)
-    _, coef = _terms(p)
-    n, angles = p.joints, _Angles(q, ops)
+    return _derivative(_terms(p)[1], _Angles(q, ops), i)
+
+
+def _derivative(coef: list[list[dict[tuple[int, int], Scalar]]], angles: _Angles, i: int) -> Matrix:
+    n = len(coef)
     out: Matrix = [[0] * n for _ in range(n)]
     for j in range(n):
         for k in range(n):
@@ -186,14 +193,20 @@ def inertia_derivative(q: Vector, p: ArmParams, ops: Ops, i: int) -> Matrix:
     return out
 
 
+def _derivatives(coef: list[list[dict[tuple[int, int], Scalar]]], angles: _Angles) -> list[Matrix]:
+    """∂M/∂q_i for every i, from one set of terms and one set of angles."""
+    return [_derivative(coef, angles, i) for i in range(len(coef))]
+
+
 def coriolis_matrix(q: Vector, qd: Vector, p: ArmParams, ops: Ops) -> Matrix:
     """C(q, q̇) from the Christoffel symbols, C_jk = Σ_i ½(∂_i M_jk + ∂_k M_ji − ∂_j M_ki)·q̇_i.
 
     This choice makes Ṁ − 2C skew-symmetric (the passivity property a test checks).
     """
+    _check(q, p)
     _check(qd, p)
     n = p.joints
-    dm = [inertia_derivative(q, p, ops, i) for i in range(n)]
+    dm = _derivatives(_terms(p)[1], _Angles(q, ops))
     out: Matrix = [[0] * n for _ in range(n)]
     for j in range(n):
         for k in range(n):
@@ -204,9 +217,13 @@ def coriolis_matrix(q: Vector, qd: Vector, p: ArmParams, ops: Ops) -> Matrix:
 
 def coriolis(q: Vector, qd: Vector, p: ArmParams, ops: Ops) -> Vector:
     """C(q, q̇)·q̇ = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q, the Coriolis and centrifugal torques [N·m]."""
+    _check(q, p)
     _check(qd, p)
-    n = p.joints
-    dm = [inertia_derivative(q, p, ops, i) for i in range(n)]
+    return _coriolis(_derivatives(_terms(p)[1], _Angles(q, ops)), qd)
+
+
+def _coriolis(dm: list[Matrix], qd: Vector) -> Vector:
+    n = len(dm)
     out: Vector = []
     for j in range(n):
         acc: Scalar = 0
@@ -215,6 +232,15 @@ def coriolis(q: Vector, qd: Vector, p: ArmParams, ops: Ops) -> Vector:
                 acc = acc + (dm[i][j][k] - dm[j][k][i] / 2) * qd[i] * qd[k]
         out.append(acc)
     return out
+
+
+def dynamics(q: Vector, qd: Vector, p: ArmParams, ops: Ops) -> tuple[Matrix, Vector, Vector]:
+    """(M(q), C(q, q̇)·q̇, G(q)), the same expressions as :func:`inertia`, :func:`coriolis`
+    and :func:`gravity`, from one set of M's terms and one set of sin and cos of the angles."""
+    _check(q, p)
+    _check(qd, p)
+    terms, angles = _terms(p), _Angles(q, ops)
+    return _inertia(terms, angles), _coriolis(_derivatives(terms[1], angles), qd), _gravity(p, angles)
 
 
 def _weights(p: ArmParams) -> Vector:
@@ -234,8 +260,12 @@ def gravity(q: Vector, p: ArmParams, ops: Ops) -> Vector:
     G_k = Σ_{a≥k} W_a (g_x sin θ_a − g_y cos θ_a).
     """
     _check(q, p)
+    return _gravity(p, _Angles(q, ops))
+
+
+def _gravity(p: ArmParams, angles: _Angles) -> Vector:
     gx, gy = p.gravity
-    angles, w = _Angles(q, ops), _weights(p)
+    w = _weights(p)
     terms = [w[a] * (gx * angles.sin(-1, a) - gy * angles.cos(-1, a)) for a in range(p.joints)]
     out: Vector = []
     for k in range(p.joints):
@@ -303,7 +333,7 @@ def solve_spd(m: Matrix, b: Vector) -> Vector:
 
 def inverse_dynamics(q: Vector, qd: Vector, qdd: Vector, p: ArmParams, ops: Ops) -> Vector:
     """τ = M(q) q̈ + C(q, q̇) q̇ + G(q) (no friction, no disturbance)."""
-    m, c, g = inertia(q, p, ops), coriolis(q, qd, p, ops), gravity(q, p, ops)
+    m, c, g = dynamics(q, qd, p, ops)
     out: Vector = []
     for j in range(p.joints):
         acc = c[j] + g[j]
@@ -315,5 +345,5 @@ def inverse_dynamics(q: Vector, qd: Vector, qdd: Vector, p: ArmParams, ops: Ops)
 
 def forward_dynamics(q: Vector, qd: Vector, tau: Vector, p: ArmParams, ops: Ops) -> Vector:
     """q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − G(q)), by :func:`solve_spd`."""
-    c, g = coriolis(q, qd, p, ops), gravity(q, p, ops)
-    return solve_spd(inertia(q, p, ops), [tau[j] - c[j] - g[j] for j in range(p.joints)])
+    m, c, g = dynamics(q, qd, p, ops)
+    return solve_spd(m, [tau[j] - c[j] - g[j] for j in range(p.joints)])

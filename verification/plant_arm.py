@@ -19,7 +19,7 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 
-from rftc.designer.arm_model import ArmParams, Link, coriolis, gravity, inertia, solve_spd
+from rftc.designer.arm_model import ArmParams, Link, dynamics, inertia, solve_spd
 from rftc.designer.errors import SpecError
 from rftc.designer.rig_arm import ArmRig
 from rftc.designer.spec import Spec
@@ -105,12 +105,12 @@ class ArmModel(PlantModel):
         arm = self.arm(p)
         q = [x[2 * j] for j in range(self.joints)]
         qd = [x[2 * j + 1] for j in range(self.joints)]
-        c, g = coriolis(q, qd, arm, ca), gravity(q, arm, ca)
+        m, c, g = dynamics(q, qd, arm, ca)
         rest = []
         for j in range(self.joints):
             b, fc, veps = self._friction(p, j)
             rest.append(tau[j] + w[j] - c[j] - g[j] - b * qd[j] - fc * ca.tanh(qd[j] / veps))
-        qdd = solve_spd(inertia(q, arm, ca), rest)
+        qdd = solve_spd(m, rest)
         return ca.vertcat(*(v for j in range(self.joints) for v in (qd[j], qdd[j])))
 
     def _torque(self, u: ca.SX, load: ca.SX) -> list[ca.SX]:
@@ -201,8 +201,8 @@ def arm_functions(joints: int) -> ArmFunctions:
     a = ca.SX.sym("a", 2 + 5 * joints)
     arm = ArmParams(tuple(Link(*(a[2 + 5 * j + i] for i in range(5))) for j in range(joints)), (a[0], a[1]))
     ql, qdl = [q[j] for j in range(joints)], [qd[j] for j in range(joints)]
-    m = inertia(ql, arm, ca)
-    bias = [c + g for c, g in zip(coriolis(ql, qdl, arm, ca), gravity(ql, arm, ca))]
+    m, cqd, g = dynamics(ql, qdl, arm, ca)
+    bias = [c + gj for c, gj in zip(cqd, g)]
     qdd = solve_spd(m, [tau[j] - bias[j] for j in range(joints)])
     return ArmFunctions(
         ca.Function("arm_inertia", [q, a], [ca.vertcat(*[ca.horzcat(*row) for row in m])]),
