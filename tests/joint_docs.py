@@ -33,13 +33,15 @@ def doc(**changes: object) -> dict:
     return out
 
 
-def design(inertia: str = "matrix", scheme: str = "euler", scalar: str = "double", d: dict | None = None, limit: int | None = None) -> JointsDesign:
+def design(
+    inertia: str = "matrix", scheme: str = "euler", scalar: str = "double", d: dict | None = None, limit: int | None = None, pow: str = "libm"
+) -> JointsDesign:
     """The BASE design with M0 = the matrix, its diagonal, or the model of ARM; ``limit``
-    replaces the torque bounds ±50 N·m."""
+    replaces the torque bounds ±50 N·m; ``pow`` is codegen.pow."""
     data = copy.deepcopy(d or BASE)
     if limit is not None:
         data["controller"] = {**data["controller"], "u_min": -limit, "u_max": limit}
-    data["codegen"] = {"scheme": scheme, "scalar": scalar}
+    data["codegen"] = {"scheme": scheme, "scalar": scalar, "pow": pow}
     spec = parse_joints_spec(data)
     if inertia == "diagonal":
         m = spec.inertia.matrix

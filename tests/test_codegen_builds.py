@@ -264,3 +264,31 @@ def test_tunable_c_builds_with_the_strict_flags_and_any_real(tmp_path, scalar):
             for real in ("", "float", "double", "long double"):
                 override = [f"-D{design.name.upper()}_REAL={real}"] if real else []
                 run([cc, *STRICT, *override, "-fsyntax-only", f"-I{folder}", f"-I{folder / 'sources'}", *sources])
+
+
+#: libm's functions a controller's C could reference, at both precisions
+_LIBM_NAMES = {f + suffix for f in ("pow", "exp2", "log2", "fabs", "copysign", "log", "exp", "sin", "cos") for suffix in ("", "f")}
+
+
+@pytest.mark.parametrize("how", ["libm", "exp2log2"])
+@pytest.mark.parametrize(
+    "kind, scalar, scheme",
+    [("ft", "double", "euler"), ("ft", "float", "rk4"), ("ft", "double", "implicit"), ("lin", "float", "euler"), ("tunable", "double", "rk4")],
+)
+def test_the_header_names_exactly_the_libm_functions_the_object_references(tmp_path, how, kind, scalar, scheme):
+    # the second method: the symbols the compiled object leaves to libm (-fno-builtin keeps
+    # gcc from open-coding fabs and copysign, so every call the C makes shows in nm -u)
+    doc = example_doc() if kind == "tunable" else minimal_doc(2, 3)
+    doc["codegen"] = {"scalar": scalar, "scheme": scheme, "pow": how}
+    if kind == "tunable":
+        doc["codegen"]["tunable"] = ["observer.bandwidth", "controller.bandwidth"]
+    if kind == "lin":
+        doc["controller"]["rho"] = 1
+        doc["observer"]["iota"] = 0
+    design = derive(parse_spec(doc))
+    folder = write(design, tmp_path / "c")
+    run(["gcc", "-std=c99", "-O0", "-fno-builtin", "-c", f"{design.name}.c", "-o", "c.o"], cwd=folder)
+    referenced = set(run(["nm", "-u", "c.o"], cwd=folder).split()) & _LIBM_NAMES
+    [named] = re.findall(r"\* functions \(([a-z0-9_, ]+)\) and literal suffixes", (folder / f"{design.name}.h").read_text())
+    assert set(named.split(", ")) - {"none"} == referenced, named
+    assert (named == "none") == (not referenced)

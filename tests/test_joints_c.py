@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import shutil
 from fractions import Fraction as F
 from functools import lru_cache
@@ -250,3 +251,22 @@ def test_init_with_a_non_finite_measurement_flags_it(tmp_path):
     s = lib.init(np.array([0.2, math.nan]))
     x = lib.xhat(s)
     assert s.fault == 1 and s.faults == 1 and x[0] == 0.2 and x[5] == 0.0 and np.all(np.isfinite(x))
+
+
+#: libm's functions a controller's C could reference, at both precisions
+_LIBM_NAMES = {f + suffix for f in ("pow", "exp2", "log2", "fabs", "copysign", "log", "exp", "sin", "cos") for suffix in ("", "f")}
+
+
+@pytest.mark.parametrize("how", ["libm", "exp2log2"])
+@pytest.mark.parametrize("scalar, scheme", [("double", "euler"), ("float", "euler"), ("double", "rk4")])
+def test_the_header_names_exactly_the_libm_functions_the_object_references(tmp_path, how, scalar, scheme):
+    # the second method: the symbols the compiled object leaves to libm (-fno-builtin keeps
+    # gcc from open-coding fabs and copysign, so every call the C makes shows in nm -u)
+    found = design("model", scheme, scalar, pow=how)
+    for d in (found, found.baseline()):
+        files = generate_files(d)
+        write_tree(tmp_path / d.name, {f"{d.name}.c": files[f"{d.name}.c"], f"{d.name}.h": files[f"{d.name}.h"]})
+        run(["gcc", "-std=c99", "-O0", "-fno-builtin", "-c", f"{d.name}.c", "-o", "c.o"], cwd=tmp_path / d.name)
+        undefined = set(run(["nm", "-u", "c.o"], cwd=tmp_path / d.name).split())
+        [named] = re.findall(r"\* \(([a-z0-9_, ]+)\) and literal suffixes", files[f"{d.name}.h"])
+        assert set(named.split(", ")) - {"none"} == undefined & _LIBM_NAMES, (d.name, named)

@@ -215,14 +215,6 @@ def _cost_note(design: Design, pr: C99Printer) -> str:
     return note
 
 
-def _math_functions(design: Design, pr: C99Printer) -> str:
-    powers = [pr.scalar.exp2, pr.scalar.log2] if design.spec.codegen.pow == "exp2log2" else [pr.scalar.pow]
-    names = [*powers, pr.scalar.fabs, pr.scalar.copysign]
-    if libm_calls_per_step(design)["log"]:
-        names += [pr.scalar.log, pr.scalar.exp]
-    return ", ".join(names)
-
-
 def _rhs_comment(design: Design) -> list[str]:
     if design.spec.observer.iota == 0:
         return ["dx = f(x, y, u), eq. (11) with iota = 0 (the linear GPIO, eq. 21):", "every equation k carries l_k*e."]
@@ -285,7 +277,7 @@ def render_context(design: Design) -> RenderContext:
         law_after_observe=scheme.law_after_observe,
         zero=f"({name}_real)0",
         cost_note=_cost_note(design, pr),
-        math_functions=_math_functions(design, pr),
+        math_functions=", ".join(pr.libm_functions()),  # after every line is printed, as math_lines
         rhs_comment=_rhs_comment(design),
         rows=_rows(design),
         psi0_exact=ff(spec.psi0),

@@ -29,7 +29,7 @@ from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import get_scheme
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.targets.c99 import _constants, pow_calls_per_step
-from rftc.designer.targets.c99_print import SCALARS, C99Printer
+from rftc.designer.targets.c99_print import SCALARS, C99Printer, libm_names
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,7 @@ class JointContext:
     kind: str
     rows: list[str]
     math_lines: list[str]  # the libm wrappers this joint's lines call (C99Printer.math_lines)
+    libm_used: frozenset[str]  # the libm functions those wrappers call (C99Printer.used)
 
 
 def joint_printer(design: JointsDesign, j: int) -> C99Printer:
@@ -94,6 +95,7 @@ def _joint(design: JointsDesign, j: int, offset: int) -> JointContext:
         kind="linear GPIO + GPI (eq. 21)" if d.is_linear else "FTSO (eq. 11) + FTOF law (eq. 12)",
         rows=rows,
         math_lines=pr.math_lines(),  # after every line above is printed
+        libm_used=pr.used(),
     )
 
 
@@ -206,7 +208,7 @@ def render_context(design: JointsDesign) -> Mapping[str, object]:
         math_lines += [line for line in jt.math_lines if line not in math_lines]
     pows = sum(pow_calls_per_step(d) for d in design.joints)
     trig = [f"{fn}{sc.suffix}" for fn in ("sin", "cos") if any(f"{fn}{sc.suffix}(" in line for line in inertia.model_lines)]
-    libm = [sc.pow, sc.fabs, sc.copysign, *trig]
+    libm = [*libm_names(sc, frozenset().union(*(jt.libm_used for jt in joints))), *trig]
     members = [
         (f"{design.name}_real xhat[{design.name.upper()}_NX];", "the joints' estimates, one block per joint (above)"),
         (f"{design.name}_real u[{design.name.upper()}_J];", "last applied torques (0 after init)"),

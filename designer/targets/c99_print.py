@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -93,6 +94,14 @@ SCALARS = {
     "double": Scalar("double", "", 17, "pow", "fabs", "copysign", "log", "exp", "exp2", "log2"),
     "float": Scalar("float", "f", 9, "powf", "fabsf", "copysignf", "logf", "expf", "exp2f", "log2f"),
 }
+
+
+def libm_names(scalar: Scalar, used: Iterable[str]) -> list[str]:
+    """The libm names, at ``scalar``'s precision, of the functions ``used`` (``"pow"``, ...),
+    in the order their wrappers are printed."""
+    return [getattr(scalar, f) for f in _LIBM if f in set(used)]
+
+
 #: What the header says of each ``codegen.pow``: the powers' accuracy.
 POW_ACCURACY = {
     "libm": "powers by libm pow (under 1 ulp)",
@@ -138,6 +147,15 @@ class C99Printer:
         if self.pow == "exp2log2":
             return self.call("exp2", f"{exponent} * {self.call('log2', base)}")
         return self.call("pow", base, exponent)
+
+    def used(self) -> frozenset[str]:
+        """The libm functions (``"pow"``, ``"fabs"``, ...) :meth:`call` has called so far."""
+        return frozenset(self._used)
+
+    def libm_functions(self) -> list[str]:
+        """The libm functions of the wrappers :meth:`call` has used, by their names at the
+        scalar's precision (``libm_names``): what the header says the C calls."""
+        return libm_names(self.scalar, self._used)
 
     def math_lines(self) -> list[str]:
         """The wrappers :meth:`call` has used: each converts to and from the libm function's own

@@ -29,7 +29,7 @@
  * -ffast-math (or -ffinite-math-only).
  *
  * Scalar type: PAPER_GPIC_REAL (default double) sets the storage type only; the maths
- * functions (pow, fabs, copysign) and literal suffixes were fixed when this file was
+ * functions (none) and literal suffixes were fixed when this file was
  * generated. For the other precision, regenerate with codegen.scalar.
  *
  * Cost: 0 pow calls per step; no heap, no globals, only <math.h>.
