@@ -46,20 +46,6 @@ class Scalar:
     exp2: str
     log2: str
 
-    def power(self, base: str, exponent: str, how: str) -> str:
-        """``base`` (≥ 0) to ``exponent``: libm's pow, or exp2(exponent·log2(base)) (``codegen.pow``).
-
-        exp2log2 is the cheaper pair of calls; its relative error is about
-        (|exponent·log2 base| + 2)·2^-52 (POW_ACCURACY), pow's under one ulp. A zero base
-        gives log2 = −inf and exp2(−inf) = 0, pow's answer for a positive exponent.
-
-        Examples
-        --------
-        >>> SCALARS["float"].power("a", "R", "exp2log2")
-        'exp2f(R * log2f(a))'
-        """
-        return f"{self.exp2}({exponent} * {self.log2}({base}))" if how == "exp2log2" else f"{self.pow}({base}, {exponent})"
-
     def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
         """The C literal of ``value``; SpecError when the type cannot hold it.
 
@@ -143,7 +129,13 @@ class C99Printer:
         return f"{self.name}_{function}_({', '.join(args)})"
 
     def power(self, base: str, exponent: str) -> str:
-        """``base`` (≥ 0) to ``exponent`` by ``codegen.pow`` (:meth:`Scalar.power`), through the wrappers."""
+        """``base`` (≥ 0) to ``exponent`` through the wrappers: libm's pow, or
+        exp2(exponent·log2(base)) (``codegen.pow``).
+
+        exp2log2 is the cheaper pair of calls; its relative error is about
+        (|exponent·log2 base| + 2)·2^-52 (POW_ACCURACY), pow's under one ulp. A zero base
+        gives log2 = −inf and exp2(−inf) = 0, pow's answer for a positive exponent.
+        """
         if self.pow == "exp2log2":
             return self.call("exp2", f"{exponent} * {self.call('log2', base)}")
         return self.call("pow", base, exponent)
