@@ -165,7 +165,7 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: f
     verification runs in one forked child with a time limit, as a single joint's checks
     do one by one (``c_child``): a crash, abort or hang of the C is one line and exit 1."""
     from rftc.verification.c_child import default_time_limit, run_in_child
-    from rftc.verification.joints_experiments import CLOSED_LOOP_S, REPLAY_TOL, check_run, verify_joints
+    from rftc.verification.joints_experiments import CLOSED_LOOP_S, REPLAY_TOL, check_run, prepare_verify_joints, verify_joints
 
     if args.set:
         # a malformed pair gets its own message first; a well-formed one has nothing to set
@@ -182,6 +182,7 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: f
             if (folder / f"{name}.h").is_file() and (folder / f"{name}.c").is_file():
                 given[name] = {f"{name}.{ext}": (folder / f"{name}.{ext}").read_text() for ext in ("h", "c")}
     check_run(design)  # the run's lengths and rates: exit 2 before the child forks
+    prepare_verify_joints(design)
     samples = 2 * int(round(CLOSED_LOOP_S / float(design.spec.ts)))
     limit = time_limit if time_limit is not None else default_time_limit(samples) + 60  # + the reference's Python loop
     results = run_in_child(f"{design.name}: check 'replay and closed loop'", limit, lambda: verify_joints(design, given, args.experiment))

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 from pathlib import Path
 
 import pytest
+from cli_process import RFTC
 
 from rftc.cli import main
 
@@ -74,3 +77,17 @@ def test_design_json_and_refusals(capsys):
     assert "c99 only" in capsys.readouterr().err
     assert main(["sweep", str(EXAMPLE), "-o", "/nonexistent/never", "--vary", "sensor.bits=8"]) == 2
     assert "plant.joints" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["verify", "build"])
+def test_a_multi_joint_run_leaves_no_temporary_folder(tmp_path, command):
+    """Every loop and library compiles in a temporary folder: none is left in TMPDIR after
+    the run (the verify's forked child included)."""
+    private = tmp_path / "tmp"
+    private.mkdir()
+    rftc_dirs = lambda: sorted(p.name for p in private.iterdir() if p.name.startswith("rftc-"))  # noqa: E731
+    assert rftc_dirs() == []
+    out = ["-o", str(tmp_path / "out")] if command == "build" else []
+    done = subprocess.run([*RFTC, command, str(EXAMPLE), *out], env={**os.environ, "TMPDIR": str(private)}, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert rftc_dirs() == []

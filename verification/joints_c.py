@@ -6,6 +6,7 @@ its size checked against the compiler's ``sizeof``; arrays go in and out as nump
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import tempfile
 from pathlib import Path
@@ -91,13 +92,16 @@ class JointsLibrary:
 
 
 def build_joints_library(files: dict[str, str], design: JointsDesign, folder: Path | None = None, defines: tuple[str, ...] = ()) -> JointsLibrary:
-    """Write ``files`` (the generated C, possibly with a planted fault), compile, load."""
-    root = Path(folder) if folder is not None else Path(tempfile.mkdtemp(prefix="rftc-joints-"))
-    root.mkdir(parents=True, exist_ok=True)
-    name = design.name
-    for fname in (f"{name}.h", f"{name}.c"):
-        (root / fname).write_text(files[fname])
-    extra = root / f"{name}_sizeof.c"
-    extra.write_text(f'#include "{name}.h"\n' + _SIZEOF.format(name=name))
-    out = compile_shared([root / f"{name}.c", extra], [root], root / f"lib{name}.so", defines)
-    return JointsLibrary(out, design)
+    """Write ``files`` (the generated C, possibly with a planted fault), compile, load; in
+    ``folder`` when given (kept), else in a temporary folder removed once the library is
+    loaded (a loaded library outlives its file)."""
+    with contextlib.ExitStack() as stack:
+        root = Path(folder) if folder is not None else Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="rftc-joints-")))
+        root.mkdir(parents=True, exist_ok=True)
+        name = design.name
+        for fname in (f"{name}.h", f"{name}.c"):
+            (root / fname).write_text(files[fname])
+        extra = root / f"{name}_sizeof.c"
+        extra.write_text(f'#include "{name}.h"\n' + _SIZEOF.format(name=name))
+        out = compile_shared([root / f"{name}.c", extra], [root], root / f"lib{name}.so", defines)
+        return JointsLibrary(out, design)

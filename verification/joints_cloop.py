@@ -9,6 +9,7 @@ sensor the two loops differ only in the controller.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import tempfile
 import time
@@ -97,16 +98,19 @@ class JointsCLoop:
     """A compiled loop of one controller's C and one plant model."""
 
     def __init__(self, files: dict[str, str], design: JointsDesign, plant: Plant, folder: Path | None = None) -> None:
-        root = Path(folder) if folder is not None else Path(tempfile.mkdtemp(prefix="rftc-jloop-"))
-        root.mkdir(parents=True, exist_ok=True)
-        name = design.name
-        for fname in (f"{name}.h", f"{name}.c"):
-            (root / fname).write_text(files[fname])
-        obj, plant_dir = plant_object(plant.model)  # the plant's C, compiled once per model and process
-        driver = _DRIVER.replace("@SENSOR_LINE@", sensor_line_source(design.J, plant.model.sensor.delay))
-        (root / "rftc_jdriver.c").write_text(driver.replace("@P@", name).replace("@U@", name.upper()))
-        lib = compile_shared([root / f"{name}.c", obj, root / "rftc_jdriver.c"], [root, plant_dir], root / f"libloop_{name}.so")
-        self.lib = ctypes.CDLL(str(lib))
+        """Compile and load; in ``folder`` when given (kept), else in a temporary folder
+        removed once the library is loaded (a loaded library outlives its file)."""
+        with contextlib.ExitStack() as stack:
+            root = Path(folder) if folder is not None else Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="rftc-jloop-")))
+            root.mkdir(parents=True, exist_ok=True)
+            name = design.name
+            for fname in (f"{name}.h", f"{name}.c"):
+                (root / fname).write_text(files[fname])
+            obj, plant_dir = plant_object(plant.model)  # the plant's C, compiled once per model and process
+            driver = _DRIVER.replace("@SENSOR_LINE@", sensor_line_source(design.J, plant.model.sensor.delay))
+            (root / "rftc_jdriver.c").write_text(driver.replace("@P@", name).replace("@U@", name.upper()))
+            lib = compile_shared([root / f"{name}.c", obj, root / "rftc_jdriver.c"], [root, plant_dir], root / f"libloop_{name}.so")
+            self.lib = ctypes.CDLL(str(lib))
         self.plant, self.J = plant, design.J
         dp = ctypes.POINTER(ctypes.c_double)
         self.fn = self.lib.rftc_joints_loop

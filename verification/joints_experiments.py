@@ -32,6 +32,7 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import Inertia, JointsDesign, derive_joints
 from rftc.designer.sensors import IDEAL
+from rftc.verification.cbuild import plant_object
 from rftc.verification.joints_c import build_joints_library
 from rftc.verification.joints_cloop import ArmRun, JointsCLoop, reference_arm_loop
 from rftc.verification.joints_loop import reference_stepper, replay, sinusoids
@@ -243,6 +244,13 @@ def _ideal_plant(design: JointsDesign) -> Plant:
     """The rig's arm read through an ideal sensor: what the verification compares on."""
     rig = design.spec.rig
     return arm_plant(dataclasses.replace(rig, sensor=IDEAL), float(design.spec.ts), SUBSTEPS)
+
+
+def prepare_verify_joints(design: JointsDesign) -> None:
+    """Compile the plant's C that :func:`verify_joints` links, here: a forked child that
+    compiled it would leave its folder behind (it ends by ``os._exit``, and only this
+    process removes the folders at exit)."""
+    plant_object(_ideal_plant(design).model)
 
 
 def verify_joints(design: JointsDesign, given: dict[str, dict[str, str]] | None = None, experiment: int = 1) -> list[Verification]:
