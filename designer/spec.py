@@ -23,8 +23,7 @@ from rftc.designer.rig import Rig, parse_rig
 from rftc.designer.schemes import SCHEMES as SCHEME_REGISTRY
 from rftc.designer.spec_text import parse_toml, read_spec_text
 from rftc.designer.table import Table
-from rftc.designer.tunable import SCHEMES as TUNABLE_SCHEMES
-from rftc.designer.tunable import check_tunable
+from rftc.designer.tunable import check_scheme, check_tunable
 
 MAX_ORDER = 32  # N = n + m; far beyond practice, it bounds the work of a malformed spec
 SCALARS = ("double", "float")
@@ -71,12 +70,7 @@ class CodegenSpec:
         for key, value, choices in (("scalar", self.scalar, SCALARS), ("scheme", self.scheme, SCHEMES), ("pow", self.pow, POWS)):
             if value not in choices:
                 raise SpecError(f"codegen.{key}", f"must be one of {', '.join(choices)}", value)
-        if self.tunable and self.scheme not in TUNABLE_SCHEMES:
-            raise SpecError(
-                "codegen.tunable",
-                f"works with codegen.scheme {' or '.join(TUNABLE_SCHEMES)} only (the implicit solve is sized for the spec's gains)",
-                self.scheme,
-            )
+        check_scheme(self.tunable, self.scheme)
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ that parsing a spec never imports sympy.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from fractions import Fraction
 from typing import TYPE_CHECKING
 
@@ -101,9 +102,14 @@ def check_tunable(raw: object, controller: Characteristic, observer: Characteris
         if why:
             raise SpecError(field, f"must name a parameter the gains depend on; {why}", entry)
         seen.append(entry)
-    if seen and scheme not in SCHEMES:
-        raise SpecError(FIELD, f"works with codegen.scheme {' or '.join(SCHEMES)} only (the implicit solve is sized for the spec's gains)", scheme)
+    check_scheme(seen, scheme)
     return tuple(seen)
+
+
+def check_scheme(tunable: Sequence[str], scheme: str) -> None:
+    """SpecError when parameters are ``tunable`` under a ``scheme`` whose C cannot take new gains."""
+    if tunable and scheme not in SCHEMES:
+        raise SpecError(FIELD, f"works with codegen.scheme {' or '.join(SCHEMES)} only (the implicit solve is sized for the spec's gains)", scheme)
 
 
 def value_in_c(value: Fraction, scalar: str) -> Fraction:

@@ -29,8 +29,6 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
 from rftc.designer.numbers import format_fraction as ff
@@ -38,7 +36,7 @@ from rftc.designer.targets.c99 import TUNABLE_OFF, TunableC
 
 if TYPE_CHECKING:
     import sympy
-from rftc.designer.tunable import FIELD, OK, OUTSIDE, UNREPRESENTABLE, c_name, check_tunable, symbol_name
+from rftc.designer.tunable import FIELD, OK, OUTSIDE, UNREPRESENTABLE, c_name, check_tunable, symbol_name, value_in_c
 
 #: the arrays of each section's gains: state member, size macro, the parameter name in the
 #: static functions, the gain symbol
@@ -58,13 +56,6 @@ class GainLine:
     def bit_identical(self) -> bool:
         """One correctly rounded operation (or none) on exact operands: RN(g) itself."""
         return self.roundings <= 1
-
-
-def _exact_in(value: Fraction, ctype: str) -> bool:
-    x = float(value)
-    if ctype == "float":
-        x = float(np.float32(x))
-    return Fraction(x) == value
 
 
 def _power_of_two(value: Fraction) -> bool:
@@ -119,7 +110,7 @@ def _gain_lines(expr: sympy.Expr, tuned: list[sympy.Symbol], pr_literal: object,
         factors, roundings = [], 0
         if value != 1 or not any(exps):
             factors.append(pr_literal(value, "a coefficient of the gain formula"))  # type: ignore[operator]
-            roundings += 0 if _exact_in(value, ctype) else 1
+            roundings += 0 if value_in_c(value, ctype) == value else 1
         for sym, k in zip(tuned, exps, strict=True):
             if k:
                 factors.append(powers.use(str(sym), k))
