@@ -170,3 +170,16 @@ def test_channels_of_every_kind_and_noise_per_channel():
     assert one.tolist() == np.random.default_rng(4).standard_normal(10).tolist()
     assert two.ravel()[:10].tolist() == one.tolist()  # drawn row after row
     assert not np.allclose(two[:, 0], two[:, 1])
+
+
+def test_the_single_channel_readings_of_the_arm_are_a_clear_error():
+    from rftc.designer.joints import derive_joints, parse_any_text
+
+    design = derive_joints(parse_any_text((Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml").read_text()))
+    plant = arm_plant(design.spec.rig, float(design.spec.ts), 4)
+    x = np.zeros(plant.model.nx)
+    with pytest.raises(ValueError, match="2 channels"):
+        plant.output(x)
+    with pytest.raises(ValueError, match="2 channels"):
+        plant.true_output(x[None, :])
+    assert plant.outputs(x).shape == (2,) and plant.true_outputs(x[None, :]).shape == (1, 2)  # the channels' own methods

@@ -96,12 +96,20 @@ class Plant:
             raise ValueError(f"plant {self.model}: expected {self.model.n_params} params and {self.model.nx} states")
 
     def output(self, x: np.ndarray, nu: float = 0.0) -> float:
-        """The sensor's measurement of one state with the sample's normal draw ``nu`` (no delay)."""
+        """The sensor's measurement of one state with the sample's normal draw ``nu`` (no delay);
+        a single-channel plant's (ValueError for more channels: :meth:`outputs`)."""
+        self._one_channel("output")
         return float(plant_functions(self.model)[1](x, nu, np.asarray(self.params)))
 
     def true_output(self, x: np.ndarray) -> np.ndarray:
-        """h(x) of every row of ``x`` (K, nx): the controlled output, before the sensor."""
+        """h(x) of every row of ``x`` (K, nx): the controlled output, before the sensor; a
+        single-channel plant's (ValueError for more channels: :meth:`true_outputs`)."""
+        self._one_channel("true_output")
         return x[:, self.model.output_state]
+
+    def _one_channel(self, method: str) -> None:
+        if self.model.channels != 1:
+            raise ValueError(f"Plant.{method} reads one channel; this {type(self.model).__name__} has {self.model.channels} channels: use Plant.{method}s")
 
     def outputs(self, x: np.ndarray, nu: np.ndarray | float = 0.0) -> np.ndarray:
         """Every channel's measurement (``channels`` values) with the sample's draws ``nu``."""
