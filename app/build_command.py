@@ -76,6 +76,12 @@ def produce(
     what they need is there. A step's timing is when its results were in.
     """
     prepare_verify(design)  # the plant's C compiles while the report's modules load
+    from rftc.verification import finite_time
+    from rftc.verification import suite as suite_runs
+    from rftc.verification.reference_c import compiled_loop, start_compiles
+
+    loops = suite_runs.reference_keys(design) | finite_time.reference_keys(design)
+    start_compiles(loops)  # on the other core, while this process generates the C
     from rftc.results import dumps, results_document
     from rftc.verification.finite_time import finite_time_study
     from rftc.verification.pool import Pool, call
@@ -94,6 +100,8 @@ def produce(
         sweep = PoolWork(plan.work, plan.batch)
     tasks = suite_tasks(design)
     order = tasks.longest_first()
+    for key in loops:
+        compiled_loop(*key)  # loaded before the workers fork: each structure compiled once
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp, Pool() as pool:
         checks = verify_tasks(design, Path(tmp), c_files)  # before the workers fork: compiles the plant's C once
         suite_futures = [pool.submit(call, t) for t in order[:3]]

@@ -3,17 +3,20 @@
 Run: python bench/sim_throughput.py [--spec SPEC] [--repeat R]
 For 1e4, 1e5 and 1e6 samples of experiment 1's loop (the paper's design and its linear
 baseline on the simulated manipulator, the horizon stretched to K samples), prints
-samples/s of the reference (one CasADi call per 100-sample chunk on numpy memory) and of
-the generated C with the CasADi-generated plant in one C loop. Timings are the median of
-R runs of the simulation proper; building the CasADi functions (first call minus its
-evaluation: paid once per structure, whatever the horizon) and compiling the C are timed
-once, separately. Not a test: numbers depend on the machine.
+samples/s of the reference on CasADi's VM (``RFTC_REFERENCE=vm``: one call per 100-sample
+chunk on numpy memory), of the reference compiled (CasADi's C of the same step,
+``verification/reference_c.py``; the same values bit for bit) and of the generated C with
+the CasADi-generated plant in one C loop. Timings are the median of R runs of the
+simulation proper; building the CasADi functions (first VM call minus its evaluation: paid
+once per structure, whatever the horizon), compiling the reference's step and compiling
+the C are timed once, separately. Not a test: numbers depend on the machine.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import platform
 import statistics
 import tempfile
@@ -29,6 +32,7 @@ from rftc.verification.cbuild import build_library
 from rftc.verification.experiments import experiment_signals, paper_experiment, rig_plant
 from rftc.verification.files import write_tree
 from rftc.verification.reference import ReferenceController
+from rftc.verification.reference_c import ENGINE_ENV, compiled_loop
 from rftc.verification.reference_loop import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,11 +44,11 @@ def _median_rate(fn, samples: int, repeat: int) -> float:
     return samples / statistics.median(fn().seconds for _ in range(repeat))
 
 
-def print_table(spec_path: str, sizes: tuple[int, ...] = SIZES, repeat: int = 3) -> list[tuple[str, int, float, float]]:
-    """Print the throughput table; return (design, samples, reference/s, C loop/s) rows."""
+def print_table(spec_path: str, sizes: tuple[int, ...] = SIZES, repeat: int = 3) -> list[tuple[str, int, float, float, float]]:
+    """Print the throughput table; return (design, samples, VM/s, compiled reference/s, C loop/s) rows."""
     base = derive(load_spec(spec_path))
     rows = []
-    print(f"{'design':<12}{'samples':>10}{'build s':>9}{'reference/s':>13}{'compile s':>11}{'C loop/s':>12}")
+    print(f"{'design':<12}{'samples':>10}{'build s':>9}{'VM/s':>10}{'compile s':>11}{'compiled/s':>12}{'compile s':>11}{'C loop/s':>12}")
     with tempfile.TemporaryDirectory(prefix="rftc-bench-") as tmp:
         for design in (base, base.baseline()):
             c_dir = Path(tmp) / design.name
@@ -54,16 +58,25 @@ def print_table(spec_path: str, sizes: tuple[int, ...] = SIZES, repeat: int = 3)
             lib = build_library(c_dir, design.name, plant.model)
             compile_s = time.perf_counter() - start
             controller = ReferenceController.from_design(design)
+            start = time.perf_counter()
+            compiled_loop(plant.model, controller.structure)
+            ref_compile_s = time.perf_counter() - start
             for samples in sizes:
                 exp = dataclasses.replace(paper_experiment(design.spec, 1), duration=Fraction(samples) * design.spec.ts)
                 signals = experiment_signals(design.spec, exp)
+                os.environ[ENGINE_ENV] = "vm"
                 start = time.perf_counter()
-                first = simulate(controller, plant, signals)  # builds and caches the horizon function
+                first = simulate(controller, plant, signals)  # builds and caches the chunk function
                 build_s = time.perf_counter() - start - first.seconds
+                vm_rate = _median_rate(lambda controller=controller, plant=plant, signals=signals: simulate(controller, plant, signals), samples, repeat)
+                del os.environ[ENGINE_ENV]
                 ref_rate = _median_rate(lambda controller=controller, plant=plant, signals=signals: simulate(controller, plant, signals), samples, repeat)
                 c_rate = _median_rate(lambda lib=lib, plant=plant, signals=signals: c_closed_loop(lib, plant, signals), samples, repeat)
-                print(f"{design.name:<12}{samples:>10}{build_s:>9.3f}{ref_rate:>13.3g}{compile_s:>11.3f}{c_rate:>12.3g}", flush=True)
-                rows.append((design.name, samples, ref_rate, c_rate))
+                print(
+                    f"{design.name:<12}{samples:>10}{build_s:>9.3f}{vm_rate:>10.3g}{ref_compile_s:>11.3f}{ref_rate:>12.3g}{compile_s:>11.3f}{c_rate:>12.3g}",
+                    flush=True,
+                )
+                rows.append((design.name, samples, vm_rate, ref_rate, c_rate))
     return rows
 
 

@@ -21,7 +21,9 @@ from rftc.designer.design import Design, derive
 from rftc.designer.spec import Spec, parse_spec
 from rftc.verification.experiments import sinusoid_reference
 from rftc.verification.plant_chain import chain_plant, xi_derivative
+from rftc.verification.plants import Plant
 from rftc.verification.reference import ReferenceController
+from rftc.verification.reference_c import LoopKey
 from rftc.verification.reference_loop import Signals, Trajectory, simulate
 
 FLOOR_WINDOW = 1.0  # s: one full period of the 1 Hz reference
@@ -90,6 +92,16 @@ def time_below(t: np.ndarray, error: np.ndarray, level: np.ndarray) -> float:
     return float(t[above[-1] + 1]) if above[-1] + 1 < t.size else float("inf")
 
 
+def _plant(design: Design, psi_factor: float = 1.0) -> Plant:
+    coeffs = tuple(np.array(xi_coefficients(design.m)))
+    return chain_plant(design.n, design.spec.ts, float(design.spec.psi0) * psi_factor, coeffs, initial_state(design.n))
+
+
+def reference_key(design: Design) -> LoopKey:
+    """What the compiled reference loop of :func:`chain_run` depends on (``reference_c``)."""
+    return _plant(design).model, ReferenceController.from_design(design).structure
+
+
 def chain_run(design: Design, duration: float = 4.0, amplitude: float = 0.5, frequency: float = 1.0, psi_factor: float = 1.0) -> ObserverRun:
     """Closed loop of ``design`` on the exact chain, tracking A·sin(2πft).
 
@@ -98,7 +110,7 @@ def chain_run(design: Design, duration: float = 4.0, amplitude: float = 0.5, fre
     """
     spec = design.spec
     coeffs = np.array(xi_coefficients(design.m))
-    plant = chain_plant(design.n, spec.ts, float(spec.psi0) * psi_factor, tuple(coeffs), initial_state(design.n))
+    plant = _plant(design, psi_factor)
     samples = int(round(duration / float(spec.ts)))
     t = np.arange(samples) * float(spec.ts)
     signals = Signals(t, sinusoid_reference(design.n, amplitude, frequency, t), np.zeros(samples))

@@ -27,6 +27,7 @@ from rftc.verification.plant_kinds import PLANT_KINDS, check_duration, plant_kin
 from rftc.verification.plant_kinds import rig_plant as _kind_plant
 from rftc.verification.plants import Channel, Plant
 from rftc.verification.reference import ReferenceController
+from rftc.verification.reference_c import LoopKey
 from rftc.verification.reference_loop import Signals, Trajectory, simulate
 from rftc.verification.sensors import noise_sequence
 
@@ -144,6 +145,11 @@ def run_experiment(design: Design, exp: Experiment, substeps: int = SUBSTEPS, st
     plant = rig_plant(design.spec, substeps)
     controller = ReferenceController.from_design(detuned(design, exp.gain_factor))
     return simulate(controller, plant, experiment_signals(design.spec, exp), stop)
+
+
+def reference_key(design: Design, exp: Experiment, substeps: int = SUBSTEPS) -> LoopKey:
+    """What the compiled reference loop of :func:`run_experiment` depends on (``reference_c``)."""
+    return rig_plant(design.spec, substeps).model, ReferenceController.from_design(detuned(design, exp.gain_factor)).structure
 
 
 def error_band(traj: Trajectory, window: tuple[float, float], channel: Channel) -> tuple[float, float]:

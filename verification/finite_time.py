@@ -42,6 +42,8 @@ import numpy as np
 from rftc.designer.design import Design, derive
 from rftc.designer.rig_chain import DEFAULT_REFERENCE, ChainRig
 from rftc.verification.chain import SETTLE_FACTOR, ObserverRun, chain_run, floors, time_below
+from rftc.verification.chain import reference_key as chain_reference_key
+from rftc.verification.reference_c import LoopKey
 
 DURATION = 4.0  # s: the GPIO with poles at −40 is at its floor well before the second half
 FLOOR_WINDOW = DURATION / 2  # s: the floor is the largest error over the last FLOOR_WINDOW
@@ -124,15 +126,24 @@ def _reference(design: Design) -> tuple[float, float]:
     return float(ref.amplitude), float(ref.frequency)
 
 
+def _studied(design: Design) -> dict[tuple[str, bool], Design]:
+    """The study's four runs: (FTSO or GPIO, at Ts/2?) -> the design sampled so."""
+    out = {}
+    for key, d in (("ft", design), ("linear", design.baseline())):
+        for half in (False, True):
+            out[key, half] = at_period(d, d.spec.ts / 2) if half else d
+    return out
+
+
+def reference_keys(design: Design) -> set[LoopKey]:
+    """The compiled reference loops :func:`finite_time_study` runs (``reference_c``)."""
+    return {chain_reference_key(d) for d in _studied(design).values()}
+
+
 def finite_time_study(design: Design) -> FiniteTimeStudy:
     """The design and its linear baseline on the exact chain at the spec's Ts and at Ts/2."""
-    baseline = design.baseline()
     amplitude, frequency = _reference(design)
-    runs = {}
-    for key, d in (("ft", design), ("linear", baseline)):
-        for half in (False, True):
-            sampled = at_period(d, d.spec.ts / 2) if half else d
-            runs[key, half] = chain_run(sampled, DURATION, amplitude, frequency)
+    runs = {which: chain_run(sampled, DURATION, amplitude, frequency) for which, sampled in _studied(design).items()}
     ft, lin = runs["ft", False], runs["linear", False]
     floor = {key: floors(run.t, run.error, FLOOR_WINDOW) for key, run in runs.items()}
     estimates = []
@@ -152,4 +163,4 @@ def finite_time_study(design: Design) -> FiniteTimeStudy:
             )
         )
     coeffs = tuple(float(c) for c in ft.coefficients)
-    return FiniteTimeStudy(design, baseline, float(design.spec.ts), amplitude, frequency, coeffs, ft, lin, tuple(estimates))
+    return FiniteTimeStudy(design, design.baseline(), float(design.spec.ts), amplitude, frequency, coeffs, ft, lin, tuple(estimates))

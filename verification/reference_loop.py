@@ -24,6 +24,7 @@ import numpy as np
 from rftc.verification.casadi_buffers import ZeroCopy, flat
 from rftc.verification.plants import Plant, PlantModel, plant_functions
 from rftc.verification.reference import ControllerStructure, ReferenceController, controller_functions, reference_scheme
+from rftc.verification.reference_c import compiled_loop
 
 
 @dataclass(frozen=True)
@@ -163,15 +164,14 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals, st
     # u_prev = 0 after init
     w0 = np.array([*plant.x0, *controller.initial_state(y0), 0.0, *line, *plant.params, *controller.params])
     samples = signals.samples
+    nx, width = plant.model.nx, plant.model.nx + s.N + 2
+    compiled = compiled_loop(plant.model, s)
     chunks = -(-samples // CHUNK)
     rows = np.column_stack([signals.r, signals.t, signals.load, nu])
-    # Pad to whole chunks by repeating the last sample; the padded outputs are dropped.
-    rows = flat(np.vstack([rows, np.repeat(rows[-1:], chunks * CHUNK - samples, axis=0)]))
-    nx, width = plant.model.nx, plant.model.nx + s.N + 2
+    if compiled is None:  # the VM: pad to whole chunks by repeating the last sample; the padded outputs are dropped
+        rows = np.vstack([rows, np.repeat(rows[-1:], chunks * CHUNK - samples, axis=0)])
+    rows = flat(rows)
     out = np.empty(chunks * CHUNK * width)
-    state, state_next = w0, np.empty_like(w0)
-    chunk = ZeroCopy(loop_chunk(plant.model, s))
-    ins, outs = CHUNK * (s.n + 4), CHUNK * width
     rows_out = out.reshape(chunks * CHUNK, width)
 
     def trajectory(a: int, b: int, seconds: float = 0.0) -> Trajectory:
@@ -191,8 +191,23 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals, st
 
     start = time.perf_counter()
     end, checked = samples, 0
+    ins = s.n + 4
+    if compiled is not None:
+        nz = compiled.nz
+        z, pp, pc = w0[:nz].copy(), flat(w0[nz : nz + plant.model.n_params].copy()), flat(w0[nz + plant.model.n_params :].copy())
+        block = samples if stop is None else STOP_CHECK * CHUNK  # stop sees the blocks the VM's chunks make
+        for a in range(0, samples, block):
+            done = min(a + block, samples)
+            compiled.run(z, rows[a * ins : done * ins], pp, pc, out[a * width : done * width])
+            if stop is not None and stop(trajectory(checked, done)):
+                end = done
+                break
+            checked = done
+        return trajectory(0, end, time.perf_counter() - start)
+    state, state_next = w0, np.empty_like(w0)
+    chunk = ZeroCopy(loop_chunk(plant.model, s))
     for j in range(chunks):
-        chunk((state, rows[j * ins : (j + 1) * ins]), (state_next, out[j * outs : (j + 1) * outs]))
+        chunk((state, rows[j * CHUNK * ins : (j + 1) * CHUNK * ins]), (state_next, out[j * CHUNK * width : (j + 1) * CHUNK * width]))
         state, state_next = state_next, state
         done = min((j + 1) * CHUNK, samples)
         if stop is not None and ((j + 1) % STOP_CHECK == 0 or done == samples):

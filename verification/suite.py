@@ -25,12 +25,22 @@ from rftc.designer.design import Design, derive
 from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import Spec
 from rftc.verification.disturbance import lumped_disturbance
-from rftc.verification.experiments import Experiment, detuned, experiment_signals, paper_experiment, rig_plant, run_experiment, with_sensor
+from rftc.verification.experiments import (
+    Experiment,
+    detuned,
+    experiment_signals,
+    paper_experiment,
+    reference_key,
+    rig_plant,
+    run_experiment,
+    with_sensor,
+)
 from rftc.verification.metrics import RunMetrics, run_metrics, shows_instability
 from rftc.verification.paper_facts import F_VALUES
 from rftc.verification.plant_kinds import plant_kind
 from rftc.verification.plants import PlantKind
 from rftc.verification.pool import Pool, call, shared
+from rftc.verification.reference_c import LoopKey
 from rftc.verification.reference_loop import Trajectory
 from rftc.verification.stability_interval import Interval, interval_around_one
 
@@ -177,6 +187,14 @@ def suite_tasks(design: Design) -> SuiteTasks:
     sweep = [partial(_compare, f"gain_f{float(f):g}", f"Experiment 3: f = {float(f):g}", design, baseline, paper_experiment(spec, 3, f)) for f in F_VALUES]
     intervals = (partial(stable_interval, design), partial(stable_interval, baseline))
     return SuiteTasks(tuple(comparisons), tuple(sweep), intervals, partial(linear_prediction, baseline))
+
+
+def reference_keys(design: Design) -> set[LoopKey]:
+    """The compiled reference loops the suite's runs use (``reference_c``): the rig with its
+    ideal sensor and with the encoder, for the design and its baseline (the gain factor and
+    the load are parameters and signals of the same loops)."""
+    exp1 = paper_experiment(design.spec, 1)
+    return {reference_key(v, exp1) for d in (design, design.baseline()) for v in (d, with_encoder(d, ENCODER_BITS))}
 
 
 def run_suite(design: Design, progress: Progress = lambda _msg: None, pool: Pool | None = None) -> Suite:
