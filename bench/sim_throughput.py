@@ -48,7 +48,7 @@ def print_table(spec_path: str, sizes: tuple[int, ...] = SIZES, repeat: int = 3)
     """Print the throughput table; return (design, samples, VM/s, compiled reference/s, C loop/s) rows."""
     base = derive(load_spec(spec_path))
     rows = []
-    print(f"{'design':<12}{'samples':>10}{'build s':>9}{'VM/s':>10}{'compile s':>11}{'compiled/s':>12}{'compile s':>11}{'C loop/s':>12}")
+    print(f"{'design':<12}{'samples':>10}{'VM build s':>12}{'VM/s':>10}{'ref compile s':>15}{'reference/s':>13}{'C compile s':>13}{'C loop/s':>12}")
     with tempfile.TemporaryDirectory(prefix="rftc-bench-") as tmp:
         for design in (base, base.baseline()):
             c_dir = Path(tmp) / design.name
@@ -73,7 +73,7 @@ def print_table(spec_path: str, sizes: tuple[int, ...] = SIZES, repeat: int = 3)
                 ref_rate = _median_rate(lambda controller=controller, plant=plant, signals=signals: simulate(controller, plant, signals), samples, repeat)
                 c_rate = _median_rate(lambda lib=lib, plant=plant, signals=signals: c_closed_loop(lib, plant, signals), samples, repeat)
                 print(
-                    f"{design.name:<12}{samples:>10}{build_s:>9.3f}{vm_rate:>10.3g}{ref_compile_s:>11.3f}{ref_rate:>12.3g}{compile_s:>11.3f}{c_rate:>12.3g}",
+                    f"{design.name:<12}{samples:>10}{build_s:>12.3f}{vm_rate:>10.3g}{ref_compile_s:>15.3f}{ref_rate:>13.3g}{compile_s:>13.3f}{c_rate:>12.3g}",
                     flush=True,
                 )
                 rows.append((design.name, samples, vm_rate, ref_rate, c_rate))

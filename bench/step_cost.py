@@ -210,7 +210,7 @@ def simulation_throughput(sizes: Sizes) -> list[tuple[str, int, float, float]]:
     return sim_throughput.print_table(str(EXAMPLE), sizes.sim_sizes, sizes.sim_repeat)
 
 
-def print_goals(all_cases: list[Case], results: list[Result], times: list[design_time.DesignTime], sim_rows: list[tuple[str, int, float, float]]) -> None:
+def print_goals(all_cases: list[Case], results: list[Result], times: list[design_time.DesignTime], sim_rows: list[tuple[str, int, float, float, float]]) -> None:
     """The goals, judged on the paper's design; the other orders are listed beside it."""
     print("\n## goals")
     implicit = [(c, r) for c, r in zip(all_cases, results) if c.label.endswith(IMPLICIT)]
@@ -259,13 +259,13 @@ def print_goals(all_cases: list[Case], results: list[Result], times: list[design
         print(f"- implicit step against CasADi's codegen of the same algorithm (Ir a/b, double): {casadi}")
     last = times[-1]
     print(report.goal(f"derive + render at N = {last.N} under {GOAL_DESIGN_S} s", last.total_s < GOAL_DESIGN_S, f"{last.total_s * 1e3:.1f} ms (median)"))
-    longest = max(k for _, k, _, _ in sim_rows)
-    at = [(name, ref, c) for name, k, ref, c in sim_rows if k == longest]
+    longest = max(k for _, k, _, _, _ in sim_rows)
+    at = [(name, ref, c) for name, k, _vm, ref, c in sim_rows if k == longest]
     print(
         report.goal(
             f"C-in-the-loop >= {GOAL_C_LOOP:.0e} samples/s (at {longest} samples)",
             all(c >= GOAL_C_LOOP for _, _, c in at),
-            ", ".join(f"{name} {c:.3g}/s (reference {ref:.3g}/s)" for name, ref, c in at),
+            ", ".join(f"{name} {c:.3g}/s (compiled reference {ref:.3g}/s)" for name, ref, c in at),
         )
     )
 

@@ -91,7 +91,7 @@ def test_design_time_rows(output: str) -> None:
 
 def test_simulation_throughput_rows(output: str) -> None:
     header, *rows = _section(output, "## 3.")
-    assert header == ["design", "samples", "build s", "reference/s", "compile s", "C loop/s"]
+    assert header == ["design", "samples", "VM build s", "VM/s", "ref compile s", "reference/s", "C compile s", "C loop/s"]
     assert [(r[0], r[1]) for r in rows] == [("paper", "1000"), ("paper_gpic", "1000")]
     for row in rows:
         assert all(v > 0 for v in _numbers(row[2:]))

@@ -189,6 +189,7 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals, st
             seconds=seconds,
         )
 
+    chunk = ZeroCopy(loop_chunk(plant.model, s)) if compiled is None else None
     start = time.perf_counter()
     end, checked = samples, 0
     ins = s.n + 4
@@ -204,8 +205,8 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals, st
                 break
             checked = done
         return trajectory(0, end, time.perf_counter() - start)
+    assert chunk is not None
     state, state_next = w0, np.empty_like(w0)
-    chunk = ZeroCopy(loop_chunk(plant.model, s))
     for j in range(chunks):
         chunk((state, rows[j * CHUNK * ins : (j + 1) * CHUNK * ins]), (state_next, out[j * CHUNK * width : (j + 1) * CHUNK * width]))
         state, state_next = state_next, state
