@@ -210,7 +210,9 @@ def simulation_throughput(sizes: Sizes) -> list[tuple[str, int, float, float]]:
     return sim_throughput.print_table(str(EXAMPLE), sizes.sim_sizes, sizes.sim_repeat)
 
 
-def print_goals(all_cases: list[Case], results: list[Result], times: list[design_time.DesignTime], sim_rows: list[tuple[str, int, float, float, float]]) -> None:
+def print_goals(
+    all_cases: list[Case], results: list[Result], times: list[design_time.DesignTime], sim_rows: list[tuple[str, int, float, float, float]]
+) -> None:
     """The goals, judged on the paper's design; the other orders are listed beside it."""
     print("\n## goals")
     implicit = [(c, r) for c, r in zip(all_cases, results) if c.label.endswith(IMPLICIT)]
