@@ -14,6 +14,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import lru_cache
 
 import numpy as np
 
@@ -105,7 +106,16 @@ def load_schedule(rig: Rig, ts: Fraction, samples: int) -> np.ndarray:
 
 
 def experiment_signals(spec: Spec, exp: Experiment) -> Signals:
-    """t_k = k·Ts, the sinusoid reference in model units, the load schedule, the sensor's draws."""
+    """t_k = k·Ts, the sinusoid reference in model units, the load schedule, the sensor's draws.
+
+    The gain factor is the controller's, so the runs of a bisection share one set of
+    signals: made once per process (read-only arrays, so that no run can change another's).
+    """
+    return _signals(spec, dataclasses.replace(exp, gain_factor=Fraction(1)))
+
+
+@lru_cache(maxsize=16)
+def _signals(spec: Spec, exp: Experiment) -> Signals:
     rig = require_rig(spec)
     plant_kind(spec)  # the rig's rules (its run's length, the Nyquist rate) before any array is made
     check_duration(exp.duration, spec.ts)
@@ -113,7 +123,11 @@ def experiment_signals(spec: Spec, exp: Experiment) -> Signals:
     t = np.arange(samples) * float(spec.ts)
     r = sinusoid_reference(spec.n, exp.amplitude_model, float(exp.frequency), t)
     load = load_schedule(rig, spec.ts, samples) if exp.load else np.zeros(samples)
-    return Signals(t, r, load, noise_sequence(rig.sensor, samples))
+    signals = Signals(t, r, load, noise_sequence(rig.sensor, samples))
+    for a in (t, r, load, signals.noise):
+        if a is not None:
+            a.setflags(write=False)
+    return signals
 
 
 def rig_plant(spec: Spec, substeps: int = SUBSTEPS) -> Plant:
