@@ -33,12 +33,24 @@ def paper():
     return certified_design(EXAMPLE)
 
 
+@pytest.fixture(autouse=True)
+def _compile_every_run(monkeypatch):
+    monkeypatch.setattr(reference_c, "COMPILE_FROM", 0)  # a short run would stay on the VM
+
+
 def _both(monkeypatch, run):
-    """(VM run, compiled run) of ``run()``."""
+    """(VM run, compiled run) of ``run()``; the second ran compiled."""
     monkeypatch.setenv(reference_c.ENGINE_ENV, "vm")
+    before = set(reference_c._COMPILES)
     vm = run()
+    assert set(reference_c._COMPILES) == before  # the VM run compiled nothing
     monkeypatch.delenv(reference_c.ENGINE_ENV)
-    return vm, run()
+    calls = []
+    real = reference_c.CompiledLoop.run
+    monkeypatch.setattr(reference_c.CompiledLoop, "run", lambda self, *a: calls.append(1) or real(self, *a))
+    compiled = run()
+    assert calls  # it did run compiled
+    return vm, compiled
 
 
 def _same(a, b) -> bool:
@@ -141,3 +153,18 @@ def test_the_build_precompiles_every_loop_its_runs_use(paper):
     chain = {chain_key(d) for d in (paper, paper.baseline())}
     chain |= {chain_key(finite_time.at_period(d, d.spec.ts / 2)) for d in (paper, paper.baseline())}
     assert chain == finite_time.reference_keys(paper)
+
+
+def test_a_single_short_run_stays_on_the_vm_and_a_second_compiles(monkeypatch, paper):
+    # rftc verify runs each structure once, for 6e4 samples: a compile would cost more than it saves
+    monkeypatch.setattr(reference_c, "COMPILE_FROM", 200_000)
+    monkeypatch.setattr(reference_c, "_COMPILES", {})
+    monkeypatch.setattr(reference_c, "_VM_RUNS", set())
+    exp = paper_experiment(paper.spec, 1)
+    key = reference_key(paper, exp)
+    first = run_experiment(paper, exp)
+    assert key not in reference_c._COMPILES
+    second = run_experiment(paper, exp)
+    assert key in reference_c._COMPILES and _same(first, second)
+    long = reference_key(paper.baseline(), exp)
+    assert reference_c.compiled_loop(*long, samples=200_000) is not None  # a long first run compiles at once

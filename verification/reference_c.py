@@ -155,14 +155,28 @@ def start_compiles(keys: Iterable[LoopKey]) -> None:
             _COMPILES[key] = _Compile(loop_step(*key), Path(tempfile.mkdtemp(dir=_root())), cc)
 
 
-def compiled_loop(model: PlantModel, structure: ControllerStructure) -> CompiledLoop | None:
-    """The loaded compiled step of this structure (compiled once per process), or None: VM."""
+#: Samples from which a first run compiles rather than use the VM: a compile (~0.2 s) costs
+#: what the VM spends over ~2e5 samples more than the compiled loop (7.6e5 against 2.3e6 per s).
+COMPILE_FROM = 200_000
+_VM_RUNS: set[LoopKey] = set()  # structures this process ran once on the VM
+
+
+def compiled_loop(model: PlantModel, structure: ControllerStructure, samples: int | None = None) -> CompiledLoop | None:
+    """The loaded compiled step of this structure, or None: run it on the VM.
+
+    A structure is compiled once per process: when :func:`start_compiles` named it, on its
+    second run, or on a first run of at least COMPILE_FROM ``samples`` (None: compile now).
+    A single short run (``rftc verify``'s one per design) stays on the VM, where it is cheaper.
+    """
     if _enabled() is None:
         return None
     key = (model, structure)
     held = _COMPILES.get(key)
     if held is not None and held.owner != os.getpid() and held.loaded is None:
         del _COMPILES[key]  # forked while another process's compile ran: that compile is not ours to wait for
+    if key not in _COMPILES and samples is not None and samples < COMPILE_FROM and key not in _VM_RUNS:
+        _VM_RUNS.add(key)
+        return None
     start_compiles([key])
     try:
         return _COMPILES[key].wait()

@@ -165,7 +165,7 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals, st
     w0 = np.array([*plant.x0, *controller.initial_state(y0), 0.0, *line, *plant.params, *controller.params])
     samples = signals.samples
     nx, width = plant.model.nx, plant.model.nx + s.N + 2
-    compiled = compiled_loop(plant.model, s)
+    compiled = compiled_loop(plant.model, s, samples)
     chunks = -(-samples // CHUNK)
     rows = np.column_stack([signals.r, signals.t, signals.load, nu])
     if compiled is None:  # the VM: pad to whole chunks by repeating the last sample; the padded outputs are dropped
