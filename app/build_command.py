@@ -28,6 +28,7 @@ if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
     from rftc.robustness import Robustness
     from rftc.verification.checks import VerificationReport
     from rftc.verification.finite_time import FiniteTimeStudy
+    from rftc.verification.reference_c import LoopKey
     from rftc.verification.suite import Suite
 
 #: encoder zero offsets per row of the sensor-robustness section, unless --sensor-realisations
@@ -82,13 +83,7 @@ def produce(
     the verifications, the experiments, then the robustness runs and the figures as soon as
     what they need is there. A step's timing is when its results were in.
     """
-    prepare_verify(design)  # the plant's C compiles while the report's modules load
-    from rftc.verification import finite_time
-    from rftc.verification import suite as suite_runs
-    from rftc.verification.reference_c import compiled_loop, start_compiles
-
-    loops = suite_runs.reference_keys(design) | finite_time.reference_keys(design)
-    start_compiles(loops)  # on the other core, while this process generates the C
+    loops = start_compiles(design)
     from rftc.results import dumps, results_document
     from rftc.verification.finite_time import finite_time_study
     from rftc.verification.pool import Pool, call
@@ -107,6 +102,8 @@ def produce(
         sweep = PoolWork(plan.work, plan.batch)
     tasks = suite_tasks(design)
     order = tasks.longest_first()
+    from rftc.verification.reference_c import compiled_loop
+
     for key in loops:
         compiled_loop(*key)  # loaded before the workers fork: each structure compiled once
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp, Pool() as pool:
@@ -223,6 +220,20 @@ def documents(
     return files, passed, facts
 
 
+def start_compiles(design: Design) -> set[LoopKey]:
+    """Start, in the background, the compiles the build's runs need: the plant's C that
+    ``verify`` links and the compiled reference loops (``verification/reference_c.py``) of
+    the suite and the finite-time study. Returns the loops' keys; starting twice is free."""
+    from rftc.verification import finite_time
+    from rftc.verification import suite as suite_runs
+    from rftc.verification.reference_c import start_compiles as start_loops
+
+    prepare_verify(design)
+    loops = suite_runs.reference_keys(design) | finite_time.reference_keys(design)
+    start_loops(loops)
+    return loops
+
+
 def generate_both(design: Design | JointsDesign) -> dict[str, dict[str, str]]:
     """The C of the design and of its linear baseline, by design name: generated once per
     build, for the folder's check and for what the build verifies and writes."""
@@ -257,6 +268,8 @@ def finish(command: str, args: argparse.Namespace, files: dict[str, str | bytes]
 
 def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     design = _certified(args.spec)
+    if isinstance(design, Design):
+        start_compiles(design)  # on the other core, while this process generates the C and loads the report's modules
     c_files = generate_both(design)
     spec_text = read_spec_text(args.spec)
     if not isinstance(design, Design):
