@@ -100,12 +100,16 @@ def produce(
 
         plan = robustness_plan(design, spec_text, sensor_realisations)
         sweep = PoolWork(plan.work, plan.batch)
+    plant_models = sweep.start_plant_objects() if plan is not None else []
     tasks = suite_tasks(design)
     order = tasks.longest_first()
+    from rftc.verification.cbuild import plant_object
     from rftc.verification.reference_c import compiled_loop
 
     for key in loops:
         compiled_loop(*key)  # loaded before the workers fork: each structure compiled once
+    for model in plant_models:
+        plant_object(model)  # the robustness compiles link it in the workers
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp, Pool() as pool:
         checks = verify_tasks(design, Path(tmp), c_files)  # before the workers fork: compiles the plant's C once
         suite_futures = [pool.submit(call, t) for t in order[:3]]

@@ -19,8 +19,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
-import shutil
-import subprocess
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -31,15 +29,13 @@ import numpy as np
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
-from rftc.designer.errors import CheckFailed
 from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import Spec
 from rftc.verification.c_loop import c_closed_loop
-from rftc.verification.cbuild import CC_FLAGS, CLibrary, compile_shared, law_after_observe
+from rftc.verification.cbuild import CLibrary, compile_shared, law_after_observe, plant_object
 from rftc.verification.cdriver import write_driver
 from rftc.verification.experiments import detuned, experiment_signals, paper_experiment, rig_plant, with_sensor
 from rftc.verification.metrics import run_metrics
-from rftc.verification.plants import PlantModel
 from rftc.verification.reference_loop import Signals
 from rftc.verification.sensors import noise_sequence
 
@@ -123,30 +119,11 @@ def compile_point(point: Point) -> bytes | None:
         work = Path(tmp)
         for name, text in generate_files(design).items():
             (work / name).write_text(text)
-        driver, plant_c = write_driver(design.name, plant.model, work)
-        plant_o = work / "rftc_plant.o"
-        plant_o.write_bytes(_plant_object(plant.model, plant_c))
+        driver, _plant_c = write_driver(design.name, plant.model, work)  # the plant's header beside the driver
+        plant_o, _ = plant_object(plant.model)  # compiled once per model and process (most of a point's compile time)
         order = ("RFTC_LAW_AFTER_OBSERVE",) if law_after_observe(design) else ()  # the driver records the law's x̂
         out = compile_shared([work / f"{design.name}.c", driver, plant_o], [work], work / f"lib{design.name}.so", ("RFTC_WITH_PLANT", *order))
         return out.read_bytes()
-
-
-_PLANT_OBJECTS: dict[PlantModel, bytes] = {}  # per process: the plant's object code by structure
-
-
-def _plant_object(model: PlantModel, source: Path) -> bytes:
-    """The CasADi plant compiled once per structure and process (most of a point's compile time)."""
-    if model not in _PLANT_OBJECTS:
-        cc = shutil.which("cc") or shutil.which("gcc")
-        if cc is None:
-            raise CheckFailed("no C compiler (cc) found on PATH")
-        out = source.with_suffix(".o")
-        flags = [f for f in CC_FLAGS if f != "-shared"]
-        proc = subprocess.run([cc, *flags, "-c", "-o", str(out), str(source)], capture_output=True, text=True, check=False)
-        if proc.returncode != 0:
-            raise CheckFailed(f"the plant C does not compile: {(proc.stderr.splitlines() or ['(no output)'])[0]}")
-        _PLANT_OBJECTS[model] = out.read_bytes()
-    return _PLANT_OBJECTS[model]
 
 
 _LOADED: dict[str, CLibrary] = {}  # per process: sha256 of the shared object -> library
