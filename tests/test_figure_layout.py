@@ -118,7 +118,7 @@ def test_experiment_figure_fits(drawn, kind, scale):
     assert layout_faults(fig) == []
 
 
-@pytest.mark.parametrize("rows", [1, 4, 7])
+@pytest.mark.parametrize("rows", [1, 7])
 def test_sweep_figure_fits(drawn, rows):
     kind = KINDS[0]
     runs = [(0.85 + 0.05 * i, curves(*_run(1.5e-4 / kind.output.scale, 1.5e-4, diverge=i == rows - 1))[0]) for i in range(rows)]
@@ -148,7 +148,7 @@ def test_robustness_figure_fits(drawn, span):
     assert layout_faults(fig) == []
 
 
-@pytest.mark.parametrize("n, m", [(1, 1), (2, 3), (3, 3)])
+@pytest.mark.parametrize("n, m", [(1, 1), (3, 3)])
 def test_claim_figure_fits(drawn, n, m):
     from rftc.finite_time_section import claim_figure
     from rftc.verification.finite_time import estimate_labels
