@@ -20,6 +20,7 @@ from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
+from rftc.document import as_context
 from rftc.joints_command import inertia_words
 from rftc.output import check_target, write_files
 
@@ -125,13 +126,20 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
         raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
     if design.spec.rig is None or getattr(design.spec.rig, "kind", None) != "arm":
         raise SpecError("rig.kind", 'a multi-joint build runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
-    # the multi-joint report has neither section these options size: refuse, not ignore
-    if args.sensor_realisations is not None:
-        raise SpecError("--sensor-realisations", "is single-joint for now: the multi-joint report has no sensor-robustness section", args.sensor_realisations)
+    from rftc.joints_robustness import REALISATIONS
+
+    realisations = REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
+    if realisations < 0:
+        raise SpecError("--sensor-realisations", "must be >= 0", realisations)
+    # the multi-joint report has no sample-period study: refuse, not ignore
     if args.period_study:
         raise SpecError("--period-study", "is single-joint for now: the multi-joint report has no sample-period study")
     start = time.perf_counter()
     names = ["report.html", "report.md", "results.json", *(f"figures/joint{j}.png" for j in range(design.J))]
+    if realisations:
+        from rftc.joints_robustness import FIGURE
+
+        names.append(FIGURE)
     if with_c:
         from rftc.designer.codegen import generate_files
 
@@ -140,13 +148,26 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
     from rftc.verification.joints_experiments import CLOSED_LOOP_S, GAIN_FACTORS, REPLAY_TOL, check_run, run_study
 
     check_run(design)  # a bad duration or period is exit 2 before the first step
-    print(f"rftc {command}: [1/2] C, verification and experiments (C in the loop on the arm) ...", file=sys.stderr, flush=True)
+    extra = f", sensor robustness on the workers ({realisations} realisations per row)" if realisations else ""
+    print(f"rftc {command}: [1/2] C, verification and experiments (C in the loop on the arm){extra} ...", file=sys.stderr, flush=True)
 
-    study = run_study(design)
+    from rftc.joints_robustness import gather, joints_robustness_results, joints_robustness_section, submit
+    from rftc.verification.pool import Pool
+
+    # the robustness runs (two tasks, one per variant) go to the workers while this process runs the study
+    with Pool() as pool:
+        pending = submit(pool, design, realisations) if realisations else []
+        study = run_study(design)
+        robustness = gather(design, pending, realisations) if pending else None
     print(f"rftc {command}: [2/2] report and figures ...", file=sys.stderr, flush=True)
     rows, gain, verifications = _tables(study, design)
     passed = all(v["passed"] for v in verifications)
     files: dict[str, str | bytes] = {f"figures/joint{j}.png": _figure(study, design, j) for j in range(design.J)}
+    sections = []
+    if robustness is not None:
+        section, figures = joints_robustness_section(robustness, (design.name, design.baseline().name))
+        sections.append(section)
+        files.update(figures)
     context = {
         "name": design.name,
         "J": design.J,
@@ -169,6 +190,7 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
         "banner_mark": BANNER_MARK,
         "spec_sha256": design.spec.source_sha256,
         "spec_text": spec_text,
+        "sections": as_context(sections),
     }
     files["report.md"] = render("report/joints.md.jinja", template="joints.md.jinja", **context)
     files["report.html"] = render("report/joints.html.jinja", template="joints.html.jinja", **context)
@@ -184,6 +206,7 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
                 "gain_errors": {k: list(v) for k, v in study.gain_errors.items()},
                 "verification": verifications,
                 "passed": passed,
+                **({"sensor_robustness": joints_robustness_results(robustness)} if robustness is not None else {}),
             },
             indent=2,
         )

@@ -133,7 +133,7 @@ def sensor_robustness(
     return table(design, runs, rows_out, bar.seconds)
 
 
-def _half_count_words(rob: Robustness) -> str:
+def half_count_words(rob: Robustness) -> str:
     """Half a count as a formula in b: "180°/2^b" for a revolution shown in degrees."""
     out = rob.kind.output
     return f"{rob.span * out.scale / 2:g}{out.inline}/2^b"
@@ -183,8 +183,16 @@ def _cell(stats: dict[str, Any], metric: str, digits: int = 3) -> str:
 
 
 def robustness_figure(rob: Robustness, names: tuple[str, str]) -> bytes:
-    bits = [r.bits for r in rob.rows]
     fig, (ax_e, ax_r) = plt.subplots(1, 2, figsize=(11, 4))
+    draw_panels(ax_e, ax_r, rob, names)
+    fig.suptitle(f"Experiment 1 with an encoder: median (line) and quartiles (band) over {rob.realisations} encoder offsets")
+    fig.tight_layout()
+    return _png(fig)
+
+
+def draw_panels(ax_e: Any, ax_r: Any, rob: Robustness, names: tuple[str, str], title: str = "") -> None:
+    """Peak error (with the half-count floor) on ``ax_e`` and roughness on ``ax_r`` vs bits."""
+    bits = [r.bits for r in rob.rows]
     for key, name, color in (("design", names[0], "tab:blue"), ("baseline", names[1], "tab:orange")):
         for ax, metric in ((ax_e, "peak_error"), (ax_r, "roughness")):
             stats = [getattr(r, key)[metric] for r in rob.rows]
@@ -194,7 +202,7 @@ def robustness_figure(rob: Robustness, names: tuple[str, str]) -> bytes:
             ax.plot(bits, med, "o-", color=color, ms=3, label=name)
             ax.fill_between(bits, q1, q3, color=color, alpha=0.2, lw=0)
     out = rob.kind.output
-    ax_e.plot(bits, [r.half_count for r in rob.rows], "k:", lw=1, label=f"half a count, {_half_count_words(rob)}")
+    ax_e.plot(bits, [r.half_count for r in rob.rows], "k:", lw=1, label=f"half a count, {half_count_words(rob)}")
     for ax, ylabel in ((ax_e, out.label("peak |e| over the band window")), (ax_r, "roughness rms(Δu)/rms(u)")):
         ax.set_yscale("log")
         ax.set_xlabel(f"encoder bits b (2^b {rob.kind.encoder_counts})")
@@ -202,9 +210,8 @@ def robustness_figure(rob: Robustness, names: tuple[str, str]) -> bytes:
         ax.set_xticks(bits)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    fig.suptitle(f"Experiment 1 with an encoder: median (line) and quartiles (band) over {rob.realisations} encoder offsets")
-    fig.tight_layout()
-    return _png(fig)
+        if title:
+            ax.set_title(title, fontsize=9)
 
 
 def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) -> tuple[Section, dict[str, bytes]]:
@@ -213,10 +220,32 @@ def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) 
         f"Experiment 1 with an encoder of 2^b {rob.kind.encoder_counts} in place of the rig's sensor, the generated C in the loop, "
         f"{rob.realisations} realisations of the encoder's zero offset (uniform over one count, the same for both designs) per row: "
         f"{rob.runs} runs in {rob.seconds:.1f} s. A quantised loop is chaotic (a 1e-16 change moves a count edge and two runs part ways), "
-        f"so every number is a median over the realisations, with the quartiles in brackets. Half a count, {_half_count_words(rob)}, is the "
+        f"so every number is a median over the realisations, with the quartiles in brackets. Half a count, {half_count_words(rob)}, is the "
         "practical floor of the peak error."
     )
-    rows = []
+    sec.table(table_headers(rob, names), table_rows(rob), "Peak error and roughness vs encoder resolution, median [q1, q3]")
+    sec.para(worse_words(rob))
+    sec.para(criterion_words(rob))
+    sec.figure(FIGURE, "Peak error (left, with the half-count floor) and roughness (right) vs encoder bits, design and baseline.")
+    return sec, {FIGURE: robustness_figure(rob, names)}
+
+
+def table_headers(rob: Robustness, names: tuple[str, str]) -> list[str]:
+    return [
+        "bits",
+        rob.kind.output.label("half count"),
+        rob.kind.output.label(f"{names[0]} peak |e|"),
+        rob.kind.output.label(f"{names[1]} peak |e|"),
+        "baseline / design",
+        f"{names[0]} roughness",
+        f"{names[1]} roughness",
+        "criterion R",
+    ]
+
+
+def table_rows(rob: Robustness) -> list[list[object]]:
+    """One row per resolution: medians [quartiles], the peak ratio, the criterion's R and verdict."""
+    rows: list[list[object]] = []
     for r in rob.rows:
         d, b = r.design["peak_error"]["median"], r.baseline["peak_error"]["median"]
         ratio = f"{b / d:.2g}" if d and b else "–"
@@ -232,34 +261,35 @@ def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) 
                 f"{r.ratio:.2f}" + (" coarse" if r.coarse else ""),
             ]
         )
-    sec.table(
-        [
-            "bits",
-            rob.kind.output.label("half count"),
-            rob.kind.output.label(f"{names[0]} peak |e|"),
-            rob.kind.output.label(f"{names[1]} peak |e|"),
-            "baseline / design",
-            f"{names[0]} roughness",
-            f"{names[1]} roughness",
-            "criterion R",
-        ],
-        rows,
-        "Peak error and roughness vs encoder resolution, median [q1, q3]",
-    )
-    worse = [r.bits for r in rob.rows if (r.design["peak_error"]["median"] or math.inf) > (r.baseline["peak_error"]["median"] or math.inf)]
+    return rows
+
+
+def worse_bits(rob: Robustness, metric: str = "peak_error") -> list[int]:
+    """The resolutions where the design's median ``metric`` is above its baseline's (a
+    diverged median counts as infinite)."""
+    return [r.bits for r in rob.rows if (r.design[metric]["median"] or math.inf) > (r.baseline[metric]["median"] or math.inf)]
+
+
+def worse_words(rob: Robustness, lead: str = "", tune: bool = True) -> str:
+    """Where the design's median peak error is above its baseline's, or that it is nowhere;
+    ``lead`` (e.g. "Joint 1: ") before it, the pointer to ``rftc tune`` when ``tune``."""
+    worse = worse_bits(rob)
     if worse:
-        sec.para(
+        text = (
             f"With {', '.join(f'2^{b}' for b in worse)} counts the design's median peak error is larger than its linear baseline's: "
-            "with such an encoder the finite-time design is worse than the linear one. `rftc tune SPEC --sensor encoder:BITS` searches for "
-            "a design that holds."
+            "with such an encoder the finite-time design is worse than the linear one."
+            + (" `rftc tune SPEC --sensor encoder:BITS` searches for a design that holds." if tune else "")
         )
     else:
-        sec.para("At every resolution in the table the design's median peak error is below its baseline's.")
+        text = "At every resolution in the table the design's median peak error is below its baseline's."
+    return lead + (text[0].lower() + text[1:] if lead else text)
+
+
+def criterion_words(rob: Robustness) -> str:
+    """The coarse-sensor criterion's verdicts over the table's rows."""
     warned = [r.bits for r in rob.rows if r.coarse]
-    sec.para(
+    return (
         "The coarse-sensor criterion (README, Sensors) "
         + (f"flags {', '.join(f'2^{b}' for b in warned)} counts" if warned else "flags none of these encoders")
         + "; R is the ratio of the observer's to the law's bandwidth at one count."
     )
-    sec.figure(FIGURE, "Peak error (left, with the half-count floor) and roughness (right) vs encoder bits, design and baseline.")
-    return sec, {FIGURE: robustness_figure(rob, names)}

@@ -29,8 +29,8 @@ def spread(values: Sequence[float]) -> dict[str, float | None]:
     return {"median": float(med), "q1": float(q1), "q3": float(q3), "min": float(finite.min()), "max": float(finite.max())}
 
 
-def point_stats(rows: Sequence[dict[str, object]]) -> dict[str, Any]:
-    """The statistics of one point's rows."""
+def point_stats(rows: Sequence[dict[str, object]], metrics: Sequence[str] = STAT_METRICS) -> dict[str, Any]:
+    """The statistics of one point's rows, of ``metrics`` (the rows' keys)."""
     ran = [r for r in rows if r["certified"]]
     bounded = [r for r in ran if not r["diverged"]]
     out: dict[str, Any] = {
@@ -39,7 +39,7 @@ def point_stats(rows: Sequence[dict[str, object]]) -> dict[str, Any]:
         "stable_fraction": (sum(bool(r["stable"]) for r in ran) / len(ran)) if ran else 0.0,
         "diverged": sum(bool(r["diverged"]) for r in ran),
     }
-    for metric in STAT_METRICS:
+    for metric in metrics:
         out[metric] = spread([r[metric] for r in bounded])  # type: ignore[misc]
     return out
 

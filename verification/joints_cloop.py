@@ -125,15 +125,32 @@ class JointsCLoop:
         obj, plant_dir = plant_object(plant.model)  # the plant's C, compiled once per model and process
         (root / "rftc_jdriver.c").write_text(_DRIVER.replace("@P@", name).replace("@U@", name.upper()).replace("@DELAY@", str(plant.model.sensor.delay)))
         lib = compile_shared([root / f"{name}.c", obj, root / "rftc_jdriver.c"], [root, plant_dir], root / f"libloop_{name}.so")
-        self.lib = ctypes.CDLL(str(lib))
         self.plant, self.J = plant, design.J
+        self._load(lib)
+
+    def _load(self, lib: Path) -> None:
+        self.path = lib
+        self.lib = ctypes.CDLL(str(lib))
         dp = ctypes.POINTER(ctypes.c_double)
         self.fn = self.lib.rftc_joints_loop
         self.fn.restype = ctypes.c_int
         self.fn.argtypes = [ctypes.c_long, dp, dp, dp, dp, dp, dp, dp, dp, dp]
 
-    def run(self, r: np.ndarray, ts: float, load: np.ndarray | None = None, noise: np.ndarray | None = None) -> ArmRun:
-        """K samples; ``noise`` (K×J) the sensor's standard normal draws (zeros: none)."""
+    # A loop goes to a pool worker as its library's path: the worker loads the same file.
+    def __getstate__(self) -> dict[str, object]:
+        return {"path": self.path, "plant": self.plant, "J": self.J}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.plant, self.J = state["plant"], state["J"]
+        self._load(state["path"])  # type: ignore[arg-type]
+
+    def run(self, r: np.ndarray, ts: float, load: np.ndarray | None = None, noise: np.ndarray | None = None, plant: Plant | None = None) -> ArmRun:
+        """K samples; ``noise`` (K×J) the sensor's standard normal draws (zeros: none);
+        ``plant`` other parameter values of the compiled plant model (an encoder's
+        resolution and zero offsets), the loop's own plant by default."""
+        plant = self.plant if plant is None else plant
+        if plant.model != self.plant.model:
+            raise ValueError("run: the plant must be the loop's compiled model (only its parameters may differ)")
         samples = r.shape[0]
         load = np.zeros((samples, self.J)) if load is None else np.ascontiguousarray(load, dtype=float)
         nu = np.zeros((samples, self.J)) if noise is None else np.ascontiguousarray(noise[:samples], dtype=float)
@@ -141,8 +158,8 @@ class JointsCLoop:
             raise ValueError(f"noise must be ({samples}, {self.J}), got {nu.shape}")
         t = np.arange(samples) * ts
         rr = np.ascontiguousarray(r, dtype=float)
-        x0 = np.array(self.plant.x0, dtype=float)
-        p = np.array(self.plant.params, dtype=float)
+        x0 = np.array(plant.x0, dtype=float)
+        p = np.array(plant.params, dtype=float)
         x_out, tau_out, y_out = np.zeros((samples, 2 * self.J)), np.zeros((samples, self.J)), np.zeros((samples, self.J))
         ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
         start = time.perf_counter()

@@ -47,6 +47,18 @@ CLOSED_LOOP_S = 0.3  # the Python reference loop's horizon (about 1 s of wall ti
 CLOSED_LOOP_TOL = 1e-6  # max |q_C − q_ref| relative to the largest reference amplitude
 
 
+def run_samples(design: JointsDesign) -> int:
+    """Samples of an experiment: the rig's duration."""
+    return int(round(float(design.spec.rig.duration) / float(design.spec.ts)))
+
+
+def experiment_window(design: JointsDesign) -> tuple[float, float]:
+    """The window the metrics are taken over: [2 s, duration] (the paper's), or the second
+    half of a run of 4 s or less."""
+    duration = float(design.spec.rig.duration)
+    return (2.0, duration) if duration > 4 else (duration / 2, duration)
+
+
 def rig_references(design: JointsDesign, samples: int) -> np.ndarray:
     rig = design.spec.rig
     amps = [float(j.reference.amplitude) * math.pi / 180 for j in rig.joints]
@@ -198,9 +210,8 @@ class Study:
 def run_study(design: JointsDesign) -> Study:
     check_run(design)
     rig, ts = design.spec.rig, float(design.spec.ts)
-    samples = int(round(float(rig.duration) / ts))
-    duration = float(rig.duration)
-    window = (2.0, duration) if duration > 4 else (duration / 2, duration)
+    samples = run_samples(design)
+    window = experiment_window(design)
     r = rig_references(design, samples)
     loads = rig_loads(design, samples)
     plant = arm_plant(rig, ts, SUBSTEPS)

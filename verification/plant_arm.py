@@ -39,7 +39,8 @@ class ArmModel(PlantModel):
     Integrated by classic RK4 with ``substeps`` equal steps per sample (the model is
     smooth, as the single link's). ``w_j(t) = Σ A sin(2π f t + φ)`` over joint j's own
     sinusoids. Params: [Ts, g_x, g_y, then per joint l, m, c, I, a, b, F_c, v_ε, then per
-    joint its sinusoids' A, f, φ], then the sensor's (every joint reads through it).
+    joint its sinusoids' A, f, φ], then the sensor's (every joint reads through it, an
+    encoder with each joint's own zero offset).
     """
 
     joints: int
@@ -142,7 +143,9 @@ def arm_values(arm: ArmParams) -> tuple[float, ...]:
     return tuple(out)
 
 
-def arm_plant(rig: ArmRig, ts: Fraction | float, substeps: int = 4, x0: tuple[float, ...] | None = None) -> Plant:
+def arm_plant(
+    rig: ArmRig, ts: Fraction | float, substeps: int = 4, x0: tuple[float, ...] | None = None, offsets: tuple[float, ...] | None = None
+) -> Plant:
     """The rig's true arm (:meth:`ArmRig.true_arm`) with its friction, disturbances and sensor.
 
     Parameters
@@ -151,6 +154,8 @@ def arm_plant(rig: ArmRig, ts: Fraction | float, substeps: int = 4, x0: tuple[fl
     ts : the sample period [s]
     substeps : RK4 steps per sample
     x0 : the initial state, interleaved (q_0, q̇_0, …); at rest at q = 0 by default
+    offsets : per joint, its encoder's zero offset in counts (an encoder sensor only);
+        the sensor's own offset on every joint by default
     """
     true = rig.true_arm()
     params = [float(ts), float(true.gravity[0]), float(true.gravity[1])]
@@ -160,7 +165,7 @@ def arm_plant(rig: ArmRig, ts: Fraction | float, substeps: int = 4, x0: tuple[fl
     for joint in rig.joints:
         for s in joint.disturbance:
             params += [float(s.amplitude), float(s.frequency), float(s.phase)]
-    sensor, sensor_params = sensor_model(rig.sensor, rig.encoder_span)
+    sensor, sensor_params = sensor_model(rig.sensor, rig.encoder_span, rig.channels, offsets)
     model = ArmModel(rig.channels, substeps, tuple(len(j.disturbance) for j in rig.joints), sensor)
     return Plant(model, (*params, *sensor_params), x0 if x0 is not None else (0.0,) * (2 * rig.channels))
 

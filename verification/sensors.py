@@ -49,48 +49,63 @@ class IdealModel:
 @dataclass(frozen=True)
 class EncoderModel:
     """Δ·(⌊v/Δ + 1/2 + o⌋ − o), v = y (+ σ·ν when noisy): the nearest count, ties up, of an
-    encoder whose zero is o counts off. Params: [Δ, o] (+ [σ] when noisy)."""
+    encoder whose zero is o counts off. Params: [Δ, o] (+ [σ] when noisy); with
+    ``channels`` C > 1 (the arm: one encoder per joint) [Δ, o_0 … o_{C−1}] (+ [σ]), each
+    channel's zero its own (a parameter, so one compiled plant serves every draw)."""
 
     noisy: bool = False
     delay: int = 0
+    channels: int = 1
 
     @property
     def n_params(self) -> int:
-        return 2 + int(self.noisy)
+        return 1 + self.channels + int(self.noisy)
 
     def measure(self, y: ca.SX, nu: ca.SX, p: ca.SX) -> ca.SX:
-        quantum, offset = p[0], p[1]
-        v = y + p[2] * nu if self.noisy else y
+        quantum = p[0]
+        offset = p[1] if self.channels == 1 else p[1 : 1 + self.channels]
+        v = y + p[1 + self.channels] * nu if self.noisy else y
         return quantum * (ca.floor(v / quantum + 0.5 + offset) - offset)
 
 
-def _ideal(sensor: Sensor, span: float) -> tuple[SensorModel, tuple[float, ...]]:
+Offsets = tuple[float, ...] | None
+
+
+def _ideal(sensor: Sensor, span: float, channels: int, offsets: Offsets) -> tuple[SensorModel, tuple[float, ...]]:
     return IdealModel(False, sensor.delay), ()
 
 
-def _encoder(sensor: Sensor, span: float) -> tuple[SensorModel, tuple[float, ...]]:
+def _encoder(sensor: Sensor, span: float, channels: int, offsets: Offsets) -> tuple[SensorModel, tuple[float, ...]]:
     assert isinstance(sensor, EncoderSensor)
     sigma = sensor.noise_sigma()
-    params = (span / 2**sensor.bits, float(sensor.offset), *((sigma,) if sigma else ()))
-    return EncoderModel(sigma is not None, sensor.delay), params
+    zeros = (float(sensor.offset),) * channels if offsets is None else tuple(map(float, offsets))
+    params = (span / 2**sensor.bits, *zeros, *((sigma,) if sigma else ()))
+    return EncoderModel(sigma is not None, sensor.delay, channels), params
 
 
-def _noise(sensor: Sensor, span: float) -> tuple[SensorModel, tuple[float, ...]]:
+def _noise(sensor: Sensor, span: float, channels: int, offsets: Offsets) -> tuple[SensorModel, tuple[float, ...]]:
     assert isinstance(sensor, NoiseSensor)
     return IdealModel(True, sensor.delay), (float(sensor.sigma),)
 
 
-#: kind -> (sensor spec, encoder span of the plant kind) -> (model, its parameter values)
-SENSOR_MODELS: dict[str, Callable[[Sensor, float], tuple[SensorModel, tuple[float, ...]]]] = {
+#: kind -> (sensor spec, encoder span of the plant kind, channels, per-channel encoder
+#: offsets or None) -> (model, its parameter values)
+SENSOR_MODELS: dict[str, Callable[[Sensor, float, int, Offsets], tuple[SensorModel, tuple[float, ...]]]] = {
     "ideal": _ideal,
     "encoder": _encoder,
     "noise": _noise,
 }
 
 
-def sensor_model(sensor: Sensor, span: float) -> tuple[SensorModel, tuple[float, ...]]:
-    """The CasADi model of the spec's sensor and its parameter values."""
-    return SENSOR_MODELS[sensor.kind](sensor, span)
+def sensor_model(sensor: Sensor, span: float, channels: int = 1, offsets: Offsets = None) -> tuple[SensorModel, tuple[float, ...]]:
+    """The CasADi model of the spec's sensor and its parameter values.
+
+    ``channels`` outputs read through it (the arm's joints); an encoder's zero offset per
+    channel is ``offsets`` (counts, one per channel) when given, else the spec's for all.
+    """
+    if offsets is not None and (sensor.kind != "encoder" or len(offsets) != channels):
+        raise ValueError(f"offsets: {channels} per-channel encoder offsets, for an encoder only")
+    return SENSOR_MODELS[sensor.kind](sensor, span, channels, offsets)
 
 
 def noise_sequence(sensor: Sensor, samples: int, channels: int = 1) -> np.ndarray:

@@ -77,6 +77,17 @@ def realisation_seed(base_seed: int, index: int) -> int:
     return int(np.random.SeedSequence([base_seed, index]).generate_state(1)[0])
 
 
+def _offset(word: int) -> Fraction:
+    """An encoder zero offset from a 32-bit draw: uniform in [0, 1) counts, exact in binary."""
+    return Fraction(word, 2**32)
+
+
+def joint_offsets(base_seed: int, index: int, joints: int) -> tuple[Fraction, ...]:
+    """Realisation ``index``'s encoder zero offset for each of ``joints`` encoders (one per
+    joint of an arm), joint j's from its own stream (base_seed, index, 1, j)."""
+    return tuple(_offset(int(np.random.SeedSequence([base_seed, index, 1, j]).generate_state(1)[0])) for j in range(joints))
+
+
 def realise(spec: Spec, draws: tuple[str, ...], base_seed: int, index: int) -> Spec:
     """The spec with realisation ``index``'s encoder offset and noise seed in its sensor."""
     assert spec.rig is not None
@@ -84,7 +95,7 @@ def realise(spec: Spec, draws: tuple[str, ...], base_seed: int, index: int) -> S
     offset_draw, seed_draw = (int(v) for v in np.random.SeedSequence([base_seed, index, 1]).generate_state(2))
     changes: dict[str, object] = {}
     if "offset" in draws and isinstance(sensor, EncoderSensor):
-        changes["offset"] = Fraction(offset_draw, 2**32)  # uniform in [0, 1), exact in binary
+        changes["offset"] = _offset(offset_draw)
     if "seed" in draws and sensor.noise_sigma() is not None:
         changes["seed"] = seed_draw
     return with_sensor(spec, dataclasses.replace(sensor, **changes)) if changes else spec
