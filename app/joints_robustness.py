@@ -26,7 +26,20 @@ from typing import TYPE_CHECKING, Any
 from rftc.designer.joints import JointsDesign
 from rftc.designer.sensor_check import count_level, resolution
 from rftc.document import Section
-from rftc.robustness import FIGURE, SEED, BitsRow, Robustness, half_count_words, criterion_words, draw_panels, robustness_results, table_headers, table_rows, worse_bits, worse_words
+from rftc.robustness import (
+    FIGURE,
+    SEED,
+    BitsRow,
+    Robustness,
+    criterion_words,
+    draw_panels,
+    half_count_words,
+    robustness_results,
+    table_headers,
+    table_rows,
+    worse_bits,
+    worse_words,
+)
 from rftc.sweep_stats import point_stats
 
 if TYPE_CHECKING:
@@ -68,7 +81,9 @@ def submit(pool: Pool, design: JointsDesign, realisations: int, bits: tuple[int,
     return [pool.submit(_variant, design, v, bits, realisations) for v in VARIANTS]
 
 
-def gather(design: JointsDesign, futures: list[Future[tuple[list[dict[str, object]], float]]], realisations: int, bits: tuple[int, ...] = BITS) -> JointsRobustness:
+def gather(
+    design: JointsDesign, futures: list[Future[tuple[list[dict[str, object]], float]]], realisations: int, bits: tuple[int, ...] = BITS
+) -> JointsRobustness:
     """The table from the tasks :func:`submit` started."""
     done = [f.result() for f in futures]
     return table(design, [row for rows, _ in done for row in rows], realisations, bits, sum(s for _, s in done))
@@ -104,7 +119,7 @@ def joints_robustness_results(rob: JointsRobustness) -> dict[str, Any]:
 
     return {
         **head,
-        "cpu_seconds": first.seconds,
+        "cpu_seconds": rob.joints[0].seconds,
         "bits": list(rob.bits),
         "joints": [{"joint": j, "rows": robustness_results(r)["rows"]} for j, r in enumerate(rob.joints)],
         "per_run": [{k: clean(v) for k, v in row.items() if k not in ("point", "certified")} for row in rob.rows],

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rftc.cli import main
@@ -74,3 +75,28 @@ def test_design_json_and_refusals(capsys):
     assert "c99 only" in capsys.readouterr().err
     assert main(["sweep", str(EXAMPLE), "-o", "/nonexistent/never", "--vary", "sensor.bits=8"]) == 2
     assert "plant.joints" in capsys.readouterr().err
+
+
+def test_the_sensor_robustness_section_states_the_medians_of_its_runs(built):
+    """The default section: every joint's medians and quartiles are numpy's of the per-run
+    rows results.json holds, and the report names the resolutions where they put the
+    design's peak above the baseline's (the bundled arm: 2^12, measured)."""
+    rob = json.loads((built / "results.json").read_text())["sensor_robustness"]
+    assert rob["realisations"] == 8 and rob["bits"] == [12, 14, 16, 18, 20] and rob["runs"] == 5 * 8 * 2
+    runs = rob["per_run"]
+    assert len(runs) == rob["runs"] * 2  # a row per run and joint
+    report = (built / "report.md").read_text()
+    assert "## Sensor robustness" in report and (built / "figures" / "sensor_robustness.png").is_file()
+    for joint in rob["joints"]:
+        j, worse = joint["joint"], []
+        for row in joint["rows"]:
+            for variant in ("design", "baseline"):
+                for metric in ("peak_error", "roughness"):
+                    values = [r[metric] for r in runs if r["joint"] == j and r["bits"] == row["bits"] and r["variant"] == variant]
+                    assert len(values) == 8
+                    stats = row[variant][metric]
+                    assert [stats["q1"], stats["median"], stats["q3"]] == pytest.approx(list(np.quantile(values, [0.25, 0.5, 0.75])), rel=1e-14)
+            if row["design"]["peak_error"]["median"] > row["baseline"]["peak_error"]["median"]:
+                worse.append(row["bits"])
+        assert worse == [12]
+        assert f"Joint {j}: with 2^12 counts the design's median peak error is larger than its linear baseline's" in report

@@ -59,13 +59,20 @@ def test_verify_set_on_a_multi_joint_spec_is_exit_2(capsys):
     assert "--set" in _bad(["verify", ARM_EXAMPLE, "--set", "observer.bandwidth="], capsys, "verify")
 
 
-def test_build_options_a_multi_joint_build_has_no_use_for_are_exit_2(tmp_path, capsys):
-    # the multi-joint report has no sensor-robustness section and no period study: the
-    # options used to be ignored (even --sensor-realisations -1), the build ran and wrote DIR
+def test_bad_build_options_on_a_multi_joint_spec_are_exit_2(tmp_path, capsys):
+    # the multi-joint report has no period study: the option used to be ignored; a
+    # realisation count must be a whole number >= 0 (-1 used to be ignored too); nothing written
     out = tmp_path / "out"
-    for command, extra in (("build", ["--sensor-realisations", "-1"]), ("report", ["--sensor-realisations", "3"]), ("build", ["--period-study"])):
+    for command, extra in (("build", ["--sensor-realisations", "-1"]), ("build", ["--period-study"])):
         err = _bad([command, ARM_EXAMPLE, "-o", str(out), *extra], capsys, command)
         assert extra[0] in err
+        assert not out.exists()
+    for text in ("2.5", "x", ""):  # not an integer: argparse's error, one line, exit 2
+        with pytest.raises(SystemExit) as stop:
+            main(["report", ARM_EXAMPLE, "-o", str(out), "--sensor-realisations", text])
+        assert stop.value.code == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("rftc report: argument --sensor-realisations: invalid int value"), err
         assert not out.exists()
 
 

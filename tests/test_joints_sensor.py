@@ -61,12 +61,14 @@ def test_a_noise_sensor_adds_its_seeded_draws_per_joint():
 def test_build_reports_the_encoder_and_still_verifies_on_the_ideal_sensor(tmp_path):
     spec = tmp_path / "arm12.toml"
     spec.write_text(_with_sensor('{ kind = "encoder", bits = 12 }'))
-    assert main(["build", str(spec), "-o", str(tmp_path / "out")]) == 0
+    # without the sensor-robustness section (tests/test_joints_build.py has it): two builds cheaper
+    assert main(["build", str(spec), "-o", str(tmp_path / "out"), "--sensor-realisations", "0"]) == 0
     report = (tmp_path / "out" / "report.md").read_text()
     assert "every joint reads through the 12-bit encoder" in report and "one realisation" in report
+    assert "## Sensor robustness" not in report and not (tmp_path / "out" / "figures" / "sensor_robustness.png").exists()
     ideal = tmp_path / "ideal"
     (tmp_path / "ideal.toml").write_text(EXAMPLE)
-    assert main(["build", str(tmp_path / "ideal.toml"), "-o", str(ideal)]) == 0
+    assert main(["build", str(tmp_path / "ideal.toml"), "-o", str(ideal), "--sensor-realisations", "0"]) == 0
 
     def peaks(md: str) -> list[float]:
         rows = [line.split("|") for line in md.splitlines() if line.startswith("| offload |")]

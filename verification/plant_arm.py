@@ -143,9 +143,7 @@ def arm_values(arm: ArmParams) -> tuple[float, ...]:
     return tuple(out)
 
 
-def arm_plant(
-    rig: ArmRig, ts: Fraction | float, substeps: int = 4, x0: tuple[float, ...] | None = None, offsets: tuple[float, ...] | None = None
-) -> Plant:
+def arm_plant(rig: ArmRig, ts: Fraction | float, substeps: int = 4, x0: tuple[float, ...] | None = None, offsets: tuple[float, ...] | None = None) -> Plant:
     """The rig's true arm (:meth:`ArmRig.true_arm`) with its friction, disturbances and sensor.
 
     Parameters
