@@ -151,23 +151,20 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
     extra = f", sensor robustness on the workers ({realisations} realisations per row)" if realisations else ""
     print(f"rftc {command}: [1/2] C, verification and experiments (C in the loop on the arm){extra} ...", file=sys.stderr, flush=True)
 
-    from rftc.joints_robustness import gather, joints_robustness_results, joints_robustness_section, submit
+    from rftc.joints_robustness import Pending, joints_robustness_results
     from rftc.verification.pool import Pool
 
     # the robustness runs (two tasks, one per variant) go to the workers while this process runs the study
     with Pool() as pool:
-        pending = submit(pool, design, realisations) if realisations else []
+        pending = Pending(pool, design, realisations, (design.name, design.baseline().name)) if realisations else None
         study = run_study(design)
-        robustness = gather(design, pending, realisations) if pending else None
+        robustness, section, figures = pending.result() if pending is not None else (None, None, {})
     print(f"rftc {command}: [2/2] report and figures ...", file=sys.stderr, flush=True)
     rows, gain, verifications = _tables(study, design)
     passed = all(v["passed"] for v in verifications)
     files: dict[str, str | bytes] = {f"figures/joint{j}.png": _figure(study, design, j) for j in range(design.J)}
-    sections = []
-    if robustness is not None:
-        section, figures = joints_robustness_section(robustness, (design.name, design.baseline().name))
-        sections.append(section)
-        files.update(figures)
+    files.update(figures)
+    sections = [section] if section is not None else []
     context = {
         "name": design.name,
         "J": design.J,

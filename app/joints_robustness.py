@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from concurrent.futures import Future
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -87,6 +87,31 @@ def gather(
     """The table from the tasks :func:`submit` started."""
     done = [f.result() for f in futures]
     return table(design, [row for rows, _ in done for row in rows], realisations, bits, sum(s for _, s in done))
+
+
+class Pending:
+    """The section under way: its runs on ``pool`` (:func:`submit`), then, in a thread of
+    this process while the caller runs its own study (whose loops are C called with the
+    GIL released), the table, the section and its figure; :meth:`result` waits for them."""
+
+    def __init__(self, pool: Pool, design: JointsDesign, realisations: int, names: tuple[str, str], bits: tuple[int, ...] = BITS) -> None:
+        futures = submit(pool, design, realisations, bits)
+        self._thread = ThreadPoolExecutor(1, thread_name_prefix="rftc-robustness")
+        self._done = self._thread.submit(self._finish, design, futures, realisations, bits, names)
+
+    @staticmethod
+    def _finish(
+        design: JointsDesign, futures: list[Future[tuple[list[dict[str, object]], float]]], realisations: int, bits: tuple[int, ...], names: tuple[str, str]
+    ) -> tuple[JointsRobustness, Section, dict[str, bytes]]:
+        rob = gather(design, futures, realisations, bits)
+        return (rob, *joints_robustness_section(rob, names))
+
+    def result(self) -> tuple[JointsRobustness, Section, dict[str, bytes]]:
+        """The table, the report's section and its figure files."""
+        try:
+            return self._done.result()
+        finally:
+            self._thread.shutdown()
 
 
 def table(design: JointsDesign, rows: list[dict[str, object]], realisations: int, bits: tuple[int, ...], seconds: float) -> JointsRobustness:
