@@ -283,9 +283,9 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument(
             "--sensor-realisations",
             type=int,
-            default=None,  # None: SENSOR_REALISATIONS; a multi-joint build refuses any value it would ignore
+            default=None,  # None: the section's default (SENSOR_REALISATIONS; joints_robustness.REALISATIONS for a multi-joint spec)
             metavar="K",
-            help=f"encoder zero offsets per row of the sensor-robustness section (default {SENSOR_REALISATIONS}; 0 leaves the section out; single-joint specs)",
+            help=f"encoder zero offsets per row of the sensor-robustness section (default {SENSOR_REALISATIONS}; 0 leaves the section out; a multi-joint spec: per joint, its own draws)",
         )
         p.add_argument(
             "--period-study",

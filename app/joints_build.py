@@ -126,7 +126,7 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
         raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
     if design.spec.rig is None or getattr(design.spec.rig, "kind", None) != "arm":
         raise SpecError("rig.kind", 'a multi-joint build runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
-    from rftc.joints_robustness import REALISATIONS
+    from rftc.robustness import REALISATIONS  # the single-joint section's default, per joint here
 
     realisations = REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
     if realisations < 0:

@@ -1,19 +1,19 @@
 """A multi-joint build's sensor robustness: peak error and roughness per joint vs encoder bits.
 
 The single-joint section (``robustness.py``) for an arm: experiment 1 (offload) with every
-joint read through its own encoder of 2^b counts per revolution, REALISATIONS draws of the
-joints' zero offsets per row (each joint its own draw, the same for the design and its
-baseline: ``verification/joints_robustness.py``), median and quartiles per joint, the
-half-count floor, the coarse-sensor criterion's verdict per joint (each joint's own law
-and observer), and where the design is worse than its baseline. The build runs it on its
-process pool, one task per variant, beside its own experiments (``joints_build``).
+joint read through its own encoder of 2^b counts per revolution, ``robustness.REALISATIONS``
+draws of the joints' zero offsets per row (each joint its own draw, the same for the
+design and its baseline: ``verification/joints_robustness.py``), median and quartiles per
+joint, the half-count floor, the coarse-sensor criterion's verdict per joint (each joint's
+own law and observer), and where the design is worse than its baseline. The build runs it
+on its process pool, one task per variant, beside its own experiments (``joints_build``).
 
 BITS are every other resolution of the single-joint table's 12…20: measured on the
 bundled two-link arm, the design's peak error is above its baseline's at 2^12, its torque
-rough at 2^14 (the single link's trap), and 2^16…2^20 show it recover; 80 runs of
-~0.06 s of CPU each. ``--sensor-realisations`` raises the realisations.
+rough from 2^14 (the single link's trap), and 2^16…2^20 show the peak error fall to the
+ideal sensor's; 80 runs of ~0.05 s of CPU each (DESIGN.md §9). ``--sensor-realisations``
+sets the realisations.
 """
-
 from __future__ import annotations
 
 import dataclasses
@@ -46,7 +46,6 @@ if TYPE_CHECKING:
     from rftc.verification.pool import Pool
 
 BITS = (12, 14, 16, 18, 20)
-REALISATIONS = 8
 METRICS = ("peak_error", "roughness")  # what an arm run reports per joint
 
 

@@ -7,7 +7,7 @@ Run: python bench/joints_robustness_cost.py [--reps R] [--builds B] [--smoke]
    of R runs (process time, so the machine's load does not enter), and the one-off compile
    of the two loops (this process and the compiler, wall).
 2. ``rftc build`` of the example with ``--sensor-realisations 0`` and with the default
-   (``app/joints_robustness.py`` BITS and REALISATIONS), B builds each: wall and CPU
+   (``app/joints_robustness.py`` BITS, ``app/robustness.py`` REALISATIONS), B builds each: wall and CPU
    (user + sys of the build and its workers and compilers), medians.
 The load average is printed: on a shared machine the walls are pessimistic, the CPU not.
 """
@@ -26,7 +26,8 @@ import time
 from pathlib import Path
 
 from rftc.designer.joints import derive_joints, parse_any_text
-from rftc.joints_robustness import BITS, REALISATIONS
+from rftc.joints_robustness import BITS
+from rftc.robustness import REALISATIONS
 from rftc.verification.joints_experiments import rig_references, run_samples
 from rftc.verification.joints_robustness import VARIANTS, robustness_loop, run_realisation
 from rftc.verification.sweep_runs import joint_offsets
