@@ -14,6 +14,7 @@ rough from 2^14 (the single link's trap), and 2^16…2^20 show the peak error fa
 ideal sensor's; 80 runs of ~0.05 s of CPU each (DESIGN.md §9). ``--sensor-realisations``
 sets the realisations.
 """
+
 from __future__ import annotations
 
 import dataclasses
