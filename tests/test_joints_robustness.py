@@ -139,3 +139,23 @@ def test_the_worse_statement_follows_the_medians(design):
 def test_a_table_where_the_design_holds_says_so(design):
     peaks = {(v, k, j): ([0.05] * 3 if v == "design" else [0.2] * 3) for v in VARIANTS for k in (0, 1) for j in (0, 1)}
     assert all("at every resolution in the table the design's median peak error is below" in s for s in _statements(design, peaks))
+
+
+def test_the_criterion_is_each_joints_own():
+    """Joint 1 with a linear observer (ι = 0): the criterion never flags it (its count-level
+    gain Δ^0 = 1 is the linear observer's), while joint 0 (ι = −2/15) is flagged where R =
+    ω_o·Δ^ι / (c_1·Δ^(ρ_1−1))^(1/n) > 0.9, R computed here from the joint's numbers."""
+    text = SHORT.replace("[sampling]", "[joint.1.observer]\niota = 0\n\n[sampling]", 1)
+    design = derive_joints(parse_any_text(text))
+    bits = (12, 14, 16)
+    peaks = {(v, k, j): [0.1] * 3 for v in VARIANTS for k in range(len(bits)) for j in (0, 1)}
+    rob = table(design, _rows(peaks), 3, bits, 0.0)
+    j0 = design.joints[0]
+    for row in rob.joints[0].rows:
+        delta = 2 * math.pi / 2**row.bits
+        omega_o = float(j0.ell[-1]) ** (1 / j0.N) * delta ** float(j0.spec.observer.iota)
+        omega_c = (float(j0.c[0]) * delta ** (float(j0.rho[0]) - 1)) ** (1 / j0.n)
+        assert row.ratio == pytest.approx(omega_o / omega_c, rel=1e-12)
+        assert row.coarse == (omega_o / omega_c > 0.9)
+    assert [r.coarse for r in rob.joints[0].rows] == [True, True, False]  # the example's 2^12, 2^14
+    assert not any(r.coarse for r in rob.joints[1].rows)
