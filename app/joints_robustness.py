@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from rftc.designer.joints import JointsDesign
-from rftc.designer.sensor_check import count_level, resolution
+from rftc.designer.sensor_check import count_level
 from rftc.document import Section
 from rftc.robustness import (
     FIGURE,
@@ -127,7 +127,7 @@ def table(design: JointsDesign, rows: list[dict[str, object]], realisations: int
         out = []
         for k, b in enumerate(bits):
             cell = [[r for r in rows if r["point"] == 2 * k + v and r["joint"] == j] for v in (0, 1)]
-            level = count_level(joint, resolution(span / 2**b, None) or math.nan)
+            level = count_level(joint, span / 2**b)  # Δ: one count of a noiseless encoder
             half = span / 2 ** (b + 1) * kind.output.scale
             out.append(BitsRow(b, point_stats(cell[0], METRICS), point_stats(cell[1], METRICS), level.coarse, level.ratio, half))
         per_joint.append(Robustness(tuple(out), realisations, seconds, runs, kind, span))

@@ -125,24 +125,12 @@ class JointsCLoop:
         obj, plant_dir = plant_object(plant.model)  # the plant's C, compiled once per model and process
         (root / "rftc_jdriver.c").write_text(_DRIVER.replace("@P@", name).replace("@U@", name.upper()).replace("@DELAY@", str(plant.model.sensor.delay)))
         lib = compile_shared([root / f"{name}.c", obj, root / "rftc_jdriver.c"], [root, plant_dir], root / f"libloop_{name}.so")
-        self.plant, self.J = plant, design.J
-        self._load(lib)
-
-    def _load(self, lib: Path) -> None:
-        self.path = lib
         self.lib = ctypes.CDLL(str(lib))
+        self.plant, self.J = plant, design.J
         dp = ctypes.POINTER(ctypes.c_double)
         self.fn = self.lib.rftc_joints_loop
         self.fn.restype = ctypes.c_int
         self.fn.argtypes = [ctypes.c_long, dp, dp, dp, dp, dp, dp, dp, dp, dp]
-
-    # A loop goes to a pool worker as its library's path: the worker loads the same file.
-    def __getstate__(self) -> dict[str, object]:
-        return {"path": self.path, "plant": self.plant, "J": self.J}
-
-    def __setstate__(self, state: dict[str, object]) -> None:
-        self.plant, self.J = state["plant"], state["J"]
-        self._load(state["path"])  # type: ignore[arg-type]
 
     def run(self, r: np.ndarray, ts: float, load: np.ndarray | None = None, noise: np.ndarray | None = None, plant: Plant | None = None) -> ArmRun:
         """K samples; ``noise`` (K×J) the sensor's standard normal draws (zeros: none);
