@@ -75,9 +75,11 @@ def _cpu() -> float:
 
 
 def submit(pool: Pool, design: JointsDesign, realisations: int, bits: tuple[int, ...] = BITS) -> list[Future[tuple[list[dict[str, object]], float]]]:
-    """Start the section's runs on ``pool``: one task per variant (each compiles its C once)."""
-    from rftc.verification.joints_robustness import VARIANTS
+    """Start the section's runs on ``pool``: one task per variant (each compiles its C once,
+    linking the plant's C compiled here first)."""
+    from rftc.verification.joints_robustness import VARIANTS, prepare
 
+    prepare(design)
     return [pool.submit(_variant, design, v, bits, realisations) for v in VARIANTS]
 
 

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_process import RFTC
 
 from rftc.cli import main
 
@@ -100,3 +103,17 @@ def test_the_sensor_robustness_section_states_the_medians_of_its_runs(built):
                 worse.append(row["bits"])
         assert worse == [12]
         assert f"Joint {j}: with 2^12 counts the design's median peak error is larger than its linear baseline's" in report
+
+
+@pytest.mark.parametrize("command", ["verify", "build"])
+def test_a_multi_joint_run_leaves_no_temporary_folder(tmp_path, command):
+    """Every loop and library compiles in a temporary folder: none is left in TMPDIR after
+    the run (the verify's forked child included)."""
+    private = tmp_path / "tmp"
+    private.mkdir()
+    rftc_dirs = lambda: sorted(p.name for p in private.iterdir() if p.name.startswith("rftc-"))  # noqa: E731
+    assert rftc_dirs() == []
+    out = ["-o", str(tmp_path / "out")] if command == "build" else []
+    done = subprocess.run([*RFTC, command, str(EXAMPLE), *out], env={**os.environ, "TMPDIR": str(private)}, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert rftc_dirs() == []

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -31,6 +32,7 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import Inertia, JointsDesign, derive_joints
 from rftc.designer.sensors import IDEAL
+from rftc.verification.cbuild import plant_object
 from rftc.verification.joints_c import build_joints_library
 from rftc.verification.joints_cloop import ArmRun, JointsCLoop, reference_arm_loop
 from rftc.verification.joints_loop import reference_stepper, replay, sinusoids
@@ -207,7 +209,14 @@ class Study:
     gain_errors: dict[str, tuple[float, float]]  # variant -> eigenvalue range of M_true⁻¹·M0
 
 
-def run_study(design: JointsDesign) -> Study:
+#: the variants whose C is verified against the reference and written by a build
+_VERIFIED = ("design", "linear")
+
+
+def run_study(design: JointsDesign, given: Mapping[str, Mapping[str, str]] | None = None) -> Study:
+    """Every run of the multi-joint report; the C of the design and of its baseline (the
+    variants verified and written) taken from ``given`` (by design name) when there, else
+    generated."""
     check_run(design)
     rig, ts = design.spec.rig, float(design.spec.ts)
     samples = run_samples(design)
@@ -222,12 +231,13 @@ def run_study(design: JointsDesign) -> Study:
     verifications: list[Verification] = []
     c_files: dict[str, dict[str, str]] = {}
     for label, d in variants.items():
-        files = dict(generate_files(d))
+        # the decentralised twins share their designs' names, not their C
+        files = dict(given[d.name]) if given is not None and label in _VERIFIED and d.name in given else dict(generate_files(d))
         loop = JointsCLoop(files, d, plant)
         runs[label] = {"offload": loop.run(r, ts, None, noise)}
         if has_load(design):
             runs[label]["onload"] = loop.run(r, ts, loads, noise)
-        if label in ("design", "linear"):
+        if label in _VERIFIED:
             c_files[d.name] = files
             if ideal is not plant:
                 loop = JointsCLoop(files, d, ideal)
@@ -245,6 +255,13 @@ def _ideal_plant(design: JointsDesign) -> Plant:
     """The rig's arm read through an ideal sensor: what the verification compares on."""
     rig = design.spec.rig
     return arm_plant(dataclasses.replace(rig, sensor=IDEAL), float(design.spec.ts), SUBSTEPS)
+
+
+def prepare_verify_joints(design: JointsDesign) -> None:
+    """Compile the plant's C that :func:`verify_joints` links, here: a forked child that
+    compiled it would leave its folder behind (it ends by ``os._exit``, and only this
+    process removes the folders at exit)."""
+    plant_object(_ideal_plant(design).model)
 
 
 def verify_joints(design: JointsDesign, given: dict[str, dict[str, str]] | None = None, experiment: int = 1) -> list[Verification]:

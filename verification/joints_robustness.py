@@ -44,6 +44,16 @@ def encoder_plant(design: JointsDesign, bits: int, offsets: tuple[Fraction, ...]
     return arm_plant(rig, design.spec.ts, SUBSTEPS, offsets=tuple(float(o) for o in offsets))
 
 
+def prepare(design: JointsDesign) -> None:
+    """Compile the encoder plant's C here, before a pool forks: the workers link this one
+    object (not one each), and its folder is this process's to remove. The build's own
+    plant (the spec's sensor) starts compiling first, beside it, for the study to find."""
+    from rftc.verification.cbuild import plant_object, start_plant_object
+
+    start_plant_object(arm_plant(design.spec.rig, design.spec.ts, SUBSTEPS).model)
+    plant_object(encoder_plant(design, 16, (Fraction(0),) * design.J).model)
+
+
 def robustness_loop(design: JointsDesign, variant: str) -> JointsCLoop:
     """The C loop of ``variant`` (the design or its baseline) on the encoder plant: one
     compile, any bits and offsets being parameters of it."""

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -44,20 +45,6 @@ class Scalar:
     exp: str
     exp2: str
     log2: str
-
-    def power(self, base: str, exponent: str, how: str) -> str:
-        """``base`` (≥ 0) to ``exponent``: libm's pow, or exp2(exponent·log2(base)) (``codegen.pow``).
-
-        exp2log2 is the cheaper pair of calls; its relative error is about
-        (|exponent·log2 base| + 2)·2^-52 (POW_ACCURACY), pow's under one ulp. A zero base
-        gives log2 = −inf and exp2(−inf) = 0, pow's answer for a positive exponent.
-
-        Examples
-        --------
-        >>> SCALARS["float"].power("a", "R", "exp2log2")
-        'exp2f(R * log2f(a))'
-        """
-        return f"{self.exp2}({exponent} * {self.log2}({base}))" if how == "exp2log2" else f"{self.pow}({base}, {exponent})"
 
     def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
         """The C literal of ``value``; SpecError when the type cannot hold it.
@@ -93,6 +80,14 @@ SCALARS = {
     "double": Scalar("double", "", 17, "pow", "fabs", "copysign", "log", "exp", "exp2", "log2"),
     "float": Scalar("float", "f", 9, "powf", "fabsf", "copysignf", "logf", "expf", "exp2f", "log2f"),
 }
+
+
+def libm_names(scalar: Scalar, used: Iterable[str]) -> list[str]:
+    """The libm names, at ``scalar``'s precision, of the functions ``used`` (``"pow"``, ...),
+    in the order their wrappers are printed."""
+    return [getattr(scalar, f) for f in _LIBM if f in set(used)]
+
+
 #: What the header says of each ``codegen.pow``: the powers' accuracy.
 POW_ACCURACY = {
     "libm": "powers by libm pow (under 1 ulp)",
@@ -134,10 +129,25 @@ class C99Printer:
         return f"{self.name}_{function}_({', '.join(args)})"
 
     def power(self, base: str, exponent: str) -> str:
-        """``base`` (≥ 0) to ``exponent`` by ``codegen.pow`` (:meth:`Scalar.power`), through the wrappers."""
+        """``base`` (≥ 0) to ``exponent`` through the wrappers: libm's pow, or
+        exp2(exponent·log2(base)) (``codegen.pow``).
+
+        exp2log2 is the cheaper pair of calls; its relative error is about
+        (|exponent·log2 base| + 2)·2^-52 (POW_ACCURACY), pow's under one ulp. A zero base
+        gives log2 = −inf and exp2(−inf) = 0, pow's answer for a positive exponent.
+        """
         if self.pow == "exp2log2":
             return self.call("exp2", f"{exponent} * {self.call('log2', base)}")
         return self.call("pow", base, exponent)
+
+    def used(self) -> frozenset[str]:
+        """The libm functions (``"pow"``, ``"fabs"``, ...) :meth:`call` has called so far."""
+        return frozenset(self._used)
+
+    def libm_functions(self) -> list[str]:
+        """The libm functions of the wrappers :meth:`call` has used, by their names at the
+        scalar's precision (``libm_names``): what the header says the C calls."""
+        return libm_names(self.scalar, self._used)
 
     def math_lines(self) -> list[str]:
         """The wrappers :meth:`call` has used: each converts to and from the libm function's own
