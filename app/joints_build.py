@@ -20,6 +20,7 @@ from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
+from rftc.document import as_context
 from rftc.joints_command import inertia_words
 from rftc.pipeline import CFiles
 
@@ -127,23 +128,39 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
     baseline's (``build_command.generate_both``)."""
     if design.spec.rig is None or getattr(design.spec.rig, "kind", None) != "arm":
         raise SpecError("rig.kind", 'a multi-joint build runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
-    # the multi-joint report has neither section these options size: refuse, not ignore
-    if args.sensor_realisations is not None:
-        raise SpecError("--sensor-realisations", "is single-joint for now: the multi-joint report has no sensor-robustness section", args.sensor_realisations)
+    from rftc.robustness import REALISATIONS  # the single-joint section's default, per joint here
+
+    realisations = REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
+    if realisations < 0:
+        raise SpecError("--sensor-realisations", "must be >= 0", realisations)
+    # the multi-joint report has no sample-period study: refuse, not ignore
     if args.period_study:
         raise SpecError("--period-study", "is single-joint for now: the multi-joint report has no sample-period study")
     start = time.perf_counter()
-    precheck(args.output, [f"figures/joint{j}.png" for j in range(design.J)], c_files if with_c else None, args.force)
+    from rftc.joints_robustness import FIGURE
+
+    figure_names = [f"figures/joint{j}.png" for j in range(design.J)] + ([FIGURE] if realisations else [])
+    precheck(args.output, figure_names, c_files if with_c else None, args.force)
     from rftc.verification.joints_experiments import CLOSED_LOOP_S, GAIN_FACTORS, REPLAY_TOL, check_run, run_study
 
     check_run(design)  # a bad duration or period is exit 2 before the first step
-    print(f"rftc {command}: [1/2] C, verification and experiments (C in the loop on the arm) ...", file=sys.stderr, flush=True)
+    extra = f", sensor robustness on the workers ({realisations} realisations per row)" if realisations else ""
+    print(f"rftc {command}: [1/2] C, verification and experiments (C in the loop on the arm){extra} ...", file=sys.stderr, flush=True)
 
-    study = run_study(design, c_files)
+    from rftc.joints_robustness import Pending, joints_robustness_results
+    from rftc.verification.pool import Pool
+
+    # the robustness runs (two tasks, one per variant) go to the workers while this process runs the study
+    with Pool() as pool:
+        pending = Pending(pool, design, realisations, (design.name, design.baseline().name)) if realisations else None
+        study = run_study(design, c_files)
+        robustness, section, figures = pending.result() if pending is not None else (None, None, {})
     print(f"rftc {command}: [2/2] report and figures ...", file=sys.stderr, flush=True)
     rows, gain, verifications = _tables(study, design)
     passed = all(v["passed"] for v in verifications)
     files: dict[str, str | bytes] = {f"figures/joint{j}.png": _figure(study, design, j) for j in range(design.J)}
+    files.update(figures)
+    sections = [section] if section is not None else []
     context = {
         "name": design.name,
         "J": design.J,
@@ -166,6 +183,7 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
         "banner_mark": BANNER_MARK,
         "spec_sha256": design.spec.source_sha256,
         "spec_text": spec_text,
+        "sections": as_context(sections),
     }
     files["report.md"] = render("report/joints.md.jinja", template="joints.md.jinja", **context)
     files["report.html"] = render("report/joints.html.jinja", template="joints.html.jinja", **context)
@@ -181,6 +199,7 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
                 "gain_errors": {k: list(v) for k, v in study.gain_errors.items()},
                 "verification": verifications,
                 "passed": passed,
+                **({"sensor_robustness": joints_robustness_results(robustness)} if robustness is not None else {}),
             },
             indent=2,
         )

@@ -148,6 +148,16 @@ def test_robustness_figure_fits(drawn, span):
     assert layout_faults(fig) == []
 
 
+@pytest.mark.parametrize("joints", [1, 3])
+def test_joints_robustness_figure_fits(drawn, joints):
+    from rftc.joints_robustness import JointsRobustness, joints_robustness_figure
+
+    bits = list(range(12, 17))
+    tables = tuple(_rob(bits, [0.3 * 2.0 ** -(b - 12) for b in bits], [0.2 + 0.04 * (b - 12) for b in bits], PLANT_KINDS["arm"]) for _ in range(joints))
+    fig = drawn(joints_robustness_figure, JointsRobustness(tables, [], tuple(bits)), ("arm", "arm_gpic"))
+    assert layout_faults(fig) == []
+
+
 @pytest.mark.parametrize("n, m", [(1, 1), (3, 3)])
 def test_claim_figure_fits(drawn, n, m):
     from rftc.finite_time_section import claim_figure

@@ -117,8 +117,13 @@ class JointsCLoop:
         self.fn.restype = ctypes.c_int
         self.fn.argtypes = [ctypes.c_long, dp, dp, dp, dp, dp, dp, dp, dp, dp]
 
-    def run(self, r: np.ndarray, ts: float, load: np.ndarray | None = None, noise: np.ndarray | None = None) -> ArmRun:
-        """K samples; ``noise`` (K×J) the sensor's standard normal draws (zeros: none)."""
+    def run(self, r: np.ndarray, ts: float, load: np.ndarray | None = None, noise: np.ndarray | None = None, plant: Plant | None = None) -> ArmRun:
+        """K samples; ``noise`` (K×J) the sensor's standard normal draws (zeros: none);
+        ``plant`` other parameter values of the compiled plant model (an encoder's
+        resolution and zero offsets), the loop's own plant by default."""
+        plant = self.plant if plant is None else plant
+        if plant.model != self.plant.model:
+            raise ValueError("run: the plant must be the loop's compiled model (only its parameters may differ)")
         samples = r.shape[0]
         load = np.zeros((samples, self.J)) if load is None else np.ascontiguousarray(load, dtype=float)
         nu = np.zeros((samples, self.J)) if noise is None else np.ascontiguousarray(noise[:samples], dtype=float)
@@ -126,8 +131,8 @@ class JointsCLoop:
             raise ValueError(f"noise must be ({samples}, {self.J}), got {nu.shape}")
         t = np.arange(samples) * ts
         rr = np.ascontiguousarray(r, dtype=float)
-        x0 = np.array(self.plant.x0, dtype=float)
-        p = np.array(self.plant.params, dtype=float)
+        x0 = np.array(plant.x0, dtype=float)
+        p = np.array(plant.params, dtype=float)
         x_out, tau_out, y_out = np.zeros((samples, 2 * self.J)), np.zeros((samples, self.J)), np.zeros((samples, self.J))
         ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
         start = time.perf_counter()
