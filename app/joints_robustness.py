@@ -162,13 +162,14 @@ def rougher_words(rob: Robustness) -> str:
 
 
 def joints_robustness_figure(rob: JointsRobustness, names: tuple[str, str]) -> bytes:
-    from rftc.figures import _png, plt
+    from rftc.figures import _png, fixed_margins, plt
 
     fig, axes = plt.subplots(len(rob.joints), 2, figsize=(11, 3.6 * len(rob.joints)), squeeze=False)
     for j, r in enumerate(rob.joints):
         draw_panels(axes[j, 0], axes[j, 1], r, names, f"joint {j}")
-    fig.suptitle(f"Experiment 1, every joint with its own encoder: median (line) and quartiles (band) over {rob.joints[0].realisations} draws of the offsets")
-    fig.tight_layout()
+    title = f"Experiment 1, every joint with its own encoder: median (line) and quartiles (band) over {rob.joints[0].realisations} draws of the offsets"
+    # gaps: each panel's own title above it and its bits label below; wgap as robustness_figure's
+    fixed_margins(fig, left=0.8, right=0.15, top=0.6, bottom=0.6, hgap=0.95, wgap=0.95, title=title)
     return _png(fig)
 
 
