@@ -168,7 +168,8 @@ def joints_robustness_figure(rob: JointsRobustness, names: tuple[str, str]) -> b
     for j, r in enumerate(rob.joints):
         draw_panels(axes[j, 0], axes[j, 1], r, names, f"joint {j}")
     title = f"Experiment 1, every joint with its own encoder: median (line) and quartiles (band) over {rob.joints[0].realisations} draws of the offsets"
-    fixed_margins(fig, left=0.8, right=0.15, top=0.7, bottom=0.6, hgap=0.8, wgap=0.95, title=title)  # in inches: any number of joints
+    # gaps: each panel's own title above it and its bits label below; wgap as robustness_figure's
+    fixed_margins(fig, left=0.8, right=0.15, top=0.6, bottom=0.6, hgap=0.95, wgap=0.95, title=title)
     return _png(fig)
 
 
