@@ -28,7 +28,6 @@ if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
     from rftc.robustness import Robustness
     from rftc.verification.checks import VerificationReport
     from rftc.verification.finite_time import FiniteTimeStudy
-    from rftc.verification.reference_c import LoopKey
     from rftc.verification.suite import Suite
 
 #: encoder zero offsets per row of the sensor-robustness section, unless --sensor-realisations
@@ -85,7 +84,7 @@ def produce(
     there; the main process writes the report's text while the workers draw. A step's timing
     is when its results were in.
     """
-    loops = start_compiles(design)
+    start_compiles(design)
     from rftc.finite_time_section import study_with_figure
     from rftc.results import dumps, results_document
     from rftc.verification.pool import Pool, call
@@ -102,18 +101,12 @@ def produce(
 
         plan = robustness_plan(design, spec_text, sensor_realisations)
         sweep = PoolWork(plan.work, plan.batch)
-    plant_models = sweep.start_plant_objects() if plan is not None else []
+    if plan is not None:
+        sweep.start_plant_objects()  # the robustness compiles link it in the workers
     tasks = suite_tasks(design)
     order = tasks.longest_first()
-    from rftc.verification.cbuild import plant_object
-    from rftc.verification.reference_c import compiled_loop
-
-    for key in loops:
-        compiled_loop(*key)  # loaded before the workers fork: each structure compiled once
-    for model in plant_models:
-        plant_object(model)  # the robustness compiles link it in the workers
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp, Pool() as pool:
-        checks = verify_tasks(design, Path(tmp), c_files)  # before the workers fork: compiles the plant's C once
+        checks = verify_tasks(design, Path(tmp), c_files)
         suite_futures = [pool.submit(call, t) for t in order[:3]]
         studying = pool.submit(study_with_figure, design)
         compiles = [pool.submit(call, t) for t in sweep.compile_tasks()] if plan is not None else []
@@ -250,18 +243,17 @@ def report_texts(
     return files, passed, facts
 
 
-def start_compiles(design: Design) -> set[LoopKey]:
+def start_compiles(design: Design) -> None:
     """Start, in the background, the compiles the build's runs need: the plant's C that
     ``verify`` links and the compiled reference loops (``verification/reference_c.py``) of
-    the suite and the finite-time study. Returns the loops' keys; starting twice is free."""
+    the suite and the finite-time study (starting twice is free). The workers forked
+    meanwhile wait for what they need (``verification/background_cc.py``)."""
     from rftc.verification import finite_time
     from rftc.verification import suite as suite_runs
     from rftc.verification.reference_c import start_compiles as start_loops
 
     prepare_verify(design)
-    loops = suite_runs.reference_keys(design) | finite_time.reference_keys(design)
-    start_loops(loops)
-    return loops
+    start_loops(suite_runs.reference_keys(design) | finite_time.reference_keys(design))
 
 
 def generate_both(design: Design | JointsDesign) -> dict[str, dict[str, str]]:

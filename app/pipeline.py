@@ -192,14 +192,15 @@ def verify_tasks(
     time_limit: float | None = None,
 ) -> list[Callable[[], VerificationReport]]:
     """``verify``'s tasks, one per design, with the C written under ``folder`` (which must
-    outlive them). The plant's C is compiled here, before a pool's workers fork."""
-    from rftc.verification.cbuild import plant_object
+    outlive them). The plant's C starts compiling here, before a pool's workers fork (they
+    wait for it): once, not once per worker."""
+    from rftc.verification.cbuild import start_plant_object
     from rftc.verification.checks import verify_design
     from rftc.verification.experiments import paper_experiment
     from rftc.verification.files import write_tree
 
     for d in designs_to_verify(design):
-        plant_object(verified_plant(d))
+        start_plant_object(verified_plant(d))
     tasks = []
     for d in designs_to_verify(design):
         if c_dir is not None and (c_dir / f"{d.name}.h").is_file():

@@ -138,18 +138,22 @@ def test_the_vm_switch_and_a_missing_compiler_fall_back_to_the_vm(monkeypatch, p
     assert reference_c.compiled_loop(*key) is None
 
 
-def test_the_build_precompiles_every_loop_its_runs_use(paper):
-    # The build compiles reference_keys() before its workers fork; a run whose loop is not
-    # in them would compile again in each worker. Every task's (design, experiment):
+def test_the_build_precompiles_every_loop_its_runs_use_more_than_once(paper):
+    # The build compiles reference_keys() in the background; a loop run more than once but
+    # not among them would compile in each worker that runs it. Every task's (design, experiment):
     tasks = suite.suite_tasks(paper)
-    used = set()
+    runs: dict[object, int] = {}
     for task in tasks.comparisons + tasks.sweep:
         _key, _title, design, baseline, exp = task.args
-        used |= {reference_key(design, exp), reference_key(baseline, exp)}
+        for d in (design, baseline):
+            runs[reference_key(d, exp)] = runs.get(reference_key(d, exp), 0) + 1
     for interval in tasks.intervals:
         (design,) = interval.args
-        used |= {reference_key(design, paper_experiment(design.spec, 3, f)) for f in (Fraction(1, 10), Fraction(7))}
-    assert used == suite.reference_keys(paper)
+        for f in (Fraction(1, 10), Fraction(7)):  # a bisection's probes
+            key = reference_key(design, paper_experiment(design.spec, 3, f))
+            runs[key] = runs.get(key, 0) + 1
+    assert {k for k, n in runs.items() if n > 1} == suite.reference_keys(paper)
+    assert all(n == 1 for k, n in runs.items() if k not in suite.reference_keys(paper))  # the encoder's runs
     chain = {chain_key(d) for d in (paper, paper.baseline())}
     chain |= {chain_key(finite_time.at_period(d, d.spec.ts / 2)) for d in (paper, paper.baseline())}
     assert chain == finite_time.reference_keys(paper)

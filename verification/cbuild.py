@@ -13,15 +13,14 @@ with it. The C's folders are searched for quoted includes only (``-iquote``).
 Everything compiled goes into a temporary folder, never beside the sources. The plant's
 C (CasADi's codegen, the costliest file to compile) is compiled once per plant model and
 process into an object file that every library of that model links; ``start_plant_object``
-starts that compile in the background, so that a caller can overlap it with other work and
-hand the finished object to the worker processes it forks afterwards.
+starts that compile in the background, so that a caller can overlap it with other work; the
+worker processes it forks meanwhile wait for the file (``background_cc``).
 """
 
 from __future__ import annotations
 
 import atexit
 import ctypes
-import os
 import shutil
 import subprocess
 import tempfile
@@ -31,6 +30,7 @@ from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.targets.c99 import state_layout
 from rftc.designer.tunable import UNREPRESENTABLE
+from rftc.verification.background_cc import BackgroundCompile
 from rftc.verification.cdriver import DRIVER_BASENAME, Setup, driver_source, write_driver, write_plant_c
 from rftc.verification.files import write_tree
 from rftc.verification.plants import PlantModel
@@ -85,22 +85,17 @@ def compile_shared(sources: list[Path], include: list[Path], out: Path, defines:
 
 
 class _PlantObject:
-    """The plant's C of one model, compiled (or compiling) into ``folder/rftc_plant.o``."""
+    """The plant's C of one model, compiled (or compiling) into ``folder/rftc_plant.o``:
+    a worker forked while the compile runs waits for the file (``background_cc``)."""
 
     def __init__(self, model: PlantModel, folder: Path) -> None:
-        self.folder, self.owner = folder, os.getpid()
+        self.folder = folder
         source = write_plant_c(model, folder)
-        self.path = folder / "rftc_plant.o"
-        cmd = [_compiler(), "-O2", "-std=c99", "-fPIC", "-c", "-o", str(self.path), str(source)]
-        self._proc: subprocess.Popen[str] | None = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        cmd = [_compiler(), "-O2", "-std=c99", "-fPIC", "-c", str(source)]
+        self._compile = BackgroundCompile(cmd, folder / "rftc_plant.o", "the plant's C")
 
     def wait(self) -> Path:
-        if self._proc is not None:
-            _, stderr = self._proc.communicate()
-            code, self._proc = self._proc.returncode, None
-            if code != 0:
-                raise _compile_error(stderr)
-        return self.path
+        return self._compile.wait()
 
 
 _PLANTS: dict[PlantModel, _PlantObject] = {}
@@ -124,9 +119,6 @@ def start_plant_object(model: PlantModel) -> None:
 
 def plant_object(model: PlantModel) -> tuple[Path, Path]:
     """(object file, folder of ``rftc_plant.h``) of ``model``'s plant, compiled once per process."""
-    held = _PLANTS.get(model)
-    if held is not None and held.owner != os.getpid() and held._proc is not None:
-        del _PLANTS[model]  # forked while another process's compile ran: that compile is not ours to wait for
     start_plant_object(model)
     try:
         return _PLANTS[model].wait(), _PLANTS[model].folder

@@ -10,7 +10,7 @@ loops over the samples. The loop is still CasADi's: nothing here is rftc's gener
 
 Compiles cost ~0.2 s per (plant model, controller structure) and are done once per process
 (``compiled_loop``); ``start_compiles`` starts them in the background so that a caller can
-overlap them with other work and hand the loaded libraries to the workers it forks.
+overlap them with other work; workers it forks meanwhile wait for the compiled file.
 Without a C compiler, or with ``RFTC_REFERENCE=vm``, ``compiled_loop`` returns None and the
 reference runs on the VM as before.
 """
@@ -21,7 +21,6 @@ import atexit
 import ctypes
 import os
 import shutil
-import subprocess
 import tempfile
 from collections.abc import Iterable
 from pathlib import Path
@@ -30,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from rftc.designer.errors import CheckFailed
+from rftc.verification.background_cc import BackgroundCompile
 from rftc.verification.plants import PlantModel
 from rftc.verification.reference import ControllerStructure
 
@@ -98,29 +98,24 @@ LoopKey = tuple[PlantModel, ControllerStructure]  # what one compiled step depen
 
 
 class _Compile:
-    """One structure's C, written and compiling (``Popen``) into ``folder``."""
+    """One structure's C, written and compiling into ``folder`` (``background_cc``: a
+    worker forked meanwhile waits for the file)."""
 
     def __init__(self, step: ca.Function, folder: Path, cc: str) -> None:
-        self.step, self.owner = step, os.getpid()
+        self.step = step
         gen = ca.CodeGenerator(f"{STEP}.c", {"with_header": True})
         gen.add(step)
         gen.generate(f"{folder}/")
         driver = folder / "rftc_ref_driver.c"
         sizes = {"sz_arg": max(4, step.sz_arg()), "sz_res": max(2, step.sz_res())}
         driver.write_text(_DRIVER.format(step=STEP, ns=step.size1_in(1), no=step.size1_out(1), nz=step.size1_in(0), **sizes))
-        self.library = folder / "librftc_ref.so"
-        cmd = [cc, *FLAGS, "-o", str(self.library), str(folder / f"{STEP}.c"), str(driver), "-lm"]
-        self._proc: subprocess.Popen[str] | None = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        cmd = [cc, *FLAGS, str(folder / f"{STEP}.c"), str(driver), "-lm"]
+        self._compile = BackgroundCompile(cmd, folder / "librftc_ref.so", "CasADi's C of the reference step")
         self.loaded: CompiledLoop | None = None
 
     def wait(self) -> CompiledLoop:
-        if self._proc is not None:
-            _, stderr = self._proc.communicate()
-            code, self._proc = self._proc.returncode, None
-            if code != 0:
-                raise CheckFailed(f"CasADi's C of the reference step does not compile: {(stderr.splitlines() or ['(no output)'])[0]}")
         if self.loaded is None:
-            self.loaded = CompiledLoop(self.step, self.library)
+            self.loaded = CompiledLoop(self.step, self._compile.wait())
         return self.loaded
 
 
@@ -171,9 +166,6 @@ def compiled_loop(model: PlantModel, structure: ControllerStructure, samples: in
     if _enabled() is None:
         return None
     key = (model, structure)
-    held = _COMPILES.get(key)
-    if held is not None and held.owner != os.getpid() and held.loaded is None:
-        del _COMPILES[key]  # forked while another process's compile ran: that compile is not ours to wait for
     if key not in _COMPILES and samples is not None and samples < COMPILE_FROM and key not in _VM_RUNS:
         _VM_RUNS.add(key)
         return None

@@ -190,11 +190,12 @@ def suite_tasks(design: Design) -> SuiteTasks:
 
 
 def reference_keys(design: Design) -> set[LoopKey]:
-    """The compiled reference loops the suite's runs use (``reference_c``): the rig with its
-    ideal sensor and with the encoder, for the design and its baseline (the gain factor and
-    the load are parameters and signals of the same loops)."""
+    """The reference loops worth compiling for the suite (``reference_c``): the rig with its
+    ideal sensor, for the design and its baseline, which every run but two uses (the gain
+    factor and the load are parameters and signals of the same loops). The encoder's run is
+    one run per design, cheaper on CasADi's VM than compiled."""
     exp1 = paper_experiment(design.spec, 1)
-    return {reference_key(v, exp1) for d in (design, design.baseline()) for v in (d, with_encoder(d, ENCODER_BITS))}
+    return {reference_key(d, exp1) for d in (design, design.baseline())}
 
 
 def run_suite(design: Design, progress: Progress = lambda _msg: None, pool: Pool | None = None) -> Suite:
