@@ -10,8 +10,11 @@ existing means the whole file is there.
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -48,3 +51,16 @@ class BackgroundCompile:
             errors = [ln for ln in lines if "error" in ln] or lines or ["(no output)"]
             raise CheckFailed(f"{self.what} does not compile: {errors[0]}")
         return self.out
+
+
+_ROOTS: dict[str, Path] = {}
+
+
+def process_folder(prefix: str) -> Path:
+    """This process's temporary folder for compiles of one kind (``prefix``), made on first
+    use and removed when the process exits."""
+    if prefix not in _ROOTS:
+        root = Path(tempfile.mkdtemp(prefix=prefix))
+        atexit.register(shutil.rmtree, root, True)  # forked workers leave by os._exit: only the owner removes it
+        _ROOTS[prefix] = root
+    return _ROOTS[prefix]

@@ -19,7 +19,6 @@ worker processes it forks meanwhile wait for the file (``background_cc``).
 
 from __future__ import annotations
 
-import atexit
 import ctypes
 import shutil
 import subprocess
@@ -30,7 +29,7 @@ from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.targets.c99 import state_layout
 from rftc.designer.tunable import UNREPRESENTABLE
-from rftc.verification.background_cc import BackgroundCompile
+from rftc.verification.background_cc import BackgroundCompile, process_folder
 from rftc.verification.cdriver import DRIVER_BASENAME, Setup, driver_source, write_driver, write_plant_c
 from rftc.verification.files import write_tree
 from rftc.verification.plants import PlantModel
@@ -99,21 +98,12 @@ class _PlantObject:
 
 
 _PLANTS: dict[PlantModel, _PlantObject] = {}
-_PLANT_ROOT: list[Path] = []  # this process's folder of plant objects, made on first use
-
-
-def _plant_root() -> Path:
-    if not _PLANT_ROOT:
-        root = Path(tempfile.mkdtemp(prefix="rftc-plants-"))
-        atexit.register(shutil.rmtree, root, True)  # forked workers leave by os._exit: only the owner removes it
-        _PLANT_ROOT.append(root)
-    return _PLANT_ROOT[0]
 
 
 def start_plant_object(model: PlantModel) -> None:
     """Start compiling the plant's C of ``model`` in the background (once per process)."""
     if model not in _PLANTS:
-        folder = Path(tempfile.mkdtemp(prefix="plant-", dir=_plant_root()))
+        folder = Path(tempfile.mkdtemp(prefix="plant-", dir=process_folder("rftc-plants-")))
         _PLANTS[model] = _PlantObject(model, folder)
 
 

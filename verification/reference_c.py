@@ -17,7 +17,6 @@ reference runs on the VM as before.
 
 from __future__ import annotations
 
-import atexit
 import ctypes
 import os
 import shutil
@@ -29,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from rftc.designer.errors import CheckFailed
-from rftc.verification.background_cc import BackgroundCompile
+from rftc.verification.background_cc import BackgroundCompile, process_folder
 from rftc.verification.plants import PlantModel
 from rftc.verification.reference import ControllerStructure
 
@@ -120,15 +119,6 @@ class _Compile:
 
 
 _COMPILES: dict[LoopKey, _Compile] = {}
-_ROOT: list[Path] = []  # this process's folder of compiled steps, made on first use
-
-
-def _root() -> Path:
-    if not _ROOT:
-        root = Path(tempfile.mkdtemp(prefix="rftc-reference-"))
-        atexit.register(shutil.rmtree, root, True)  # forked workers leave by os._exit: only the owner removes it
-        _ROOT.append(root)
-    return _ROOT[0]
 
 
 def _enabled() -> str | None:
@@ -147,7 +137,7 @@ def start_compiles(keys: Iterable[LoopKey]) -> None:
         return
     for key in keys:
         if key not in _COMPILES:
-            _COMPILES[key] = _Compile(loop_step(*key), Path(tempfile.mkdtemp(dir=_root())), cc)
+            _COMPILES[key] = _Compile(loop_step(*key), Path(tempfile.mkdtemp(dir=process_folder("rftc-reference-"))), cc)
 
 
 #: Samples from which a first run compiles rather than use the VM: a compile (~0.2 s) costs
