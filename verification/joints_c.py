@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -91,16 +92,24 @@ class JointsLibrary:
         return np.array(s.xhat[:], dtype=float)
 
 
+@contextlib.contextmanager
+def controller_folder(files: dict[str, str], design: JointsDesign, folder: Path | None, prefix: str) -> Iterator[Path]:
+    """The controller's ``NAME.h`` and ``NAME.c`` from ``files``, written into ``folder``
+    (kept) when given, else into a temporary folder (``prefix``) removed on leaving."""
+    with contextlib.ExitStack() as stack:
+        root = Path(folder) if folder is not None else Path(stack.enter_context(tempfile.TemporaryDirectory(prefix=prefix)))
+        root.mkdir(parents=True, exist_ok=True)
+        for fname in (f"{design.name}.h", f"{design.name}.c"):
+            (root / fname).write_text(files[fname])
+        yield root
+
+
 def build_joints_library(files: dict[str, str], design: JointsDesign, folder: Path | None = None, defines: tuple[str, ...] = ()) -> JointsLibrary:
     """Write ``files`` (the generated C, possibly with a planted fault), compile, load; in
     ``folder`` when given (kept), else in a temporary folder removed once the library is
     loaded (a loaded library outlives its file)."""
-    with contextlib.ExitStack() as stack:
-        root = Path(folder) if folder is not None else Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="rftc-joints-")))
-        root.mkdir(parents=True, exist_ok=True)
+    with controller_folder(files, design, folder, "rftc-joints-") as root:
         name = design.name
-        for fname in (f"{name}.h", f"{name}.c"):
-            (root / fname).write_text(files[fname])
         extra = root / f"{name}_sizeof.c"
         extra.write_text(f'#include "{name}.h"\n' + _SIZEOF.format(name=name))
         out = compile_shared([root / f"{name}.c", extra], [root], root / f"lib{name}.so", defines)
