@@ -82,9 +82,9 @@ def produce(
     task), the robustness compiles, the verifications, the experiments, then the robustness
     runs, the experiments' figures and the robustness figure as soon as what they need is
     there; the main process writes the report's text while the workers draw. A step's timing
-    is when its results were in.
+    is when its results were in. The compiles the runs need are best started before
+    (``start_compiles``, as ``rftc build`` does); what is not, the workers compile.
     """
-    start_compiles(design)
     from rftc.finite_time_section import study_with_figure
     from rftc.results import dumps, results_document
     from rftc.verification.pool import Pool, call

@@ -146,17 +146,14 @@ class PoolWork:
         self.keys = {index: compile_key(point) for index, point in self.points.items()}
         self._first = {key: index for index, key in reversed(list(self.keys.items()))}  # the first point of each key
 
-    def start_plant_objects(self) -> list[object]:
+    def start_plant_objects(self) -> None:
         """Start compiling, in the background, the plant's C of every model the compiles
-        link (the costliest part of a compile); returns the models, for ``plant_object``
-        to wait on before a caller forks its workers."""
+        link (the costliest part of a compile); workers forked meanwhile wait for it."""
         from rftc.verification.cbuild import start_plant_object
         from rftc.verification.experiments import rig_plant
 
-        models = list(dict.fromkeys(rig_plant(self.points[i].spec).model for i in self._first.values()))
-        for model in models:
-            start_plant_object(model)
-        return models
+        for i in self._first.values():
+            start_plant_object(rig_plant(self.points[i].spec).model)
 
     def compile_tasks(self) -> list[Callable[[], bytes | None]]:
         return [partial(compile_point, self.points[i]) for i in self._first.values()]

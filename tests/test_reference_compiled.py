@@ -134,7 +134,7 @@ def test_the_vm_switch_and_a_missing_compiler_fall_back_to_the_vm(monkeypatch, p
     monkeypatch.setenv(reference_c.ENGINE_ENV, "vm")
     assert reference_c.compiled_loop(*key) is None
     monkeypatch.delenv(reference_c.ENGINE_ENV)
-    monkeypatch.setattr(reference_c.shutil, "which", lambda _name: None)
+    monkeypatch.setattr(reference_c, "find_compiler", lambda: None)
     assert reference_c.compiled_loop(*key) is None
 
 

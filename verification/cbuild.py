@@ -46,8 +46,13 @@ def c_sources(c_dir: Path, prefix: str) -> Path:
     return c_dir / f"{prefix}.c"
 
 
+def find_compiler() -> str | None:
+    """The C compiler on PATH (cc, else gcc), or None."""
+    return shutil.which("cc") or shutil.which("gcc")
+
+
 def _compiler() -> str:
-    cc = shutil.which("cc") or shutil.which("gcc")
+    cc = find_compiler()
     if cc is None:
         raise CheckFailed("no C compiler (cc) found on PATH")
     return cc
@@ -90,7 +95,7 @@ class _PlantObject:
     def __init__(self, model: PlantModel, folder: Path) -> None:
         self.folder = folder
         source = write_plant_c(model, folder)
-        cmd = [_compiler(), "-O2", "-std=c99", "-fPIC", "-c", str(source)]
+        cmd = [_compiler(), *(f for f in CC_FLAGS if f != "-shared"), "-c", str(source)]  # an object, not a library
         self._compile = BackgroundCompile(cmd, folder / "rftc_plant.o", "the plant's C")
 
     def wait(self) -> Path:

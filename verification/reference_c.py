@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import ctypes
 import os
-import shutil
 import tempfile
 from collections.abc import Iterable
 from pathlib import Path
@@ -29,13 +28,14 @@ import numpy as np
 
 from rftc.designer.errors import CheckFailed
 from rftc.verification.background_cc import BackgroundCompile, process_folder
+from rftc.verification.cbuild import CC_FLAGS, find_compiler
 from rftc.verification.plants import PlantModel
 from rftc.verification.reference import ControllerStructure
 
 ENGINE_ENV = "RFTC_REFERENCE"  # "vm": evaluate the reference on CasADi's VM (the slow path, for cross-checks)
 STEP = "loop_step"
 # -ffp-contract=off: a fused multiply-add rounds once where the VM rounds twice
-FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC", "-ffp-contract=off")
+FLAGS = (*CC_FLAGS, "-ffp-contract=off")
 
 _DRIVER = """\
 #include <string.h>
@@ -125,7 +125,7 @@ def _enabled() -> str | None:
     """The C compiler to use, or None when the reference must run on the VM."""
     if os.environ.get(ENGINE_ENV, "").strip().lower() == "vm":
         return None
-    return shutil.which("cc") or shutil.which("gcc")
+    return find_compiler()
 
 
 def start_compiles(keys: Iterable[LoopKey]) -> None:

@@ -161,8 +161,8 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals, st
     nu = signals.nu
     y0 = plant.output(np.asarray(plant.x0), float(nu[0]))  # m_0: the first reading, and the delay line's fill
     line = [y0] * plant.model.sensor.delay
-    # u_prev = 0 after init
-    w0 = np.array([*plant.x0, *controller.initial_state(y0), 0.0, *line, *plant.params, *controller.params])
+    z0 = np.array([*plant.x0, *controller.initial_state(y0), 0.0, *line])  # u_prev = 0 after init
+    pp, pc = np.array(plant.params, dtype=float), np.array(controller.params, dtype=float)
     samples = signals.samples
     nx, width = plant.model.nx, plant.model.nx + s.N + 2
     compiled = compiled_loop(plant.model, s, samples)
@@ -189,31 +189,30 @@ def simulate(controller: ReferenceController, plant: Plant, signals: Signals, st
             seconds=seconds,
         )
 
-    chunk = ZeroCopy(loop_chunk(plant.model, s)) if compiled is None else None
-    start = time.perf_counter()
-    end, checked = samples, 0
-    ins = s.n + 4
+    end, checked, ins = samples, 0, s.n + 4
     if compiled is not None:
-        nz = compiled.nz
-        z, pp, pc = w0[:nz].copy(), flat(w0[nz : nz + plant.model.n_params].copy()), flat(w0[nz + plant.model.n_params :].copy())
+        start = time.perf_counter()
         block = samples if stop is None else STOP_CHECK * CHUNK  # stop sees the blocks the VM's chunks make
         for a in range(0, samples, block):
             done = min(a + block, samples)
-            compiled.run(z, rows[a * ins : done * ins], pp, pc, out[a * width : done * width])
+            compiled.run(z0, rows[a * ins : done * ins], pp, pc, out[a * width : done * width])
             if stop is not None and stop(trajectory(checked, done)):
                 end = done
                 break
             checked = done
-        return trajectory(0, end, time.perf_counter() - start)
-    assert chunk is not None
-    state, state_next = w0, np.empty_like(w0)
-    for j in range(chunks):
-        chunk((state, rows[j * CHUNK * ins : (j + 1) * CHUNK * ins]), (state_next, out[j * CHUNK * width : (j + 1) * CHUNK * width]))
-        state, state_next = state_next, state
-        done = min((j + 1) * CHUNK, samples)
-        if stop is not None and ((j + 1) % STOP_CHECK == 0 or done == samples):
-            if stop(trajectory(checked, done)):
-                end = done
-                break
-            checked = done
+    else:
+        chunk = ZeroCopy(loop_chunk(plant.model, s))  # built before the clock starts
+        start = time.perf_counter()
+        # The parameters ride in the chunk's state: w = [z; p_plant; p_ctrl]
+        state = np.concatenate([z0, pp, pc])
+        state_next = np.empty_like(state)
+        for j in range(chunks):
+            chunk((state, rows[j * CHUNK * ins : (j + 1) * CHUNK * ins]), (state_next, out[j * CHUNK * width : (j + 1) * CHUNK * width]))
+            state, state_next = state_next, state
+            done = min((j + 1) * CHUNK, samples)
+            if stop is not None and ((j + 1) % STOP_CHECK == 0 or done == samples):
+                if stop(trajectory(checked, done)):
+                    end = done
+                    break
+                checked = done
     return trajectory(0, end, time.perf_counter() - start)
