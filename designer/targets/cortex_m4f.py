@@ -13,7 +13,7 @@ fused multiply-add is never used where the host build rounds twice.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 
 from rftc.designer.design import Design
 from rftc.designer.targets import Target
@@ -32,6 +32,47 @@ LINKER_SCRIPT = "mps2_an386.ld"
 LDFLAGS = ("-T", LINKER_SCRIPT, "--specs=nano.specs", "--specs=rdimon.specs", "-u", "_printf_float")
 #: The board (Arm MPS2 with the AN386 Cortex-M4 image); append the .elf to run.
 QEMU = ("qemu-system-arm", "-M", "mps2-an386", "-nographic", "-semihosting", "-kernel")
+
+
+@dataclass(frozen=True)
+class Board:
+    """A Cortex-M core with its FPU and the QEMU board that emulates it: one entry of
+    :data:`BOARDS` is one target (``rftc generate --target NAME``, ``rftc verify --target NAME``).
+
+    The MPS2 boards share the memory map of the linker script (4 MiB of code at 0,
+    4 MiB of data at 0x20000000) and the 25 MHz processor clock of SysTick."""
+
+    target: str  # the target's name
+    core: str  # for people: the core and its FPU
+    cpu_flags: tuple[str, ...]
+    machine: str  # QEMU's -M
+    linker_script: str
+    cc: str = CC
+    size: str = SIZE
+    cflags: tuple[str, ...] = CFLAGS
+
+    @property
+    def ldflags(self) -> tuple[str, ...]:
+        return ("-T", self.linker_script, *LDFLAGS[2:])
+
+    @property
+    def qemu(self) -> tuple[str, ...]:
+        """QEMU with the board and semihosting, without a console (append the options to run)."""
+        return ("qemu-system-arm", "-M", self.machine, "-display", "none", "-monitor", "none", "-serial", "none", "-semihosting")
+
+    @property
+    def qemu_run(self) -> tuple[str, ...]:
+        """QEMU for a program whose semihosted printf goes to the terminal; append the .elf."""
+        return ("qemu-system-arm", "-M", self.machine, "-nographic", "-semihosting", "-kernel")
+
+
+#: The boards, by target name.
+BOARDS: dict[str, Board] = {
+    b.target: b
+    for b in (
+        Board("cortex-m4f", "Cortex-M4, FPv4-SP (single-precision FPU)", CPU_FLAGS, "mps2-an386", LINKER_SCRIPT),
+    )
+}
 
 
 def _context(design: Design) -> Mapping[str, object]:
