@@ -19,6 +19,7 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
 from rftc.designer.joints import JointsDesign, derive_joints, load_any_spec, validate_joints
 from rftc.designer.spec import Spec, load_spec
+from rftc.designer.targets.cortex_m4f import Board
 from rftc.designer.tunable import at_values, value_in_c
 
 if TYPE_CHECKING:  # CasADi loads only when a verification runs
@@ -151,6 +152,7 @@ def verify(
     pool: Pool | None = None,
     settings: dict[str, Fraction] | None = None,
     time_limit: float | None = None,
+    board: Board | None = None,
 ) -> list[VerificationReport]:
     """Check the C of ``design`` and of its baseline against the independent reference.
 
@@ -164,11 +166,12 @@ def verify(
     designs are verified side by side on ``pool`` (a fresh default one when None).
     The C runs in child processes, each check's run at most ``time_limit`` seconds
     (default: scaled to the experiment's samples, ``rftc.verification.c_child``).
+    ``board``: run the C on this Cortex-M board too (processor-in-the-loop, ``pil_checks``).
     """
     from rftc.verification.pool import call, shared
 
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp:
-        tasks = verify_tasks(design, Path(tmp), c_files, c_dir, experiment, settings, time_limit)
+        tasks = verify_tasks(design, Path(tmp), c_files, c_dir, experiment, settings, time_limit, board)
         with shared(pool) as p:
             return p.map(call, tasks)
 
@@ -190,6 +193,7 @@ def verify_tasks(
     experiment: int = 1,
     settings: dict[str, Fraction] | None = None,
     time_limit: float | None = None,
+    board: Board | None = None,
 ) -> list[Callable[[], VerificationReport]]:
     """``verify``'s tasks, one per design, with the C written under ``folder`` (which must
     outlive them). The plant's C starts compiling here, before a pool's workers fork (they
@@ -210,5 +214,5 @@ def verify_tasks(
             write_tree(where, c_files[d.name] if c_files is not None and d.name in c_files else generate(d))
         reference, setup = at_settings(d, settings or {})
         exp = paper_experiment(reference.spec, experiment)
-        tasks.append(functools.partial(verify_design, reference, where, source, exp, setup=setup, time_limit=time_limit))
+        tasks.append(functools.partial(verify_design, reference, where, source, exp, setup=setup, time_limit=time_limit, board=board))
     return tasks

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.numbers import parse_number
+from rftc.designer.targets.cortex_m4f import BOARDS, Board
 from rftc.designer.tunable import at_values
 from rftc.pipeline import certified_any, verify
 from rftc.verification.paper_facts import PAPER_EXP1_BANDS, PAPER_KIND
@@ -50,6 +51,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         default=[],
         help="a codegen.tunable build: set PARAMETER (e.g. observer.bandwidth) to VALUE in the C after every init, "
         "and check it against the reference of the spec regenerated at VALUE (repeatable)",
+    )
+    p.add_argument(
+        "--target",
+        choices=tuple(BOARDS),
+        help="also run the C on this Cortex-M target's board, emulated by QEMU (processor-in-the-loop): the replays and "
+        "the closed loop with the plant on the host, the closed loop against the host C's, instructions per step "
+        "(needs arm-none-eabi-gcc, newlib and qemu-system-arm; docs/targets-cortex-m.md)",
     )
     p.add_argument(
         "--time-limit",
@@ -96,9 +104,9 @@ def format_reports(reports: list[VerificationReport], exp: Experiment, samples: 
     for rep in reports:
         t = rep.timings
         parts = [f"C {rep.source}"]
-        for key in ("reference", "C build", "C replay", "C closed loop"):
+        for key in ("reference", "C build", "C replay", "C closed loop", *(k for k in t if k.startswith("cortex"))):
             if key in t:
-                rate = f", {samples / t[key]:.3g} samples/s" if key in ("reference", "C closed loop") and t[key] > 0 else ""
+                rate = f", {samples / t[key]:.3g} samples/s" if (key == "reference" or key.endswith("closed loop")) and t[key] > 0 else ""
                 parts.append(f"{key} {t[key]:.3f} s{rate}")
         lines.append(f"{rep.name}: " + "; ".join(parts))
     sym = channel.symbol
@@ -130,6 +138,21 @@ def _seconds(text: str | None) -> float | None:
     return value
 
 
+def _board(target: str | None, settings: dict[str, Fraction]) -> Board | None:
+    """``--target``: its board, once its toolchain is found (exit 2 naming what is missing)."""
+    if target is None:
+        return None
+    from rftc.verification.pil_board import missing_tools
+
+    board = BOARDS[target]
+    if settings:
+        raise SpecError("--target", "runs the C as generated: it cannot be combined with --set", target)
+    missing = missing_tools(board)
+    if missing:
+        raise SpecError("--target", f"needs {', '.join(missing)} (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)", target)
+    return board
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     """Handler of ``rftc verify``; returns the exit code."""
     from rftc.verification.experiments import paper_experiment, sample_count
@@ -148,8 +171,9 @@ def cmd_verify(args: argparse.Namespace) -> int:
             raise SpecError("--c-dir", "must be an existing folder", str(given))
         if not (given / f"{design.name}.h").is_file() or not (given / f"{design.name}.c").is_file():
             raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(given))
+    board = _board(args.target, settings)
     exp = paper_experiment(design.spec, args.experiment)
-    reports = verify(design, c_dir=given, experiment=args.experiment, settings=settings, time_limit=time_limit)
+    reports = verify(design, c_dir=given, experiment=args.experiment, settings=settings, time_limit=time_limit, board=board)
     print(format_reports(reports, exp, sample_count(exp.duration, design.spec.ts)))
     failed = [c for r in reports for c in r.checks if not c.passed]
     if failed:
@@ -167,6 +191,8 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: f
     from rftc.verification.c_child import default_time_limit, run_in_child
     from rftc.verification.joints_experiments import CLOSED_LOOP_S, REPLAY_TOL, check_run, prepare_verify_joints, verify_joints
 
+    if args.target is not None:
+        raise SpecError("--target", "runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)
     if args.set:
         # a malformed pair gets its own message first; a well-formed one has nothing to set
         key = next(iter(parse_settings(args.set)))

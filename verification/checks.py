@@ -35,6 +35,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,7 @@ import numpy as np
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
 from rftc.designer.sensors import IDEAL
+from rftc.designer.targets.cortex_m4f import Board
 from rftc.verification.c_child import IsolatedLibrary, default_time_limit, isolated_library
 from rftc.verification.c_loop import Replay, c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import CLibrary, law_after_observe
@@ -81,6 +83,13 @@ def solve_tolerance(design: Design) -> float:
         return 1e-12
     q = design.spec.observer.iota.denominator
     return 2 * (q + design.N + 8) * 2.0**-24
+
+
+class Order(Protocol):
+    """What the replay rows need of whatever ran the C: its sample order and its real type."""
+
+    law_after_observe: bool
+    real: type[ctypes._SimpleCData]
 
 
 def reference_scheme_of(design: Design) -> ReferenceScheme:
@@ -154,9 +163,17 @@ def replay_checks(
 ) -> list[Check]:
     """One-sample and free-running replay of the reference's (y_k, r_k); the free run may
     widen to the reference's own ``spread`` (``roundoff.py``)."""
-    name = design.name
     sync, free = lib.call("replay", lambda c: _replays(c, ref))
     report.timings["C replay"] = sync.seconds + free.seconds
+    return replay_rows(design, lib, sync, free, ref, tol, spread)
+
+
+def replay_rows(
+    design: Design, lib: Order, sync: Replay, free: Replay, ref: Trajectory, tol: Tolerances, spread: Spread | None = None, prefix: str = ""
+) -> list[Check]:
+    """The rows of the one-sample (``sync``) and free-running (``free``) replays, computed
+    by the host's C or by a board (``pil_checks``, whose rows' names start with ``prefix``)."""
+    name = design.name
     c_after, start, ref_after = sync_steps(lib, sync, ref)
     steps_ref = ref_after - start
     u_max = float(np.abs(ref.u).max())
@@ -166,18 +183,23 @@ def replay_checks(
     if _saturates(design, ref.u):
         free_tol, free_why = None, f"not checked: u saturates; {free_note}"
     rows = [
-        _row(name, "replay u, one sample", float(max_rel(sync.u, ref.u, u_max)), tol.replay, "rel. to max|u|"),
-        _row(name, "replay x^ step, one sample", step_dev, tol.replay, f"rel. to max step; {step_note}"),
+        _row(name, f"{prefix}replay u, one sample", float(max_rel(sync.u, ref.u, u_max)), tol.replay, "rel. to max|u|"),
+        _row(name, f"{prefix}replay x^ step, one sample", step_dev, tol.replay, f"rel. to max step; {step_note}"),
         _within_spread(
-            name, "replay free-running u, x^", max(free_x, float(max_rel(free.u, ref.u, u_max))), free_tol, free_why, lambda: spread.free if spread else 0.0
+            name,
+            f"{prefix}replay free-running u, x^",
+            max(free_x, float(max_rel(free.u, ref.u, u_max))),
+            free_tol,
+            free_why,
+            lambda: spread.free if spread else 0.0,
         ),
     ]
     if reference_scheme_of(design).backward_euler:
-        rows.append(_residual_row(design, lib, sync, ref))
+        rows.append(_residual_row(design, lib, sync, ref, prefix))
     return rows
 
 
-def _residual_row(design: Design, lib: IsolatedLibrary, sync: Replay, ref: Trajectory) -> Check:
+def _residual_row(design: Design, lib: Order, sync: Replay, ref: Trajectory, prefix: str = "") -> Check:
     """Backward Euler's equations at every sample of the one-sample replay (implicit_checks)."""
     c_after, start, _ = sync_steps(lib, sync, ref)
     rows = slice(0, c_after.shape[0]) if lib.law_after_observe else slice(1, None)
@@ -185,7 +207,7 @@ def _residual_row(design: Design, lib: IsolatedLibrary, sync: Replay, ref: Traje
     real = np.float32 if lib.real is ctypes.c_float else np.float64
     y = ref.y[rows] if lib.law_after_observe else ref.y[:-1]
     ratio = residual_ratio(design, start, c_after, y, u_fed, real)
-    return _row(design.name, "backward Euler residual, every sample", ratio, RESIDUAL_UNITS, "units of its round-off bound")
+    return _row(design.name, f"{prefix}backward Euler residual, every sample", ratio, RESIDUAL_UNITS, "units of its round-off bound")
 
 
 def _solve_row(design: Design, lib: IsolatedLibrary) -> Check:
@@ -195,7 +217,7 @@ def _solve_row(design: Design, lib: IsolatedLibrary) -> Check:
     return _row(design.name, "implicit solve from x^ = 0, |z| sweep", dev, tol, f"rel. per component; |z| in [{low:.0e}, {high:.0e}]; worst at {where:.1e}")
 
 
-def sync_steps(lib: CLibrary | IsolatedLibrary, sync: Replay, ref: Trajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def sync_steps(lib: Order, sync: Replay, ref: Trajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(C's state after sample k, the state it started from, the reference's after it),
     over the samples where the reference has the state after: predictor order, the law's
     x̂ of row k+1; current order, row k itself."""
@@ -283,7 +305,14 @@ def _api_rows(name: str, lib: CLibrary, ok: bool, init_ok: bool, worst: float, s
 
 
 def verify_design(
-    design: Design, c_dir: Path, source: str, exp: Experiment, substeps: int = SUBSTEPS, setup: Setup = (), time_limit: float | None = None
+    design: Design,
+    c_dir: Path,
+    source: str,
+    exp: Experiment,
+    substeps: int = SUBSTEPS,
+    setup: Setup = (),
+    time_limit: float | None = None,
+    board: Board | None = None,
 ) -> VerificationReport:
     """All checks of ``design`` against the C in ``c_dir`` on experiment ``exp``.
 
@@ -297,6 +326,9 @@ def verify_design(
     The C runs in child processes (``c_child``), each check's run limited to
     ``time_limit`` seconds (default ``c_child.default_time_limit`` of the experiment's
     samples); a crash, an early exit or a run out of time is a CheckFailed naming the check.
+
+    ``board``: a Cortex-M target's board; the C also runs on it, emulated, in the
+    replays and the closed loop (``pil_checks``, processor-in-the-loop).
     """
     if exp.gain_factor != 1:
         raise SpecError("experiment", "verify compares the C of the spec itself; the gain factor must be 1", str(exp.gain_factor))
@@ -319,7 +351,7 @@ def verify_design(
         orders = (lib.n, lib.m) == (design.n, design.m)
         report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
         if orders:  # the buffers below are sized from the design; stop before misusing them
-            _c_checks(design, c_dir, exp, substeps, lib, plant, ref, tol, report)
+            _c_checks(design, c_dir, exp, substeps, lib, plant, ref, tol, report, board)
     return report
 
 
@@ -333,6 +365,7 @@ def _c_checks(
     ref: Trajectory,
     tol: Tolerances,
     report: VerificationReport,
+    board: Board | None = None,
 ) -> None:
     """verify_design's checks of the C whose orders match the design (``plant``: the rig
     with the ideal sensor, the one ``lib`` was built for)."""
@@ -378,6 +411,10 @@ def _c_checks(
         dev = band_deviation(report.bands[ref_key], report.bands[c_key])
         report.checks.append(_row(name, f"band with the {spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands"))
     report.checks += lib.call("C API", lambda c: api_checks(name, c, ref))
+    if board is not None:
+        from rftc.verification.pil_checks import board_checks  # it builds on this module's rows
+
+        board_checks(design, c_dir, board, exp, plant, signals, ref, run, tol, spread, report)
     gate = innovation_check(design, ref)
     if gate is not None:
         report.checks.append(gate)
