@@ -232,13 +232,18 @@ def compile_unit(board: Board, folder: Path, source: str, extra: tuple[str, ...]
     return obj
 
 
-def build_firmware(design: Design, board: Board, folder: Path, c_dir: Path | None = None) -> Firmware:
-    """Cross-compile the controller (from ``c_dir``, else generated) with :data:`MAIN` for ``board``."""
+def build_firmware(design: Design, board: Board, folder: Path, c_dir: Path | None = None, extra: tuple[str, ...] = ()) -> Firmware:
+    """Cross-compile the controller (from ``c_dir``, else generated) with :data:`MAIN` for
+    ``board``; ``extra`` files of ``c_dir`` are copied too, and compiled when C."""
     folder.mkdir(parents=True, exist_ok=True)
     write_target_files(design, board, folder, c_dir)
+    for file in extra:
+        assert c_dir is not None
+        shutil.copyfile(c_dir / file, folder / file)
     name = design.name
     (folder / "pil_main.c").write_text(MAIN.replace("@P@", name).replace("@U@", name.upper()))
-    objects = [compile_unit(board, folder, f) for f in (f"{name}.c", "pil_main.c", "startup.c")]
+    units = (f"{name}.c", "pil_main.c", "startup.c", *(f for f in extra if f.endswith(".c")))
+    objects = [compile_unit(board, folder, f) for f in units]
     elf = folder / "pil.elf"
     run_tool([board.cc, *board.cpu_flags, *(o.name for o in objects), *board.ldflags, "-lm", "-o", elf.name], folder)
     return Firmware(board, design, folder, elf)
