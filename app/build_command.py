@@ -18,10 +18,12 @@ from rftc.designer.design import Design
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.spec_text import read_spec_text
+from rftc.designer.targets.cortex_m4f import BOARDS, Board
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
 from rftc.pipeline import CFiles, certified_any, generate, prepare_verify, verify_tasks
+from rftc.verify_command import target_board
 
 if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
     from rftc.document import Section
@@ -70,12 +72,14 @@ def produce(
     sensor_realisations: int = SENSOR_REALISATIONS,
     period_study: bool = False,
     c_files: dict[str, dict[str, str]] | None = None,
+    board: Board | None = None,
 ) -> tuple[dict[str, str | bytes], bool, dict[str, dict[str, str]]]:
     """The report's files, whether every verification check passed, and the C per design.
 
     ``c_files``: the C of both designs when already generated (``generate_both``).
     ``sensor_realisations`` encoder offsets per row of the sensor-robustness section (0: no
-    section); ``period_study``: add the sample-period study (``rftc.period_section``).
+    section); ``period_study``: add the sample-period study (``rftc.period_section``);
+    ``board``: add the sign-off table on that Cortex-M board (``rftc.signoff_section``).
     Everything independent shares one pool and is queued before anything is awaited, so
     that no worker idles at a step's end while there is work: the bisections and the linear
     prediction first (the longest tasks), the finite-time study (its figure drawn in the same
@@ -144,8 +148,18 @@ def produce(
             progress.step("sample-period study: every scheme at Ts = 0.1 ... 5 ms, C in the loop")
             periods = period_section(design)
             progress.finish_step()
+        signoff = None
+        if board is not None:
+            from rftc.signoff_section import signoff_section
+            from rftc.verification.signoff import signoff as signoff_rows
+
+            progress.step(f"sign-off on {board.target}: flash, RAM, stack, instructions per step on QEMU {board.machine}")
+            with tempfile.TemporaryDirectory(prefix="rftc-signoff-") as where:
+                signoff = signoff_rows(design, board, Path(where))
+            progress.finish_step()
         progress.step("figures, report.html, report.md, results.json")
-        files, passed, facts = report_texts(design, spec_text, c_files, reports, suite, study, robustness, periods, exp_sections)
+        extra = [signoff_section(design, board, signoff)] if board is not None and signoff is not None else []
+        files, passed, facts = report_texts(design, spec_text, c_files, reports, suite, study, robustness, periods, exp_sections, extra)
         files.update(claim_figures)
         files.update({path: f.result() for path, f in drawn.items()})
     progress.finish_step()
@@ -154,6 +168,10 @@ def produce(
         from rftc.robustness import robustness_results
 
         document["sensor_robustness"] = robustness_results(robustness)
+    if board is not None and signoff is not None:
+        from rftc.signoff_section import signoff_results
+
+        document["signoff"] = signoff_results(board, signoff)
     files["results.json"] = dumps(document)
     return files, passed, c_files
 
@@ -194,9 +212,11 @@ def report_texts(
     robustness: Robustness | None,
     periods: Section | None,
     exp_sections: list[Section],
+    extra: list[Section] | None = None,
 ) -> tuple[dict[str, str | bytes], bool, dict[str, dict]]:
-    """report.html and report.md around ``exp_sections`` (without the figures they show);
-    whether every check passed; the facts of the C for results.json."""
+    """report.html and report.md around ``exp_sections`` (without the figures they show),
+    with the ``extra`` sections before the discussion; whether every check passed; the
+    facts of the C for results.json."""
     from rftc.document import as_context
     from rftc.finite_time_section import finite_time_section
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, verify_section
@@ -219,6 +239,7 @@ def report_texts(
         sections.append(robustness_section(robustness, design, (design.name, designs[1].name)))
     if periods is not None:
         sections.append(periods)
+    sections += extra or []
     sections.append(discussion_section(suite))
     passed = all(c.passed for r in reports for c in r.checks)
     from rftc.designer.sensor_check import sensor_warning
@@ -297,6 +318,9 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     if not isinstance(design, Design):
         from rftc.joints_build import joints_build
 
+        if getattr(args, "target", None) is not None:
+            raise SpecError("--target", "the sign-off runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)
+
         return joints_build(args, command, with_c, design, spec_text, c_files)
     from rftc.designer.sensor_check import sensor_warning
     from rftc.report_sections import figure_paths
@@ -309,8 +333,9 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
     if realisations < 0:
         raise SpecError("--sensor-realisations", "must be >= 0", realisations)
-    progress = Progress(command, 5 + bool(realisations) + bool(args.period_study))
-    files, passed, _ = produce(design, spec_text, progress, realisations, args.period_study, c_files)
+    board = target_board(getattr(args, "target", None), {})
+    progress = Progress(command, 5 + bool(realisations) + bool(args.period_study) + bool(board))
+    files, passed, _ = produce(design, spec_text, progress, realisations, args.period_study, c_files, board)
     return finish(command, args, files, c_files if with_c else None, passed, progress.start)
 
 
@@ -344,6 +369,13 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
             default=None,  # None: the section's default (SENSOR_REALISATIONS; joints_robustness.REALISATIONS for a multi-joint spec)
             metavar="K",
             help=f"encoder zero offsets per row of the sensor-robustness section (default {SENSOR_REALISATIONS}; 0 leaves the section out; a multi-joint spec: per joint, its own draws)",
+        )
+        p.add_argument(
+            "--target",
+            choices=tuple(BOARDS),
+            help="add the sign-off table of this Cortex-M target (flash, RAM, stack, instructions per step on the "
+            "emulated board, rftc's C and CasADi's, float and double) to the report and results.json; "
+            "needs the ARM toolchain and QEMU (docs/targets-cortex-m.md)",
         )
         p.add_argument(
             "--period-study",

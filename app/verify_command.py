@@ -138,7 +138,7 @@ def _seconds(text: str | None) -> float | None:
     return value
 
 
-def _board(target: str | None, settings: dict[str, Fraction]) -> Board | None:
+def target_board(target: str | None, settings: dict[str, Fraction]) -> Board | None:
     """``--target``: its board, once its toolchain is found (exit 2 naming what is missing)."""
     if target is None:
         return None
@@ -171,7 +171,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
             raise SpecError("--c-dir", "must be an existing folder", str(given))
         if not (given / f"{design.name}.h").is_file() or not (given / f"{design.name}.c").is_file():
             raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(given))
-    board = _board(args.target, settings)
+    board = target_board(args.target, settings)
     exp = paper_experiment(design.spec, args.experiment)
     reports = verify(design, c_dir=given, experiment=args.experiment, settings=settings, time_limit=time_limit, board=board)
     print(format_reports(reports, exp, sample_count(exp.duration, design.spec.ts)))

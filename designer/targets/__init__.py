@@ -1,6 +1,7 @@
 """The code-generation targets: what a design is rendered into.
 
-A target is one module in this package that defines ``TARGET`` (a :class:`Target`), plus
+A target is one module in this package that defines ``TARGET`` (a :class:`Target`; or
+``TARGETS``, several that share templates, as the Cortex-M boards do), plus
 a folder of Jinja templates under ``rftc.templates``. Modules are found by looking, so a
 new target touches nothing else in ``rftc.designer``; ``c99`` is the only one today.
 """
@@ -88,8 +89,9 @@ _PACKAGE = "rftc.designer.targets"
 def _registry() -> dict[str, Target]:
     found: dict[str, Target] = {}
     for info in pkgutil.iter_modules(__path__):
-        target: Target | None = getattr(importlib.import_module(f"{_PACKAGE}.{info.name}"), "TARGET", None)
-        if target is not None:
+        module = importlib.import_module(f"{_PACKAGE}.{info.name}")
+        single: Target | None = getattr(module, "TARGET", None)
+        for target in getattr(module, "TARGETS", (single,) if single is not None else ()):
             found[target.name] = target
     return dict(sorted(found.items()))
 
@@ -100,7 +102,7 @@ def target_names() -> tuple[str, ...]:
     Examples
     --------
     >>> target_names()
-    ('c99', 'cortex-m4f', 'fmu', 'python')
+    ('c99', 'cortex-m4f', 'cortex-m7', 'fmu', 'python')
     """
     return tuple(_registry())
 
@@ -118,7 +120,7 @@ def get_target(name: str) -> Target:
     >>> get_target("fortran")
     Traceback (most recent call last):
     ...
-    rftc.designer.errors.SpecError: target: must be one of c99, cortex-m4f, fmu, python, got fortran
+    rftc.designer.errors.SpecError: target: must be one of c99, cortex-m4f, cortex-m7, fmu, python, got fortran
     """
     try:
         return _registry()[name]

@@ -12,7 +12,7 @@ fused multiply-add is never used where the host build rounds twice.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 
 from rftc.designer.design import Design
@@ -44,8 +44,10 @@ class Board:
 
     target: str  # the target's name
     core: str  # for people: the core and its FPU
+    short: str  # the core in a few words
     cpu_flags: tuple[str, ...]
     machine: str  # QEMU's -M
+    image: str  # the board's FPGA image, for people
     linker_script: str
     cc: str = CC
     size: str = SIZE
@@ -66,41 +68,63 @@ class Board:
         return ("qemu-system-arm", "-M", self.machine, "-nographic", "-semihosting", "-kernel")
 
 
-#: The boards, by target name.
+#: The boards, by target name: one entry is one target (the templates are shared).
 BOARDS: dict[str, Board] = {
     b.target: b
     for b in (
-        Board("cortex-m4f", "Cortex-M4, FPv4-SP (single-precision FPU)", CPU_FLAGS, "mps2-an386", LINKER_SCRIPT),
+        Board("cortex-m4f", "Cortex-M4, FPv4-SP (single-precision FPU)", "Cortex-M4F", CPU_FLAGS, "mps2-an386", "AN386 Cortex-M4 image", LINKER_SCRIPT),
+        Board(
+            "cortex-m7",
+            "Cortex-M7, FPv5-D16 (double-precision FPU)",
+            "Cortex-M7",
+            ("-mcpu=cortex-m7", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv5-d16"),
+            "mps2-an500",
+            "AN500 Cortex-M7 image",
+            "mps2_an500.ld",
+        ),
     )
 }
 
 
-def _context(design: Design) -> Mapping[str, object]:
-    return {
-        **asdict(render_context(design)),
-        "cc": CC,
-        "size": SIZE,
-        "cpu_flags": " ".join(CPU_FLAGS),
-        "cflags": " ".join(CFLAGS),
-        "ldflags": " ".join(LDFLAGS),
-        "linker_script": LINKER_SCRIPT,
-        "qemu": " ".join(QEMU),
-    }
+def _context(board: Board) -> Callable[[Design], Mapping[str, object]]:
+    def context(design: Design) -> Mapping[str, object]:
+        return {
+            **asdict(render_context(design)),
+            "cc": board.cc,
+            "size": board.size,
+            "cpu_flags": " ".join(board.cpu_flags),
+            "cflags": " ".join(board.cflags),
+            "ldflags": " ".join(board.ldflags),
+            "linker_script": board.linker_script,
+            "qemu": " ".join(board.qemu_run),
+            "machine": board.machine,
+            "image": board.image,
+            "core_short": board.short,
+        }
+
+    return context
 
 
-TARGET = Target(
-    name="cortex-m4f",
-    templates="cortex_m4f",
-    artifacts=(
-        ("controller.h.jinja", "{name}.h"),
-        ("controller.c.jinja", "{name}.c"),
-        ("example_main.c.jinja", "example_main.c"),
-        ("startup.c.jinja", "startup.c"),
-        ("linker_script.ld.jinja", LINKER_SCRIPT),
-        ("makefile.mk.jinja", "Makefile"),
-    ),
-    context=_context,
-    printer=C99Printer,
-    strict_flags=(*CPU_FLAGS, *CFLAGS, *EXTRA_WARNINGS, "-Werror"),
-    state_layout=STATE_LAYOUT,
-)
+def board_target(board: Board) -> Target:
+    """The target of one board: the C99 controller, its cross build and its QEMU board."""
+    return Target(
+        name=board.target,
+        templates="cortex_m4f",
+        artifacts=(
+            ("controller.h.jinja", "{name}.h"),
+            ("controller.c.jinja", "{name}.c"),
+            ("example_main.c.jinja", "example_main.c"),
+            ("startup.c.jinja", "startup.c"),
+            ("linker_script.ld.jinja", board.linker_script),
+            ("makefile.mk.jinja", "Makefile"),
+        ),
+        context=_context(board),
+        printer=C99Printer,
+        strict_flags=(*board.cpu_flags, *board.cflags, *EXTRA_WARNINGS, "-Werror"),
+        state_layout=STATE_LAYOUT,
+    )
+
+
+#: every board's target (the registry reads TARGETS); TARGET is the Cortex-M4F's
+TARGETS = tuple(board_target(b) for b in BOARDS.values())
+TARGET = TARGETS[0]
