@@ -18,8 +18,8 @@ from rftc.designer.design import Design
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.spec_text import read_spec_text
-from rftc.designer.targets.cortex_m4f import BOARDS, Board
 from rftc.designer.targets import BANNER_MARK
+from rftc.designer.targets.cortex_m4f import BOARDS, Board
 from rftc.designer.templating import render
 from rftc.output import check_target, write_files
 from rftc.pipeline import CFiles, certified_any, generate, prepare_verify, verify_tasks

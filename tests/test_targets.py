@@ -23,12 +23,12 @@ from rftc.verification.cbuild import state_type
 
 
 def test_registry_finds_the_c99_target_and_refuses_others(example_path):
-    assert target_names() == ("c99", "cortex-m4f", "fmu", "python")
+    assert target_names() == ("c99", "cortex-m4f", "cortex-m7", "fmu", "python")
     c99 = get_target("c99")
     assert c99.strict_flags == STRICT_CFLAGS and c99.state_layout == STATE_LAYOUT
     design = derive(load_spec(example_path))
     assert generate_files(design, "c99") == generate_files(design)
-    with pytest.raises(SpecError, match=r"^target: must be one of c99, cortex-m4f, fmu, python, got cortex_m$") as exc:
+    with pytest.raises(SpecError, match=r"^target: must be one of c99, cortex-m4f, cortex-m7, fmu, python, got cortex_m$") as exc:
         generate_files(design, target="cortex_m")
     assert exc.value.exit_code == EXIT_BAD_INPUT
 
@@ -101,7 +101,7 @@ def test_generate_with_an_unknown_target_is_exit_2_and_writes_nothing(tmp_path, 
     out = tmp_path / "out"
     assert main(["generate", str(example_path), "-o", str(out), "--target", "fortran"]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip()
-    assert err == "rftc generate: target: must be one of c99, cortex-m4f, fmu, python, got fortran" and not out.exists()
+    assert err == "rftc generate: target: must be one of c99, cortex-m4f, cortex-m7, fmu, python, got fortran" and not out.exists()
     with pytest.raises(SystemExit):
         main(["generate", "--help"])
-    assert "c99, cortex-m4f, fmu, python" in capsys.readouterr().out
+    assert "c99, cortex-m4f, cortex-m7, fmu, python" in capsys.readouterr().out

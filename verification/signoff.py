@@ -27,7 +27,6 @@ from pathlib import Path
 
 import casadi as ca
 
-from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
 from rftc.designer.targets.cortex_m4f import Board
 from rftc.verification.casadi_step import FUNCTION, step_function
