@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import re
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 
 import casadi as ca
@@ -236,8 +237,9 @@ def reachable(root: str, calls: dict[str, set[str]]) -> set[str]:
     return seen
 
 
-def build_facts(design: Design, board: Board, folder: Path, casadi: bool) -> BuildFacts:
-    """The sign-off row of ``design``'s C (or CasADi's, ``casadi``) on ``board``."""
+def build_facts(design: Design, board: Board, folder: Path, casadi: bool, duration: Fraction | None = None) -> BuildFacts:
+    """The sign-off row of ``design``'s C (or CasADi's, ``casadi``) on ``board``; the
+    instructions over experiment 1, or its first ``duration`` seconds."""
     folder.mkdir(parents=True)
     write_target_files(design, board, folder, None)
     units = [f"{design.name}.c"]
@@ -256,6 +258,7 @@ def build_facts(design: Design, board: Board, folder: Path, casadi: bool) -> Bui
     libm = tuple(sorted(reachable(step, calls) - own - {step}))
     firmware = _pil_firmware(design, board, folder / "pil", casadi)
     exp = paper_experiment(design.spec, 1)
+    exp = exp if duration is None else dataclasses.replace(exp, duration=duration)
     _, run = board_closed_loop(firmware, rig_plant(design.spec), experiment_signals(design.spec, exp))
     return BuildFacts(
         label="CasADi" if casadi else "rftc",
@@ -280,12 +283,12 @@ def _pil_firmware(design: Design, board: Board, folder: Path, casadi: bool) -> F
     return build_firmware(design, board, folder, source, (f"{FUNCTION}.c", f"{FUNCTION}.h"))
 
 
-def signoff(design: Design, board: Board, folder: Path) -> list[BuildFacts]:
+def signoff(design: Design, board: Board, folder: Path, duration: Fraction | None = None) -> list[BuildFacts]:
     """The sign-off rows of ``design`` on ``board``: rftc and CasADi, float and double (ideal sensor)."""
     rows = []
     for scalar in ("float", "double"):
         spec = ideal_sensor(dataclasses.replace(design.spec, codegen=dataclasses.replace(design.spec.codegen, scalar=scalar)))
         d = derive(spec)
         for casadi in (False, True):
-            rows.append(build_facts(d, board, folder / f"{scalar}-{'casadi' if casadi else 'rftc'}", casadi))
+            rows.append(build_facts(d, board, folder / f"{scalar}-{'casadi' if casadi else 'rftc'}", casadi, duration))
     return rows
