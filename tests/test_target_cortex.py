@@ -16,7 +16,10 @@ glibc compute pow/powf by different algorithms, a few ulp apart. Hence two check
   along it. Since x̂_0 is kept as two floats the innovation is never rounded to 0 and powf
   runs on every sample: measured 1.1e-2 (3.5e-6 before, with x̂_0 one float), against
   0.33 between the host's float and double replays (1.5 before). The float bound is
-  therefore a tenth of the float build's own distance from the double build.
+  therefore a tenth of the float build's own distance from the double build. (Which
+  calls: newlib's float-only powf on the M4F differs from glibc's by ±1 ulp in ~8 % of
+  the calls, at all three powers; bench/powf_newlib.py. In the closed loop the plant
+  corrects that direction: tests/test_pil.py, docs/targets-cortex-m.md.)
 Skipped where the ARM toolchain or QEMU is missing, unless RFTC_REQUIRE_ARM is set
 (.ci/run installs them and sets it).
 """
