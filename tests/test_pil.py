@@ -74,10 +74,10 @@ def _with_shared_pow(design, folder: Path) -> Path:
     return folder
 
 
-def _loops(design, c_dir: Path, tmp_path: Path, host_dir: Path | None = None):
+def _loops(design, c_dir: Path, tmp_path: Path, host_dir: Path | None = None, board=BOARD):
     """(the board's closed loop of the C in c_dir, the host C's of host_dir or c_dir, plant, signals)."""
     plant, signals = rig_plant(design.spec), experiment_signals(design.spec, _experiment(design))
-    firmware = build_firmware(design, BOARD, tmp_path / "fw", c_dir)
+    firmware = build_firmware(design, board, tmp_path / "fw", c_dir)
     board, _ = board_closed_loop(firmware, plant, signals)
     lib = build_library(host_dir or c_dir, design.name, plant.model, law_after_observe=law_after_observe(design))
     return board, c_closed_loop(lib, plant, signals), plant, signals
@@ -113,6 +113,21 @@ def test_with_each_libm_the_closed_loop_is_within_the_derived_bound(tmp_path, sc
         (wrong / name).write_text(scale_constant(text, "PAPER_C1_", 1 + (1e-6 if scalar == "double" else 1e-3)) if name == "paper.c" else text)
     board_wrong, _, _, _ = _loops(design, wrong, tmp_path / "w", host_dir=folder)
     assert not host_agreement(design, plant, signals, board_wrong, host, "").passed
+
+
+@pytest.mark.parametrize("scalar", ["float", "double"])
+def test_the_second_board_closes_the_loop_within_the_bound(tmp_path, scalar):
+    """The Cortex-M7 (mps2-an500, double FPU) by its registry entry alone. Its newlib
+    (the multilib for a double FPU) has the same pow and powf algorithms as glibc:
+    measured 0 deviation in both builds, which this does not require."""
+    design = _design(scalar)
+    folder = tmp_path / "c"
+    folder.mkdir()
+    for name, text in generate_files(design).items():
+        (folder / name).write_text(text)
+    board, host, plant, signals = _loops(design, folder, tmp_path, board=BOARDS["cortex-m7"])
+    row = host_agreement(design, plant, signals, board, host, "")
+    assert row.passed and np.abs(host.u).max() > 0, row
 
 
 def test_planted_faults_fail_the_same_rows_on_the_board(tmp_path):
