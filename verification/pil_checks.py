@@ -34,7 +34,7 @@ from rftc.verification.reference_loop import Signals, Trajectory
 from rftc.verification.roundoff import Spread, band_deviation, max_rel
 
 PIL_BASE_SECONDS = 60.0
-PIL_SECONDS_PER_SAMPLE = 2e-3  # 500 samples/s; measured 3000-5000 at a load of 15 on 2 cores
+PIL_SECONDS_PER_SAMPLE = 1e-2  # 100 samples/s; measured 540 (double on the M4F, software double) to 4800 at loads of 15-28 on 2 cores
 
 
 class _BoardOrder:
