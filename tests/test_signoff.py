@@ -51,3 +51,23 @@ def test_the_float_build_on_the_m4f(tmp_path):
     assert rftc.flash > 0 and rftc.ram >= 4 * (design.N + 3)  # xhat, u, fault, x^_0's low float
     assert 40 < rftc.instructions_mean <= rftc.instructions_max < casadi.instructions_mean
     assert rftc.samples == 100
+
+
+def test_the_section_and_the_results_entry_carry_every_build():
+    import json
+
+    from rftc.results import dumps
+    from rftc.signoff_section import signoff_results, signoff_section
+    from rftc.verification.signoff import BuildFacts
+
+    rows = [
+        BuildFacts("rftc", "float", 3148, 48, 120, 0, 885.9, 920.1, 60000, ("__aeabi_dmul", "powf")),
+        BuildFacts("CasADi", "float", 8480, 40, None, 0, 28093.0, 50604.2, 60000, ("pow",)),
+    ]
+    design = derive(load_spec(EXAMPLE))
+    [table] = [b for b in signoff_section(design, BOARD, rows).blocks if b.kind == "table"]
+    cells = [[c.text for c in row] for row in table.rows]
+    assert cells[0][:8] == ["float", "rftc", "3148", "48", "120", "0", "886", "920"] and cells[0][8] == "powf"
+    assert cells[1][4] == "unbounded"
+    back = json.loads(dumps({"signoff": signoff_results(BOARD, rows)}))["signoff"]
+    assert back["board"] == "mps2-an386" and [b["flash"] for b in back["builds"]] == [3148, 8480] and back["builds"][1]["stack_step"] is None
