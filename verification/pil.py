@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rftc.designer.errors import CheckFailed
 from rftc.verification.c_loop import Replay, states_before
 from rftc.verification.cbuild import compile_shared, plant_object
 from rftc.verification.cdriver import sensor_line_source
@@ -229,8 +230,6 @@ def board_closed_loop(firmware: Firmware, plant: Plant, signals: Signals) -> tup
     if failure:
         raise failure[0]
     if status != 0:
-        from rftc.designer.errors import CheckFailed
-
         raise CheckFailed("PIL closed loop: the plant step failed or memory ran out")
     xhat = answers.xhat if firmware.law_after_observe else np.vstack([init[0], answers.xhat[:-1]])
     traj = Trajectory(t=signals.t, r=signals.r, x=x, xhat=xhat, y=y, u=u, output=plant.true_output(x), n=firmware.design.n, seconds=seconds)

@@ -45,7 +45,7 @@ import numpy as np
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed
-from rftc.designer.targets.cortex_m4f import BOARDS, Board
+from rftc.designer.targets.cortex_m4f import Board
 from rftc.verification.cbuild import law_after_observe
 
 #: instructions of the calibration loop: 1 + 1000 · (10 nop + subs + bne)
@@ -263,12 +263,13 @@ class Session:
         for pipe in ("to_board", "from_board"):
             os.mkfifo(self._dir / pipe)
         board = firmware.board
+        self._errors = open(self._dir / "qemu.err", "wb")  # noqa: SIM115 - closed in close()
         self.proc = subprocess.Popen(
             [*board.qemu, *ICOUNT, "-kernel", str(firmware.elf)],
             cwd=self._dir,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
+            stderr=self._errors,
         )
         # read-write opens of a FIFO never wait for the other end: QEMU may fail to start
         self._to = os.open(self._dir / "to_board", os.O_RDWR)
@@ -286,7 +287,7 @@ class Session:
             ready, _, _ = select.select([self._from], [], [], _POLL)
             if not ready:
                 if self.proc.poll() is not None:
-                    err = (self.proc.stderr.read() if self.proc.stderr else b"").decode(errors="replace").strip()
+                    err = (self._dir / "qemu.err").read_text(errors="replace").strip()
                     raise CheckFailed(f"PIL: QEMU {self.firmware.board.machine} stopped ({self.proc.returncode}) {err}".strip())
                 continue
             self._buffer += os.read(self._from, 1 << 16)
@@ -301,8 +302,7 @@ class Session:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
-        if self.proc.stderr:
-            self.proc.stderr.close()
+        self._errors.close()
         os.close(self._to)
         os.close(self._from)
         shutil.rmtree(self._dir, ignore_errors=True)
@@ -315,8 +315,3 @@ def session(firmware: Firmware) -> Iterator[Session]:
         yield s
     finally:
         s.close()
-
-
-def board_named(target: str) -> Board:
-    """The board of a target name (``cortex-m4f``, …); KeyError for a target without one."""
-    return BOARDS[target]

@@ -15,6 +15,7 @@ endless loop of a bad C, or a hard fault, whose handler spins) is one failed che
 
 from __future__ import annotations
 
+import ctypes
 import tempfile
 import time
 from pathlib import Path
@@ -41,8 +42,6 @@ class _BoardOrder:
     """The ``checks.Order`` of a board's runs: the design's sample order and real type."""
 
     def __init__(self, design: Design, law_after_observe: bool) -> None:
-        import ctypes
-
         self.law_after_observe = law_after_observe
         self.real = ctypes.c_float if design.spec.codegen.scalar == "float" else ctypes.c_double
 

@@ -250,8 +250,7 @@ def build_facts(design: Design, board: Board, folder: Path, casadi: bool, durati
         compile_unit(board, folder, unit, ("-fstack-usage",))
     with_calls, without = _link_sized(design, board, folder, units, True), _link_sized(design, board, folder, units, False)
     (flash, ram), (flash0, ram0) = _size(board, with_calls), _size(board, without)
-    calls, prologue = call_graph(board, with_calls)[:2]
-    indirect = call_graph(board, with_calls)[2]
+    calls, prologue, indirect = call_graph(board, with_calls)
     frames = {**prologue, **stack_usage(folder)}
     own = {fn for fn in calls if fn.startswith(f"{design.name}_") or fn == FUNCTION or fn.startswith(f"{FUNCTION}_") or fn.startswith("casadi_")}
     step = f"{design.name}_step"
