@@ -20,8 +20,17 @@ _EXPORTS = {
     "parse_spec": "rftc.designer.spec",
     "generate": "rftc.pipeline",
     "verify": "rftc.pipeline",
-    "certified_design": "rftc.pipeline",
+    "certified_design": "rftc.api",
     "write_files": "rftc.output",
+    "build": "rftc.api",
+    "report": "rftc.api",
+    "simulate": "rftc.api",
+    "sweep": "rftc.api",
+    "tune": "rftc.api",
+    "read_traces": "rftc.api",
+    "linear_baseline": "rftc.api",
+    "linear_plant": "rftc.api",
+    "linearised_loop": "rftc.api",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -20,7 +20,7 @@ from rftc.designer.joints import JointsDesign
 from rftc.designer.spec_text import read_spec_text
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
-from rftc.output import check_target, write_files
+from rftc.output import check_target, count_files, write_files
 from rftc.pipeline import CFiles, certified_any, generate, prepare_verify, verify_tasks
 
 if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
@@ -86,7 +86,7 @@ def produce(
     (``start_compiles``, as ``rftc build`` does); what is not, the workers compile.
     """
     from rftc.finite_time_section import study_with_figure
-    from rftc.results import dumps, results_document
+    from rftc.results import _clean, dumps, results_document
     from rftc.verification.pool import Pool, call
     from rftc.verification.suite import assemble_suite, suite_tasks
 
@@ -150,11 +150,21 @@ def produce(
         files.update({path: f.result() for path, f in drawn.items()})
     progress.finish_step()
     document = results_document(suite, reports, facts, dict(progress.timings), study)
+    from rftc.headline import headline_rows, warnings_of
+
+    rows = headline_rows(suite)
+    document["headline"] = _clean([row.as_dict() for row in rows])
+    for warning in warnings_of(suite, rows):  # chatter, saturation, loss: findings, said where the user looks
+        print(f"rftc {progress.command}: warning: {warning}", file=sys.stderr, flush=True)
     if robustness is not None:
         from rftc.robustness import robustness_results
 
         document["sensor_robustness"] = robustness_results(robustness)
     files["results.json"] = dumps(document)
+    from rftc.traces import FILE as TRACES
+    from rftc.traces import suite_parquet
+
+    files[TRACES] = suite_parquet(suite)
     return files, passed, c_files
 
 
@@ -199,20 +209,15 @@ def report_texts(
     whether every check passed; the facts of the C for results.json."""
     from rftc.document import as_context
     from rftc.finite_time_section import finite_time_section
+    from rftc.headline import headline_rows, headline_section
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, verify_section
     from rftc.symbolic_section import symbolic_section
 
     designs = [design, design.baseline()]
     claim = finite_time_section(study, suite.kind.key)
     facts = c_facts(designs, c_files)
-    sections = [
-        *design_section(design, spec_text),
-        symbolic_section(design),
-        c_section(designs, facts),
-        verify_section(reports),
-        *exp_sections,
-        claim,
-    ]
+    spec_section, *derived = design_section(design, spec_text)
+    sections = [*exp_sections, claim]  # the result first; how it was made after it
     if robustness is not None:
         from rftc.robustness import robustness_section
 
@@ -220,6 +225,7 @@ def report_texts(
     if periods is not None:
         sections.append(periods)
     sections.append(discussion_section(suite))
+    sections += [*derived, symbolic_section(design), c_section(designs, facts), verify_section(reports), spec_section]
     passed = all(c.passed for r in reports for c in r.checks)
     from rftc.designer.sensor_check import sensor_warning
 
@@ -233,6 +239,7 @@ def report_texts(
     context = {
         "title": f"rftc design report: {design.name}",
         "intro": intro,
+        "lead": as_context([headline_section(suite, headline_rows(suite))]),
         "sections": as_context(sections),
         "banner_mark": BANNER_MARK,
         "spec_sha256": design.spec.source_sha256,
@@ -279,7 +286,7 @@ def finish(command: str, args: argparse.Namespace, files: dict[str, str | bytes]
     write_files(args.output, files, force=args.force)
     total = time.perf_counter() - start
     print(
-        f"rftc {command}: wrote {len(files)} files to {out} in {total:.1f} s; open {out / 'report.html'} in a browser"
+        f"rftc {command}: wrote {count_files(len(files))} to {out} in {total:.1f} s; open {out / 'report.html'} in a browser"
         + (f"; the C is in {out / 'c'}" if c_files else "")
     )
     if not passed:
@@ -305,7 +312,9 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     warning = sensor_warning(design)
     if warning:
         print(f"rftc {command}: warning: {warning}", file=sys.stderr)
-    precheck(args.output, [*figure_paths(design.spec), ROBUSTNESS_FIGURE], c_files if with_c else None, args.force)
+    from rftc.traces import FILE as TRACES
+
+    precheck(args.output, [*figure_paths(design.spec), ROBUSTNESS_FIGURE, TRACES], c_files if with_c else None, args.force)
     realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
     if realisations < 0:
         raise SpecError("--sensor-realisations", "must be >= 0", realisations)

@@ -1,6 +1,6 @@
 """The ``rftc`` command line: parse arguments, run a command, map errors to exit codes.
 
-Exit codes: 0 ok, 1 a check failed, 2 bad input (spec or arguments), 3 internal error.
+Exit codes: 0 ok, 1 a check failed, 2 bad input (spec or arguments), 3 internal error, 130 interrupted (Ctrl-C).
 Errors are one line on stderr; set RFTC_DEBUG=1 to see the traceback of an internal one.
 """
 
@@ -27,7 +27,7 @@ from rftc.designer.summary import format_summary
 from rftc.designer.targets import target_names
 from rftc.designer.templating import render
 from rftc.joints_command import joints_design_command
-from rftc.output import write_files, write_new
+from rftc.output import count_files, write_files, write_new
 from rftc.pipeline import certified_any, generate
 from rftc.streams import GuardedStdout
 from rftc.sweep_command import add_parser as add_sweep_parser
@@ -35,6 +35,8 @@ from rftc.tune_command import add_parser as add_tune_parser
 from rftc.verify_command import add_parser as add_verify_parser
 
 Command = Callable[[argparse.Namespace], int]
+#: the shell's code for a run ended by SIGINT (128 + 2): Ctrl-C is the user's choice, not an internal error
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -62,18 +64,49 @@ def cmd_design(args: argparse.Namespace) -> int:
 def cmd_new(args: argparse.Namespace) -> int:
     path = Path(args.path)
     name = check_name(args.name, "--name") if args.name is not None else name_from(path.stem)
-    text = render("spec/starter.toml.jinja", name=name, path=str(path))
+    text = starter_text(name, str(path), args.order, args.disturbance_order)
     parse_spec_text(text, "starter")  # the starter must always be a valid spec
     write_new(path, text, args.force)
     print(f"wrote {path}; check it with: rftc design {path}")
     return EXIT_OK
 
 
+#: the orders ``rftc new`` writes a spec for: up to the fourth, each checked to build (tests/test_starter_orders.py)
+STARTER_MAX_ORDER = 4
+
+
+def starter_text(name: str, path: str, n: int = 2, m: int = 2) -> str:
+    """The commented starter spec for plant order ``n`` and disturbance order ``m``: poles at
+    -10 (controller) and a bandwidth of 40 (observer), and the ι every rule admits for N = n + m."""
+    from fractions import Fraction
+    from math import comb
+
+    from rftc.designer.errors import SpecError
+    from rftc.designer.numbers import format_fraction
+    from rftc.designer.powers import valid_iota
+
+    for flag, value in (("--order", n), ("--disturbance-order", m)):
+        if not 1 <= value <= STARTER_MAX_ORDER:
+            raise SpecError(flag, f"must be an integer from 1 to {STARTER_MAX_ORDER} (e.g. 2)", value)
+    gains = [comb(n, k) * 10 ** (n - k) for k in range(n)]  # (s + 10)^n: c_1 = 10^n ... c_n = 10 n
+    return render(
+        "spec/starter.toml.jinja",
+        name=name,
+        path=path,
+        n=n,
+        m=m,
+        iota=format_fraction(valid_iota(n + m)),
+        iota_bound=format_fraction(Fraction(-1, n + m)),
+        example_poles=", ".join(["-10"] * n),
+        example_gains=", ".join(str(g) for g in gains),
+    )
+
+
 def cmd_generate(args: argparse.Namespace) -> int:
     design = certified_any(args.spec, linear=args.linear, scalar=args.scalar, scheme=args.scheme)
     files = generate(design, args.target)
     written = write_files(args.output, files, force=args.force)
-    print(f"wrote {len(written)} files for {design.name} to {args.output}: {', '.join(p.name for p in written)}")
+    print(f"wrote {count_files(len(written))} for {design.name} to {args.output}: {', '.join(p.name for p in written)}")
     return EXIT_OK
 
 
@@ -94,7 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
             "feedback (FTSO observer eq. 11, finite-time law eq. 12) and its linear GPIO/GPI "
             "baseline (eq. 21)."
         ),
-        epilog="Exit codes: 0 ok, 1 a check failed, 2 bad input, 3 internal error.",
+        epilog="Exit codes: 0 ok, 1 a check failed, 2 bad input, 3 internal error, 130 interrupted (Ctrl-C).",
     )
     parser.add_argument("--version", action="version", version=f"rftc {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
@@ -115,6 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
     new.add_argument("path", metavar="PATH", help="where to write the spec (e.g. my-design.toml)")
     new.add_argument("--name", help="design name, a lower-case C identifier (default: made from the file name)")
     new.add_argument("--force", action="store_true", help="overwrite PATH if it exists")
+    new.add_argument("--order", type=int, default=2, metavar="N", help=f"plant order n, 1..{STARTER_MAX_ORDER} (default 2)")
+    new.add_argument("--disturbance-order", type=int, default=2, metavar="M", help=f"disturbance order m, 1..{STARTER_MAX_ORDER} (default 2)")
     new.set_defaults(func=cmd_new)
     gen = sub.add_parser(
         "generate",
@@ -174,8 +209,9 @@ def _dispatch(args: argparse.Namespace, command: str) -> int:
         print(f"{command}: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
-        print(f"{command}: interrupted", file=sys.stderr)
-        return EXIT_INTERNAL
+        again = f"; {command} {args.spec} ... --resume continues where it stopped" if hasattr(args, "resume") else ""
+        print(f"{command}: interrupted (Ctrl-C){again}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except Exception as exc:  # noqa: BLE001 - the last line of defence: one line, exit 3
         if os.environ.get("RFTC_DEBUG"):
             traceback.print_exc()

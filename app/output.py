@@ -180,3 +180,8 @@ def write_new(path: Path, text: str, force: bool, field: str = "PATH") -> None:
         if tmp is not None:
             Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def count_files(n: int) -> str:
+    """``1 file``, ``3 files``: how a command says what it wrote."""
+    return f"{n} file{'' if n == 1 else 's'}"

@@ -7,13 +7,16 @@ import math
 from collections.abc import Callable
 from functools import partial
 
+from rftc.compare_figures import experiment_figure as compared_figure
+from rftc.compare_figures import sweep_figure as compared_sweep_figure
+from rftc.compare_figures import sweep_limits
 from rftc.designer.design import Design
 from rftc.designer.hurwitz import Certificate
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.spec import Spec
 from rftc.designer.targets.c99 import STRICT_CFLAGS
 from rftc.document import Cell, Section, verdict
-from rftc.figures import curves, experiment_figure, sweep_figure
+from rftc.figures import curves
 from rftc.verification.checks import VerificationReport
 from rftc.verification.metrics import RunMetrics
 from rftc.verification.paper_facts import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_KIND, PAPER_REFERENCE, is_paper_design, printed_values
@@ -207,12 +210,19 @@ def experiment_sections(suite: Suite) -> tuple[list[Section], FigureJobs]:
         sec.para(comparison_sentence(comp, names, kind.output.inline))
         src = figure_path(comp.key)
         figures[src] = partial(
-            experiment_figure, curves(comp.design.traj, comp.design.xi), curves(comp.baseline.traj, comp.baseline.xi), comp.title, names, kind
+            compared_figure,
+            curves(comp.design.traj, comp.design.xi),
+            curves(comp.baseline.traj, comp.baseline.xi),
+            comp.title,
+            names,
+            kind,
+            comp.experiment.band_window,
+            comp.experiment.amplitude_model,
         )
         sec.figure(
             src,
-            f"{comp.title}: reference and {sym}, tracking error, {kind.input.quantity}, {sym} and {hat}, ξ̂_0 and the true ξ; "
-            f"{names[0]} left, {names[1]} right.",
+            f"{comp.title}: reference and {sym}; tracking error, {kind.input.quantity} and {hat} − {sym} over the steady window; "
+            f"error and {kind.input.quantity} over the start-up; ξ̂_0 and the true ξ. {names[0]} left, {names[1]} right, on the same axes.",
         )
         sections.append(sec)
     sections.append(_sweep_section(suite, names, figures))
@@ -260,11 +270,17 @@ def _sweep_section(suite: Suite, names: tuple[str, str], figures: FigureJobs) ->
             "f scales the loop gain alone (the observer's ψ̂0·u term cancels it), so the gain margins should be the predicted interval's "
             "edges; the eigenvalue bisection above is an independent computation of the same edges."
         )
+    window, amplitude = exp3.band_window, exp3.amplitude_model
+    drawn = {comps: [(float(c.experiment.gain_factor), curves(getattr(c, comps).traj)[0]) for c in sw.comparisons] for comps in ("design", "baseline")}
+    limits = sweep_limits([traj for runs in drawn.values() for _, traj in runs], window, suite.kind.output.scale)
     for label, comps in ((names[0], "design"), (names[1], "baseline")):
         src = figure_path(SWEEP_FIGURES[comps])
-        runs = [(float(c.experiment.gain_factor), curves(getattr(c, comps).traj)[0]) for c in sw.comparisons]
-        figures[src] = partial(sweep_figure, runs, f"{label}: f-sweep (cf. Fig. 7)", suite.kind)
-        sec.figure(src, f"{label}: reference and {suite.kind.output.symbol}, error, {suite.kind.input.quantity} for each f (cf. the paper's Fig. 7).")
+        figures[src] = partial(compared_sweep_figure, drawn[comps], f"{label}: f-sweep (cf. Fig. 7)", suite.kind, window, amplitude, limits)
+        sec.figure(
+            src,
+            f"{label}: reference and {suite.kind.output.symbol}; error and {suite.kind.input.quantity} over the steady window, on the scale "
+            f"of both loops' figures, for each f (cf. the paper's Fig. 7); a diverged run is marked, not drawn.",
+        )
     return sec
 
 

@@ -70,6 +70,12 @@ class Design:
         confirmed = (self.roots_confirmed_controller, self.roots_confirmed_observer)
         return self.hurwitz_controller.hurwitz and self.hurwitz_observer.hurwitz and False not in confirmed
 
+    def _repr_html_(self) -> str:
+        """Gains, powers and the bandwidth formulas, for Jupyter."""
+        from rftc.designer.html_view import design_html
+
+        return design_html(self)
+
     def require_certified(self, spec_path: str) -> Design:
         """This design, or CheckFailed (exit 1) when it is not certified: code, verification
         and reports are only made for certified designs."""

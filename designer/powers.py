@@ -21,17 +21,18 @@ class Condition:
     rule: str
     value: str
     holds: bool
+    valid: str = ""  # a value that meets the rule, which the error names ("e.g. -2/11")
 
 
 def require(conditions: list[Condition]) -> None:
     for cond in conditions:
         if not cond.holds:
-            raise SpecError(cond.field, cond.rule, cond.value)
+            raise SpecError(cond.field, f"{cond.rule} (e.g. {cond.valid})" if cond.valid else cond.rule, cond.value)
 
 
 def rho_conditions(rho: Fraction, field: str = "controller.rho") -> list[Condition]:
     """ρ ∈ (0, 1]; ρ = 1 is the linear GPI law."""
-    return [Condition(field, "must lie in (0, 1] (1 is the linear GPI law)", ff(rho), 0 < rho <= 1)]
+    return [Condition(field, "must lie in (0, 1] (1 is the linear GPI law)", ff(rho), 0 < rho <= 1, "9/10")]
 
 
 def controller_powers(rho: Fraction, n: int) -> tuple[Fraction, ...]:
@@ -59,6 +60,12 @@ def recursion_conditions(rhos: tuple[Fraction, ...]) -> list[Condition]:
     return out
 
 
+def valid_iota(N: int) -> Fraction:
+    """A finite-time ι that every rule admits for N = n + m observer equations: −2/(2N+1)
+    (p = 2 even, q = 2N+1 odd, and −2/(2N+1) > −1/N); the paper's −2/9 for N = 4."""
+    return Fraction(-2, 2 * N + 1)
+
+
 def iota_conditions(iota: Fraction, N: int, relax_parity: bool, field: str = "observer.iota") -> list[Condition]:
     """ι = −p/q ∈ (−1/N, 0] with p even and q odd after reduction (0 is the linear GPIO).
 
@@ -66,7 +73,8 @@ def iota_conditions(iota: Fraction, N: int, relax_parity: bool, field: str = "ob
     sig(z)^a = sign(z)|z|^a (Definition 1) any rational ι works, so it may be relaxed.
     """
     bound = Fraction(-1, N)
-    out = [Condition(field, f"must lie in ({ff(bound)}, 0] (0 is the linear GPIO)", ff(iota), bound < iota <= 0)]
+    example = ff(valid_iota(N))
+    out = [Condition(field, f"must lie in ({ff(bound)}, 0] (0 is the linear GPIO)", ff(iota), bound < iota <= 0, example)]
     if iota != 0 and not relax_parity:
         p, q = -iota.numerator, iota.denominator
         parity_ok = p % 2 == 0 and q % 2 == 1
@@ -76,6 +84,7 @@ def iota_conditions(iota: Fraction, N: int, relax_parity: bool, field: str = "ob
                 "must be -p/q with p even and q odd after reduction (set observer.relax_parity = true to waive)",
                 ff(iota),
                 parity_ok,
+                example,
             )
         )
     return out

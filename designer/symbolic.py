@@ -17,6 +17,7 @@ sympy is imported here only, and this module only by the commands that need it.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -151,15 +152,18 @@ def printable(expr: Any) -> str:
     return str(expr)
 
 
-_GREEK = (("omega_", "ω_"), ("zeta_", "ζ_"), ("kappa_", "κ_"), ("**2", "²"), ("**3", "³"), ("**4", "⁴"), ("*", "·"))
+_GREEK = (("omega_", "ω_"), ("zeta_", "ζ_"), ("kappa_", "κ_"))
+_SUPERSCRIPT = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
 def display(expr: Any) -> str:
-    """A formula for people: ``κ_o + 4·ω_o·ζ_o`` (powers above 4 keep ``**``)."""
+    """A formula for people: ``κ_o + 4·ω_o·ζ_o``, ``ω_o⁵`` (every integer power a superscript,
+    so that ``**`` never meets the ``*`` → ``·`` replacement)."""
     text = str(expr)
     for old, new in _GREEK:
         text = text.replace(old, new)
-    return text
+    text = re.sub(r"\*\*(\d+)", lambda match: match.group(1).translate(_SUPERSCRIPT), text)
+    return text.replace("*", "·")
 
 
 @dataclass(frozen=True)

@@ -9,13 +9,14 @@ import sys
 from pathlib import Path
 
 import pytest
+from hang_guard import HANG_S
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.skipif(shutil.which("cc") is None, reason="the benchmark compiles the plant's C with cc")
 def test_arm_plant_bench_prints_one_finite_row_per_substeps():
-    proc = subprocess.run([sys.executable, "bench/arm_plant_step.py", "--smoke", "--substeps", "1,2"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, "bench/arm_plant_step.py", "--smoke", "--substeps", "1,2"], cwd=ROOT, capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     rows = [line.strip("|").split("|") for line in proc.stdout.splitlines() if line.startswith("| ") and line[2].isdigit()]
     assert [int(r[0]) for r in rows] == [1, 2]
@@ -27,7 +28,7 @@ def test_arm_plant_bench_prints_one_finite_row_per_substeps():
 
 @pytest.mark.skipif(shutil.which("cc") is None, reason="the benchmark compiles the loops' C with cc")
 def test_joints_robustness_bench_prints_a_finite_row():
-    proc = subprocess.run([sys.executable, "bench/joints_robustness_cost.py", "--smoke"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, "bench/joints_robustness_cost.py", "--smoke"], cwd=ROOT, capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     rows = [line.strip("|").split("|") for line in proc.stdout.splitlines() if line.startswith("| ") and line[2].isdigit()]
     assert [int(r[0]) for r in rows] == [14]

@@ -12,11 +12,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+from hang_guard import HANG_S
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_sweep_throughput_smoke_prints_every_table():
-    proc = subprocess.run([sys.executable, "bench/sweep_throughput.py", "--smoke"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, "bench/sweep_throughput.py", "--smoke"], cwd=ROOT, capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     out = proc.stdout
     assert re.search(r"^# machine : .+, \d+ cores", out, re.M)

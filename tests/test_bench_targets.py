@@ -10,13 +10,14 @@ import sys
 from pathlib import Path
 
 import pytest
+from hang_guard import HANG_S
 from test_target_cortex import MISSING
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _bench(script: str) -> str:
-    proc = subprocess.run([sys.executable, f"bench/{script}", "--smoke"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, f"bench/{script}", "--smoke"], cwd=ROOT, capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     return proc.stdout
 

@@ -10,6 +10,7 @@ import subprocess
 import pytest
 import tomli_w
 from cli_process import RFTC
+from hang_guard import HANG_S
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from spec_docs import EXAMPLE, minimal_doc, write
@@ -29,7 +30,7 @@ def _design(path, capsys) -> str:
 @pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom"])
 def test_endless_devices_end_fast_with_exit_2(device):
     # A subprocess with a time limit: before, /dev/zero read until the kernel killed rftc.
-    done = subprocess.run([*RFTC, "design", device], capture_output=True, text=True, timeout=60)
+    done = subprocess.run([*RFTC, "design", device], capture_output=True, text=True, timeout=HANG_S)
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and "at most 1048576 bytes" in done.stderr, done.stderr
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 from cli_process import QUIET_ENV, RFTC, STAGING, leftovers, snapshot
+from hang_guard import HANG_S
 from spec_docs import minimal_doc, write
 
 from rftc.cli import main
@@ -37,7 +38,7 @@ def _made(spec: Path, folder: Path) -> dict[str, bytes]:
 
 
 def _generate(spec: Path, out: Path, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([*RFTC, "generate", str(spec), "-o", str(out)], env=env, capture_output=True, text=True, timeout=120)
+    return subprocess.run([*RFTC, "generate", str(spec), "-o", str(out)], env=env, capture_output=True, text=True, timeout=HANG_S)
 
 
 @pytest.mark.parametrize("new_name", ["paper", "other"])  # same file names / new files beside old ones
@@ -122,7 +123,7 @@ def test_sigkill_at_every_file_syscall_under_strace(tmp_path):
             shutil.rmtree(out, ignore_errors=True)
             assert main(["generate", str(old_spec), "-o", str(out)]) == 0
             cmd = [strace, "-f", "-qq", "-o", os.devnull, f"--inject={syscall}:signal=SIGKILL:when={k}", *RFTC, "generate", str(new_spec), "-o", str(out)]
-            done = subprocess.run(cmd, env=QUIET_ENV, capture_output=True, text=True, timeout=120)
+            done = subprocess.run(cmd, env=QUIET_ENV, capture_output=True, text=True, timeout=HANG_S)
             if done.returncode == 0:
                 break
             assert done.returncode in (-9, 137), done.stderr
@@ -147,7 +148,7 @@ def test_a_writer_waits_for_the_lock_on_dir(tmp_path):
     finally:
         fcntl.flock(fd, fcntl.LOCK_UN)
         os.close(fd)
-    assert proc.wait(timeout=60) == 0, proc.stderr.read() if proc.stderr else ""
+    assert proc.wait(timeout=HANG_S) == 0, proc.stderr.read() if proc.stderr else ""
     assert snapshot(out) == _made(new_spec, tmp_path / "ref_new")
 
 
@@ -177,7 +178,7 @@ def test_concurrent_runs_on_one_new_dir_end_with_one_complete_set(tmp_path):
     for trial in range(8):
         out = tmp_path / f"out{trial}"
         procs = [subprocess.Popen([*RFTC, "generate", str(s), "-o", str(out)], env=QUIET_ENV, stderr=subprocess.PIPE, text=True) for s in (a_spec, b_spec)]
-        codes = [p.wait(timeout=120) for p in procs]
+        codes = [p.wait(timeout=HANG_S) for p in procs]
         assert codes == [0, 0], [p.stderr.read() for p in procs if p.stderr]
         assert snapshot(out) in (a, b), f"trial {trial}: a mix of both runs"
         assert leftovers(out) == []

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 from cli_process import RFTC, leftovers, owned_by_unprivileged, remount, run_unprivileged, snapshot, tmpfs
+from hang_guard import HANG_S
 from spec_docs import EXAMPLE, minimal_doc, write
 
 from rftc.cli import main
@@ -151,7 +152,7 @@ def test_a_file_size_limit_is_exit_2_and_leaves_the_old_set(tmp_path):
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a failed write, not a killed process
         resource.setrlimit(resource.RLIMIT_FSIZE, (1024, 1024))
 
-    done = subprocess.run([*RFTC, "generate", str(_spec(tmp_path, 50)), "-o", str(out)], preexec_fn=limit, capture_output=True, text=True, timeout=120)
+    done = subprocess.run([*RFTC, "generate", str(_spec(tmp_path, 50)), "-o", str(out)], preexec_fn=limit, capture_output=True, text=True, timeout=HANG_S)
     assert done.returncode == 2
     _one_line(done.stderr, str(out), "File too large")
     assert snapshot(out) == old and leftovers(out) == []
@@ -202,13 +203,13 @@ def test_json_into_a_pipe_the_reader_closed_is_quiet(tmp_path):
         proc = subprocess.Popen([*RFTC, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         assert proc.stdout is not None and proc.stderr is not None
         proc.stdout.close()  # closed before rftc writes: its first write meets EPIPE
-        assert proc.wait(timeout=120) == 0
+        assert proc.wait(timeout=HANG_S) == 0
         assert proc.stderr.read() == b""
 
 
 def test_output_to_a_full_device_is_exit_2_with_one_line():
     with open("/dev/full", "w") as full:
-        done = subprocess.run([*RFTC, "design", "--json", str(EXAMPLE)], stdout=full, stderr=subprocess.PIPE, text=True, timeout=120)
+        done = subprocess.run([*RFTC, "design", "--json", str(EXAMPLE)], stdout=full, stderr=subprocess.PIPE, text=True, timeout=HANG_S)
     assert done.returncode == 2
     _one_line(done.stderr, "rftc design: stdout: cannot be written (No space left on device)")
 

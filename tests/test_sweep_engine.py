@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hang_guard import HANG_S
 
 from rftc.sweep import Work, run_work
 from rftc.sweep_plan import build_point, parse_vary, point_overrides
@@ -101,7 +102,7 @@ def _sweep(spec: Path, out: Path, *extra: str) -> list[str]:
 def test_a_sweep_killed_and_resumed_writes_the_uninterrupted_table(tmp_path):
     spec = short_spec(tmp_path)
     whole, cut = tmp_path / "whole", tmp_path / "cut"
-    subprocess.run(_sweep(spec, whole), check=True, capture_output=True, timeout=300)
+    subprocess.run(_sweep(spec, whole), check=True, capture_output=True, timeout=HANG_S)
     proc = subprocess.Popen(_sweep(spec, cut), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     runs = cut / "runs.csv"
     deadline = time.monotonic() + 240
@@ -116,7 +117,7 @@ def test_a_sweep_killed_and_resumed_writes_the_uninterrupted_table(tmp_path):
     assert 2 <= before < 6
     with runs.open("a") as handle:
         handle.write("1,baseline,2,99")  # a row cut short by the kill: no newline
-    done = subprocess.run([*_sweep(spec, cut), "--resume"], capture_output=True, text=True, timeout=300)
+    done = subprocess.run([*_sweep(spec, cut), "--resume"], capture_output=True, text=True, timeout=HANG_S)
     assert done.returncode == 0, done.stderr
     assert f"{6 - before} to do" in done.stderr  # finished rows were not computed again
     assert _table(runs) == _table(whole / "runs.csv")

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from cli_process import RFTC
 from conftest import EXAMPLE
+from hang_guard import HANG_S
 from mutants import CRASHES, constructor, write_mutant
 
 from rftc.cli import main
@@ -27,8 +28,8 @@ from rftc.designer.errors import CheckFailed
 from rftc.designer.spec import load_spec
 from rftc.verification.c_child import run_in_child
 
-#: far beyond a verify of the example (~2 s): only a hang reaches it
-HANG = 120.0
+#: far beyond a verify of the example (~2 s), even under load: only a hang reaches it
+HANG = HANG_S
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,102 @@
+"""The time series of every run a report shows, in one Parquet file (pyarrow) a data
+scientist opens in one line::
+
+    import pandas as pd
+    runs = pd.read_parquet("out/traces.parquet")
+    runs[(runs.experiment == "offload") & (runs.role == "design")].plot(x="t", y=["r", "output"])
+
+One row per sample of one run (long format), the columns:
+
+- ``experiment``: the key of the run's experiment in results.json (``offload``,
+  ``offload_encoder16``, ``onload``, ``gain_f0.5`` ...); ``role``: ``design`` or
+  ``comparison`` (the design the report compares with, ``headline.comparison_run``);
+  ``design``: its name; ``joint``: 0 for a single-joint design;
+- ``t`` [s], ``r`` (the reference), ``output`` (h(x), the controlled output: the angle q of
+  the manipulator), ``y`` (the sensor's measurement), ``x0`` … (the plant's state),
+  ``xhat0`` … (the observer's estimate x̂ used for u; ``xhat{n}`` is ξ̂_0), ``u`` (the
+  applied input). Model units (radians for an angle), as the simulation ran them.
+
+A diverged run is kept as it ran (its samples may be inf or NaN). The file's metadata
+(``rftc``) names the generator and the units.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from collections.abc import Iterable
+
+import numpy as np
+
+from rftc.designer.targets import BANNER_MARK
+
+FILE = "traces.parquet"
+
+
+def _columns(a: np.ndarray, k: int) -> np.ndarray:
+    return np.asarray(a, dtype=float).reshape(k, -1)
+
+
+def run_columns(experiment: str, role: str, name: str, traj, joint: int = 0) -> dict[str, np.ndarray]:
+    """The columns of one run (``verification.reference_loop.Trajectory``)."""
+    k = traj.t.size
+    cols: dict[str, np.ndarray] = {
+        "experiment": np.full(k, experiment, dtype=object),
+        "role": np.full(k, role, dtype=object),
+        "design": np.full(k, name, dtype=object),
+        "joint": np.full(k, joint, dtype=np.int16),
+        "t": np.asarray(traj.t, dtype=float),
+        "r": _columns(traj.r, k)[:, 0],
+        "output": _columns(traj.output, k)[:, 0],
+        "y": _columns(traj.y, k)[:, 0],
+    }
+    for i, col in enumerate(_columns(traj.x, k).T):
+        cols[f"x{i}"] = col
+    for i, col in enumerate(_columns(traj.xhat, k).T):
+        cols[f"xhat{i}"] = col
+    cols["u"] = _columns(traj.u, k)[:, 0]
+    return cols
+
+
+def suite_runs(suite) -> Iterable[tuple[str, str, str, object]]:
+    """(experiment key, role, design name, trajectory) of every run the report shows."""
+    from rftc.headline import comparison_run
+
+    for comp in (*suite.comparisons, *suite.sweep.comparisons):
+        yield comp.key, "design", suite.design.name, comp.design.traj
+        yield comp.key, "comparison", suite.baseline.name, comparison_run(comp).traj
+
+
+def table(runs: Iterable[tuple[str, str, str, object]], metadata: dict[str, object] | None = None):
+    """A ``pyarrow.Table`` of ``runs`` ((experiment, role, name, trajectory)); the columns a run
+    lacks (another state size) are null there."""
+    import pyarrow as pa
+
+    parts = [run_columns(*run) for run in runs]
+    names: list[str] = list(dict.fromkeys(name for part in parts for name in part))
+    arrays = []
+    for name in names:
+        chunks = []
+        for part in parts:
+            k = part["t"].size
+            chunks.append(part[name] if name in part else np.full(k, np.nan))
+        values = np.concatenate(chunks) if chunks else np.array([])
+        if values.dtype == object:
+            arrays.append(pa.array(values.tolist(), type=pa.string()).dictionary_encode())
+        else:
+            arrays.append(pa.array(values))
+    meta = {"rftc": json.dumps({"generator": BANNER_MARK, "units": "model units (rad for an angle), t in s", **(metadata or {})})}
+    return pa.Table.from_arrays(arrays, names=names).replace_schema_metadata(meta)
+
+
+def parquet_bytes(tab) -> bytes:
+    import pyarrow.parquet as pq
+
+    buf = io.BytesIO()
+    pq.write_table(tab, buf, compression="zstd")
+    return buf.getvalue()
+
+
+def suite_parquet(suite) -> bytes:
+    """traces.parquet of a build or report: every run of ``suite``."""
+    return parquet_bytes(table(suite_runs(suite), {"design": suite.design.name, "comparison": suite.baseline.name}))
