@@ -239,7 +239,7 @@ def report_texts(
     context = {
         "title": f"rftc design report: {design.name}",
         "intro": intro,
-        "lead": as_context([headline_section(suite, headline_rows(suite))]),
+        "lead": as_context([headline_section(suite, headline_rows(suite), _sensor_line(robustness))]),
         "sections": as_context(sections),
         "banner_mark": BANNER_MARK,
         "spec_sha256": design.spec.source_sha256,
@@ -248,6 +248,15 @@ def report_texts(
     files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
     return files, passed, facts
+
+
+def _sensor_line(robustness: Robustness | None) -> str | None:
+    """The sensor-robustness section's finding in one sentence, for the headline."""
+    if robustness is None:
+        return None
+    from rftc.robustness import worse_bits, worse_words
+
+    return worse_words(robustness, ("LOSS: " if worse_bits(robustness) else "") + "sensor robustness (section below): ")
 
 
 def start_compiles(design: Design) -> None:

@@ -113,8 +113,6 @@ def experiment_figure(
             a.set_xlim(*((t0, t1) if i in (1, 2, 3) else (0, t0) if i in (4, 5) else (0, t1)))
     for a in axes[-1]:
         a.set_xlabel("t [s]")
-    for a in axes[4]:
-        a.set_title("start-up transient (shaded above), its own scale", fontsize=8, y=1.0)
     fixed_margins(fig, left=1.05, right=0.15, top=0.7, bottom=0.55, hgap=0.3, wgap=1.05, title=title)
     return _png(fig)
 

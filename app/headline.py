@@ -209,7 +209,9 @@ def _pair(d: float, c: float, digits: int = 3) -> str:
     return f"{_g(d, digits)} / {_g(c, digits)}"
 
 
-def headline_section(suite: Suite, rows: list[HeadlineRow]) -> Section:
+def headline_section(suite: Suite, rows: list[HeadlineRow], *more: str | None) -> Section:
+    """The headline table, the rules of its verdicts, experiment 3 in a sentence and ``more``
+    sentences (the sensor robustness' finding)."""
     names = (suite.design.name, suite.baseline.name)
     out, inp = suite.kind.output, suite.kind.input
     sec = Section(f"Result: {names[0]} against its comparison {names[1]}", "result")
@@ -248,6 +250,9 @@ def headline_section(suite: Suite, rows: list[HeadlineRow]) -> Section:
     )
     text, _ = sweep_line(suite)
     sec.para(text)
+    for line in more:
+        if line:
+            sec.para(line)
     return sec
 
 

@@ -78,8 +78,11 @@ class SweepProgress:
         self.stream = stream or sys.stderr
         self.start = self.last = time.perf_counter()
         self.runs = self.samples = 0
+        self.first: tuple[float, int] | None = None  # (time, runs) when the first rows came in
 
     def update(self, rows: Rows) -> None:
+        if self.first is None:
+            self.first = (time.perf_counter(), len(rows))
         self.runs += len(rows)
         self.done += len(rows)
         self.samples += sum(int(r["samples"]) for r in rows)  # type: ignore[call-overload]
@@ -90,10 +93,17 @@ class SweepProgress:
             self.stream.flush()
 
     def line(self, now: float | None = None) -> str:
-        elapsed = max((now or time.perf_counter()) - self.start, 1e-9)
+        now = now or time.perf_counter()
+        elapsed = max(now - self.start, 1e-9)
         rate = self.runs / elapsed
         left = self.total - self.done
-        eta = f"ETA {left / rate:.0f} s" if rate > 0 and left else "done" if not left else "ETA ?"
+        # The ETA's rate counts from the first rows on: the time before them is the cluster's
+        # start and the compiles, which the runs left do not pay again (counted from the start,
+        # a sweep's first ETA said 958 s for a job of 110 s).
+        steady = None
+        if self.first is not None and now - self.first[0] > 1e-3 and self.runs > self.first[1]:
+            steady = (self.runs - self.first[1]) / (now - self.first[0])
+        eta = "done" if not left else f"ETA {left / steady:.0f} s" if steady else "ETA ?"
         pct = 100.0 * self.done / self.total if self.total else 100.0
         return f"{self.label}: {self.done}/{self.total} runs ({pct:.0f} %), {rate:.1f} runs/s, {self.samples / elapsed:.3g} samples/s, {eta}"
 

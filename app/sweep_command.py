@@ -2,7 +2,8 @@
 
 Writes into DIR, as it goes: ``sweep.json`` (the plan, first), ``runs.csv`` (one row per
 run: the point, its swept values, the realisation and its seed, the metrics), and at the
-end ``summary.json`` (median, quartiles and range per point) and ``figures/``.
+end ``summary.json`` (median, quartiles and range per point), ``runs.parquet`` (runs.csv's table in
+Parquet) and ``figures/``.
 """
 
 from __future__ import annotations
@@ -122,9 +123,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         store.close()
     summary = summary_document(plan, points, store.rows, progress.seconds, progress.runs, progress.samples)
     files: dict[str, str | bytes] = {SUMMARY_FILE: json.dumps(summary, indent=2, default=str) + "\n"}
-    files.update(sweep_figures(axes, store.rows, overrides))
+    from rftc.traces import csv_as_parquet
+
+    figures = sweep_figures(axes, store.rows, overrides)
+    files.update(figures)
+    files["runs.parquet"] = csv_as_parquet(out / "runs.csv")  # the table beside its CSV: pd.read_parquet(DIR / "runs.parquet")
     write_files(out, files, force=True)
-    print(f"rftc sweep: {len(store.rows)} rows in {out / 'runs.csv'}; summary in {out / SUMMARY_FILE}; {len(files) - 1} figures")
+    print(f"rftc sweep: {len(store.rows)} rows in {out / 'runs.csv'} and {out / 'runs.parquet'}; summary in {out / SUMMARY_FILE}; {len(figures)} figures")
     return EXIT_OK
 
 

@@ -100,3 +100,12 @@ def parquet_bytes(tab) -> bytes:
 def suite_parquet(suite) -> bytes:
     """traces.parquet of a build or report: every run of ``suite``."""
     return parquet_bytes(table(suite_runs(suite), {"design": suite.design.name, "comparison": suite.baseline.name}))
+
+
+def csv_as_parquet(path) -> bytes:
+    """The CSV table at ``path`` (a sweep's runs.csv) as Parquet, the same rows and columns
+    with the types pandas reads (``pd.read_parquet`` gives what ``pd.read_csv`` does)."""
+    import pandas as pd
+    import pyarrow as pa
+
+    return parquet_bytes(pa.Table.from_pandas(pd.read_csv(path), preserve_index=False))
