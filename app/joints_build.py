@@ -161,7 +161,13 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
     files: dict[str, str | bytes] = {f"figures/joint{j}.png": _figure(study, design, j) for j in range(design.J)}
     files.update(figures)
     sections = [section] if section is not None else []
+    from rftc.joints_headline import joints_headline
+
+    lead, headline, warnings = joints_headline(study, design)
+    for warning in warnings:
+        print(f"rftc {command}: warning: {warning}", file=sys.stderr, flush=True)
     context = {
+        "lead": as_context([lead]),
         "name": design.name,
         "J": design.J,
         "inertia": inertia_words(design),
@@ -199,6 +205,7 @@ def joints_build(args: argparse.Namespace, command: str, with_c: bool, design: J
                 "gain_errors": {k: list(v) for k, v in study.gain_errors.items()},
                 "verification": verifications,
                 "passed": passed,
+                "headline": headline,
                 **({"sensor_robustness": joints_robustness_results(robustness)} if robustness is not None else {}),
             },
             indent=2,
