@@ -38,21 +38,34 @@ class Progress:
     """Numbered progress lines on stderr with the time each step took."""
 
     def __init__(self, command: str, steps: int) -> None:
+        from rftc.bars import bar
+
         self.command, self.steps, self.done = command, steps, 0
         self.start = self.last = time.perf_counter()
         self.timings: dict[str, float] = {}
+        self.bar = bar(steps, f"rftc {command}", unit="step")  # on a terminal: one bar, the stage its name
 
     def step(self, label: str) -> None:
         self.done += 1
-        print(f"rftc {self.command}: [{self.done}/{self.steps}] {label} ...", file=sys.stderr, flush=True)
+        if self.bar is not None:
+            self.bar.set_description_str(f"rftc {self.command} [{self.done}/{self.steps}] {label}")
+        else:
+            print(f"rftc {self.command}: [{self.done}/{self.steps}] {label} ...", file=sys.stderr, flush=True)
         self.current = label
         self.last = time.perf_counter()
 
     def finish_step(self) -> None:
         self.timings[self.current] = time.perf_counter() - self.last
+        if self.bar is not None:
+            self.bar.update(1)
+            if self.done >= self.steps:
+                self.bar.close()
 
     def __call__(self, message: str) -> None:  # sub-steps of a long step
-        print(f"rftc {self.command}:       {message}", file=sys.stderr, flush=True)
+        if self.bar is not None:
+            self.bar.write(f"rftc {self.command}:       {message}", file=sys.stderr)
+        else:
+            print(f"rftc {self.command}:       {message}", file=sys.stderr, flush=True)
 
 
 def _certified(spec_path: str) -> Design | JointsDesign:

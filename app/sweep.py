@@ -79,6 +79,9 @@ class SweepProgress:
         self.start = self.last = time.perf_counter()
         self.runs = self.samples = 0
         self.first: tuple[float, int] | None = None  # (time, runs) when the first rows came in
+        from rftc.bars import bar
+
+        self.bar = bar(total or None, label, initial=done, unit="run", stream=stream)  # a terminal: tqdm; a log: the lines below
 
     def update(self, rows: Rows) -> None:
         if self.first is None:
@@ -86,6 +89,11 @@ class SweepProgress:
         self.runs += len(rows)
         self.done += len(rows)
         self.samples += sum(int(r["samples"]) for r in rows)  # type: ignore[call-overload]
+        if self.bar is not None:
+            self.bar.update(len(rows))
+            if self.done >= self.total:
+                self.bar.close()
+            return
         now = time.perf_counter()
         if now - self.last >= 1.0 or self.done >= self.total:
             self.last = now
@@ -120,6 +128,7 @@ class Work:
     pending: dict[int, list[int]]  # point index -> realisations
     experiment: int
     seed: int
+    traces: bool = False  # rows carry their runs' time series (``sweep_runs.TRACE``)
 
     @property
     def runs(self) -> int:
@@ -137,7 +146,7 @@ def _points(work: Work) -> dict[int, Point]:
     for index in sorted(work.pending):
         spec_point = by_index[index]
         draws = tuple(d for d in DRAWS if d not in spec_point.fixed_sensor)
-        points[index] = Point(spec_point.spec, work.experiment, spec_point.gain_factor, draws)
+        points[index] = Point(spec_point.spec, work.experiment, spec_point.gain_factor, draws, work.traces)
     return points
 
 
@@ -205,7 +214,7 @@ def run_work(client: object, work: Work, on_rows: Callable[[Rows], None], batch:
     for index, realisations in sorted(work.pending.items()):
         spec_point = by_index[index]
         draws = tuple(d for d in DRAWS if d not in spec_point.fixed_sensor)
-        point = Point(spec_point.spec, work.experiment, spec_point.gain_factor, draws)
+        point = Point(spec_point.spec, work.experiment, spec_point.gain_factor, draws, work.traces)
         compiled = client.submit(compile_point, point, pure=False, key=f"compile-{index}-{os.getpid()}-{time.time_ns()}")  # type: ignore[attr-defined]
         for start in range(0, len(realisations), batch):
             chunk = realisations[start : start + batch]

@@ -104,13 +104,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     done = store.done()
     pending = {p.index: [k for k in range(args.realisations) if (p.index, k) not in done] for p in points}
     pending = {k: v for k, v in pending.items() if v}
-    work = Work(points, pending, args.experiment, args.seed)
+    work = Work(points, pending, args.experiment, args.seed, args.traces)
     total = len(points) * args.realisations
     overrides = {p.index: p.overrides for p in points}
     progress = SweepProgress(total, total - work.runs)
     print(f"rftc sweep: {len(points)} points × {args.realisations} realisations = {total} runs; {work.runs} to do", file=sys.stderr)
 
     def on_rows(rows: list[dict[str, object]]) -> None:
+        if args.traces:
+            from rftc.traces import write_sweep_traces
+
+            write_sweep_traces(out, rows)  # pops each row's series into DIR/traces/, before the row is stored
         store.append([{**{k: overrides[int(r["point"])].get(k, "") for k in keys}, **r} for r in rows])  # type: ignore[call-overload]
         progress.update(rows)
 
@@ -160,6 +164,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     add_cluster_options(p)
     p.add_argument("--batch", type=int, metavar="B", help="realisations per task (default: about 4e5 samples a task)")
     p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
+    p.add_argument(
+        "--traces",
+        action="store_true",
+        help="keep every run's time series (t, r, output, y, x, x-hat, u) in DIR/traces/point<P>_r<K>.parquet: pd.read_parquet(DIR / 'traces')",
+    )
     p.add_argument("--resume", action="store_true", help="continue the sweep in DIR: skip every run runs.csv holds")
     p.add_argument("--force", action="store_true", help="start again in a DIR that holds a sweep or foreign files")
     p.set_defaults(func=cmd_sweep)

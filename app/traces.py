@@ -109,3 +109,40 @@ def csv_as_parquet(path) -> bytes:
     import pyarrow as pa
 
     return parquet_bytes(pa.Table.from_pandas(pd.read_csv(path), preserve_index=False))
+
+
+SWEEP_FOLDER = "traces"
+
+
+def write_sweep_traces(out, rows: list[dict[str, object]]) -> None:
+    """Take each row's time series (``sweep_runs.TRACE``) out of it and write it to
+    ``OUT/traces/point<P>_r<K>.parquet`` (one file per run, so that a resumed sweep adds
+    files and never rewrites one; ``pd.read_parquet(OUT / "traces")`` reads them all as one
+    table). A row without a series (an uncertified point: nothing ran) writes nothing."""
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from rftc.verification.sweep_runs import TRACE
+
+    folder = Path(out) / SWEEP_FOLDER
+    folder.mkdir(exist_ok=True)
+    for row in rows:
+        series = row.pop(TRACE, None)
+        if series is None:
+            continue
+        point, k = int(row["point"]), int(row["realisation"])  # type: ignore[call-overload]
+        cols = run_columns(f"point{point}", "design", "", SimpleNamespace(**series))
+        cols["point"] = np.full(cols["t"].size, point, dtype=np.int32)
+        cols["realisation"] = np.full(cols["t"].size, k, dtype=np.int32)
+        del cols["experiment"], cols["design"], cols["role"]
+        tmp = folder / f".point{point}_r{k}.parquet.tmp"
+        tmp.write_bytes(parquet_bytes(table_of(cols)))
+        tmp.replace(folder / f"point{point}_r{k}.parquet")  # whole or absent, even when killed
+
+
+def table_of(cols: dict[str, np.ndarray]):
+    """A ``pyarrow.Table`` of one run's columns (strings dictionary-encoded)."""
+    import pyarrow as pa
+
+    arrays = [pa.array(v.tolist(), type=pa.string()).dictionary_encode() if v.dtype == object else pa.array(v) for v in cols.values()]
+    return pa.Table.from_arrays(arrays, names=list(cols))

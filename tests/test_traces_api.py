@@ -115,3 +115,21 @@ def test_a_design_shows_its_gains_and_formulas_in_jupyter():
     html = rftc.certified_design(ROOT / "examples" / "paper-manipulator.toml")._repr_html_()
     assert "3600" in html and "7/13" in html  # c_1 and rho_1 of the paper's design (its doctest)
     assert "<math>" in html  # the bandwidth formulas, as MathML
+
+
+def test_a_sweep_run_keeps_its_series_and_its_row_is_the_series_band(tmp_path):
+    from rftc.designer.spec import load_spec
+    from rftc.traces import write_sweep_traces
+    from rftc.verification.sweep_runs import TRACE, Point, compile_point, run_batch
+
+    point = Point(load_spec(CHAIN), traces=True)
+    rows = [{"point": 0, **row} for row in run_batch(point, compile_point(point), [0, 1], 0)]
+    assert all(TRACE in row for row in rows)
+    write_sweep_traces(tmp_path, rows)
+    assert not any(TRACE in row for row in rows)  # the row goes on to runs.csv without it
+    runs = pd.read_parquet(tmp_path / "traces")  # the one line: every run of the folder
+    for row in rows:
+        run = runs[runs.realisation == row["realisation"]]
+        steady = run[(run.t >= 2.0) & (run.t <= 4.0)]
+        error = steady.output - steady.r
+        assert float(error.max() - error.min()) == pytest.approx(row["band_width"], rel=1e-9)

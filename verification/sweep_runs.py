@@ -46,6 +46,9 @@ METRICS = ("stable", "diverged", "peak_error", "band_min", "band_max", "band_wid
 #: encoder) and the noise seed (-1 without noise).
 SENSOR_COLUMNS = ("offset_counts", "noise_seed")
 DRAWS = ("offset", "seed")  # the sensor fields a realisation draws unless the sweep fixes them
+#: The key of a row's time series (``Point.traces``: a dict of TRACE_FIELDS' arrays), which
+#: is not a column: the sweep writes it to a file of its own and drops it from the row.
+TRACE, TRACE_FIELDS = "_trace", ("t", "r", "output", "y", "x", "xhat", "u")
 #: Columns that describe how the row was computed rather than what it measured.
 RUN_COLUMNS = ("certified", "samples", "seconds")
 
@@ -62,6 +65,7 @@ class Point:
     experiment: int = 1
     gain_factor: Fraction = field(default=Fraction(1))
     draws: tuple[str, ...] = DRAWS  # which sensor fields realisations draw
+    traces: bool = False  # each row carries its run's time series under TRACE (``rftc sweep --traces``)
 
     def design(self) -> Design:
         """The design the C is generated from (detuned by f)."""
@@ -176,7 +180,10 @@ def _row(point: Point, lib: CLibrary, realisation: int, base_seed: int, shared: 
         "max_abs_u": m.max_abs_u,
     }
     head = {"realisation": realisation, "seed": realisation_seed(base_seed, realisation), **sensor_columns(spec)}
-    return {**head, **values, "certified": True, "samples": signals.samples, "seconds": seconds}
+    row = {**head, **values, "certified": True, "samples": signals.samples, "seconds": seconds}
+    if point.traces:
+        row[TRACE] = {name: getattr(traj, name) for name in TRACE_FIELDS}
+    return row
 
 
 def uncertified_row(point: Point, realisation: int, base_seed: int) -> dict[str, object]:
