@@ -28,8 +28,10 @@ from rftc.verification.suite import Comparison, Run, Suite
 
 #: the design's roughness over its comparison's above which the verdict says "chatter"
 CHATTER_FACTOR = 10.0
-#: a roughness below which an input is smooth whatever the ratio (a 1 % jitter)
-ROUGHNESS_FLOOR = 0.01
+#: a roughness below which an input counts as smooth whatever the ratio: a sample-to-sample
+#: jitter of 5 % of the input's rms (the two-link arm's ideal-sensor runs, 0.023-0.047, are
+#: 10-14x their baseline's and stay below it; the issue's third-order chatter is 0.89)
+ROUGHNESS_FLOOR = 0.05
 #: the fraction of the bound within which an applied input counts as at the bound
 BOUND_TOLERANCE = 1e-9
 
@@ -245,7 +247,7 @@ def headline_section(suite: Suite, rows: list[HeadlineRow], *more: str | None) -
     )
     sec.para(
         f"Steady part t ∈ [{lo:g}, {hi:g}] s (the start-up transient is drawn apart in each experiment's figure). "
-        f"Chatter: the design's roughness above {CHATTER_FACTOR:g}× its comparison's (and above {ROUGHNESS_FLOOR:g}); "
+        f"Chatter: the design's roughness above {CHATTER_FACTOR:g}× its comparison's and above {ROUGHNESS_FLOOR:g}; "
         "saturation: the applied input at controller.u_min/u_max; loss: the comparison's band narrower, or the design unbounded where the comparison is not.",
     )
     text, _ = sweep_line(suite)

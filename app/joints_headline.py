@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from rftc.document import Cell, Section
-from rftc.headline import RunFigures, _at_bound, _judge, _pair
+from rftc.headline import CHATTER_FACTOR, ROUGHNESS_FLOOR, RunFigures, _at_bound, _judge, _pair
 
 DEG = 180 / math.pi
 COMPARISON = "linear"  # the study's variant the headline compares with (one place)
@@ -94,7 +94,7 @@ def joints_headline(study, design) -> tuple[Section, list[dict[str, object]], li
     )
     lo, hi = study.window
     sec.para(
-        f"Steady part t ∈ [{lo:g}, {hi:g}] s. Verdict rules as for a single joint: chatter is the design's roughness above 10× its comparison's "
-        "(and above 0.01), saturation the torque at controller.u_min/u_max, loss the comparison's band narrower or the design unbounded where the comparison is not."
+        f"Steady part t ∈ [{lo:g}, {hi:g}] s. Verdict rules as for a single joint: chatter is the design's roughness above {CHATTER_FACTOR:g}× its comparison's "
+        f"and above {ROUGHNESS_FLOOR:g}, saturation the torque at controller.u_min/u_max, loss the comparison's band narrower or the design unbounded where the comparison is not."
     )
     return sec, rows, warnings

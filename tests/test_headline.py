@@ -33,12 +33,12 @@ def test_the_issues_chatter_is_a_finding_with_its_numbers():
 
 
 def test_a_rougher_input_below_the_factor_is_not_chatter():
-    findings, verdict, warnings = _judge(figures(0.05, 110), figures(0.006, 102), 2.0, NAMES, "", "input")  # ×8.3 < ×10
+    findings, verdict, warnings = _judge(figures(0.055, 110), figures(0.006, 102), 2.0, NAMES, "", "input")  # ×9.2 < ×10
     assert findings == () and warnings == () and "CHATTER" not in verdict
 
 
 def test_a_smooth_input_is_never_chatter_whatever_the_ratio():
-    findings, _, _ = _judge(figures(0.005, 110), figures(1e-6, 102), 2.0, NAMES, "", "input")  # ×5000, but 0.5 % jitter
+    findings, _, _ = _judge(figures(0.045, 110), figures(1e-4, 102), 2.0, NAMES, "", "input")  # ×450, but a 4.5 % jitter
     assert "chatter" not in findings
 
 
