@@ -29,6 +29,7 @@ from rftc.designer.targets import Target
 from rftc.designer.targets.c99 import STATE_LAYOUT, STRICT_CFLAGS, render_context
 from rftc.designer.targets.c99_print import C99Printer
 from rftc.designer.templating import environment, render
+from rftc.designer.tunable import c_name
 
 #: What an FMI 2.0 FMU names this platform's binaries folder, and the library suffix
 #: (only the platform the tests run on: another needs ``fmpy compile`` on it).
@@ -54,6 +55,7 @@ class Variable:
     set: str  # "input j", "fixed j" or "" (not settable)
     literal: str = ""  # a fixed parameter's C literal, as the controller has it
     depends: str = ""  # 1-based indices of the initial unknown's dependencies
+    unit: str = ""  # a unit of UNITS, or "" (the plant's units are the rig's, unknown here)
 
     @property
     def attributes(self) -> str:
@@ -63,6 +65,16 @@ class Variable:
         if self.initial:
             parts.append(f'initial="{self.initial}"')
         return " ".join(parts)
+
+    @property
+    def type_attributes(self) -> str:
+        """The attributes of the Real/Integer element: start and unit."""
+        parts = ([f'start="{self.start}"'] if self.start else []) + ([f"unit={quoteattr(self.unit)}"] if self.unit else [])
+        return "".join(f" {p}" for p in parts)
+
+
+#: The FMU's unit definitions: name -> exponents of the SI base units (FMI 2.0 BaseUnit).
+UNITS = {"s": {"s": 1}, "rad/s": {"rad": 1, "s": -1}}
 
 
 def _double(value: float) -> str:
@@ -75,8 +87,10 @@ def variables(design: Design) -> list[Variable]:
     n, spec = design.n, design.spec
     out: list[Variable] = []
 
-    def add(name: str, kind: str, causality: str, variability: str, initial: str, start: str, doc: str, get: str, set_: str = "", literal: str = "") -> None:
-        out.append(Variable(name, len(out), kind, causality, variability, initial, start, doc, get, set_, literal))
+    def add(
+        name: str, kind: str, causality: str, variability: str, initial: str, start: str, doc: str, get: str, set_: str = "", literal: str = "", unit: str = ""
+    ) -> None:
+        out.append(Variable(name, len(out), kind, causality, variability, initial, start, doc, get, set_, literal, unit=unit))
 
     add("y", "Real", "input", "discrete", "", "0", "measurement y, sampled at each sample instant", "c->d.in[0]", "input 0")
     for i in range(n + 1):
@@ -101,7 +115,28 @@ def variables(design: Design) -> list[Variable]:
         # the value the C computes with: the scalar type's literal, read back as a double
         literal = pr.literal(value, name)
         doc = f"{what} = {ff(value)} exactly; compiled into the controller (regenerate to change it)"
-        add(name, "Real", "parameter", "fixed", "exact", _double(float(literal.rstrip("f"))), doc, f"(fmi2Real)RFTC_FIXED_[{j}]", f"fixed {j}", literal)
+        unit = "s" if name == "Ts" else ""
+        add(name, "Real", "parameter", "fixed", "exact", _double(float(literal.rstrip("f"))), doc, f"(fmi2Real)RFTC_FIXED_[{j}]", f"fixed {j}", literal, unit)
+    chars = {"observer": spec.observer.poles, "controller": spec.controller.poles}
+    for j, parameter in enumerate(spec.codegen.tunable):
+        # codegen.tunable: an FMI tunable parameter, set through the C's own setter (which refuses
+        # values outside the certified set and keeps the gains, as the C library does)
+        section, key = parameter.split(".")
+        value = getattr(chars[section], key)
+        doc = f"{parameter} = {ff(value)} at start; tunable: each new value recomputes the {section}'s gains from their formulas (> 0, finite)"
+        unit = "rad/s" if key == "bandwidth" else ""
+        add(
+            c_name(parameter),
+            "Real",
+            "parameter",
+            "tunable",
+            "exact",
+            _double(float(value)),
+            doc,
+            f"(fmi2Real)c->d.s.param[{j}]",
+            f"tunable {c_name(parameter)}",
+            unit=unit,
+        )
     y_index = "1"
     add(
         "fault",
@@ -141,7 +176,8 @@ def _context(design: Design) -> Mapping[str, object]:
         "reals": [v for v in found if v.kind == "Real"],
         "integers": [v for v in found if v.kind == "Integer"],
         "outputs": [(i, v) for i, v in enumerate(found, 1) if v.causality == "output"],
-        "fixed": [v for v in found if v.causality == "parameter"],
+        "fixed": [v for v in found if v.causality == "parameter" and v.variability == "fixed"],
+        "units": [(unit, " ".join(f'{k}="{e}"' for k, e in UNITS[unit].items())) for unit in UNITS if any(v.unit == unit for v in found)],
         "inputs": design.n + 2,
         "ts_double": _double(float(design.spec.ts)),
         "ts_c": f"{float(design.spec.ts)!r}",
