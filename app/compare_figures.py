@@ -38,8 +38,9 @@ def left_at(traj: Curves, amplitude: float) -> float | None:
 
 
 def _mark(ax, text: str) -> None:
-    ax.text(0.5, 0.5, text, transform=ax.transAxes, **_MARK)
-    ax.plot([0.5], [0.25], marker="x", color="#a00", markersize=12, transform=ax.transAxes)
+    """A diverged run's panel: a cross and what happened, no curve (and so no axis to 1e222)."""
+    ax.text(0.5, 0.62, "×", transform=ax.transAxes, **{**_MARK, "fontsize": 22})
+    ax.text(0.5, 0.3, text, transform=ax.transAxes, **_MARK)
 
 
 def _share(row: Sequence, drawn: Sequence[bool]) -> None:
@@ -83,7 +84,7 @@ def experiment_figure(
         if diverged(traj):
             when = left_at(traj, amplitude)
             for a in ax:
-                _mark(a, "diverged" + ("" if when is None else f" (error left the amplitude at t = {when:.3g} s)"))
+                _mark(a, "diverged" + ("" if when is None else f"\n(error left the amplitude at t = {when:.3g} s)"))
                 a.set_yticks([])
             drawn.append(False)
             continue
@@ -113,7 +114,7 @@ def experiment_figure(
             a.set_xlim(*((t0, t1) if i in (1, 2, 3) else (0, t0) if i in (4, 5) else (0, t1)))
     for a in axes[-1]:
         a.set_xlabel("t [s]")
-    fixed_margins(fig, left=1.05, right=0.15, top=0.7, bottom=0.55, hgap=0.3, wgap=1.05, title=title)
+    fixed_margins(fig, left=1.05, right=0.15, top=0.7, bottom=0.55, hgap=0.45, wgap=1.05, title=title)
     return _png(fig)
 
 
@@ -136,7 +137,7 @@ def sweep_figure(
         if traj is None or diverged(traj):
             when = None if traj is None else left_at(traj, amplitude)
             for a in row:
-                _mark(a, f"f = {f:g}: diverged" + ("" if when is None else f" (left the amplitude at t = {when:.3g} s)"))
+                _mark(a, f"f = {f:g}: diverged" + ("" if when is None else f"\nleft the amplitude at t = {when:.3g} s"))
                 a.set_yticks([])
             continue
         steady = (traj.t >= t0) & (traj.t <= t1)

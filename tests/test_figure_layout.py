@@ -26,7 +26,8 @@ import pytest
 from matplotlib.transforms import Bbox
 
 from rftc import figures
-from rftc.figures import curves, experiment_figure, fixed_margins, sweep_figure
+from rftc.compare_figures import experiment_figure, sweep_figure, sweep_limits
+from rftc.figures import curves, fixed_margins
 from rftc.verification.finite_time import Estimate
 from rftc.verification.plant_kinds import PLANT_KINDS
 
@@ -114,7 +115,22 @@ KINDS = [PLANT_KINDS["manipulator"], PLANT_KINDS["chain"]]
 def test_experiment_figure_fits(drawn, kind, scale):
     design = curves(*_run(scale / kind.output.scale, 1.5e-4))
     baseline = curves(*_run(1.5e-4 / kind.output.scale, scale))
-    fig = drawn(experiment_figure, design, baseline, "Experiment 1: offload (5°, 1 Hz, 6 s), ideal sensor", ("paper", "paper_gpic"), kind)
+    fig = drawn(experiment_figure, design, baseline, "Experiment 1: offload (5°, 1 Hz, 6 s), ideal sensor", ("paper", "paper_gpic"), kind, (2.0, 6.0), 1.0)
+    assert layout_faults(fig) == []
+
+
+def test_compared_panels_share_their_axes_and_a_diverged_run_is_a_mark(drawn):
+    kind = KINDS[0]
+    design = curves(*_run(1.5e-4 / kind.output.scale, 1.5e-4))
+    gone = curves(*_run(1.5e-4 / kind.output.scale, 1.5e-4, diverge=True))
+    fig = drawn(experiment_figure, design, design, "shared", ("a", "b"), kind, (2.0, 6.0), 1.0)
+    rows = np.array(fig.axes).reshape(-1, 2)
+    assert all(left.get_ylim() == right.get_ylim() for left, right in rows)
+    assert rows[1][0].get_xlim() == (2.0, 6.0) and rows[4][0].get_xlim() == (0.0, 2.0)  # steady part and start-up apart
+    fig = drawn(experiment_figure, design, gone, "one diverged", ("a", "b"), kind, (2.0, 6.0), 1.0)
+    rows = np.array(fig.axes).reshape(-1, 2)
+    assert not rows[0][1].lines and any("diverged" in t.get_text() for t in rows[0][1].texts)
+    assert max(abs(v) for left, _ in rows for v in left.get_ylim()) < 1e3  # the scale is the run that stayed, not 1e10
     assert layout_faults(fig) == []
 
 
@@ -123,8 +139,11 @@ def test_sweep_figure_fits(drawn, rows):
     kind = KINDS[0]
     runs = [(0.85 + 0.05 * i, curves(*_run(1.5e-4 / kind.output.scale, 1.5e-4, diverge=i == rows - 1))[0]) for i in range(rows)]
     runs.append((9.0, None))  # a run that diverged before it ended
-    fig = drawn(sweep_figure, runs, "paper: f-sweep (cf. Fig. 7)", kind)
+    limits = sweep_limits([traj for _, traj in runs], (2.0, 6.0), kind.output.scale)
+    fig = drawn(sweep_figure, runs, "paper: f-sweep (cf. Fig. 7)", kind, (2.0, 6.0), 1.0, limits)
     assert layout_faults(fig) == []
+    if rows > 1:  # the diverged row is a mark, and no axis runs to its 1e10
+        assert all(max(abs(v) for v in a.get_ylim()) < 1e3 for a in fig.axes)
 
 
 def _rob(bits, peak, rough, kind):
@@ -197,13 +216,15 @@ def test_the_check_sees_a_clipped_label(drawn, monkeypatch):
     """A left margin too small for the y labels, and a gap too small between the columns."""
     kind = KINDS[0]
     run = curves(*_run(1.5e-4 / kind.output.scale, 1.5e-4))
+    from rftc import compare_figures
+
     real = figures.fixed_margins
-    monkeypatch.setattr(figures, "fixed_margins", lambda fig, **kw: real(fig, **{**kw, "left": 0.5, "wgap": 0.5}))
-    fig = drawn(experiment_figure, run, run, "title", ("a", "b"), kind)
+    monkeypatch.setattr(compare_figures, "fixed_margins", lambda fig, **kw: real(fig, **{**kw, "left": 0.5, "wgap": 0.5}))
+    fig = drawn(experiment_figure, run, run, "title", ("a", "b"), kind, (2.0, 6.0), 1.0)
     faults = layout_faults(fig)
     assert any("leaves the canvas" in f for f in faults)
     assert any("runs into axes" in f for f in faults)
-    fixed_margins(fig, left=1.1, right=0.15, top=0.7, bottom=0.55, hgap=0.22, wgap=1.1)
+    fixed_margins(fig, left=1.1, right=0.15, top=0.7, bottom=0.55, hgap=0.45, wgap=1.1)
     assert layout_faults(fig) == []
 
 
