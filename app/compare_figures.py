@@ -136,9 +136,10 @@ def sweep_figure(
         row[0].set_ylabel(f"f = {f:g}\n{out.label(out.quantity)}")
         if traj is None or diverged(traj):
             when = None if traj is None else left_at(traj, amplitude)
-            for a in row:
+            for a, lim in zip(row, ((0, t1), (t0, t1), (t0, t1))):
                 _mark(a, f"f = {f:g}: diverged" + ("" if when is None else f"\nleft the amplitude at t = {when:.3g} s"))
                 a.set_yticks([])
+                a.set_xlim(*lim)
             continue
         steady = (traj.t >= t0) & (traj.t <= t1)
         t = traj.t
