@@ -133,3 +133,30 @@ def test_a_sweep_run_keeps_its_series_and_its_row_is_the_series_band(tmp_path):
         steady = run[(run.t >= 2.0) & (run.t <= 4.0)]
         error = steady.output - steady.r
         assert float(error.max() - error.min()) == pytest.approx(row["band_width"], rel=1e-9)
+
+
+def test_sweep_and_tune_hand_the_cli_options_it_parses(monkeypatch, tmp_path):
+    """The wrappers' argv is what the commands' own parsers accept, with the values given
+    (the commands are not run here: their runs are tested with the commands)."""
+    from rftc import api
+    from rftc.cli import build_parser
+
+    seen = []
+
+    def parse_only(name, argv):
+        seen.append(build_parser().parse_args([name, *argv]))
+        return 0
+
+    monkeypatch.setattr(api, "_command", parse_only)
+    (tmp_path / "runs.csv").write_text("point,stable\n0,True\n")
+    rftc.sweep(CHAIN, tmp_path, ["rig.sensor.bits=12,14"], set=["rig.sensor.kind=encoder"], realisations=3, resume=True)
+    rftc.tune(CHAIN, tmp_path, "encoder:14", budget=12, max_roughness=0.1, extra=["--gain-interval", "0.9:1.1"])
+    sweep, tune = seen
+    assert (sweep.vary, sweep.set, sweep.realisations, sweep.resume, sweep.output) == (
+        ["rig.sensor.bits=12,14"],
+        ["rig.sensor.kind=encoder"],
+        3,
+        True,
+        str(tmp_path),
+    )
+    assert (tune.sensor, tune.budget, tune.max_roughness, tune.gain_interval) == ("encoder:14", 12, 0.1, "0.9:1.1")
