@@ -160,3 +160,16 @@ def test_sweep_and_tune_hand_the_cli_options_it_parses(monkeypatch, tmp_path):
         str(tmp_path),
     )
     assert (tune.sensor, tune.budget, tune.max_roughness, tune.gain_interval) == ("encoder:14", 12, 0.1, "0.9:1.1")
+
+
+def test_rftc_sweep_and_tune_stay_the_api_once_their_modules_are_imported(monkeypatch):
+    import rftc.sweep
+    import rftc.tune
+    from rftc import api
+
+    calls = []
+    monkeypatch.setattr(api, "sweep", lambda *a, **k: calls.append(("sweep", a)) or "table")
+    monkeypatch.setattr(api, "tune", lambda *a, **k: calls.append(("tune", a)) or "folder")
+    assert rftc.sweep("s.toml", "out", ["k=1"]) == "table" and rftc.tune("s.toml", "out", "encoder:12") == "folder"
+    assert calls == [("sweep", ("s.toml", "out", ["k=1"])), ("tune", ("s.toml", "out", "encoder:12"))]
+    assert callable(rftc.sweep.dask_client)  # and still the engine's module
