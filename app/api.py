@@ -139,9 +139,11 @@ def build(
     force: bool = False,
     sensor_realisations: int | None = None,
     period_study: bool = False,
+    traces: bool = True,
 ) -> Folder:
-    """``rftc build``: design, C, verification, experiments, report and traces into ``output``."""
-    return _report_like("build", spec, output, force, sensor_realisations, period_study)
+    """``rftc build``: design, C, verification, experiments, report and (unless not ``traces``)
+    traces.parquet into ``output``."""
+    return _report_like("build", spec, output, force, sensor_realisations, period_study, traces)
 
 
 def report(
@@ -151,13 +153,14 @@ def report(
     force: bool = False,
     sensor_realisations: int | None = None,
     period_study: bool = False,
+    traces: bool = True,
 ) -> Folder:
     """``rftc report``: ``build`` without the C."""
-    return _report_like("report", spec, output, force, sensor_realisations, period_study)
+    return _report_like("report", spec, output, force, sensor_realisations, period_study, traces)
 
 
-def _report_like(name: str, spec, output, force: bool, realisations: int | None, period_study: bool) -> Folder:
-    argv = _common(output, force)
+def _report_like(name: str, spec, output, force: bool, realisations: int | None, period_study: bool, traces: bool) -> Folder:
+    argv = _common(output, force) + ([] if traces else ["--no-traces"])
     if realisations is not None:
         argv += ["--sensor-realisations", str(realisations)]
     if period_study:

@@ -342,6 +342,8 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
         raise SpecError("--sensor-realisations", "must be >= 0", realisations)
     progress = Progress(command, 5 + bool(realisations) + bool(args.period_study))
     files, passed, _ = produce(design, spec_text, progress, realisations, args.period_study, c_files)
+    if getattr(args, "no_traces", False):
+        files.pop(TRACES, None)
     return finish(command, args, files, c_files if with_c else None, passed, progress.start)
 
 
@@ -375,6 +377,11 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
             default=None,  # None: the section's default (SENSOR_REALISATIONS; joints_robustness.REALISATIONS for a multi-joint spec)
             metavar="K",
             help=f"encoder zero offsets per row of the sensor-robustness section (default {SENSOR_REALISATIONS}; 0 leaves the section out; a multi-joint spec: per joint, its own draws)",
+        )
+        p.add_argument(
+            "--no-traces",
+            action="store_true",
+            help="leave out traces.parquet, the time series of every run the report shows (69 MB for the paper's example at Ts = 0.1 ms)",
         )
         p.add_argument(
             "--period-study",
