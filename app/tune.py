@@ -1,28 +1,30 @@
-"""``rftc tune``'s search: candidates scored by the median peak error over realisations of a sensor.
+"""``rftc tune``'s search: both families on Optuna, their fronts, and fresh re-runs of the fronts.
 
-Every candidate is a set of overrides of the spec (``tune_space``) run with the generated
-C in the loop on the sweep engine, under the same sensor and the same realisations
-(common random numbers: realisation k has the same encoder offset and noise seed for
-every candidate, so differences are the designs', not the draws').
-
-1. Screening: the original, its linear baseline, the linear observer with the original
-   law, and random draws, each over K₁ = ⌈K/2⌉ realisations.
-2. Refinement: the rest of the budget steps from the best feasible candidate so far
-   (the next ι either way, a bandwidth ×/÷ 1.2, the next ρ), K₁ realisations each.
-3. Finalists (the best few feasible, the original and the baseline) are topped up to K
-   realisations and run at the two ends of the gain-factor interval (f·M0 in the
-   controller and observer, paper experiment 3's detuning), K₁ realisations each: a
-   finalist must stay bounded there.
-4. The recommendation is the finalist with the smallest median peak error among those
-   that meet the constraints (median roughness ≤ R, every run bounded, bounded at both
-   ends of the f-interval), the original and the baseline included; so it is never worse
-   than the better of those two, and when one of them wins the result says so. Only when
-   no finalist meets the constraints does the smallest peak error alone decide.
+1. Search. Each family (``tune_families``: finite-time and linear, the same parameters,
+   bounds and budget) is one Optuna study, a multi-objective TPE (median peak error and
+   median roughness over K realisations, both minimised; a run that diverges, a design
+   that is not certified or a roughness above twice the cap is infeasible), stored in
+   ``tune.db`` (SQLite, Optuna's RDB storage) so ``--resume`` continues where a killed tune
+   stopped. Trials are asked in batches and run on the sweep engine (``rftc.sweep``)
+   under common random numbers: realisation k has the same encoder offset and noise seed
+   in every trial. The linear family runs first; its best points are enqueued into the
+   finite-time study (which contains the linear family), inside the same budget.
+2. Fronts. Per family, the trials no feasible trial of that family beats in both median
+   peak error and median roughness.
+3. Fresh re-runs. Every front point (at most ``FRONT_MAX`` per family), the spec as given
+   and its paper-gains linear baseline are run again on K' fresh realisations (another
+   base seed: new offsets and noise seeds), and the two chosen designs at both ends of the
+   gain-factor interval; every number reported comes from these runs, so the search's
+   selection of lucky draws does not reach the report.
+4. Choice. Per family, the front point with the smallest screening median peak error among
+   those with screening median roughness ≤ R (the one with the least roughness when none
+   is). The verdict (:func:`verdict`) compares the two on the fresh runs.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -34,186 +36,307 @@ from rftc.designer.errors import SpecError
 from rftc.sweep import Rows, Work
 from rftc.sweep_plan import PointSpec, build_point
 from rftc.sweep_stats import point_stats
-from rftc.tune_space import iota_candidates, neighbours, random_candidate
+from rftc.tune_families import FAMILIES, Bounds, overrides, suggest
 
-FINALISTS = 3
-REFINE_SHARE = 0.3  # of the budget spent stepping from the best so far
-REFINE_BATCH = 4  # candidates per refinement round (a round is one engine call)
+FRONT_MAX = 8  # front points per family re-run on fresh realisations
+ROUGHNESS_SLACK = 2.0  # the search keeps to roughness <= ROUGHNESS_SLACK * R
+ENQUEUED = 2  # linear points enqueued into the finite-time study
+FRESH_STREAM = 24  # fresh realisations come from SeedSequence([seed, FRESH_STREAM])
+
+Evaluate = Callable[[Work], Rows]
+
+
+def fresh_seed(seed: int) -> int:
+    """The base seed of the fresh realisations: a stream independent of ``seed``'s."""
+    return int(np.random.SeedSequence([seed, FRESH_STREAM]).generate_state(1)[0])
+
+
+@dataclass(frozen=True)
+class TuneSettings:
+    budget: int  # trials per family
+    realisations: int  # K, per trial
+    fresh_realisations: int  # K', per fresh re-run
+    max_roughness: float
+    gain_interval: tuple[Fraction, Fraction]
+    seed: int
+    batch: int  # trials asked at once
+    experiment: int = 1
 
 
 @dataclass
-class Candidate:
-    """One design tried: its overrides, where it came from, its rows and statistics."""
+class Design:
+    """One design run: a trial of a family, or the spec as given, or its paper baseline."""
 
-    index: int
+    family: str  # finite-time | linear | given | paper baseline
+    number: int  # the trial's number in its study (-1 for the given spec and its baseline)
+    params: dict[str, Any]
     overrides: dict[str, object]
-    origin: str  # original | baseline | linear observer | random | refinement
-    point: PointSpec
-    rows: list[dict[str, object]] = field(default_factory=list)
-    gain_rows: list[dict[str, object]] = field(default_factory=list)
-    finalist: bool = False
+    rows: list[dict[str, object]] = field(default_factory=list)  # the search's runs
+    fresh: list[dict[str, object]] = field(default_factory=list)  # the fresh re-runs
+    gain_rows: dict[str, list[dict[str, object]]] = field(default_factory=dict)  # f -> fresh runs at f
 
-    @property
-    def stats(self) -> dict[str, Any]:
-        return point_stats(self.rows)
+    def stats(self, fresh: bool = False) -> dict[str, Any]:
+        return point_stats(self.fresh if fresh else self.rows)
 
-    def median(self, metric: str) -> float:
-        value = self.stats[metric]["median"]
+    def median(self, metric: str, fresh: bool = False) -> float:
+        value = self.stats(fresh)[metric]["median"]
         return math.inf if value is None else float(value)
+
+    def feasible(self, fresh: bool = False) -> bool:
+        s = self.stats(fresh)
+        return bool(s["runs"]) and s["certified"] and s["stable_fraction"] == 1 and math.isfinite(self.median("peak_error", fresh))
 
     @property
     def bounded_over_gain(self) -> bool | None:
         if not self.gain_rows:
             return None
-        return all(bool(r["stable"]) for r in self.gain_rows)
+        return all(bool(r["stable"]) for rows in self.gain_rows.values() for r in rows)
 
-    def feasible(self, max_roughness: float | None) -> bool:
-        s = self.stats
-        if not s["certified"] or s["stable_fraction"] < 1 or not math.isfinite(self.median("peak_error")):
-            return False
-        return max_roughness is None or self.median("roughness") <= max_roughness
-
-
-@dataclass(frozen=True)
-class TuneSettings:
-    budget: int  # candidate designs, the original and the baseline included
-    realisations: int  # K
-    max_roughness: float | None
-    gain_interval: tuple[Fraction, Fraction]
-    seed: int
-    experiment: int = 1
+    @property
+    def label(self) -> str:
+        return f"{self.family} #{self.number}" if self.number >= 0 else self.family
 
 
 @dataclass
 class TuneResult:
-    candidates: list[Candidate]
-    chosen: Candidate
-    original: Candidate
-    baseline: Candidate
-    fell_back: bool  # no candidate beat the better of original and baseline
     settings: TuneSettings
-    runs: int
-    samples: int
+    bounds: Bounds
+    trials: dict[str, list[Design]]  # family -> its trials
+    fronts: dict[str, list[Design]]  # family -> its front (by screening medians, least rough first)
+    chosen: dict[str, Design]  # family -> the design chosen at the cap
+    given: Design
+    baseline: Design
+    plant_order: int
+    runs: int = 0
+    samples: int = 0
+
+    @property
+    def verdict(self) -> Verdict:
+        return verdict(self.chosen["finite-time"], self.chosen["linear"])
 
 
-Evaluate = Callable[[Work], Rows]
+def pareto(designs: list[Design], fresh: bool = False) -> list[Design]:
+    """The feasible designs no other feasible one beats in both median peak error and median roughness."""
+    pts = [d for d in designs if d.feasible(fresh)]
+
+    def key(d: Design) -> tuple[float, float]:
+        return d.median("peak_error", fresh), d.median("roughness", fresh)
+
+    front = [d for d in pts if not any(key(o)[0] <= key(d)[0] and key(o)[1] <= key(d)[1] and key(o) != key(d) for o in pts)]
+    unique: dict[tuple[float, float], Design] = {}
+    for d in front:
+        unique.setdefault(key(d), d)
+    return sorted(unique.values(), key=lambda d: key(d)[1])
 
 
-def _screen_realisations(k: int) -> int:
-    return max(1, math.ceil(k / 2))
+def thin(front: list[Design], keep: list[Design], most: int) -> list[Design]:
+    """At most ``most`` points of ``front`` (least rough first), ``keep`` among them, spread over its length."""
+    if len(front) <= most:
+        return front
+    idx = {int(round(i)) for i in np.linspace(0, len(front) - 1, most - len(keep))}
+    chosen = {id(front[i]) for i in idx} | {id(k) for k in keep}
+    return [d for d in front if id(d) in chosen]
+
+
+def choose(front: list[Design], cap: float) -> Design:
+    """The front point with the least screening median peak error under the cap (least rough when none is)."""
+    under = [d for d in front if d.median("roughness") <= cap]
+    if under:
+        return min(under, key=lambda d: d.median("peak_error"))
+    return min(front, key=lambda d: d.median("roughness"))
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The families compared at the cap on the fresh runs (common random numbers: paired)."""
+
+    winner: str  # finite-time | linear | tie
+    ratio: float  # median over realisations of peak(linear)/peak(finite-time), > 1 when finite time is smaller
+    q1: float
+    q3: float
+    recommended: str  # the family whose design tuned.toml holds
+
+    def words(self, ft: Design, lin: Design, cap: float) -> str:
+        pe = "peak_error"
+        head = (
+            f"At roughness ≤ {cap:g}, on {len(lin.fresh)} fresh realisations, the tuned finite-time design's median peak error is "
+            f"{ft.median(pe, True):.3g}° and the tuned linear design's {lin.median(pe, True):.3g}°; realisation by realisation, "
+            f"linear/finite-time = {self.ratio:.3g} (median, quartiles {self.q1:.3g}–{self.q3:.3g})."
+        )
+        if self.winner == "finite-time":
+            return head + " Finite time wins beyond the spread (the quartiles are above 1): rftc recommends the finite-time design."
+        if self.winner == "linear":
+            return head + " The linear design wins beyond the spread (the quartiles are below 1): rftc recommends the linear design."
+        return head + " The two are within the spread (the quartiles straddle 1): rftc recommends the simpler linear design."
+
+
+def verdict(ft: Design, lin: Design) -> Verdict:
+    """Who wins at the cap: the paired ratio linear/finite-time over the fresh realisations, beyond its quartiles."""
+    by_k = {int(r["realisation"]): r for r in ft.fresh}  # type: ignore[call-overload]
+    ratios = []
+    for r in lin.fresh:
+        other = by_k.get(int(r["realisation"]))  # type: ignore[call-overload]
+        a, b = (float(other["peak_error"]) if other else math.nan), float(r["peak_error"])  # type: ignore[arg-type]
+        ratios.append(b / a if a > 0 and math.isfinite(a) and math.isfinite(b) else math.nan)
+    finite = [x for x in ratios if math.isfinite(x)]
+    if not ft.feasible(True) and lin.feasible(True):
+        return Verdict("linear", math.nan, math.nan, math.nan, "linear")
+    if not lin.feasible(True) and ft.feasible(True):
+        return Verdict("finite-time", math.nan, math.nan, math.nan, "finite-time")
+    if not finite:
+        return Verdict("tie", math.nan, math.nan, math.nan, "linear")
+    q1, med, q3 = (float(x) for x in np.percentile(finite, [25, 50, 75]))
+    if q1 > 1:
+        return Verdict("finite-time", med, q1, q3, "finite-time")
+    if q3 < 1:
+        return Verdict("linear", med, q1, q3, "linear")
+    return Verdict("tie", med, q1, q3, "linear")
+
+
+def _quiet_optuna() -> Any:
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    return optuna
+
+
+def _constraints(trial: Any) -> list[float]:
+    return list(trial.user_attrs.get("constraint", [1.0]))
 
 
 class Tuner:
-    """Holds the candidates and runs them through ``evaluate`` (the sweep engine)."""
+    """The two studies on ``storage`` (an Optuna storage URL) and their runs through ``evaluate``."""
 
-    def __init__(self, base: dict[str, Any], fixed: dict[str, object], settings: TuneSettings, evaluate: Evaluate) -> None:
+    def __init__(
+        self, base: dict[str, Any], fixed: dict[str, object], settings: TuneSettings, evaluate: Evaluate, storage: str, plan: dict[str, Any], resume: bool
+    ) -> None:
         self.base, self.fixed, self.settings, self.evaluate = base, fixed, settings, evaluate
-        self.candidates: list[Candidate] = []
-        self.rng = np.random.default_rng(settings.seed)
-        self.seen: set[str] = set()
+        self.storage, self.plan, self.resume = storage, plan, resume
+        probe = build_point(0, base, fixed).spec
+        assert probe.rig is not None
+        self.plant_order = probe.n
+        self.bounds = Bounds.derive(float(probe.ts), probe.rig.sensor.delay)
         self.next_point = 0
         self.runs = self.samples = 0
-        probe = build_point(0, base, fixed).spec
-        self.big_n = probe.N
+        # the searched polynomials replace the spec's, whatever form it states them in
+        self.search_base = {k: dict(v) if isinstance(v, dict) else v for k, v in base.items()}
+        for where in ("controller", "observer"):
+            for key in ("gains", "poles"):
+                self.search_base.get(where, {}).pop(key, None)
 
-    def _point(self, overrides: dict[str, object]) -> PointSpec:
-        point = build_point(self.next_point, self.base, {**self.fixed, **overrides})
+    def point(self, over: dict[str, object], base: dict[str, Any] | None = None) -> PointSpec:
+        point = build_point(self.next_point, self.search_base if base is None else base, {**self.fixed, **over})
         self.next_point += 1
         return point
 
-    def add(self, overrides: dict[str, object], origin: str) -> Candidate | None:
-        """A new candidate, or None for a repeat or a spec the parser rejects (a ρ, ι out of range)."""
-        key = repr(sorted(overrides.items()))
-        if key in self.seen:
-            return None
-        self.seen.add(key)
-        try:
-            point = self._point(overrides)
-        except SpecError:
-            return None
-        cand = Candidate(len(self.candidates), dict(overrides), origin, point)
-        self.candidates.append(cand)
-        return cand
-
-    def _run(self, jobs: list[tuple[Candidate, PointSpec, list[int], bool]]) -> None:
-        """Run (candidate, point, realisations, is_gain_check) jobs in one engine call."""
-        points = [p for _, p, _, _ in jobs]
-        by_point = {p.index: (c, gain) for c, p, _, gain in jobs}
-        rows = self.evaluate(Work(points, {p.index: ks for _, p, ks, _ in jobs if ks}, self.settings.experiment, self.settings.seed))
-        for row in rows:
-            cand, gain = by_point[int(row["point"])]  # type: ignore[call-overload]
-            (cand.gain_rows if gain else cand.rows).append(row)
+    def _run(self, jobs: list[tuple[PointSpec, list[dict[str, object]]]], ks: list[int], seed: int) -> None:
+        """Run every (point, rows to fill) over realisations ``ks`` in one engine call."""
+        if not jobs:
+            return
+        sink = {p.index: rows for p, rows in jobs}
+        work = Work([p for p, _ in jobs], {p.index: list(ks) for p, _ in jobs}, self.settings.experiment, seed)
+        for row in self.evaluate(work):
+            sink[int(row["point"])].append({k: v for k, v in row.items() if k != "point"})  # type: ignore[call-overload]
             self.runs += 1
             self.samples += int(row["samples"])  # type: ignore[call-overload]
-        for cand, _, _, _ in jobs:
-            cand.rows.sort(key=lambda r: int(r["realisation"]))  # type: ignore[call-overload]
+        for _, rows in jobs:
+            rows.sort(key=lambda r: int(r["realisation"]))  # type: ignore[call-overload]
 
-    def _screen(self, cands: list[Candidate]) -> None:
-        k1 = _screen_realisations(self.settings.realisations)
-        self._run([(c, c.point, list(range(k1)), False) for c in cands])
-
-    def best(self, pool: list[Candidate] | None = None) -> Candidate | None:
-        feasible = [c for c in (pool or self.candidates) if c.feasible(self.settings.max_roughness)]
-        return min(feasible, key=lambda c: (c.median("peak_error"), c.index)) if feasible else None
-
-    def run(self) -> TuneResult:
+    def _study(self, family: str) -> Any:
+        optuna = _quiet_optuna()
         s = self.settings
-        if s.budget < 3:
-            raise SpecError("--budget", "must be >= 3 (the original, its baseline and one candidate)", s.budget)
-        original = self.add({}, "original")
-        baseline = self.add({"observer.iota": 0, "controller.rho": 1}, "baseline")
-        assert original is not None and baseline is not None
-        self.add({"observer.iota": 0}, "linear observer")
-        screening = max(len(self.candidates), s.budget - int(REFINE_SHARE * s.budget))
-        tries = 0
-        while len(self.candidates) < screening and tries < 50 * s.budget:
-            tries += 1
-            self.add(random_candidate(self.base, self.big_n, self.rng), "random")
-        self._screen(list(self.candidates))
-        tries = 0
-        while len(self.candidates) < s.budget and tries < 50 * s.budget:
-            start = self.best() or original
-            fresh = []
-            while len(fresh) < min(REFINE_BATCH, s.budget - len(self.candidates)) and tries < 50 * s.budget:
-                tries += 1
-                cand = self.add(neighbours(self.base, start.overrides, self.big_n, self.rng), "refinement")
-                if cand is not None:
-                    fresh.append(cand)
-            if not fresh:
-                break
-            self._screen(fresh)
-        return self._finish(original, baseline)
+        sampler = optuna.samplers.TPESampler(
+            seed=s.seed + FAMILIES.index(family),
+            multivariate=True,
+            constant_liar=True,
+            n_startup_trials=max(4, min(10, s.budget // 4)),
+            constraints_func=_constraints,
+        )
+        name = f"rftc-{family}"
+        exists = name in {x.study_name for x in optuna.get_all_study_summaries(self.storage)}
+        if exists and not self.resume:
+            raise SpecError("--output", f"holds a tune ({family} study in tune.db); pass --resume to continue it or --force to start again")
+        study = optuna.create_study(study_name=name, storage=self.storage, sampler=sampler, directions=["minimize", "minimize"], load_if_exists=True)
+        if exists:
+            stored = study.user_attrs.get("plan")
+            if stored != self.plan:
+                changed = sorted(k for k in set(stored or {}) | set(self.plan) if (stored or {}).get(k) != self.plan.get(k))
+                raise SpecError("--resume", f"tune.db holds another tune (differs in {', '.join(changed) or 'everything'}); use a new --output or --force")
+        else:
+            study.set_user_attr("plan", self.plan)
+        for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING, optuna.trial.TrialState.WAITING)):
+            if t.state == optuna.trial.TrialState.RUNNING:  # asked by a tune that was killed before it told
+                study.tell(t.number, state=optuna.trial.TrialState.FAIL)
+        return study
 
-    def _finish(self, original: Candidate, baseline: Candidate) -> TuneResult:
+    def _told(self, study: Any) -> list[Any]:
+        return [t for t in study.get_trials(deepcopy=False) if "rows" in t.user_attrs or "spec_error" in t.user_attrs]
+
+    def search(self, family: str, enqueue: list[dict[str, Any]], progress: Callable[[str, int, int], None]) -> list[Design]:
+        """Run ``family``'s study up to the budget; every told trial as a Design."""
+        optuna = _quiet_optuna()
         s = self.settings
-        k1 = _screen_realisations(s.realisations)
-        ranked = sorted((c for c in self.candidates if c.feasible(s.max_roughness) and c not in (original, baseline)), key=lambda c: c.median("peak_error"))
-        finalists = [*ranked[:FINALISTS], original, baseline]
-        jobs: list[tuple[Candidate, PointSpec, list[int], bool]] = []
-        for cand in finalists:
-            cand.finalist = True
-            jobs.append((cand, cand.point, list(range(k1, s.realisations)), False))
-            for f in s.gain_interval:
-                gain_point = self._point({**cand.overrides, "gain_factor": str(f)})
-                jobs.append((cand, gain_point, list(range(k1)), True))
-        self._run(jobs)
-        pool = [original, baseline, *ranked[:FINALISTS]]  # on a tie the original or the baseline stays
+        study = self._study(family)
+        if not self._told(study):
+            for params in enqueue:
+                study.enqueue_trial(params, skip_if_exists=True)
+        cap = ROUGHNESS_SLACK * s.max_roughness
+        while (done := len(self._told(study))) < s.budget:
+            progress(family, done, s.budget)
+            asked = []
+            for _ in range(min(s.batch, s.budget - done)):
+                trial = study.ask()
+                params = suggest(trial, family, self.bounds)
+                try:
+                    asked.append((trial, params, self.point(overrides(params, self.plant_order)), []))
+                except SpecError as exc:
+                    trial.set_user_attr("spec_error", str(exc))
+                    trial.set_user_attr("constraint", [1.0])
+                    study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            self._run([(p, rows) for _, _, p, rows in asked], list(range(s.realisations)), s.seed)
+            for trial, _params, _p, rows in asked:
+                d = Design(family, trial.number, {}, {}, rows)
+                trial.set_user_attr("rows", rows)
+                feasible = d.feasible()
+                rough = d.median("roughness")
+                trial.set_user_attr("constraint", [0.0 if feasible and rough <= cap else 1.0 + (rough - cap if math.isfinite(rough) else 1.0)])
+                study.tell(trial, [d.median("peak_error"), rough] if feasible else [1e6, 1e6])
+        progress(family, s.budget, s.budget)
+        out = []
+        for t in self._told(study):
+            if "rows" not in t.user_attrs:
+                continue
+            params = dict(t.params)
+            if family == "linear":
+                params.pop("iota_x", None)
+                params.pop("rho", None)
+            out.append(Design(family, t.number, params, overrides(params, self.plant_order), list(t.user_attrs["rows"])))
+        return out[: s.budget]
 
-        def order(c: Candidate) -> tuple[bool, float]:
-            return (not (c.feasible(s.max_roughness) and c.bounded_over_gain), c.median("peak_error"))
-
-        chosen = min(pool, key=order)
-        return TuneResult(list(self.candidates), chosen, original, baseline, chosen in (original, baseline), s, self.runs, self.samples)
-
-
-def searched_space(big_n: int) -> list[str]:
-    """Words for what the tuner searched, for the tuned spec's header and the report."""
-    from rftc.tune_space import CONTROLLER_FACTORS, OBSERVER_FACTORS, RHOS
-
-    iotas = iota_candidates(big_n)
-    return [
-        f"observer.iota: 0 (linear observer) and -2/q for odd q in {2 * big_n + 1}..{iotas[-1].denominator} ({len(iotas)} values in (-1/{big_n}, 0])",
-        f"observer bandwidth: the spec's times a factor in [{OBSERVER_FACTORS[0]}, {OBSERVER_FACTORS[1]}] (log-uniform, then steps of 1.2)",
-        f"controller bandwidth: the spec's times a factor in [{CONTROLLER_FACTORS[0]}, {CONTROLLER_FACTORS[1]}]",
-        "controller.rho: " + ", ".join(str(r) for r in RHOS),
-    ]
+    def run(self, progress: Callable[[str, int, int], None] = lambda f, d, t: None) -> TuneResult:
+        s = self.settings
+        trials: dict[str, list[Design]] = {}
+        trials["linear"] = self.search("linear", [], progress)
+        lin_front = pareto(trials["linear"])
+        seeds = [choose(lin_front, s.max_roughness)] if lin_front else []
+        seeds += [d for d in lin_front if d not in seeds][: ENQUEUED - len(seeds)]
+        trials["finite-time"] = self.search("finite-time", [{**d.params, "iota_x": 0.0, "rho": 1.0} for d in seeds], progress)
+        fronts = {f: pareto(trials[f]) for f in FAMILIES}
+        if not all(fronts.values()):
+            empty = [f for f in FAMILIES if not fronts[f]]
+            raise SpecError("--budget", f"no {' or '.join(empty)} trial stayed bounded and certified; raise the budget or check the spec's rig", s.budget)
+        chosen = {f: choose(fronts[f], s.max_roughness) for f in FAMILIES}
+        given = Design("given", -1, {}, {})
+        baseline = Design("paper baseline", -1, {}, {"variant": "baseline"})
+        jobs: list[tuple[PointSpec, list[dict[str, object]]]] = [(self.point({}, self.base), given.fresh), (self.point({"variant": "baseline"}, self.base), baseline.fresh)]
+        for f in FAMILIES:
+            fronts[f] = thin(fronts[f], [chosen[f]], FRONT_MAX)
+            jobs += [(self.point(d.overrides), d.fresh) for d in fronts[f]]
+        for f in FAMILIES:
+            for g in s.gain_interval:
+                rows: list[dict[str, object]] = []
+                chosen[f].gain_rows[str(g)] = rows
+                jobs.append((self.point({**chosen[f].overrides, "gain_factor": str(g)}), rows))
+        self._run(jobs, list(range(s.fresh_realisations)), fresh_seed(s.seed))
+        return TuneResult(s, self.bounds, trials, fronts, chosen, given, baseline, self.plant_order, self.runs, self.samples)

@@ -30,8 +30,11 @@ from rftc.output import check_target, write_files
 from rftc.sweep_command import add_cluster_options, check_cluster_options, read_spec_data
 from rftc.sweep_plan import build_point
 from rftc.sweep_stats import point_stats
+from rftc.tune import fresh_seed
+from rftc.tune_families import FAMILIES
 
-OUTPUTS = ("tuned.toml", "tune.json", "runs.csv", "tune.md", "tune.html")
+OUTPUTS = ("tuned.toml", "tuned-linear.toml", "tune.json", "runs.csv", "tune.md", "tune.html")
+DB_FILE = "tune.db"  # the Optuna studies (SQLite), written as the search goes: what --resume continues
 _SENSOR = re.compile(r"(?:encoder:(?P<bits>\d+))?(?:\+?noise:(?P<sigma>[^+]+))?")
 
 
@@ -68,6 +71,8 @@ def parse_sensor_choice(text: str) -> SensorChoice:
     match = _SENSOR.fullmatch(text.strip())
     if not match or not (match["bits"] or match["sigma"]):
         raise SpecError("--sensor", "must be encoder:BITS, noise:SIGMA or encoder:BITS+noise:SIGMA", text)
+    if match["bits"] and len(match["bits"].lstrip("0")) > 2:  # int() of thousands of digits is an error of its own
+        raise SpecError("--sensor", "BITS must be in 2..40", f"{match['bits'][:20]}…" if len(match["bits"]) > 20 else match["bits"])
     bits = int(match["bits"]) if match["bits"] else None
     if bits is not None and not 2 <= bits <= 40:
         raise SpecError("--sensor", "BITS must be in 2..40", bits)
@@ -90,74 +95,120 @@ def _runs_csv(result: Any) -> str:
     from rftc.sweep_store import format_value
     from rftc.verification.sweep_runs import METRICS, RUN_COLUMNS, SENSOR_COLUMNS
 
-    columns = ["candidate", "gain_factor", "point", "realisation", "seed", *SENSOR_COLUMNS, *METRICS, *RUN_COLUMNS]
+    columns = ["family", "trial", "stage", "gain_factor", "realisation", "seed", *SENSOR_COLUMNS, *METRICS, *RUN_COLUMNS]
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(columns)
-    for cand in result.candidates:
-        for gain, rows in (("1", cand.rows), ("check", cand.gain_rows)):
+    designs = [d for f in FAMILIES for d in result.trials[f]] + [result.given, result.baseline]
+    for d in designs:
+        stages = [("search", "1", d.rows), ("fresh", "1", d.fresh), *(("fresh", g, rows) for g, rows in d.gain_rows.items())]
+        for stage, gain, rows in stages:
             for r in rows:
-                writer.writerow([cand.index, gain, *(format_value(r[c]) for c in columns[2:])])
+                writer.writerow([d.family, d.number, stage, gain, *(format_value(r[c]) for c in columns[4:])])
     return buf.getvalue()
 
 
-def _json(result: Any, sensor: SensorChoice) -> str:
+def _design_json(d: Any) -> dict[str, Any]:
+    return {
+        "family": d.family,
+        "trial": d.number,
+        "params": d.params,
+        "overrides": d.overrides,
+        "search": point_stats(d.rows),
+        "fresh": point_stats(d.fresh) if d.fresh else None,
+        "bounded_over_gain_interval": d.bounded_over_gain,
+    }
+
+
+def _json(result: Any, sensor: SensorChoice, warnings: list[str]) -> str:
     s = result.settings
+    v = result.verdict
     doc = {
         "rftc": BANNER_MARK,
         "sensor": sensor.words,
         "settings": {
             "budget": s.budget,
             "realisations": s.realisations,
+            "fresh_realisations": s.fresh_realisations,
+            "fresh_seed": fresh_seed(s.seed),
             "max_roughness": s.max_roughness,
             "gain_interval": [str(f) for f in s.gain_interval],
             "seed": s.seed,
             "experiment": s.experiment,
         },
-        "fell_back": result.fell_back,
-        "chosen": result.chosen.index,
+        "bounds": {f: result.bounds.words(f) for f in FAMILIES},
+        "verdict": {"winner": v.winner, "recommended": v.recommended, "ratio_linear_over_ft": v.ratio, "q1": v.q1, "q3": v.q3},
+        "edge_warnings": warnings,
+        "chosen": {f: _design_json(result.chosen[f]) for f in FAMILIES},
+        "given": _design_json(result.given),
+        "paper_baseline": _design_json(result.baseline),
+        "fronts": {f: [_design_json(d) for d in result.fronts[f]] for f in FAMILIES},
+        "trials": {f: [_design_json(d) for d in result.trials[f]] for f in FAMILIES},
         "runs": result.runs,
         "samples": result.samples,
-        "candidates": [
-            {
-                "index": c.index,
-                "origin": c.origin,
-                "overrides": c.overrides,
-                "finalist": c.finalist,
-                "bounded_over_gain_interval": c.bounded_over_gain,
-                **point_stats(c.rows),
-            }
-            for c in result.candidates
-        ],
     }
     return json.dumps(doc, indent=2, default=str) + "\n"
 
 
+def _check_seed(seed: int) -> None:
+    if not 0 <= seed < 2**32:
+        raise SpecError("--seed", "must be an integer in 0..2^32-1", seed)
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
-    from rftc.sweep import SweepProgress, batch_size, dask_client, run_work
+    from rftc.sweep import SweepProgress, batch_size, dask_client, default_workers, run_work
     from rftc.tune import Tuner, TuneSettings
-    from rftc.tune_report import PARETO_FIGURE, pareto_figure, tune_section, tuned_toml
+    from rftc.tune_report import PARETO_FIGURE, edge_warnings, pareto_figure, tune_section, tuned_toml
     from rftc.verification.experiments import paper_experiment, sample_count
 
     sensor = parse_sensor_choice(args.sensor)
     check_cluster_options(args)
-    if args.realisations < 1:
-        raise SpecError("--realisations", "must be >= 1", args.realisations)
-    if args.budget < 3:
-        raise SpecError("--budget", "must be >= 3 (the original, its baseline and one candidate)", args.budget)
-    if args.max_roughness is not None and not (args.max_roughness > 0 and math.isfinite(args.max_roughness)):
+    _check_seed(args.seed)
+    for name, value, most in (("--realisations", args.realisations, 1000), ("--fresh-realisations", args.fresh_realisations, 1000), ("--budget", args.budget, 10_000)):
+        if not 1 <= value <= most:
+            raise SpecError(name, f"must be in 1..{most}", value)
+    if args.budget < 4:
+        raise SpecError("--budget", "must be >= 4 trials per family", args.budget)
+    if not (args.max_roughness > 0 and math.isfinite(args.max_roughness)):
         raise SpecError("--max-roughness", "must be a number > 0", args.max_roughness)
+    gain_interval = _interval(args.gain_interval)
     text, base = read_spec_data(args.spec)
     if "rig" not in base:
         raise SpecError("rig", "is required: rftc tune runs the spec's rig with the stated sensor; add a [rig] section")
+    if "joints" in base.get("plant", {}):
+        raise SpecError("plant.joints", "a multi-joint spec: rftc tune takes single-joint specs for now")
     fixed = {"rig.sensor": sensor.table(base["rig"].get("sensor"))}
     probe = build_point(0, base, fixed).spec
     samples = sample_count(paper_experiment(probe, 1).duration, probe.ts)
     out = Path(args.output)
-    check_target(out, [*OUTPUTS, PARETO_FIGURE], args.force)
-    settings = TuneSettings(args.budget, args.realisations, args.max_roughness, _interval(args.gain_interval), args.seed, 1)
+    check_target(out, [*OUTPUTS, PARETO_FIGURE], args.force or args.resume)
+    db = out / DB_FILE
+    if db.exists() and not db.is_file():
+        raise SpecError("--output", "holds a folder where rftc writes tune.db", db)
+    if args.resume and not db.is_file():
+        raise SpecError("--resume", f"{out} holds no {DB_FILE} to resume; run without --resume first", str(out))
+    if db.exists() and not args.resume and not args.force:
+        raise SpecError("--output", "holds a tune (tune.db); pass --resume to continue it or --force to start again", db)
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    plan = {
+        "spec_sha256": digest,
+        "sensor": args.sensor,
+        "realisations": args.realisations,
+        "max_roughness": args.max_roughness,
+        "seed": args.seed,
+        "experiment": 1,
+    }
+    workers = args.workers or default_workers()
+    settings = TuneSettings(args.budget, args.realisations, args.fresh_realisations, args.max_roughness, gain_interval, args.seed, max(2, 2 * workers))
+    out.mkdir(parents=True, exist_ok=True)
+    if db.exists() and args.force and not args.resume:
+        db.unlink()
     progress = SweepProgress(0, 0, "rftc tune")
-    print(f"rftc tune: {sensor.words}, budget {args.budget} candidates, {args.realisations} realisations", file=sys.stderr)
+    print(
+        f"rftc tune: {sensor.words}, {args.budget} trials per family (finite-time, linear) × {args.realisations} realisations, "
+        f"fronts re-run on {args.fresh_realisations} fresh realisations",
+        file=sys.stderr,
+    )
 
     with dask_client(args.scheduler, args.workers) as client:
 
@@ -169,55 +220,61 @@ def cmd_tune(args: argparse.Namespace) -> int:
                 rows.extend(batch)
                 progress.update(batch)
 
-            run_work(client, work, take, batch_size(samples, args.realisations))
+            run_work(client, work, take, batch_size(samples, max(len(v) for v in work.pending.values())))
             return rows
 
-        tuner = Tuner(base, fixed, settings, evaluate)
+        tuner = Tuner(base, fixed, settings, evaluate, f"sqlite:///{db.resolve()}", plan, args.resume)
         result = tuner.run()
     floor = sensor.floor_deg
-    digest = hashlib.sha256(text.encode()).hexdigest()
-    section = tune_section(result, sensor.words, floor, tuner.big_n, base)
+    warnings = edge_warnings(result)
+    section = tune_section(result, sensor.words, floor)
     context = {
         "title": f"rftc tune: {base.get('name', 'design')} for a {sensor.words}",
-        "intro": [f"Spec {args.spec} (sha256 {digest[:12]}…); the tuned spec is tuned.toml."],
+        "intro": [f"Spec {args.spec} (sha256 {digest[:12]}…); the recommended spec is tuned.toml, the best linear design tuned-linear.toml."],
         "sections": as_context([section]),
         "banner_mark": BANNER_MARK,
         "spec_sha256": digest,
     }
+    v = result.verdict
     files: dict[str, str | bytes] = {
-        "tuned.toml": tuned_toml(base, fixed, result, sensor.words, tuner.big_n),
-        "tune.json": _json(result, sensor),
+        "tuned.toml": tuned_toml(result, base, fixed, sensor.words, v.recommended),
+        "tuned-linear.toml": tuned_toml(result, base, fixed, sensor.words, "linear"),
+        "tune.json": _json(result, sensor, warnings),
         "runs.csv": _runs_csv(result),
         "tune.md": render("report/report.md.jinja", template="report.md.jinja", **context),
         "tune.html": render("report/report.html.jinja", template="report.html.jinja", **context),
         PARETO_FIGURE: pareto_figure(result, floor, sensor.words),
     }
-    write_files(out, files, force=args.force)
-    c = result.chosen
-    print(
-        f"rftc tune: recommended {c.origin} candidate: median peak error {c.median('peak_error'):.3g} deg, roughness {c.median('roughness'):.3g} "
-        f"(original {result.original.median('peak_error'):.3g} deg, baseline {result.baseline.median('peak_error'):.3g} deg); wrote {out / 'tuned.toml'}"
-    )
+    write_files(out, files, force=True)
+    for w in warnings:
+        print(f"rftc tune: warning: {w}", file=sys.stderr)
+    ft, lin = result.chosen["finite-time"], result.chosen["linear"]
+    print(f"rftc tune: {v.words(ft, lin, args.max_roughness)}")
+    print(f"rftc tune: wrote {out / 'tuned.toml'} ({v.recommended}) and {out / 'tuned-linear.toml'} in {progress.seconds:.0f} s ({result.runs} runs)")
     return EXIT_OK
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "tune",
-        help="search ι, the bandwidths, ρ and the linear-observer variant for the design that holds best with a stated sensor",
-        description="Search the design space that matters under a real sensor (ι, observer and controller bandwidths, ρ, the linear "
-        "observer), keep certified designs, score each by its median peak error over realisations of the sensor (subject to a roughness "
-        "cap and staying bounded over a gain-factor interval) and write the tuned spec, the candidates and a report section. Never "
-        "recommends a design worse than the better of the original and its linear baseline.",
+        help="tune the finite-time and the linear family for a stated sensor, with the same budget, and say which wins",
+        description="Search two families for a stated sensor with the same budget on Optuna (multi-objective TPE): the finite-time "
+        "family (ι, ρ, the observer's and controller's bandwidths and dampings, κ_o, the disturbance order m) and the linear family "
+        "(ι = 0, ρ = 1, the same parameters), over bounds derived from Ts and the sensor. Each family's Pareto front of median peak "
+        "error against median roughness is re-run on fresh realisations; the verdict says which family wins at the roughness cap, "
+        "and recommends the simpler linear design unless finite time wins beyond the spread. Writes tuned.toml (the recommendation), "
+        "tuned-linear.toml, tune.json, runs.csv, tune.md/html and figures/tune_pareto.png; tune.db holds the studies for --resume.",
     )
     p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (with a [rig] section)")
     p.add_argument("--sensor", required=True, metavar="encoder:BITS|noise:SIGMA", help="the sensor to tune for (SIGMA in rad); both: encoder:14+noise:1e-5")
-    p.add_argument("--max-roughness", type=float, metavar="R", help="cap on the median torque roughness rms(Δu)/rms(u)")
-    p.add_argument("--budget", type=int, default=40, metavar="N", help="candidate designs to try, original and baseline included (default 40)")
-    p.add_argument("--realisations", type=int, default=8, metavar="K", help="realisations of the sensor per finalist (default 8; screening uses K/2)")
-    p.add_argument("--gain-interval", default="0.85:1.2", metavar="LOW:HIGH", help="gain factors f a finalist must stay bounded at (default 0.85:1.2)")
+    p.add_argument("--max-roughness", type=float, default=0.35, metavar="R", help="cap on the median torque roughness rms(Δu)/rms(u) (default 0.35)")
+    p.add_argument("--budget", type=int, default=40, metavar="N", help="trials per family (default 40; the same for both)")
+    p.add_argument("--realisations", type=int, default=4, metavar="K", help="realisations of the sensor per trial (default 4)")
+    p.add_argument("--fresh-realisations", type=int, default=8, metavar="K", help="fresh realisations per front point re-run (default 8)")
+    p.add_argument("--gain-interval", default="0.85:1.2", metavar="LOW:HIGH", help="gain factors f the chosen designs are run at (default 0.85:1.2)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search and of the realisations (default 0)")
     add_cluster_options(p)
     p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
-    p.add_argument("--force", action="store_true", help="overwrite files in DIR that rftc did not write")
+    p.add_argument("--resume", action="store_true", help="continue the tune in DIR (its tune.db) up to --budget")
+    p.add_argument("--force", action="store_true", help="start again in a DIR that holds a tune, and overwrite files rftc did not write")
     p.set_defaults(func=cmd_tune)

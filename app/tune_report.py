@@ -1,7 +1,8 @@
-"""What ``rftc tune`` writes: the tuned spec as commented TOML, the Pareto figure, the section.
+"""What ``rftc tune`` writes: the fronts as a table and a figure, the verdict, the two specs.
 
-Every number written is a median (with quartiles where there is room) over the stated
-realisations; the sentences comparing designs are computed from those medians.
+Every number in a table or a sentence is a median (with quartiles) over the fresh
+realisations (``rftc.tune``, step 3); the search's own medians choose, they are not reported
+except in the column that says so.
 """
 
 from __future__ import annotations
@@ -10,190 +11,208 @@ import copy
 import math
 from typing import Any
 
-from rftc.designer.errors import SpecError
-from rftc.designer.numbers import parse_number
+from rftc.designer.targets import BANNER_MARK
 from rftc.document import Cell, Section, verdict
 from rftc.figures import _png, fixed_margins, plt
 from rftc.sweep_plan import put
 from rftc.toml_out import dumps
-from rftc.toml_out import value as value_text
-from rftc.tune import Candidate, TuneResult, searched_space
+from rftc.tune import Design, TuneResult
+from rftc.tune_families import FAMILIES, edges
 
 PARETO_FIGURE = "figures/tune_pareto.png"
+COLOURS = {"finite-time": "tab:blue", "linear": "tab:orange"}
 
 
 def _g(value: float | None, digits: int = 3) -> str:
     return "–" if value is None or not math.isfinite(value) else f"{value:.{digits}g}"
 
 
-def _spread(cand: Candidate, metric: str) -> str:
-    s = cand.stats[metric]
+def spread(d: Design, metric: str, fresh: bool = True) -> str:
+    s = d.stats(fresh)[metric]
     if s["median"] is None:
         return "–"
     return f"{_g(s['median'])} [{_g(s['q1'])}, {_g(s['q3'])}]"
 
 
-def same(a: Any, b: Any) -> bool:
-    """Equal as spec values: numbers by value ("7/10" is 0.7), tables and lists item by item."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
-    if isinstance(a, list) and isinstance(b, list):
-        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
-    try:
-        return bool(parse_number(a, "value") == parse_number(b, "value"))
-    except SpecError:
-        return bool(a == b)
+def describe(d: Design) -> str:
+    """A design in the searched parameters (the spec keys are in the tuned specs)."""
+    if not d.overrides or "variant" in d.overrides:
+        return "the spec as given" if d.family == "given" else "the spec's poles, ι = 0, ρ = 1 (the paper's linear baseline)"
+    o = d.overrides
+    obs, ctrl = o["observer.poles"], o["controller.poles"]
+    assert isinstance(obs, dict) and isinstance(ctrl, dict)
+    kappa = f", κ {obs['kappa']}" if "kappa" in obs else ""
+    ft = f", ι = {o['observer.iota']}, ρ = {o['controller.rho']}" if d.family == "finite-time" else ""
+    return f"m = {o['disturbance.order']}, ω_o = {obs['bandwidth']} (ζ {obs['damping']}{kappa}), ω_c = {ctrl['bandwidth']} (ζ {ctrl['damping']}){ft}"
 
 
-def label(cand: Candidate, base: dict[str, Any] | None = None) -> str:
-    """A candidate by its overrides that change the spec, in the spec's own keys."""
-
-    def original(key: str) -> Any:
-        node: Any = base
-        for part in key.split("."):
-            node = node.get(part) if isinstance(node, dict) else None
-        return node
-
-    changed = {k: v for k, v in cand.overrides.items() if base is None or not same(original(k), v)}
-    if not changed:
-        return "the original spec"
-    return ", ".join(f"{k} = {v}" for k, v in sorted(changed.items()))
-
-
-def pareto(cands: list[Candidate]) -> list[Candidate]:
-    """The candidates no other beats in both median peak error and median roughness."""
-    pts = [c for c in cands if math.isfinite(c.median("peak_error")) and math.isfinite(c.median("roughness"))]
-    front = [
-        c
-        for c in pts
-        if not any(
-            o.median("peak_error") <= c.median("peak_error")
-            and o.median("roughness") <= c.median("roughness")
-            and (o.median("peak_error"), o.median("roughness")) != (c.median("peak_error"), c.median("roughness"))
-            for o in pts
-        )
-    ]
-    return sorted(front, key=lambda c: c.median("roughness"))
+def edge_warnings(result: TuneResult) -> list[str]:
+    """One sentence per chosen design that sits on an edge of the searched ranges."""
+    out = []
+    for f in FAMILIES:
+        on = edges(result.chosen[f].params, f, result.bounds, result.plant_order)
+        if on:
+            out.append(f"The {f} choice sits on an edge of the searched ranges ({'; '.join(on)}): the range, not the loop, may have chosen it.")
+    return out
 
 
 def pareto_figure(result: TuneResult, floor_deg: float | None, sensor: str) -> bytes:
     fig, ax = plt.subplots(figsize=(7.5, 5))
-    cands = [c for c in result.candidates if math.isfinite(c.median("peak_error"))]
-    ax.scatter([c.median("roughness") for c in cands], [c.median("peak_error") for c in cands], s=14, color="0.6", label=f"candidates ({len(cands)})")
-    front = pareto(cands)
-    ax.plot([c.median("roughness") for c in front], [c.median("peak_error") for c in front], "-", color="tab:blue", lw=1, label="Pareto front")
-    for cand, style, name in ((result.original, "r*", "original"), (result.baseline, "ks", "linear baseline"), (result.chosen, "go", "recommended")):
-        if math.isfinite(cand.median("peak_error")):
-            ax.plot([cand.median("roughness")], [cand.median("peak_error")], style, ms=10, mfc="none" if name == "recommended" else None, mew=2, label=name)
+    for f in FAMILIES:
+        tried = [d for d in result.trials[f] if d.feasible()]
+        ax.scatter([d.median("roughness") for d in tried], [d.median("peak_error") for d in tried], s=8, color=COLOURS[f], alpha=0.25, label=f"{f} trials ({len(tried)}, search)")
+        front = [d for d in result.fronts[f] if d.feasible(True)]
+        xs = [d.median("roughness", True) for d in front]
+        ys = [d.median("peak_error", True) for d in front]
+        lo = [y - d.stats(True)["peak_error"]["q1"] for y, d in zip(ys, front)]
+        hi = [d.stats(True)["peak_error"]["q3"] - y for y, d in zip(ys, front)]
+        ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o-", color=COLOURS[f], ms=4, lw=1, capsize=2, label=f"{f} front (fresh runs, median and IQR)")
+        c = result.chosen[f]
+        if c.feasible(True):
+            ax.plot([c.median("roughness", True)], [c.median("peak_error", True)], "s", ms=11, mfc="none", mew=2, color=COLOURS[f], label=f"{f}, chosen at the cap")
+    for d, style in ((result.given, "r*"), (result.baseline, "kx")):
+        if d.feasible(True):
+            ax.plot([d.median("roughness", True)], [d.median("peak_error", True)], style, ms=10, mew=2, label=d.family)
     if floor_deg:
         ax.axhline(floor_deg, color="tab:red", ls=":", lw=1, label=f"half a count = {floor_deg:.3g}°")
-    if result.settings.max_roughness is not None:
-        ax.axvline(result.settings.max_roughness, color="tab:orange", ls="--", lw=1, label=f"roughness cap R = {result.settings.max_roughness:g}")
+    ax.axvline(result.settings.max_roughness, color="0.3", ls="--", lw=1, label=f"roughness cap R = {result.settings.max_roughness:g}")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("median roughness rms(Δu)/rms(u)")
-    ax.set_ylabel("median peak |e| over t ∈ [2, T] s [deg]")
-    ax.set_title(f"rftc tune, {sensor}: every candidate (medians over realisations)", fontsize=10)
+    ax.set_ylabel("median peak |e| over the band window [deg]")
+    ax.set_title(f"rftc tune, {sensor}: the two families' fronts", fontsize=10)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6.5)
     fixed_margins(fig, left=0.95, right=0.2, top=0.4, bottom=0.6)
     return _png(fig)
 
 
-def _ratio(a: float, b: float) -> str:
-    return "–" if not (math.isfinite(a) and math.isfinite(b)) or a <= 0 else f"{b / a:.2g}×"
+def front_rows(result: TuneResult) -> list[list[object]]:
+    rows: list[list[object]] = []
+    for f in FAMILIES:
+        for d in result.fronts[f]:
+            rows.append(
+                [
+                    f,
+                    "chosen" if d is result.chosen[f] else "",
+                    describe(d),
+                    _g(d.median("peak_error")),
+                    spread(d, "peak_error"),
+                    spread(d, "roughness"),
+                    _g(d.median("max_abs_u", True)),
+                ]
+            )
+    return rows
 
 
-def verdict_sentence(result: TuneResult) -> str:
-    c, o, b = result.chosen, result.original, result.baseline
-    pe = "peak_error"
-    if result.fell_back:
-        which = "the original" if c is o else "its linear baseline"
-        return (
-            f"No candidate beat the better of the original and its baseline under the constraints, so rftc recommends {which} "
-            f"(median peak error {_g(c.median(pe))}°, roughness {_g(c.median('roughness'))})."
-        )
-    return (
-        f"The recommended design's median peak error is {_g(c.median(pe))}°: {_ratio(c.median(pe), o.median(pe))} smaller than the original's "
-        f"({_g(o.median(pe))}°) and {_ratio(c.median(pe), b.median(pe))} smaller than the baseline's ({_g(b.median(pe))}°), "
-        f"at a median roughness of {_g(c.median('roughness'))} (original {_g(o.median('roughness'))}, baseline {_g(b.median('roughness'))})."
-    )
+FRONT_HEADER = ["family", "", "design", "peak |e| [deg], search", "peak |e| [deg], fresh: median [q1, q3]", "roughness, fresh", "max |u|, fresh"]
 
 
-def tune_section(result: TuneResult, sensor: str, floor_deg: float | None, big_n: int, base: dict[str, Any]) -> Section:
+def tune_section(result: TuneResult, sensor: str, floor_deg: float | None) -> Section:
     s = result.settings
     sec = Section(f"Tuning for a {sensor}", "tune")
-    cap = f"median roughness ≤ {s.max_roughness:g}, " if s.max_roughness is not None else ""
+    n = {f: len(result.trials[f]) for f in FAMILIES}
     sec.para(
-        f"rftc tune tried {len(result.candidates)} certified candidates (budget {s.budget}) under a {sensor}, each scored by its median peak "
-        f"error |q − q_r| over the band window, over realisations of the sensor (encoder zero offset, noise seed; the same realisations for "
-        f"every candidate). Screening used {math.ceil(s.realisations / 2)} realisations, the finalists {s.realisations}. Constraints: {cap}"
-        f"every run bounded, and bounded with the controller and observer built with f·M0 for f = {float(s.gain_interval[0]):g} and "
-        f"{float(s.gain_interval[1]):g}. {result.runs} runs in all."
+        f"rftc tune searched two families with the same budget ({s.budget} trials each; Optuna's multi-objective TPE): the finite-time family "
+        f"({n['finite-time']} trials) and the linear family ι = 0, ρ = 1 ({n['linear']} trials). Each trial ran {s.realisations} realisations of the sensor "
+        f"(encoder zero offset, noise seed; the same for every trial). Each family's Pareto front of median peak error against median roughness "
+        f"(at most {len(result.fronts['linear'])} points shown), the spec as given and its paper-gains linear baseline were then run on "
+        f"{s.fresh_realisations} fresh realisations (new offsets and seeds); every number below comes from those fresh runs. {result.runs} runs in all."
     )
-    sec.para("Searched: " + "; ".join(searched_space(big_n)) + ".")
-    sec.para(verdict_sentence(result))
+    for f in FAMILIES:
+        sec.para(f"Searched, {f}: " + "; ".join(result.bounds.words(f)) + ".")
+    v = result.verdict
+    sec.para(v.words(result.chosen["finite-time"], result.chosen["linear"], s.max_roughness))
+    for w in edge_warnings(result):
+        sec.para(w)
+    sec.table(FRONT_HEADER, front_rows(result), "Each family's front (least rough first); chosen: the least peak error at roughness ≤ R by the search")
     rows: list[list[object]] = []
-    shown = [
-        result.chosen,
-        result.original,
-        result.baseline,
-        *[c for c in result.candidates if c.finalist and c not in (result.chosen, result.original, result.baseline)],
-    ]
-    for cand in shown:
-        role = "recommended" if cand is result.chosen else cand.origin
-        gain = cand.bounded_over_gain
+    for role, d in (
+        ("tuned finite-time", result.chosen["finite-time"]),
+        ("tuned linear", result.chosen["linear"]),
+        ("the spec as given", result.given),
+        ("paper-gains linear baseline", result.baseline),
+    ):
+        gain = d.bounded_over_gain
         rows.append(
             [
                 role,
-                label(cand, base),
-                len(cand.rows),
-                _spread(cand, "peak_error"),
-                _spread(cand, "roughness"),
-                f"{cand.stats['stable_fraction']:.0%}",
+                describe(d),
+                spread(d, "peak_error"),
+                spread(d, "roughness"),
+                _g(d.median("max_abs_u", True)),
+                f"{d.stats(True)['stable_fraction']:.0%}",
                 Cell("not run") if gain is None else verdict(gain, "yes", "NO"),
             ]
         )
+    lo, hi = (float(g) for g in s.gain_interval)
     sec.table(
-        ["role", "overrides of the spec", "runs", "peak |e| [deg], median [q1, q3]", "roughness, median [q1, q3]", "bounded", "bounded at both f"],
+        ["design", "parameters", "peak |e| [deg], median [q1, q3]", "roughness", "max |u|", "bounded", f"bounded at f = {lo:g}, {hi:g}"],
         rows,
-        "The recommendation, the original, its baseline and the other finalists",
+        "The two tuned designs beside the spec as given and its paper-gains baseline (fresh runs)",
     )
     if floor_deg:
         sec.para(f"Half a count, {floor_deg:.3g}°, is the practical floor of the peak error with this encoder.")
-    sec.figure(PARETO_FIGURE, "Every candidate's median peak error against its median roughness; the Pareto front joins those no other beats in both.")
+    sec.figure(PARETO_FIGURE, "The trials (search medians) and each family's front re-run on fresh realisations (median and quartiles of the peak error).")
     return sec
 
 
-def tuned_toml(base: dict[str, Any], fixed: dict[str, object], result: TuneResult, sensor: str, big_n: int) -> str:
-    """The recommended spec: the original data with the sensor and the chosen overrides applied."""
+def _data(result: TuneResult, base: dict[str, Any], fixed: dict[str, object], d: Design) -> dict[str, Any]:
     data = copy.deepcopy(base)
-    overrides = {**fixed, **result.chosen.overrides}
-    comments = {}
-    for key, value in overrides.items():
+    for where in ("controller", "observer"):
+        for key in ("gains", "poles"):
+            data.get(where, {}).pop(key, None)
+    for key, value in {**fixed, **d.overrides}.items():
         put(data, key, value)
-    for key in overrides:
-        top = ".".join(key.split(".")[:2])
-        node: Any = base
-        new: Any = data
-        for part in top.split("."):
-            node = node.get(part) if isinstance(node, dict) else None
-            new = new.get(part) if isinstance(new, dict) else None
-        if not same(node, new):
-            what = "the sensor tuned for" if top == "rig.sensor" else "tuned"
-            comments[top] = f"{what}; was {value_text(node)}" if node is not None else f"{what}; not in the original"
-    c, o, b = result.chosen, result.original, result.baseline
-    pe, ro = "peak_error", "roughness"
-    k = result.settings.realisations
-    header = "\n".join(
-        [
-            f"Tuned by rftc tune for a {sensor}; medians over {k} realisations of the sensor (experiment {result.settings.experiment}).",
-            f"  this spec : peak |e| {_g(c.median(pe))} deg, roughness {_g(c.median(ro))}",
-            f"  original  : peak |e| {_g(o.median(pe))} deg, roughness {_g(o.median(ro))}",
-            f"  baseline  : peak |e| {_g(b.median(pe))} deg, roughness {_g(b.median(ro))}  (linear GPIO/GPI, same poles)",
-            verdict_sentence(result),
-            f"Searched ({len(result.candidates)} candidates):",
-            *(f"  {line}" for line in searched_space(big_n)),
-        ]
-    )
-    return dumps(data, comments, header=header)
+    return data
+
+
+def comparison_table(d: Design) -> dict[str, object]:
+    """The ``[comparison]`` table of a tuned spec: the tuned linear peer, in the spec's own keys."""
+    o = d.overrides
+    return {
+        "kind": "tuned-linear",
+        "disturbance_order": o["disturbance.order"],
+        "observer_poles": o["observer.poles"],
+        "controller_poles": o["controller.poles"],
+    }
+
+
+def tuned_toml(result: TuneResult, base: dict[str, Any], fixed: dict[str, object], sensor: str, family: str, cap_note: str = "") -> str:
+    """The tuned spec of ``family``'s chosen design, commented with what it was measured at."""
+    d = result.chosen[family]
+    data = _data(result, base, fixed, d)
+    data["comparison"] = comparison_table(result.chosen["linear"])
+    comments = {
+        "disturbance.order": f"tuned (was {base.get('disturbance', {}).get('order')})",
+        "observer.iota": "tuned" if family == "finite-time" else "the linear GPIO",
+        "controller.rho": "tuned" if family == "finite-time" else "the linear GPI law",
+        "observer.poles": "tuned",
+        "controller.poles": "tuned",
+        "rig.sensor": "the sensor tuned for",
+        "comparison.kind": "the build report compares against this linear design tuned for the same sensor",
+    }
+    ft, lin = result.chosen["finite-time"], result.chosen["linear"]
+    k = result.settings.fresh_realisations
+    header = [
+        f"{BANNER_MARK} tune for a {sensor}: the {family} family's design at roughness <= {result.settings.max_roughness:g}.",
+        f"Medians [quartiles] over {k} fresh realisations of the sensor (experiment {result.settings.experiment}):",
+        f"  tuned finite-time : peak |e| {spread(ft, 'peak_error')} deg, roughness {spread(ft, 'roughness')}",
+        f"  tuned linear      : peak |e| {spread(lin, 'peak_error')} deg, roughness {spread(lin, 'roughness')}",
+        f"  the spec as given : peak |e| {spread(result.given, 'peak_error')} deg, roughness {spread(result.given, 'roughness')}",
+        f"  paper baseline    : peak |e| {spread(result.baseline, 'peak_error')} deg, roughness {spread(result.baseline, 'roughness')}",
+        *_wrap(result.verdict.words(ft, lin, result.settings.max_roughness)),
+        *(_wrap(cap_note) if cap_note else []),
+    ]
+    return dumps(data, comments, header="\n".join(header))
+
+
+def _wrap(text: str, width: int = 100) -> list[str]:
+    lines, line = [], ""
+    for word in text.split():
+        if line and len(line) + 1 + len(word) > width:
+            lines.append(line)
+            line = word
+        else:
+            line = f"{line} {word}".strip()
+    return [*lines, line] if line else lines
