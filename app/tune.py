@@ -158,6 +158,11 @@ class Verdict:
 
     def words(self, ft: Design, lin: Design, cap: float) -> str:
         pe = "peak_error"
+        if ft.overrides == lin.overrides:
+            return (
+                f"At roughness ≤ {cap:g} the finite-time search found nothing better than the linear design it contains: both choices are the "
+                f"tuned linear design (median peak error {lin.median(pe, True):.3g}° on {len(lin.fresh)} fresh realisations); rftc recommends it."
+            )
         head = (
             f"At roughness ≤ {cap:g}, on {len(lin.fresh)} fresh realisations, the tuned finite-time design's median peak error is "
             f"{ft.median(pe, True):.3g}° and the tuned linear design's {lin.median(pe, True):.3g}°; realisation by realisation, "
@@ -199,10 +204,6 @@ def _quiet_optuna() -> Any:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     return optuna
-
-
-def _constraints(trial: Any) -> list[float]:
-    return list(trial.user_attrs.get("constraint", [1.0]))
 
 
 class Tuner:
@@ -251,7 +252,6 @@ class Tuner:
             multivariate=True,
             constant_liar=True,
             n_startup_trials=max(4, min(10, s.budget // 4)),
-            constraints_func=_constraints,
         )
         name = f"rftc-{family}"
         exists = name in {x.study_name for x in optuna.get_all_study_summaries(self.storage)}
@@ -292,7 +292,6 @@ class Tuner:
                     asked.append((trial, params, self.point(overrides(params, self.plant_order)), []))
                 except SpecError as exc:
                     trial.set_user_attr("spec_error", str(exc))
-                    trial.set_user_attr("constraint", [1.0])
                     study.tell(trial, state=optuna.trial.TrialState.FAIL)
             self._run([(p, rows) for _, _, p, rows in asked], list(range(s.realisations)), s.seed)
             for trial, _params, _p, rows in asked:
@@ -300,7 +299,8 @@ class Tuner:
                 trial.set_user_attr("rows", rows)
                 feasible = d.feasible()
                 rough = d.median("roughness")
-                trial.set_user_attr("constraint", [0.0 if feasible and rough <= cap else 1.0 + (rough - cap if math.isfinite(rough) else 1.0)])
+                # Optuna's constraint: <= 0 is feasible (bounded, certified, roughness within the slack of the cap)
+                trial.set_constraint("infeasible", 0.0 if feasible and rough <= cap else 1.0 + (rough - cap if math.isfinite(rough) else 1.0))
                 study.tell(trial, [d.median("peak_error"), rough] if feasible else [1e6, 1e6])
         progress(family, s.budget, s.budget)
         out = []

@@ -14,6 +14,7 @@ import hashlib
 import io
 import json
 import math
+import os
 import re
 import sys
 from dataclasses import dataclass
@@ -150,6 +151,17 @@ def _json(result: Any, sensor: SensorChoice, warnings: list[str]) -> str:
     return json.dumps(doc, indent=2, default=str) + "\n"
 
 
+SQLITE_HEAD = b"SQLite format 3\x00"
+
+
+def _head(path: Path) -> bytes:
+    try:
+        with path.open("rb") as handle:
+            return handle.read(len(SQLITE_HEAD))
+    except OSError:
+        return b""
+
+
 def _check_seed(seed: int) -> None:
     if not 0 <= seed < 2**32:
         raise SpecError("--seed", "must be an integer in 0..2^32-1", seed)
@@ -181,14 +193,18 @@ def cmd_tune(args: argparse.Namespace) -> int:
     probe = build_point(0, base, fixed).spec
     samples = sample_count(paper_experiment(probe, 1).duration, probe.ts)
     out = Path(args.output)
-    check_target(out, [*OUTPUTS, PARETO_FIGURE], args.force or args.resume)
     db = out / DB_FILE
-    if db.exists() and not db.is_file():
-        raise SpecError("--output", "holds a folder where rftc writes tune.db", db)
+    check_target(out, [DB_FILE], True)
+    if os.path.lexists(db) and not db.is_file():
+        raise SpecError("--output", "holds something other than a file where rftc writes tune.db", db)
+    if db.is_file() and _head(db) not in (SQLITE_HEAD, b""):
+        raise SpecError("--output", "holds a tune.db that is not an SQLite file rftc wrote; remove it or use a new --output", db)
     if args.resume and not db.is_file():
         raise SpecError("--resume", f"{out} holds no {DB_FILE} to resume; run without --resume first", str(out))
-    if db.exists() and not args.resume and not args.force:
+    if db.is_file() and not args.resume and not args.force:
         raise SpecError("--output", "holds a tune (tune.db); pass --resume to continue it or --force to start again", db)
+    # beside a tune's tune.db every output is the tune's own (runs.csv has no room for a banner)
+    check_target(out, [*OUTPUTS, PARETO_FIGURE], args.force or db.is_file())
     digest = hashlib.sha256(text.encode()).hexdigest()
     plan = {
         "spec_sha256": digest,

@@ -30,7 +30,7 @@ from rftc.designer.numbers import format_fraction
 FAMILIES = ("finite-time", "linear")
 OMEGA_TS = 0.3  # the top of ω_o is OMEGA_TS / ((1 + delay)·Ts)
 ORDERS = (1, 2, 3, 4)  # disturbance order m
-DAMPING = (0.4, 2.0)
+DAMPING = (0.25, 2.5)
 KAPPA_RATIO = (0.3, 3.0)  # κ_o / ω_o
 IOTA_SCALE = (0.0, 0.95)  # ι·N ∈ (−1, 0]: x = −ι·N
 RHO = (0.5, 1.0)

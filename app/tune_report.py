@@ -173,8 +173,8 @@ def comparison_table(d: Design) -> dict[str, object]:
     return {
         "kind": "tuned-linear",
         "disturbance_order": o["disturbance.order"],
-        "observer_poles": o["observer.poles"],
-        "controller_poles": o["controller.poles"],
+        "controller": {"poles": o["controller.poles"]},
+        "observer": {"poles": o["observer.poles"]},
     }
 
 

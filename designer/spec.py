@@ -73,6 +73,23 @@ class CodegenSpec:
         check_scheme(self.tunable, self.scheme)
 
 
+#: ``comparison.kind``: what the reports compare the design against. Only rftc tune's
+#: linear design tuned for the spec's sensor is stated; without [comparison] the reports
+#: compare against the paper-gains baseline (:meth:`Spec.linear_baseline`) and say so.
+COMPARISON_KINDS = ("tuned-linear",)
+
+
+@dataclass(frozen=True)
+class ComparisonSpec:
+    """``[comparison]``: the linear design (ι = 0, ρ = 1) the reports compare against, with its
+    own disturbance order and polynomials (``rftc tune`` writes it, tuned for the same sensor)."""
+
+    kind: str
+    m: int
+    controller: Characteristic
+    observer: Characteristic
+
+
 @dataclass(frozen=True)
 class Spec:
     """A validated design statement. ``N`` = n + m is the observer's order."""
@@ -87,6 +104,7 @@ class Spec:
     codegen: CodegenSpec
     rig: Rig | None
     source_sha256: str
+    comparison: ComparisonSpec | None = None
 
     @property
     def N(self) -> int:  # noqa: N802 - the paper's name
@@ -99,6 +117,21 @@ class Spec:
             name=self.name if self.name.endswith(BASELINE_SUFFIX) else f"{self.name}{BASELINE_SUFFIX}",
             controller=dataclasses.replace(self.controller, rho=Fraction(1)),
             observer=dataclasses.replace(self.observer, iota=Fraction(0)),
+        )
+
+    def comparison_peer(self) -> Spec:
+        """What the reports compare the design against: ``[comparison]``'s tuned linear design
+        when the spec states one, else the paper-gains baseline (:meth:`linear_baseline`)."""
+        peer = self.comparison
+        if peer is None:
+            return self.linear_baseline()
+        return dataclasses.replace(
+            self,
+            name=self.name if self.name.endswith(BASELINE_SUFFIX) else f"{self.name}{BASELINE_SUFFIX}",
+            m=peer.m,
+            controller=dataclasses.replace(self.controller, rho=Fraction(1), poles=peer.controller),
+            observer=dataclasses.replace(self.observer, iota=Fraction(0), poles=peer.observer),
+            comparison=None,
         )
 
 
@@ -196,6 +229,7 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
         codegen = CodegenSpec(gen.string("scalar", "double", choices=SCALARS), scheme, gen.string("pow", "libm", choices=POWS), tunable)
         gen.finish()
     rig = parse_rig(top.table("rig", required=False), n, m)
+    comparison = _comparison(top.table("comparison", required=False), n)
     top.finish()
     return Spec(
         name=name,
@@ -208,7 +242,25 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
         codegen=codegen,
         rig=rig,
         source_sha256=source_sha256,
+        comparison=comparison,
     )
+
+
+def _comparison(table: Table | None, n: int) -> ComparisonSpec | None:
+    """``[comparison]``: kind = "tuned-linear", disturbance_order, controller and observer
+    (each { poles = ... } or { gains = [...] }, as in [controller] and [observer])."""
+    if table is None:
+        return None
+    kind = table.string("kind", choices=COMPARISON_KINDS)
+    m = table.integer("disturbance_order", minimum=1, maximum=MAX_ORDER - n)
+    ctrl = table.table("controller")
+    controller = _characteristic(ctrl, n, constant_first=True)
+    ctrl.finish()
+    obs = table.table("observer")
+    observer = _characteristic(obs, n + m)
+    obs.finish()
+    table.finish()
+    return ComparisonSpec(kind, m, controller, observer)
 
 
 def parse_spec_text(text: str, where: str = "spec") -> Spec:

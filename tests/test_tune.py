@@ -1,9 +1,8 @@
-"""rftc tune: the space it searches, its decision rule, the tuned spec it writes, and a real
-tune on a coarse encoder (small budget, short horizon)."""
+"""rftc tune: the families' space and bounds, the fronts and the verdict, the Optuna studies and
+their resume (on a fake evaluator), the command's input checks, and one real tune on a short run."""
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 import tomllib
@@ -14,69 +13,73 @@ import pytest
 
 from rftc.cli import main
 from rftc.designer.design import derive
+from rftc.designer.errors import SpecError
 from rftc.designer.powers import iota_conditions
-from rftc.designer.spec import load_spec, parse_spec
-from rftc.sweep_plan import put
-from rftc.toml_out import dumps
-from rftc.tune import Tuner, TuneSettings
-from rftc.tune_space import iota_candidates, scaled
+from rftc.designer.spec import load_spec
+from rftc.sweep_plan import build_point
+from rftc.tune import Design, Tuner, TuneSettings, pareto, verdict
+from rftc.tune_families import IOTA_SCALE, Bounds, edges, overrides, snap_iota
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper-manipulator.toml"
 
 
-def test_every_iota_candidate_is_allowed_by_the_parity_rule():
-    cands = iota_candidates(5)
-    assert cands[0] == 0 and Fraction(-2, 11) in cands and Fraction(-2, 15) in cands
-    assert all(all(c.holds for c in iota_conditions(i, 5, relax_parity=False)) for i in cands)
-    assert Fraction(-2, 9) not in cands  # -2/9 < -1/5: outside the allowed interval
+@pytest.mark.parametrize("big_n", [3, 4, 5, 6])
+def test_snapped_iota_obeys_the_parity_rule_and_the_range_and_reaches_the_linear_edge(big_n):
+    for k in range(200):
+        x = IOTA_SCALE[0] + (IOTA_SCALE[1] - IOTA_SCALE[0]) * k / 199
+        iota = snap_iota(x, big_n)
+        assert all(c.holds for c in iota_conditions(iota, big_n, relax_parity=False)), (x, iota)
+        if iota:
+            assert abs(float(iota) * big_n + x) < 0.5 * x  # near −x/N
+    assert snap_iota(0.0, big_n) == 0
+    assert snap_iota(0.95, big_n) == Fraction(-2, 2 * big_n + 1)  # the largest |ι| the rule allows
 
 
-def _monic(design):
-    """p_c and p_o from the derived gains, highest power first (p_c = s^n + c_n s^(n-1) + ... + c_1, p_o = s^N + l_1 s^(N-1) + ...)."""
-    return [list(reversed(design.c)), list(design.ell)]
+def test_bounds_come_from_the_period_and_the_sensor_delay():
+    b = Bounds.derive(1e-4, 0)
+    assert b.observer[1] == pytest.approx(3000) and b.observer[0] == pytest.approx(10)  # 0.3/Ts, /300
+    assert b.controller == pytest.approx((5, 1000))
+    assert Bounds.derive(1e-4, 2).observer[1] == pytest.approx(1000)  # a 2-sample delay: 0.3/(3 Ts)
 
 
-def _roots_scaled(coeffs, factor):
-    """p(s/f)·f^N: the polynomial whose roots are f times p's, coefficient k times f^k (exact)."""
-    return [a * factor ** (k + 1) for k, a in enumerate(coeffs)]
+def _params(**kw):
+    p = {"m": 3, "omega_o": 300.0, "zeta_o": 1.0, "kappa_ratio": 1.0, "omega_c": 80.0, "zeta_c": 1.0, "iota_x": 0.4, "rho": 0.8}
+    return {**p, **kw}
 
 
-@pytest.mark.parametrize(
-    "controller, observer",
-    [
-        ({"gains": [120, 3600]}, {"gains": [600, 144000, 17280000, 1036800000, 24883200000]}),
-        ({"poles": ["-30+40j", "-30-40j"]}, {"poles": [-100, -110, -120, -130, -140]}),
-        ({"poles": {"bandwidth": 60, "damping": 1}}, {"poles": {"bandwidth": 120, "damping": "0.8", "kappa": 90}}),
-    ],
-)
-def test_scaling_a_polynomial_scales_its_roots(controller, observer):
+@pytest.mark.parametrize("m", [1, 2, 3, 4])
+def test_every_family_point_is_a_valid_spec_with_the_stated_poles(m):
     base = tomllib.loads(EXAMPLE.read_text())
-    base["controller"] = {"rho": "7/10", **controller}
-    base["observer"] = {"iota": "-2/15", **observer}
-    before = _monic(derive(parse_spec(base)))
-    data = copy.deepcopy(base)
-    for key, value in {**scaled(base["controller"], Fraction(3, 2), "controller"), **scaled(base["observer"], Fraction(1, 4), "observer")}.items():
-        put(data, key, value)
-    after = _monic(derive(parse_spec(data)))
-    assert after == [_roots_scaled(before[0], Fraction(3, 2)), _roots_scaled(before[1], Fraction(1, 4))]
+    ft = build_point(0, base, overrides(_params(m=m), 2)).spec
+    assert ft.m == m and ft.observer.iota < 0 and ft.controller.rho == Fraction(4, 5)
+    assert ft.observer.poles.bandwidth == 300 and ft.controller.poles.bandwidth == 80
+    lin = {k: v for k, v in _params(m=m).items() if k not in ("iota_x", "rho")}
+    spec = build_point(1, base, overrides(lin, 2)).spec
+    assert spec.observer.iota == 0 and spec.controller.rho == 1 and derive(spec).certified
 
 
-def test_toml_writer_round_trips_the_example_and_awkward_strings():
-    data = tomllib.loads(EXAMPLE.read_text())
-    assert tomllib.loads(dumps(data)) == data
-    odd = {"name": 'a "quoted"\\ name\twith\ncontrol \x01', "t": {"k": [1, 2.5, True, {"x": "y"}], "inline": {"a": 1}}}
-    assert tomllib.loads(dumps(odd, {"t.k": "a note"}, header="line one\nline two")) == odd
+def test_edges_name_a_parameter_on_a_bound_but_not_the_finite_time_familys_linear_member():
+    b = Bounds.derive(1e-4, 0)
+    assert edges(_params(), "finite-time", b, 2) == []
+    assert any("ω_o" in e and "upper" in e for e in edges(_params(omega_o=3000.0), "finite-time", b, 2))
+    assert any("ζ_c" in e and "lower" in e for e in edges(_params(zeta_c=0.25), "linear", b, 2))
+    assert edges(_params(iota_x=0.0, rho=1.0), "finite-time", b, 2) == []  # ι = 0, ρ = 1: the linear design it contains
+    assert any("ρ" in e for e in edges(_params(rho=0.5), "finite-time", b, 2))
+    assert any("m = 4" in e for e in edges(_params(m=4), "linear", b, 2))
 
 
-def _row(point: int, k: int, peak: float, rough: float, stable: bool) -> dict[str, object]:
+def _row(k: int, peak: float, rough: float = 0.1, stable: bool = True) -> dict[str, object]:
     return {
-        "point": point,
         "realisation": k,
         "seed": k,
+        "offset_counts": 0.5,
+        "noise_seed": -1,
         "stable": stable,
         "diverged": False,
         "peak_error": peak,
+        "band_min": -peak,
+        "band_max": peak,
         "roughness": rough,
         "band_width": peak,
         "rms_error": peak / 2,
@@ -87,81 +90,80 @@ def _row(point: int, k: int, peak: float, rough: float, stable: bool) -> dict[st
     }
 
 
-def _fake_tuner(score, settings):
-    """A tuner whose runs are a function of the candidate's spec: no simulation."""
+def _design(family, peaks, rough=0.1, over=None):
+    rows = [_row(k, p, rough) for k, p in enumerate(peaks)]
+    return Design(family, 0, {}, over if over is not None else {"family": family}, rows, list(rows))
+
+
+def test_pareto_keeps_only_the_designs_nothing_beats_in_both():
+    a, b, c = _design("linear", [1.0], 0.1), _design("linear", [0.5], 0.3), _design("linear", [0.8], 0.4)  # c: b beats it in both
+    unstable = Design("linear", 0, {}, {}, [_row(0, 0.01, 0.01, stable=False)])
+    assert pareto([a, b, c, unstable]) == [a, b]
+
+
+def test_the_verdict_says_linear_unless_finite_time_wins_beyond_the_spread():
+    lin = _design("linear", [0.02, 0.021, 0.019, 0.022, 0.02, 0.018, 0.021, 0.02])
+    ft_far_better = _design("finite-time", [x / 3 for x in [0.02, 0.021, 0.019, 0.022, 0.02, 0.018, 0.021, 0.02]])
+    v = verdict(ft_far_better, lin)
+    assert v.winner == v.recommended == "finite-time" and v.ratio == pytest.approx(3)
+    mixed = _design("finite-time", [0.015, 0.025, 0.018, 0.026, 0.017, 0.024, 0.019, 0.023])  # better on half, worse on half
+    v = verdict(mixed, lin)
+    assert v.winner == "tie" and v.recommended == "linear" and v.q1 < 1 < v.q3
+    worse = _design("finite-time", [x * 2 for x in [0.02, 0.021, 0.019, 0.022, 0.02, 0.018, 0.021, 0.02]])
+    assert verdict(worse, lin).winner == "linear"
+
+
+def _tuner(tmp_path, score, budget=8, resume=False, plan=None, calls=None):
+    """A tuner whose runs are a function of the trial's spec (no simulation), on an SQLite study in tmp_path."""
     base = tomllib.loads(EXAMPLE.read_text())
 
     def evaluate(work):
         by_index = {p.index: p for p in work.points}
-        return [_row(i, k, *score(by_index[i].spec, by_index[i].gain_factor)) for i, ks in work.pending.items() for k in ks]
+        if calls is not None:
+            calls.append(sum(len(v) for v in work.pending.values()))
+        return [{"point": i, **_row(k, *score(by_index[i].spec))} for i, ks in work.pending.items() for k in ks]
 
-    return Tuner(base, {}, settings, evaluate)
-
-
-def test_the_tuner_never_recommends_worse_than_the_original_or_the_baseline():
-    settings = TuneSettings(budget=12, realisations=4, max_roughness=None, gain_interval=(Fraction(85, 100), Fraction(12, 10)), seed=1)
-
-    def everything_else_worse(spec, f):
-        linear = spec.observer.iota == 0 and spec.controller.rho == 1
-        original = spec.observer.iota == Fraction(-2, 15) and spec.controller.rho == Fraction(7, 10)
-        return (0.05 if linear else 0.01 if original else 0.5), 0.1, True
-
-    result = _fake_tuner(everything_else_worse, settings).run()
-    assert result.fell_back and result.chosen is result.original
-
-    def iota_near_zero_wins(spec, f):
-        return 0.01 + abs(float(spec.observer.iota) + 0.04), 0.1, True
-
-    result = _fake_tuner(iota_near_zero_wins, settings).run()
-    assert not result.fell_back and result.chosen.median("peak_error") < result.original.median("peak_error")
-    assert len(result.candidates) == 12
+    settings = TuneSettings(budget, 2, 3, 0.35, (Fraction(85, 100), Fraction(6, 5)), 1, 4)
+    return Tuner(base, {}, settings, evaluate, f"sqlite:///{tmp_path / 'tune.db'}", plan or {"p": 1}, resume)
 
 
-def test_roughness_cap_and_gain_interval_are_constraints():
-    settings = TuneSettings(budget=10, realisations=2, max_roughness=0.2, gain_interval=(Fraction(85, 100), Fraction(12, 10)), seed=2)
-
-    def rough_when_rho_small(spec, f):
-        rough = 0.5 if spec.controller.rho < Fraction(9, 10) else 0.1
-        finite_time_observer = 0.005 if spec.observer.iota != 0 else 0.0
-        return 0.01 + float(spec.controller.rho) / 100 - finite_time_observer, rough, True  # smaller rho: smaller error, rougher
-
-    result = _fake_tuner(rough_when_rho_small, settings).run()
-    assert not result.fell_back and result.chosen.median("roughness") <= 0.2
-    assert any(c.median("peak_error") < result.chosen.median("peak_error") for c in result.candidates)  # the cap cost something
-
-    def fragile_unless_linear_observer(spec, f):
-        nonlinear = spec.observer.iota != 0
-        return (0.001 if nonlinear else 0.04), 0.1, f == 1 or not nonlinear
-
-    result = _fake_tuner(fragile_unless_linear_observer, settings).run()
-    assert any(c.finalist and c.bounded_over_gain is False for c in result.candidates)
-    # the nonlinear observers win at f = 1 but are not bounded at both f: a linear observer is recommended
-    assert result.chosen.bounded_over_gain is True and result.chosen.point.spec.observer.iota == 0
+def _linear_best_score(spec):
+    """Every finite-time design is worse; the linear one is best at ω_o = 400."""
+    linear = spec.observer.iota == 0 and spec.controller.rho == 1
+    peak = 0.01 * (1 + abs(math.log(float(spec.observer.poles.bandwidth) / 400))) * (1 if linear else 3)
+    return peak, 0.1
 
 
-def test_a_small_tune_on_a_coarse_encoder_beats_the_bundled_design(tmp_path):
-    text = EXAMPLE.read_text().replace("duration = 6 ", 'duration = "2.5" ')
-    spec = tmp_path / "short.toml"
-    spec.write_text(text)
-    out = tmp_path / "tune"
-    assert main(["tune", str(spec), "--sensor", "encoder:12", "--budget", "6", "--realisations", "2", "--workers", "2", "--seed", "4", "-o", str(out)]) == 0
-    doc = json.loads((out / "tune.json").read_text())
-    chosen = next(c for c in doc["candidates"] if c["index"] == doc["chosen"])
-    original = next(c for c in doc["candidates"] if c["origin"] == "original")
-    baseline = next(c for c in doc["candidates"] if c["origin"] == "baseline")
-    assert chosen["peak_error"]["median"] < original["peak_error"]["median"]
-    assert chosen["peak_error"]["median"] <= min(original["peak_error"]["median"], baseline["peak_error"]["median"])
-    tuned = load_spec(out / "tuned.toml")  # a valid spec, certified
-    assert derive(tuned).certified and tuned.rig.sensor.bits == 12
-    for key, value in chosen["overrides"].items():  # it holds what the tune chose
-        node = tomllib.loads((out / "tuned.toml").read_text())
-        for part in key.split("."):
-            node = node[part]
-        assert node == value
-    assert parse_spec(tomllib.loads((out / "tuned.toml").read_text())).observer.iota == tuned.observer.iota
-    assert math.isfinite(chosen["roughness"]["median"])
-    for name in ("tune.md", "tune.html", "runs.csv", "figures/tune_pareto.png"):
-        assert (out / name).is_file()
+def test_the_finite_time_family_is_never_worse_than_the_linear_family_it_contains(tmp_path):
+    result = _tuner(tmp_path, _linear_best_score).run()
+    ft, lin = result.chosen["finite-time"], result.chosen["linear"]
+    assert ft.median("peak_error") <= lin.median("peak_error")  # the linear best, enqueued, is a finite-time trial
+    assert len(result.trials["finite-time"]) == len(result.trials["linear"]) == 8  # the same budget
+    assert result.verdict.recommended == "linear"
+    assert len(lin.fresh) == 3 and set(lin.gain_rows) == {"17/20", "6/5"}
+
+
+def test_finite_time_that_wins_everywhere_is_recommended(tmp_path):
+    def ft_wins(spec):
+        return (0.01 if spec.observer.iota != 0 else 0.05), 0.1
+
+    result = _tuner(tmp_path, ft_wins).run()
+    assert result.verdict.winner == "finite-time" and result.verdict.ratio == pytest.approx(5)
+
+
+def test_resume_keeps_the_trials_told_and_runs_only_the_rest(tmp_path):
+    first = _tuner(tmp_path, _linear_best_score, budget=6).run()
+    calls: list[int] = []
+    again = _tuner(tmp_path, _linear_best_score, budget=8, resume=True, calls=calls).run()
+    before = {d.number: d.overrides for d in first.trials["linear"]}
+    after = {d.number: d.overrides for d in again.trials["linear"]}
+    assert all(after[k] == v for k, v in before.items()) and len(after) == 8
+    search_runs = sum(calls[:-1])  # the last call is the fresh re-runs
+    assert search_runs == 2 * 2 * 2  # two new trials per family, two realisations each
+    with pytest.raises(SpecError, match="another tune"):
+        _tuner(tmp_path, _linear_best_score, budget=8, resume=True, plan={"p": 2}).run()
+    with pytest.raises(SpecError, match="holds a tune"):
+        _tuner(tmp_path, _linear_best_score, budget=8).run()
 
 
 @pytest.mark.parametrize(
@@ -169,16 +171,23 @@ def test_a_small_tune_on_a_coarse_encoder_beats_the_bundled_design(tmp_path):
     [
         (["--sensor", "encoder"], "--sensor"),
         (["--sensor", "encoder:1"], "--sensor"),
+        (["--sensor", "encoder:" + "9" * 5000], "--sensor"),
         (["--sensor", "noise:-1"], "--sensor"),
+        (["--sensor", "encoder:12", "--seed", "-1"], "--seed"),
+        (["--sensor", "encoder:12", "--seed", str(2**40)], "--seed"),
         (["--sensor", "encoder:12", "--budget", "2"], "--budget"),
+        (["--sensor", "encoder:12", "--realisations", "0"], "--realisations"),
+        (["--sensor", "encoder:12", "--realisations", "1000000000"], "--realisations"),
+        (["--sensor", "encoder:12", "--max-roughness", "nan"], "--max-roughness"),
         (["--sensor", "encoder:12", "--gain-interval", "1.1:2"], "--gain-interval"),
+        (["--sensor", "encoder:12", "--resume"], "--resume"),
     ],
 )
-def test_bad_tune_input_exits_2_and_writes_nothing(tmp_path, capsys, extra, field):
+def test_bad_tune_input_exits_2_in_one_line_and_writes_nothing(tmp_path, capsys, extra, field):
     out = tmp_path / "t"
     assert main(["tune", str(EXAMPLE), "-o", str(out), *extra]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith(f"rftc tune: {field}")
+    assert err.count("\n") == 1 and err.startswith(f"rftc tune: {field}"), err
     assert not out.exists()
 
 
@@ -193,8 +202,37 @@ def test_workers_below_one_exit_2_before_any_cluster_starts(tmp_path, capsys, mo
     # `workers or default_workers()` would take 0 for "every core": the check must come first
     monkeypatch.setattr(rftc.sweep, "dask_client", no_cluster)
     out = tmp_path / "t"
-    extra = ["--sensor", "encoder:12", "--budget", "3", "--realisations", "1"] if command == "tune" else []
+    extra = ["--sensor", "encoder:12", "--budget", "4", "--realisations", "1"] if command == "tune" else []
     assert main([command, str(EXAMPLE), "--workers", workers, "-o", str(out), *extra]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"rftc {command}: --workers"), err
     assert not out.exists()
+
+
+def test_a_small_real_tune_writes_two_loadable_specs_and_a_second_tune_is_told_to_resume(tmp_path, capsys, monkeypatch):
+    text = EXAMPLE.read_text().replace("duration = 6 ", 'duration = "2.5" ')
+    spec = tmp_path / "short.toml"
+    spec.write_text(text)
+    out = tmp_path / "tune"
+    args = ["tune", str(spec), "--sensor", "encoder:12", "--budget", "4", "--realisations", "1", "--fresh-realisations", "2", "--workers", "2", "--seed", "4", "-o", str(out)]
+    assert main(args) == 0
+    doc = json.loads((out / "tune.json").read_text())
+    assert doc["verdict"]["recommended"] in ("linear", "finite-time") and len(doc["trials"]["linear"]) == len(doc["trials"]["finite-time"]) == 4
+    for name in ("tuned.toml", "tuned-linear.toml"):
+        tuned = load_spec(out / name)  # a valid spec, certified, for the sensor, with its tuned linear peer
+        assert derive(tuned).certified and tuned.rig.sensor.bits == 12
+        assert tuned.comparison is not None and tuned.comparison.kind == "tuned-linear"
+        peer = tuned.comparison_peer()
+        assert peer.observer.iota == 0 and peer.controller.rho == 1 and derive(peer).certified
+    lin = load_spec(out / "tuned-linear.toml")
+    assert lin.observer.iota == 0 and lin.controller.rho == 1
+    assert (out / "tuned.toml").read_text().startswith("# Generated by rftc tune")
+    for name in ("tune.md", "tune.html", "runs.csv", "figures/tune_pareto.png", "tune.db"):
+        assert (out / name).is_file()
+    capsys.readouterr()
+    import rftc.sweep
+
+    monkeypatch.setattr(rftc.sweep, "dask_client", None)  # refused before any cluster starts
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds a tune (tune.db); pass --resume" in err, err
