@@ -55,11 +55,31 @@ class Progress:
         print(f"rftc {self.command}:       {message}", file=sys.stderr, flush=True)
 
 
+def comparison_intro(design: Design, name: str) -> str:
+    """The report's words for what every comparison in it is against."""
+    if design.compared_with_tuned_peer:
+        peer = designs_words(design.baseline())
+        return f"against {name}, the linear GPIO/GPI design (eq. 21) tuned by rftc tune for the same sensor ([comparison]: {peer})."
+    return (
+        f"against its linear GPIO/GPI baseline {name} (eq. 21) with the same poles: the paper's untuned gains, not a linear design "
+        "tuned for the sensor (rftc tune writes one into [comparison])."
+    )
+
+
+def designs_words(d: Design) -> str:
+    obs, ctrl = d.spec.observer.poles, d.spec.controller.poles
+    return f"m = {d.m}, observer bandwidth {_num(obs.bandwidth)}, controller bandwidth {_num(ctrl.bandwidth)}"
+
+
+def _num(x: object) -> str:
+    return "as stated" if x is None else f"{float(x):.4g}"  # type: ignore[arg-type]
+
+
 def _certified(spec_path: str) -> Design | JointsDesign:
     """The spec's design of either form, loaded and certified once; a linear one is exit 2."""
     design = certified_any(spec_path)
     if design.is_linear:
-        raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear")
+        raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear (rftc generate and verify take it)")
     return design
 
 
@@ -225,8 +245,7 @@ def report_texts(
 
     warning = sensor_warning(design)
     intro = [
-        f"Design {design.name}: n = {design.n}, m = {design.m}, finite-time FTSO (eq. 11) + FTOF law (eq. 12), "
-        f"against its linear GPIO/GPI baseline {designs[1].name} (eq. 21) with the same poles.",
+        f"Design {design.name}: n = {design.n}, m = {design.m}, finite-time FTSO (eq. 11) + FTOF law (eq. 12), " + comparison_intro(design, designs[1].name),
         "Verification: " + ("every check passed." if passed else "SOME CHECKS FAILED (see Verification)."),
         *([f"Warning: {warning}."] if warning else []),
     ]

@@ -61,7 +61,7 @@ def _points(spec_text: str, bits: tuple[int, ...]) -> list[tuple[int, str, Point
     out = []
     for b in bits:
         table = {"kind": "encoder", "bits": b, **({"delay": sensor["delay"]} if "delay" in sensor else {})}
-        for variant in ("design", "baseline"):
+        for variant in ("design", "peer"):  # peer: what Design.baseline() compares against
             index = len(out)
             out.append((b, variant, build_point(index, base, {"rig.sensor": table, "variant": variant})))
     return out
@@ -232,8 +232,10 @@ def robustness_section(rob: Robustness, design: Design, names: tuple[str, str]) 
         f"so every number is a median over the realisations, with the quartiles in brackets. Half a count, {half_count_words(rob)}, is the "
         "practical floor of the peak error."
     )
+    sec.para(peer_words(design, names[1]))
     sec.table(table_headers(rob, names), table_rows(rob), "Peak error and roughness vs encoder resolution, median [q1, q3]")
-    sec.para(worse_words(rob))
+    tuned = design.compared_with_tuned_peer
+    sec.para(worse_words(rob, peer="the tuned linear design's" if tuned else "its paper-gains linear baseline's", tune=not tuned))
     sec.para(criterion_words(rob))
     sec.figure(FIGURE, "Peak error (left, with the half-count floor) and roughness (right) vs encoder bits, design and baseline.")
     return sec
@@ -279,18 +281,34 @@ def worse_bits(rob: Robustness, metric: str = "peak_error") -> list[int]:
     return [r.bits for r in rob.rows if (r.design[metric]["median"] or math.inf) > (r.baseline[metric]["median"] or math.inf)]
 
 
-def worse_words(rob: Robustness, lead: str = "", tune: bool = True) -> str:
-    """Where the design's median peak error is above its baseline's, or that it is nowhere;
-    ``lead`` (e.g. "Joint 1: ") before it, the pointer to ``rftc tune`` when ``tune``."""
+def peer_words(design: Design, name: str) -> str:
+    """What the section compares against: the tuned linear peer of ``[comparison]``, or the
+    paper's untuned gains, said plainly."""
+    if design.compared_with_tuned_peer:
+        return (
+            f"The comparison, {name}, is the linear GPIO/GPI design that rftc tune tuned for this spec's sensor (the spec's [comparison]), "
+            "tuned with the same budget as the finite-time design: the column says what a tuned linear design does at each resolution."
+        )
+    return (
+        f"The comparison, {name}, is the linear GPIO/GPI design with the spec's own poles: the paper's untuned gains, never tuned for "
+        "these encoders, so it is not the best linear design for them. `rftc tune SPEC --sensor encoder:BITS` tunes the finite-time and "
+        "the linear family with the same budget and writes the tuned linear peer into the spec's [comparison]."
+    )
+
+
+def worse_words(rob: Robustness, lead: str = "", tune: bool = True, peer: str = "its linear baseline's") -> str:
+    """Where the design's median peak error is above its comparison's (``peer``), or that it is
+    nowhere; ``lead`` (e.g. "Joint 1: ") before it, the pointer to ``rftc tune`` when ``tune``."""
     worse = worse_bits(rob)
     if worse:
         text = (
-            f"With {', '.join(f'2^{b}' for b in worse)} counts the design's median peak error is larger than its linear baseline's: "
+            f"With {', '.join(f'2^{b}' for b in worse)} counts the design's median peak error is larger than {peer}: "
             "with such an encoder the finite-time design is worse than the linear one."
             + (" `rftc tune SPEC --sensor encoder:BITS` searches for a design that holds." if tune else "")
         )
     else:
-        text = "At every resolution in the table the design's median peak error is below its baseline's."
+        short = peer.replace("its linear baseline's", "its baseline's")
+        text = f"At every resolution in the table the design's median peak error is below {short}."
     return lead + (text[0].lower() + text[1:] if lead else text)
 
 

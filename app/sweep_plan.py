@@ -31,7 +31,7 @@ from rftc.designer.numbers import format_fraction, parse_number
 from rftc.designer.rig import NO_RIG_KIND
 from rftc.designer.spec import Spec, parse_spec
 
-VARIANTS = ("design", "baseline", "linear_observer")
+VARIANTS = ("design", "baseline", "linear_observer", "peer")  # peer: the spec's [comparison], else its baseline
 RUN_KEYS = ("variant", "gain_factor")
 GRID_KINDS = ("lin", "log")
 RANDOM_KINDS = ("uniform", "loguniform", "int")
@@ -201,6 +201,8 @@ def build_point(index: int, base: dict[str, Any], overrides: dict[str, object]) 
         raise SpecError("variant", f"must be one of {', '.join(VARIANTS)}", variant)
     if variant == "baseline":
         spec = spec.linear_baseline()
+    elif variant == "peer":
+        spec = spec.comparison_peer()
     elif variant == "linear_observer":
         spec = linear_observer(spec)
     f = parse_number(overrides.get("gain_factor", 1), "gain_factor")

@@ -78,8 +78,15 @@ class Design:
         return self
 
     def baseline(self) -> Design:
-        """The linear GPIO/GPI design with the same poles."""
-        return derive(self.spec.linear_baseline())
+        """The linear design the reports compare against: the spec's ``[comparison]`` (the
+        linear GPIO/GPI design rftc tune tuned for the same sensor) when it states one, else
+        the linear GPIO/GPI design with the same poles (the paper's untuned gains, eq. 21)."""
+        return derive(self.spec.comparison_peer())
+
+    @property
+    def compared_with_tuned_peer(self) -> bool:
+        """Whether :meth:`baseline` is a tuned linear peer rather than the paper-gains baseline."""
+        return self.spec.comparison is not None
 
 
 def _confirm(char: Characteristic, coeffs: tuple[Fraction, ...]) -> bool | None:
