@@ -79,7 +79,10 @@ def _certified(spec_path: str) -> Design | JointsDesign:
     """The spec's design of either form, loaded and certified once; a linear one is exit 2."""
     design = certified_any(spec_path)
     if design.is_linear:
-        raise SpecError("controller.rho", "the report compares a finite-time design with its linear baseline; this spec is already linear (rftc generate and verify take it)")
+        raise SpecError(
+            "controller.rho",
+            "the report compares a finite-time design with its linear baseline; this spec is already linear (rftc generate and verify take it)",
+        )
     return design
 
 

@@ -329,7 +329,10 @@ class Tuner:
         chosen = {f: choose(fronts[f], s.max_roughness) for f in FAMILIES}
         given = Design("given", -1, {}, {})
         baseline = Design("paper baseline", -1, {}, {"variant": "baseline"})
-        jobs: list[tuple[PointSpec, list[dict[str, object]]]] = [(self.point({}, self.base), given.fresh), (self.point({"variant": "baseline"}, self.base), baseline.fresh)]
+        jobs: list[tuple[PointSpec, list[dict[str, object]]]] = [
+            (self.point({}, self.base), given.fresh),
+            (self.point({"variant": "baseline"}, self.base), baseline.fresh),
+        ]
         for f in FAMILIES:
             fronts[f] = thin(fronts[f], [chosen[f]], FRONT_MAX)
             jobs += [(self.point(d.overrides), d.fresh) for d in fronts[f]]

@@ -49,7 +49,7 @@ class SensorChoice:
     @property
     def words(self) -> str:
         parts = ([f"2^{self.bits}-count encoder"] if self.bits else []) + ([f"noise σ = {self.sigma} rad"] if self.sigma else [])
-        return " with ".join(parts)
+        return " with ".join(parts) or "ideal sensor"
 
     @property
     def floor_deg(self) -> float | None:
@@ -58,7 +58,7 @@ class SensorChoice:
 
     def table(self, current: object) -> dict[str, object]:
         """The ``[rig.sensor]`` table: this sensor, keeping the spec's own delay."""
-        out: dict[str, object] = {"kind": "encoder" if self.bits else "noise"}
+        out: dict[str, object] = {"kind": "encoder" if self.bits else "noise" if self.sigma else "ideal"}
         if self.bits:
             out["bits"] = self.bits
         if self.sigma:
@@ -69,9 +69,11 @@ class SensorChoice:
 
 
 def parse_sensor_choice(text: str) -> SensorChoice:
+    if text.strip() == "ideal":
+        return SensorChoice(None, None)
     match = _SENSOR.fullmatch(text.strip())
     if not match or not (match["bits"] or match["sigma"]):
-        raise SpecError("--sensor", "must be encoder:BITS, noise:SIGMA or encoder:BITS+noise:SIGMA", text)
+        raise SpecError("--sensor", "must be encoder:BITS, noise:SIGMA, encoder:BITS+noise:SIGMA or ideal", text[:40] + ("…" if len(text) > 40 else ""))
     if match["bits"] and len(match["bits"].lstrip("0")) > 2:  # int() of thousands of digits is an error of its own
         raise SpecError("--sensor", "BITS must be in 2..40", f"{match['bits'][:20]}…" if len(match["bits"]) > 20 else match["bits"])
     bits = int(match["bits"]) if match["bits"] else None
@@ -170,13 +172,17 @@ def _check_seed(seed: int) -> None:
 def cmd_tune(args: argparse.Namespace) -> int:
     from rftc.sweep import SweepProgress, batch_size, dask_client, default_workers, run_work
     from rftc.tune import Tuner, TuneSettings
-    from rftc.tune_report import PARETO_FIGURE, edge_warnings, pareto_figure, tune_section, tuned_toml
+    from rftc.tune_report import PARETO_FIGURE, article, edge_warnings, pareto_figure, tune_section, tuned_toml
     from rftc.verification.experiments import paper_experiment, sample_count
 
     sensor = parse_sensor_choice(args.sensor)
     check_cluster_options(args)
     _check_seed(args.seed)
-    for name, value, most in (("--realisations", args.realisations, 1000), ("--fresh-realisations", args.fresh_realisations, 1000), ("--budget", args.budget, 10_000)):
+    for name, value, most in (
+        ("--realisations", args.realisations, 1000),
+        ("--fresh-realisations", args.fresh_realisations, 1000),
+        ("--budget", args.budget, 10_000),
+    ):
         if not 1 <= value <= most:
             raise SpecError(name, f"must be in 1..{most}", value)
     if args.budget < 4:
@@ -245,7 +251,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     warnings = edge_warnings(result)
     section = tune_section(result, sensor.words, floor)
     context = {
-        "title": f"rftc tune: {base.get('name', 'design')} for a {sensor.words}",
+        "title": f"rftc tune: {base.get('name', 'design')} for {article(sensor.words)}",
         "intro": [f"Spec {args.spec} (sha256 {digest[:12]}…); the recommended spec is tuned.toml, the best linear design tuned-linear.toml."],
         "sections": as_context([section]),
         "banner_mark": BANNER_MARK,
@@ -282,7 +288,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "tuned-linear.toml, tune.json, runs.csv, tune.md/html and figures/tune_pareto.png; tune.db holds the studies for --resume.",
     )
     p.add_argument("spec", metavar="SPEC", help="path of the TOML design spec (with a [rig] section)")
-    p.add_argument("--sensor", required=True, metavar="encoder:BITS|noise:SIGMA", help="the sensor to tune for (SIGMA in rad); both: encoder:14+noise:1e-5")
+    p.add_argument(
+        "--sensor", required=True, metavar="encoder:BITS|noise:SIGMA|ideal", help="the sensor to tune for (SIGMA in rad); both: encoder:14+noise:1e-5"
+    )
     p.add_argument("--max-roughness", type=float, default=0.35, metavar="R", help="cap on the median torque roughness rms(Δu)/rms(u) (default 0.35)")
     p.add_argument("--budget", type=int, default=40, metavar="N", help="trials per family (default 40; the same for both)")
     p.add_argument("--realisations", type=int, default=4, metavar="K", help="realisations of the sensor per trial (default 4)")

@@ -60,7 +60,9 @@ class Bounds:
             f"ζ_o, ζ_c ∈ [{DAMPING[0]}, {DAMPING[1]}], κ_o/ω_o ∈ [{KAPPA_RATIO[0]}, {KAPPA_RATIO[1]}] (log-uniform); disturbance order m ∈ {{{', '.join(map(str, ORDERS))}}}",
         ]
         if family == "finite-time":
-            lines.append(f"ι = −2/q (q odd, the parity rule) nearest −x/N for x ∈ [{IOTA_SCALE[0]}, {IOTA_SCALE[1]}] (x < 2N/{Q_MAX} is ι = 0); ρ ∈ [{RHO[0]}, {RHO[1]}]")
+            lines.append(
+                f"ι = −2/q (q odd, the parity rule) nearest −x/N for x ∈ [{IOTA_SCALE[0]}, {IOTA_SCALE[1]}] (x < 2N/{Q_MAX} is ι = 0); ρ ∈ [{RHO[0]}, {RHO[1]}]"
+            )
         else:
             lines.append("ι = 0 (the linear GPIO), ρ = 1 (the linear GPI law)")
         return lines

@@ -23,6 +23,11 @@ PARETO_FIGURE = "figures/tune_pareto.png"
 COLOURS = {"finite-time": "tab:blue", "linear": "tab:orange"}
 
 
+def article(words: str) -> str:
+    """ "a 2^14-count encoder", "an ideal sensor"."""
+    return ("an " if words[:1] in "aeiou" else "a ") + words
+
+
 def _g(value: float | None, digits: int = 3) -> str:
     return "–" if value is None or not math.isfinite(value) else f"{value:.{digits}g}"
 
@@ -60,7 +65,14 @@ def pareto_figure(result: TuneResult, floor_deg: float | None, sensor: str) -> b
     fig, ax = plt.subplots(figsize=(7.5, 5))
     for f in FAMILIES:
         tried = [d for d in result.trials[f] if d.feasible()]
-        ax.scatter([d.median("roughness") for d in tried], [d.median("peak_error") for d in tried], s=8, color=COLOURS[f], alpha=0.25, label=f"{f} trials ({len(tried)}, search)")
+        ax.scatter(
+            [d.median("roughness") for d in tried],
+            [d.median("peak_error") for d in tried],
+            s=8,
+            color=COLOURS[f],
+            alpha=0.25,
+            label=f"{f} trials ({len(tried)}, search)",
+        )
         front = [d for d in result.fronts[f] if d.feasible(True)]
         xs = [d.median("roughness", True) for d in front]
         ys = [d.median("peak_error", True) for d in front]
@@ -69,7 +81,9 @@ def pareto_figure(result: TuneResult, floor_deg: float | None, sensor: str) -> b
         ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o-", color=COLOURS[f], ms=4, lw=1, capsize=2, label=f"{f} front (fresh runs, median and IQR)")
         c = result.chosen[f]
         if c.feasible(True):
-            ax.plot([c.median("roughness", True)], [c.median("peak_error", True)], "s", ms=11, mfc="none", mew=2, color=COLOURS[f], label=f"{f}, chosen at the cap")
+            ax.plot(
+                [c.median("roughness", True)], [c.median("peak_error", True)], "s", ms=11, mfc="none", mew=2, color=COLOURS[f], label=f"{f}, chosen at the cap"
+            )
     for d, style in ((result.given, "r*"), (result.baseline, "kx")):
         if d.feasible(True):
             ax.plot([d.median("roughness", True)], [d.median("peak_error", True)], style, ms=10, mew=2, label=d.family)
@@ -110,7 +124,7 @@ FRONT_HEADER = ["family", "", "design", "peak |e| [deg], search", "peak |e| [deg
 
 def tune_section(result: TuneResult, sensor: str, floor_deg: float | None) -> Section:
     s = result.settings
-    sec = Section(f"Tuning for a {sensor}", "tune")
+    sec = Section(f"Tuning for {article(sensor)}", "tune")
     n = {f: len(result.trials[f]) for f in FAMILIES}
     sec.para(
         f"rftc tune searched two families with the same budget ({s.budget} trials each; Optuna's multi-objective TPE): the finite-time family "
@@ -195,7 +209,7 @@ def tuned_toml(result: TuneResult, base: dict[str, Any], fixed: dict[str, object
     ft, lin = result.chosen["finite-time"], result.chosen["linear"]
     k = result.settings.fresh_realisations
     header = [
-        f"{BANNER_MARK} tune for a {sensor}: the {family} family's design at roughness <= {result.settings.max_roughness:g}.",
+        f"{BANNER_MARK} tune for {article(sensor)}: the {family} family's design at roughness <= {result.settings.max_roughness:g}.",
         f"Medians [quartiles] over {k} fresh realisations of the sensor (experiment {result.settings.experiment}):",
         f"  tuned finite-time : peak |e| {spread(ft, 'peak_error')} deg, roughness {spread(ft, 'roughness')}",
         f"  tuned linear      : peak |e| {spread(lin, 'peak_error')} deg, roughness {spread(lin, 'roughness')}",

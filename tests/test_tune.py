@@ -214,7 +214,24 @@ def test_a_small_real_tune_writes_two_loadable_specs_and_a_second_tune_is_told_t
     spec = tmp_path / "short.toml"
     spec.write_text(text)
     out = tmp_path / "tune"
-    args = ["tune", str(spec), "--sensor", "encoder:12", "--budget", "4", "--realisations", "1", "--fresh-realisations", "2", "--workers", "2", "--seed", "4", "-o", str(out)]
+    args = [
+        "tune",
+        str(spec),
+        "--sensor",
+        "encoder:12",
+        "--budget",
+        "4",
+        "--realisations",
+        "1",
+        "--fresh-realisations",
+        "2",
+        "--workers",
+        "2",
+        "--seed",
+        "4",
+        "-o",
+        str(out),
+    ]
     assert main(args) == 0
     doc = json.loads((out / "tune.json").read_text())
     assert doc["verdict"]["recommended"] in ("linear", "finite-time") and len(doc["trials"]["linear"]) == len(doc["trials"]["finite-time"]) == 4
