@@ -3,12 +3,14 @@
 1. Search. Each family (``tune_families``: finite-time and linear, the same parameters,
    bounds and budget) is one Optuna study, a multi-objective TPE (median peak error and
    median roughness over K realisations, both minimised; a run that diverges, a design
-   that is not certified or a roughness above twice the cap is infeasible), stored in
+   that is not certified or a roughness above 1.5 times the cap is infeasible), stored in
    ``tune.db`` (SQLite, Optuna's RDB storage) so ``--resume`` continues where a killed tune
    stopped. Trials are asked in batches and run on the sweep engine (``rftc.sweep``)
    under common random numbers: realisation k has the same encoder offset and noise seed
-   in every trial. The linear family runs first; its best points are enqueued into the
-   finite-time study (which contains the linear family), inside the same budget.
+   in every trial. Both studies start from the same warm start (``tune_families.warm_start``:
+   the paper's polynomial shape on a 3 × 3 bandwidth grid, at a budget of 20 or more). The
+   linear family runs first; its best points are enqueued into the finite-time study (which
+   contains the linear family), inside the same budget.
 2. Fronts. Per family, the trials no feasible trial of that family beats in both median
    peak error and median roughness.
 3. Fresh re-runs. Every front point (at most ``FRONT_MAX`` per family), the spec as given
@@ -36,11 +38,12 @@ from rftc.designer.errors import SpecError
 from rftc.sweep import Rows, Work
 from rftc.sweep_plan import PointSpec, build_point
 from rftc.sweep_stats import point_stats
-from rftc.tune_families import FAMILIES, Bounds, overrides, suggest
+from rftc.tune_families import FAMILIES, Bounds, overrides, suggest, warm_start
 
 FRONT_MAX = 8  # front points per family re-run on fresh realisations
-ROUGHNESS_SLACK = 2.0  # the search keeps to roughness <= ROUGHNESS_SLACK * R
+ROUGHNESS_SLACK = 1.5  # the search keeps to roughness <= ROUGHNESS_SLACK * R
 ENQUEUED = 2  # linear points enqueued into the finite-time study
+WARM_MIN_BUDGET = 20  # below this budget the studies start from TPE's own random trials alone
 FRESH_STREAM = 24  # fresh realisations come from SeedSequence([seed, FRESH_STREAM])
 
 Evaluate = Callable[[Work], Rows]
@@ -218,6 +221,7 @@ class Tuner:
         assert probe.rig is not None
         self.plant_order = probe.n
         self.bounds = Bounds.derive(float(probe.ts), probe.rig.sensor.delay)
+        self.spec_m, self.spec_iota_x, self.spec_rho = probe.m, float(-probe.observer.iota * probe.N), float(probe.controller.rho)
         self.next_point = 0
         self.runs = self.samples = 0
         # the searched polynomials replace the spec's, whatever form it states them in
@@ -317,11 +321,12 @@ class Tuner:
     def run(self, progress: Callable[[str, int, int], None] = lambda f, d, t: None) -> TuneResult:
         s = self.settings
         trials: dict[str, list[Design]] = {}
-        trials["linear"] = self.search("linear", [], progress)
+        warm = {f: warm_start(f, self.bounds, self.spec_m, self.spec_iota_x, self.spec_rho) if s.budget >= WARM_MIN_BUDGET else [] for f in FAMILIES}
+        trials["linear"] = self.search("linear", warm["linear"], progress)
         lin_front = pareto(trials["linear"])
         seeds = [choose(lin_front, s.max_roughness)] if lin_front else []
         seeds += [d for d in lin_front if d not in seeds][: ENQUEUED - len(seeds)]
-        trials["finite-time"] = self.search("finite-time", [{**d.params, "iota_x": 0.0, "rho": 1.0} for d in seeds], progress)
+        trials["finite-time"] = self.search("finite-time", [{**d.params, "iota_x": 0.0, "rho": 1.0} for d in seeds] + warm["finite-time"], progress)
         fronts = {f: pareto(trials[f]) for f in FAMILIES}
         if not all(fronts.values()):
             empty = [f for f in FAMILIES if not fronts[f]]

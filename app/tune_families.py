@@ -68,6 +68,23 @@ class Bounds:
         return lines
 
 
+def warm_start(family: str, bounds: Bounds, spec_m: int, spec_iota_x: float, spec_rho: float) -> list[dict[str, float | int]]:
+    """The first trials of both studies: the paper's shape (ζ = 1, κ_o = ω_o, the spec's m) on a
+    3 × 3 grid of ω_o (top/30, top/10, top/3) and ω_c (top/60, top/20, top/6), the same in both
+    families; the finite-time family's at the spec's own ι·N and ρ (clipped to the ranges)."""
+    top = bounds.observer[1]
+    m = min(max(spec_m, ORDERS[0]), ORDERS[-1])
+    out: list[dict[str, float | int]] = []
+    for wo in (top / 30, top / 10, top / 3):
+        for wc in (top / 60, top / 20, top / 6):
+            p: dict[str, float | int] = {"m": m, "omega_o": wo, "zeta_o": 1.0, "kappa_ratio": 1.0, "omega_c": wc, "zeta_c": 1.0}
+            if family == "finite-time":
+                p["iota_x"] = min(max(spec_iota_x, IOTA_SCALE[0]), IOTA_SCALE[1])
+                p["rho"] = min(max(spec_rho, RHO[0]), RHO[1])
+            out.append(p)
+    return out
+
+
 def snap_iota(x: float, big_n: int) -> Fraction:
     """The ι = −2/q (q odd, > 2N) nearest −x/N; 0 for x below 2N/Q_MAX."""
     if x <= 2 * big_n / Q_MAX:

@@ -9,7 +9,7 @@ Run: python bench/tune_frontier.py [--bits 12,14,16,20,ideal] [--grid-bits 14,16
    the tune's wall and CPU seconds (this process and its children: the Dask workers and the
    compilers) with the load average before and after.
 2. Per --grid-bits resolution: a dense ω_o × ω_c grid of the linear GPIO + GPI law (m = 3,
-   ζ = 1, κ_o = ω_o, the paper's shape, over the tune's own bounds) with ``rftc sweep`` on the
+   ζ = 1, κ_o = ω_o, the paper's shape, log-spaced over --box, default ω_o ∈ [100, 1500], ω_c ∈ [30, 600]) with ``rftc sweep`` on the
    SAME fresh realisations as the tune's re-runs (its --seed is the tune's fresh seed); the
    best grid point at roughness ≤ 0.35 against the tuned linear design.
 Ends with the goals: the tuned linear design within 10 % of the grid's best at 2^14 and 2^16;
@@ -30,13 +30,11 @@ import resource
 import sys
 import tempfile
 import time
-import tomllib
 from pathlib import Path
+from types import SimpleNamespace
 
 from rftc.cli import main as rftc_main
-from rftc.sweep_plan import build_point
 from rftc.tune import fresh_seed
-from rftc.tune_families import Bounds
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "examples" / "paper-manipulator.toml"
@@ -98,11 +96,11 @@ def print_fronts(label: str, doc: dict) -> None:
         print(f"edge: {w}")
 
 
-def grid_best(spec: Path, bits: int, n: int, seed: int, realisations: int, workers: int) -> tuple[float | None, float | None, int, float]:
-    """(best median peak at roughness <= CAP, its roughness, grid points, wall s) of the linear ω_o × ω_c grid."""
-    base = tomllib.loads(spec.read_text())
-    probe = build_point(0, base, {"rig.sensor": {"kind": "encoder", "bits": bits}}).spec
-    b = Bounds.derive(float(probe.ts), 0)
+def grid_best(
+    spec: Path, bits: int, n: int, seed: int, realisations: int, workers: int, box: tuple[float, float, float, float]
+) -> tuple[float | None, float | None, int, float]:
+    """(best median peak at roughness <= CAP, its roughness, grid points, wall s) of the linear ω_o × ω_c grid over ``box``."""
+    b = SimpleNamespace(observer=box[:2], controller=box[2:])
     with tempfile.TemporaryDirectory(prefix="rftc-bench-grid-") as tmp:
         args = [
             "sweep",
@@ -142,6 +140,7 @@ def main() -> int:
     ap.add_argument("--bits", default="12,14,16,20,ideal")
     ap.add_argument("--grid-bits", default="14,16")
     ap.add_argument("--grid", type=int, default=10, help="points per axis of the ω_o × ω_c grid")
+    ap.add_argument("--box", default="100:1500:30:600", help="the grid's ω_o and ω_c ranges, WO_LO:WO_HI:WC_LO:WC_HI (rad/s, log-spaced)")
     ap.add_argument("--budget", type=int, help="trials per family (default: rftc tune's)")
     ap.add_argument("--realisations", type=int, help="per trial (default: rftc tune's); the fresh re-runs take twice as many")
     ap.add_argument("--workers", type=int, default=2)
@@ -180,9 +179,12 @@ def main() -> int:
             continue
         doc = results[b][0]
         k = doc["settings"]["fresh_realisations"]
-        best, rough, points, wall = grid_best(spec, int(b), a.grid, fresh_seed(doc["settings"]["seed"]), k, a.workers)
+        box = tuple(float(x) for x in a.box.split(":"))
+        best, rough, points, wall = grid_best(spec, int(b), a.grid, fresh_seed(doc["settings"]["seed"]), k, a.workers, box)  # type: ignore[arg-type]
         tuned = doc["chosen"]["linear"]["fresh"]["peak_error"]["median"]
-        print(f"\n### grid at 2^{b}: {points} linear GPIO points, {k} realisations (the tune's fresh ones), {wall:.0f} s wall")
+        print(
+            f"\n### grid at 2^{b}: {points} linear GPIO points (m = 3, ζ = 1, κ_o = ω_o; ω_o × ω_c over {a.box}), {k} realisations (the tune's fresh ones), {wall:.0f} s wall"
+        )
         print(
             f"grid best at roughness <= {CAP}: {best if best is None else f'{best:.3g}'} deg (roughness {rough if rough is None else f'{rough:.3g}'}); tuned linear {tuned:.3g} deg"
         )
