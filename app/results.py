@@ -90,6 +90,9 @@ def results_document(
         "schema_version": SCHEMA_VERSION,
         "design": design_to_dict(suite.design),
         "baseline": design_to_dict(suite.baseline),
+        # what "baseline" is: the spec's [comparison] (a linear design rftc tune tuned for the
+        # sensor) or the paper-gains linear design with the spec's poles (never tuned for it)
+        "comparison": "tuned-linear" if suite.design.compared_with_tuned_peer else "paper-gains",
         "experiments": {c.key: _comparison(c) for c in (*suite.comparisons, *sw.comparisons)},
         "stable_gain_interval": {
             "design": _interval(sw.design_interval),

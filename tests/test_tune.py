@@ -18,7 +18,7 @@ from rftc.designer.powers import iota_conditions
 from rftc.designer.spec import load_spec
 from rftc.sweep_plan import build_point
 from rftc.tune import Design, Tuner, TuneSettings, pareto, verdict
-from rftc.tune_families import IOTA_SCALE, Bounds, edges, overrides, snap_iota
+from rftc.tune_families import IOTA_SCALE, Bounds, edges, overrides, snap_iota, warm_start
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper-manipulator.toml"
@@ -41,6 +41,18 @@ def test_bounds_come_from_the_period_and_the_sensor_delay():
     assert b.observer[1] == pytest.approx(3000) and b.observer[0] == pytest.approx(10)  # 0.3/Ts, /300
     assert b.controller == pytest.approx((5, 1000))
     assert Bounds.derive(1e-4, 2).observer[1] == pytest.approx(1000)  # a 2-sample delay: 0.3/(3 Ts)
+
+
+def test_the_warm_start_is_the_papers_shape_on_a_bandwidth_grid_the_same_in_both_families():
+    b = Bounds.derive(1e-4, 0)
+    lin, ft = warm_start("linear", b, 3, 2 / 3, 0.7), warm_start("finite-time", b, 3, 2 / 3, 0.7)
+    assert len(lin) == len(ft) == 9
+    flat = [x for p in sorted(lin, key=lambda p: (p["omega_o"], p["omega_c"])) for x in (p["omega_o"], p["omega_c"])]
+    assert flat == pytest.approx([x for wo in (100, 300, 1000) for wc in (50, 150, 500) for x in (wo, wc)])
+    assert all(p["zeta_o"] == p["zeta_c"] == p["kappa_ratio"] == 1 and p["m"] == 3 and "rho" not in p for p in lin)
+    assert all({k: v for k, v in f.items() if k not in ("iota_x", "rho")} == q for f, q in zip(ft, lin))
+    spec = build_point(0, tomllib.loads(EXAMPLE.read_text()), overrides(ft[0], 2)).spec
+    assert spec.observer.iota == Fraction(-2, 15) and spec.controller.rho == Fraction(7, 10)  # the spec's own ι and ρ
 
 
 def _params(**kw):
