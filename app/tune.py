@@ -25,6 +25,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Callable
@@ -79,7 +80,7 @@ class Design:
     gain_rows: dict[str, list[dict[str, object]]] = field(default_factory=dict)  # f -> fresh runs at f
 
     def stats(self, fresh: bool = False) -> dict[str, Any]:
-        return point_stats(self.fresh if fresh else self.rows)
+        return point_stats(worst_case(self.fresh if fresh else self.rows))
 
     def median(self, metric: str, fresh: bool = False) -> float:
         value = self.stats(fresh)[metric]["median"]
@@ -113,9 +114,37 @@ class TuneResult:
     runs: int = 0
     samples: int = 0
 
+    scenarios: list[dict[str, object]] | None = None
+
     @property
     def verdict(self) -> Verdict:
-        return verdict(self.chosen["finite-time"], self.chosen["linear"])
+        v = verdict(self.chosen["finite-time"], self.chosen["linear"])
+        return dataclasses.replace(v, scope=f", worst case over {len(self.scenarios)} plants of the uncertainty set" if self.scenarios else "")
+
+
+def worst_case(rows: list[dict[str, object]]) -> list[dict[str, object]]:
+    """One row per realisation: the worst over the uncertainty set's scenarios (rows tagged
+    ``scenario``; untagged rows are the nominal plant alone and pass through). Worst: the
+    largest peak error, roughness and max |u|, bounded only if every scenario was; a diverged
+    scenario makes the realisation's row diverged."""
+    if not rows or "scenario" not in rows[0]:
+        return rows
+    by_k: dict[int, list[dict[str, object]]] = {}
+    for r in rows:
+        by_k.setdefault(int(r["realisation"]), []).append(r)  # type: ignore[call-overload]
+    out = []
+    for k, group in sorted(by_k.items()):
+        row = dict(group[0])
+        row.pop("scenario", None)
+        row["stable"] = all(bool(r["stable"]) for r in group)
+        row["diverged"] = any(bool(r["diverged"]) for r in group)
+        row["certified"] = all(bool(r["certified"]) for r in group)
+        for metric in ("peak_error", "roughness", "max_abs_u", "band_width", "rms_error"):
+            values = [float(r[metric]) for r in group]  # type: ignore[arg-type]
+            row[metric] = math.nan if any(math.isnan(v) for v in values) else max(values)
+        row["realisation"] = k
+        out.append(row)
+    return out
 
 
 def pareto(designs: list[Design], fresh: bool = False) -> list[Design]:
@@ -158,17 +187,19 @@ class Verdict:
     q1: float
     q3: float
     recommended: str  # the family whose design tuned.toml holds
+    scope: str = ""  # ", worst case over the uncertainty set" when there is one
 
     def words(self, ft: Design, lin: Design, cap: float) -> str:
         pe = "peak_error"
         if ft.overrides == lin.overrides:
             return (
                 f"At roughness ≤ {cap:g} the finite-time search found nothing better than the linear design it contains: both choices are the "
-                f"tuned linear design (median peak error {lin.median(pe, True):.3g}° on {len(lin.fresh)} fresh realisations); rftc recommends it."
+                f"tuned linear design (median peak error {lin.median(pe, True):.3g}° on {len(worst_case(lin.fresh))} fresh realisations{self.scope}); rftc recommends it."
             )
         head = (
-            f"At roughness ≤ {cap:g}, on {len(lin.fresh)} fresh realisations, the tuned finite-time design's median peak error is "
-            f"{ft.median(pe, True):.3g}° and the tuned linear design's {lin.median(pe, True):.3g}°; realisation by realisation, "
+            f"At roughness ≤ {cap:g}, on {len(worst_case(lin.fresh))} fresh realisations{self.scope}, the tuned finite-time design's median peak error is "
+            f"{ft.median(pe, True):.3g}° (roughness {ft.median('roughness', True):.3g}) and the tuned linear design's {lin.median(pe, True):.3g}° "
+            f"(roughness {lin.median('roughness', True):.3g}); realisation by realisation, "
             f"linear/finite-time = {self.ratio:.3g} (median, quartiles {self.q1:.3g}–{self.q3:.3g})."
         )
         if self.winner == "finite-time":
@@ -180,9 +211,9 @@ class Verdict:
 
 def verdict(ft: Design, lin: Design) -> Verdict:
     """Who wins at the cap: the paired ratio linear/finite-time over the fresh realisations, beyond its quartiles."""
-    by_k = {int(r["realisation"]): r for r in ft.fresh}  # type: ignore[call-overload]
+    by_k = {int(r["realisation"]): r for r in worst_case(ft.fresh)}  # type: ignore[call-overload]
     ratios = []
-    for r in lin.fresh:
+    for r in worst_case(lin.fresh):
         other = by_k.get(int(r["realisation"]))  # type: ignore[call-overload]
         a, b = (float(other["peak_error"]) if other else math.nan), float(r["peak_error"])  # type: ignore[arg-type]
         ratios.append(b / a if a > 0 and math.isfinite(a) and math.isfinite(b) else math.nan)
@@ -213,9 +244,20 @@ class Tuner:
     """The two studies on ``storage`` (an Optuna storage URL) and their runs through ``evaluate``."""
 
     def __init__(
-        self, base: dict[str, Any], fixed: dict[str, object], settings: TuneSettings, evaluate: Evaluate, storage: str, plan: dict[str, Any], resume: bool
+        self,
+        base: dict[str, Any],
+        fixed: dict[str, object],
+        settings: TuneSettings,
+        evaluate: Evaluate,
+        storage: str,
+        plan: dict[str, Any],
+        resume: bool,
+        scenarios: list[dict[str, object]] | None = None,
     ) -> None:
         self.base, self.fixed, self.settings, self.evaluate = base, fixed, settings, evaluate
+        #: the uncertainty set: rig overrides per scenario (None: the spec's plant alone); a
+        #: design's score is its worst case over them, realisation by realisation (worst_case)
+        self.scenarios = scenarios
         self.storage, self.plan, self.resume = storage, plan, resume
         probe = build_point(0, base, fixed).spec
         assert probe.rig is not None
@@ -235,18 +277,30 @@ class Tuner:
         self.next_point += 1
         return point
 
-    def _run(self, jobs: list[tuple[PointSpec, list[dict[str, object]]]], ks: list[int], seed: int) -> None:
-        """Run every (point, rows to fill) over realisations ``ks`` in one engine call."""
+    def points(self, over: dict[str, object], base: dict[str, Any] | None = None) -> list[tuple[int | None, PointSpec]]:
+        """(scenario, point) of a design: one per scenario of the uncertainty set, or the spec's plant alone."""
+        if self.scenarios is None:
+            return [(None, self.point(over, base))]
+        return [(i, self.point({**over, **scen}, base)) for i, scen in enumerate(self.scenarios)]
+
+    def _run_design(
+        self, over: dict[str, object], rows: list[dict[str, object]], base: dict[str, Any] | None = None
+    ) -> list[tuple[int | None, PointSpec, list[dict[str, object]]]]:
+        return [(i, p, rows) for i, p in self.points(over, base)]
+
+    def _run_scenarios(self, jobs: list[tuple[int | None, PointSpec, list[dict[str, object]]]], ks: list[int], seed: int) -> None:
+        """Run every (scenario, point, rows to fill) over realisations ``ks`` in one engine call."""
         if not jobs:
             return
-        sink = {p.index: rows for p, rows in jobs}
-        work = Work([p for p, _ in jobs], {p.index: list(ks) for p, _ in jobs}, self.settings.experiment, seed)
+        sink = {p.index: (scen, rows) for scen, p, rows in jobs}
+        work = Work([p for _, p, _ in jobs], {p.index: list(ks) for _, p, _ in jobs}, self.settings.experiment, seed)
         for row in self.evaluate(work):
-            sink[int(row["point"])].append({k: v for k, v in row.items() if k != "point"})  # type: ignore[call-overload]
+            scen, rows = sink[int(row["point"])]  # type: ignore[call-overload]
+            rows.append({k: v for k, v in row.items() if k != "point"} | ({} if scen is None else {"scenario": scen}))
             self.runs += 1
             self.samples += int(row["samples"])  # type: ignore[call-overload]
-        for _, rows in jobs:
-            rows.sort(key=lambda r: int(r["realisation"]))  # type: ignore[call-overload]
+        for _, _, rows in jobs:
+            rows.sort(key=lambda r: (int(r["realisation"]), int(r.get("scenario", 0))))  # type: ignore[call-overload]
 
     def _study(self, family: str) -> Any:
         optuna = _quiet_optuna()
@@ -293,11 +347,12 @@ class Tuner:
                 trial = study.ask()
                 params = suggest(trial, family, self.bounds)
                 try:
-                    asked.append((trial, params, self.point(overrides(params, self.plant_order)), []))
+                    rows: list[dict[str, object]] = []
+                    asked.append((trial, params, self._run_design(overrides(params, self.plant_order), rows), rows))
                 except SpecError as exc:
                     trial.set_user_attr("spec_error", str(exc))
                     study.tell(trial, state=optuna.trial.TrialState.FAIL)
-            self._run([(p, rows) for _, _, p, rows in asked], list(range(s.realisations)), s.seed)
+            self._run_scenarios([job for _, _, jobs, _ in asked for job in jobs], list(range(s.realisations)), s.seed)
             for trial, _params, _p, rows in asked:
                 d = Design(family, trial.number, {}, {}, rows)
                 trial.set_user_attr("rows", rows)
@@ -334,17 +389,15 @@ class Tuner:
         chosen = {f: choose(fronts[f], s.max_roughness) for f in FAMILIES}
         given = Design("given", -1, {}, {})
         baseline = Design("paper baseline", -1, {}, {"variant": "baseline"})
-        jobs: list[tuple[PointSpec, list[dict[str, object]]]] = [
-            (self.point({}, self.base), given.fresh),
-            (self.point({"variant": "baseline"}, self.base), baseline.fresh),
-        ]
+        jobs = self._run_design({}, given.fresh, self.base) + self._run_design({"variant": "baseline"}, baseline.fresh, self.base)
         for f in FAMILIES:
             fronts[f] = thin(fronts[f], [chosen[f]], FRONT_MAX)
-            jobs += [(self.point(d.overrides), d.fresh) for d in fronts[f]]
+            for d in fronts[f]:
+                jobs += self._run_design(d.overrides, d.fresh)
         for f in FAMILIES:
             for g in s.gain_interval:
                 rows: list[dict[str, object]] = []
                 chosen[f].gain_rows[str(g)] = rows
-                jobs.append((self.point({**chosen[f].overrides, "gain_factor": str(g)}), rows))
-        self._run(jobs, list(range(s.fresh_realisations)), fresh_seed(s.seed))
-        return TuneResult(s, self.bounds, trials, fronts, chosen, given, baseline, self.plant_order, self.runs, self.samples)
+                jobs.append((None, self.point({**chosen[f].overrides, "gain_factor": str(g)}), rows))  # the spec's plant
+        self._run_scenarios(jobs, list(range(s.fresh_realisations)), fresh_seed(s.seed))
+        return TuneResult(s, self.bounds, trials, fronts, chosen, given, baseline, self.plant_order, self.runs, self.samples, self.scenarios)

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from rftc.designer.errors import EXIT_OK, SpecError
-from rftc.designer.numbers import parse_number
+from rftc.designer.numbers import format_fraction, parse_number
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
 from rftc.document import as_context
@@ -98,7 +98,7 @@ def _runs_csv(result: Any) -> str:
     from rftc.sweep_store import format_value
     from rftc.verification.sweep_runs import METRICS, RUN_COLUMNS, SENSOR_COLUMNS
 
-    columns = ["family", "trial", "stage", "gain_factor", "realisation", "seed", *SENSOR_COLUMNS, *METRICS, *RUN_COLUMNS]
+    columns = ["family", "trial", "stage", "gain_factor", "scenario", "realisation", "seed", *SENSOR_COLUMNS, *METRICS, *RUN_COLUMNS]
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(columns)
@@ -107,7 +107,7 @@ def _runs_csv(result: Any) -> str:
         stages = [("search", "1", d.rows), ("fresh", "1", d.fresh), *(("fresh", g, rows) for g, rows in d.gain_rows.items())]
         for stage, gain, rows in stages:
             for r in rows:
-                writer.writerow([d.family, d.number, stage, gain, *(format_value(r[c]) for c in columns[4:])])
+                writer.writerow([d.family, d.number, stage, gain, r.get("scenario", ""), *(format_value(r[c]) for c in columns[5:])])
     return buf.getvalue()
 
 
@@ -142,6 +142,7 @@ def _json(result: Any, sensor: SensorChoice, warnings: list[str]) -> str:
         "bounds": {f: result.bounds.words(f) for f in FAMILIES},
         "verdict": {"winner": v.winner, "recommended": v.recommended, "ratio_linear_over_ft": v.ratio, "q1": v.q1, "q3": v.q3},
         "edge_warnings": warnings,
+        "uncertainty_set": result.scenarios,
         "chosen": {f: _design_json(result.chosen[f]) for f in FAMILIES},
         "given": _design_json(result.given),
         "paper_baseline": _design_json(result.baseline),
@@ -162,6 +163,40 @@ def _head(path: Path) -> bytes:
             return handle.read(len(SQLITE_HEAD))
     except OSError:
         return b""
+
+
+def uncertainty_set(base: dict[str, Any], inertia: str | None, friction: str | None) -> list[dict[str, object]] | None:
+    """The scenarios of ``--inertia-ratio LOW:HIGH`` and ``--friction LOW:HIGH``: every corner of
+    the ranges and the spec's own plant, as rig overrides; None when neither is given."""
+    if inertia is None and friction is None:
+        return None
+    rig = base["rig"]
+    kind = rig.get("kind", "manipulator")
+    if kind not in ("manipulator",):
+        raise SpecError("--inertia-ratio" if inertia else "--friction", f"takes the manipulator rig for now (this spec's rig is {kind})")
+    ratios = [None] if inertia is None else list(_range(inertia, "--inertia-ratio"))
+    scales = [None] if friction is None else list(_range(friction, "--friction"))
+    out: list[dict[str, object]] = [{}]  # the spec's own plant: an interior point
+    for r in ratios:
+        for f in scales:
+            scen: dict[str, object] = {}
+            if r is not None:
+                scen["rig.inertia_ratio"] = format_fraction(r)
+            if f is not None:
+                for key in ("viscous", "coulomb"):
+                    scen[f"rig.{key}"] = format_fraction(parse_number(rig.get(key, 0), f"rig.{key}") * f)
+            out.append(scen)
+    return out
+
+
+def _range(text: str, field: str) -> tuple[Fraction, Fraction]:
+    lo, sep, hi = text.partition(":")
+    if not sep:
+        raise SpecError(field, "must be LOW:HIGH", text[:40])
+    low, high = parse_number(lo, field), parse_number(hi, field)
+    if not 0 < low < high or high > 100:
+        raise SpecError(field, "must have 0 < LOW < HIGH <= 100", text[:40])
+    return low, high
 
 
 def _check_seed(seed: int) -> None:
@@ -196,6 +231,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if "joints" in base.get("plant", {}):
         raise SpecError("plant.joints", "a multi-joint spec: rftc tune takes single-joint specs for now")
     fixed = {"rig.sensor": sensor.table(base["rig"].get("sensor"))}
+    scenarios = uncertainty_set(base, args.inertia_ratio, args.friction)
+    for scen in scenarios or []:
+        build_point(0, base, {**fixed, **scen})  # every plant of the set must be a valid rig
     probe = build_point(0, base, fixed).spec
     samples = sample_count(paper_experiment(probe, 1).duration, probe.ts)
     out = Path(args.output)
@@ -219,6 +257,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         "max_roughness": args.max_roughness,
         "seed": args.seed,
         "experiment": 1,
+        "scenarios": scenarios,
     }
     workers = args.workers or default_workers()
     settings = TuneSettings(args.budget, args.realisations, args.fresh_realisations, args.max_roughness, gain_interval, args.seed, max(2, 2 * workers))
@@ -245,7 +284,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
             run_work(client, work, take, batch_size(samples, max(len(v) for v in work.pending.values())))
             return rows
 
-        tuner = Tuner(base, fixed, settings, evaluate, f"sqlite:///{db.resolve()}", plan, args.resume)
+        tuner = Tuner(base, fixed, settings, evaluate, f"sqlite:///{db.resolve()}", plan, args.resume, scenarios)
         result = tuner.run()
     floor = sensor.floor_deg
     warnings = edge_warnings(result)
@@ -297,6 +336,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--fresh-realisations", type=int, default=8, metavar="K", help="fresh realisations per front point re-run (default 8)")
     p.add_argument("--gain-interval", default="0.85:1.2", metavar="LOW:HIGH", help="gain factors f the chosen designs are run at (default 0.85:1.2)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search and of the realisations (default 0)")
+    p.add_argument("--inertia-ratio", metavar="LOW:HIGH", help="robust tuning: the true inertia M/M0 over [LOW, HIGH] (e.g. 0.5:2); scores are worst cases")
+    p.add_argument("--friction", metavar="LOW:HIGH", help="robust tuning: the rig's viscous and Coulomb friction times a factor in [LOW, HIGH]")
     add_cluster_options(p)
     p.add_argument("-o", "--output", metavar="DIR", required=True, help="folder to write (created if missing)")
     p.add_argument("--resume", action="store_true", help="continue the tune in DIR (its tune.db) up to --budget")

@@ -135,6 +135,13 @@ def tune_section(result: TuneResult, sensor: str, floor_deg: float | None) -> Se
     )
     for f in FAMILIES:
         sec.para(f"Searched, {f}: " + "; ".join(result.bounds.words(f)) + ".")
+    if result.scenarios:
+        plants = "; ".join(", ".join(f"{k} = {v}" for k, v in scen.items()) or "the spec's own rig" for scen in result.scenarios)
+        sec.para(
+            f"Robust tuning: every design ran on each of {len(result.scenarios)} plants of the uncertainty set ({plants}), each with the same "
+            "realisations; a realisation's score is its worst case over the plants (largest peak error and roughness, bounded only if every plant "
+            "stayed bounded), and every median and quartile below is of those worst cases."
+        )
     v = result.verdict
     sec.para(v.words(result.chosen["finite-time"], result.chosen["linear"], s.max_roughness))
     for w in edge_warnings(result):
@@ -210,7 +217,8 @@ def tuned_toml(result: TuneResult, base: dict[str, Any], fixed: dict[str, object
     k = result.settings.fresh_realisations
     header = [
         f"{BANNER_MARK} tune for {article(sensor)}: the {family} family's design at roughness <= {result.settings.max_roughness:g}.",
-        f"Medians [quartiles] over {k} fresh realisations of the sensor (experiment {result.settings.experiment}):",
+        f"Medians [quartiles] over {k} fresh realisations of the sensor (experiment {result.settings.experiment})"
+        + (f", each the worst case over {len(result.scenarios)} plants of the uncertainty set:" if result.scenarios else ":"),
         f"  tuned finite-time : peak |e| {spread(ft, 'peak_error')} deg, roughness {spread(ft, 'roughness')}",
         f"  tuned linear      : peak |e| {spread(lin, 'peak_error')} deg, roughness {spread(lin, 'roughness')}",
         f"  the spec as given : peak |e| {spread(result.given, 'peak_error')} deg, roughness {spread(result.given, 'roughness')}",

@@ -17,7 +17,7 @@ from rftc.designer.errors import SpecError
 from rftc.designer.powers import iota_conditions
 from rftc.designer.spec import load_spec
 from rftc.sweep_plan import build_point
-from rftc.tune import Design, Tuner, TuneSettings, pareto, verdict
+from rftc.tune import Design, Tuner, TuneSettings, pareto, verdict, worst_case
 from rftc.tune_families import IOTA_SCALE, Bounds, edges, overrides, snap_iota, warm_start
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -163,6 +163,33 @@ def test_finite_time_that_wins_everywhere_is_recommended(tmp_path):
     assert result.verdict.winner == "finite-time" and result.verdict.ratio == pytest.approx(5)
 
 
+def test_the_worst_case_is_taken_realisation_by_realisation_over_the_plants():
+    rows = [
+        {**_row(0, 0.01), "scenario": 0},
+        {**_row(0, 0.03, 0.2), "scenario": 1},
+        {**_row(1, 0.02), "scenario": 0},
+        {**_row(1, 0.01, stable=False), "scenario": 1},
+    ]
+    worst = worst_case(rows)
+    assert [(r["realisation"], r["peak_error"], r["roughness"], r["stable"]) for r in worst] == [(0, 0.03, 0.2, True), (1, 0.02, 0.1, False)]
+
+
+def test_a_robust_tune_scores_each_design_by_its_worst_plant(tmp_path):
+    scenarios = [{}, {"rig.inertia_ratio": "1/2"}, {"rig.inertia_ratio": "2"}]
+
+    def heavier_is_worse(spec):
+        return 0.01 * float(spec.rig.inertia_ratio) * (1 + abs(math.log(float(spec.observer.poles.bandwidth) / 400))), 0.1
+
+    tuner = _tuner(tmp_path, heavier_is_worse)
+    tuner.scenarios = scenarios
+    result = tuner.run()
+    lin = result.chosen["linear"]
+    assert len(lin.fresh) == 3 * 3  # three plants, three fresh realisations
+    bw = float(lin.overrides["observer.poles"]["bandwidth"])
+    assert lin.median("peak_error", True) == pytest.approx(0.02 * (1 + abs(math.log(bw / 400))))  # M/M0 = 2, the worst
+    assert "worst case over 3 plants" in result.verdict.words(result.chosen["finite-time"], lin, 0.35)
+
+
 def test_resume_keeps_the_trials_told_and_runs_only_the_rest(tmp_path):
     first = _tuner(tmp_path, _linear_best_score, budget=6).run()
     calls: list[int] = []
@@ -193,6 +220,9 @@ def test_resume_keeps_the_trials_told_and_runs_only_the_rest(tmp_path):
         (["--sensor", "encoder:12", "--max-roughness", "nan"], "--max-roughness"),
         (["--sensor", "encoder:12", "--gain-interval", "1.1:2"], "--gain-interval"),
         (["--sensor", "encoder:12", "--resume"], "--resume"),
+        (["--sensor", "encoder:12", "--inertia-ratio", "2:0.5"], "--inertia-ratio"),
+        (["--sensor", "encoder:12", "--friction", "x"], "--friction"),
+        (["--sensor", "encoder:12", "--inertia-ratio", "0:2"], "--inertia-ratio"),
     ],
 )
 def test_bad_tune_input_exits_2_in_one_line_and_writes_nothing(tmp_path, capsys, extra, field):
