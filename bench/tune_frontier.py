@@ -145,6 +145,7 @@ def main() -> int:
     ap.add_argument("--realisations", type=int, help="per trial (default: rftc tune's); the fresh re-runs take twice as many")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--keep", metavar="DIR", help="keep each tune's folder in DIR/<bits>")
+    ap.add_argument("--grid-only", action="store_true", help="run the grids alone, against the tunes kept in --keep DIR")
     ap.add_argument("--smoke", action="store_true", help="tiny sizes on a 2.5 s run (CI): the table's shape only")
     a = ap.parse_args()
     spec = SPEC
@@ -157,7 +158,11 @@ def main() -> int:
     print(f"# machine : {platform.machine()}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; python {platform.python_version()}")
     print(f"# spec    : {spec.name}, experiment 1, roughness cap {CAP}, {a.workers} workers")
     results: dict[str, tuple[dict, float, float, tuple[float, float]]] = {}
-    for b in a.bits.split(","):
+    if a.grid_only:  # the grids alone, against the tunes kept in --keep DIR/<bits>/tune.json
+        a.bits = ""
+        for b in a.grid_bits.split(","):
+            results[b] = (json.loads((root / b / "tune.json").read_text()), 0.0, 0.0, (0.0, 0.0))
+    for b in filter(None, a.bits.split(",")):
         sensor = "ideal" if b == "ideal" else f"encoder:{b}"
         out = root / b
         results[b] = tune(spec, sensor, out, a.budget, a.workers, a.realisations)
@@ -193,8 +198,9 @@ def main() -> int:
     for b, (doc, _w, _c, _l) in results.items():
         ft, lin = (doc["chosen"][f]["fresh"]["peak_error"]["median"] for f in ("finite-time", "linear"))
         goals.append((ft <= lin * 1.0000001, f"finite-time best never worse than linear best at {b}: {ft:.3g} vs {lin:.3g} deg"))
-    walls = [w for _d, w, _c, _l in results.values()]
-    goals.append((max(walls) <= 90, f"both fronts of one resolution in <= 90 s wall: longest {max(walls):.0f} s (load average is above)"))
+    walls = [w for _d, w, _c, _l in results.values() if w]
+    if walls:
+        goals.append((max(walls) <= 90, f"both fronts of one resolution in <= 90 s wall: longest {max(walls):.0f} s (load average is above)"))
     print("\n## goals")
     for met, text in goals:
         print(f"[{'met' if met else 'NOT met'}] {text}")
