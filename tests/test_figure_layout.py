@@ -251,15 +251,37 @@ def test_sweep_scatter_figure_fits(drawn):
 
 
 def test_tune_pareto_figure_fits(drawn):
+    from rftc.tune import Design
     from rftc.tune_report import pareto_figure
 
     rng = np.random.default_rng(1)
 
-    def cand(peak, rough):
-        stats = {"peak_error": peak, "roughness": rough}
-        return SimpleNamespace(median=lambda metric: stats[metric])
+    def design(family, peak, rough):
+        rows = [
+            {
+                "realisation": k,
+                "stable": True,
+                "diverged": False,
+                "certified": True,
+                "peak_error": peak * (1 + 0.1 * k),
+                "roughness": rough,
+                "max_abs_u": 1e-3,
+                "band_width": peak,
+                "rms_error": peak,
+            }
+            for k in range(4)
+        ]
+        return Design(family, 0, {}, {}, rows, rows)
 
-    cands = [cand(float(p), float(r)) for p, r in zip(rng.uniform(1e-3, 5e-2, 40), rng.uniform(1e-3, 0.6, 40))]
-    result = SimpleNamespace(candidates=cands, original=cands[0], baseline=cands[1], chosen=cands[2], settings=SimpleNamespace(max_roughness=0.1))
-    fig = drawn(pareto_figure, result, 3e-3, "encoder:14")
+    trials = {f: [design(f, float(p), float(r)) for p, r in zip(rng.uniform(1e-3, 5e-2, 40), rng.uniform(1e-3, 0.6, 40))] for f in ("finite-time", "linear")}
+    fronts = {f: sorted(t[:8], key=lambda d: d.median("roughness")) for f, t in trials.items()}
+    result = SimpleNamespace(
+        trials=trials,
+        fronts=fronts,
+        chosen={f: fr[2] for f, fr in fronts.items()},
+        given=trials["linear"][9],
+        baseline=trials["linear"][10],
+        settings=SimpleNamespace(max_roughness=0.35),
+    )
+    fig = drawn(pareto_figure, result, 3e-3, "2^14-count encoder")
     assert layout_faults(fig) == []
