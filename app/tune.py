@@ -42,7 +42,7 @@ from rftc.sweep_stats import point_stats
 from rftc.tune_families import FAMILIES, Bounds, overrides, suggest, warm_start
 
 FRONT_MAX = 8  # front points per family re-run on fresh realisations
-ROUGHNESS_SLACK = 1.5  # the search keeps to roughness <= ROUGHNESS_SLACK * R
+ROUGHNESS_SLACK = 1.5  # the search keeps to roughness <= ROUGHNESS_SLACK * R (1.0 gave the same 2^14 tune)
 ENQUEUED = 2  # linear points enqueued into the finite-time study
 WARM_MIN_BUDGET = 20  # below this budget the studies start from TPE's own random trials alone
 FRESH_STREAM = 24  # fresh realisations come from SeedSequence([seed, FRESH_STREAM])
