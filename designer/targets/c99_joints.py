@@ -213,7 +213,7 @@ def render_context(design: JointsDesign) -> Mapping[str, object]:
         (f"{design.name}_real xhat[{design.name.upper()}_NX];", "the joints' estimates, one block per joint (above)"),
         (f"{design.name}_real u[{design.name.upper()}_J];", "last applied torques (0 after init)"),
         ("unsigned long faults;", "non-finite samples seen since init"),
-        ("int fault;", "1 if the last sample was non-finite, 2 if the law's torque was"),
+        ("int fault;", "1 if the last sample was non-finite, 2 if an estimate was (restarted)"),
     ]
     width = max(len(d) for d, _ in members)
     return {

@@ -159,6 +159,25 @@ static inline void arm_observe_(arm_state *s, const arm_real m[ARM_J * ARM_J], c
     arm_j1_observe_(s->xhat + 5, y[1], a[1]);
 }
 
+/* The restart of a step that cannot go on from its estimate: each joint's x^ = (y_j, 0, ..., 0),
+ * as arm_init leaves it from a finite y; the torques and the fault count are kept. */
+static void arm_restart_(arm_state *s, const arm_real y[ARM_J])
+{
+    int j;
+    for (j = 0; j < ARM_NX; ++j) s->xhat[j] = (arm_real)0;
+    s->xhat[0] = y[0];
+    s->xhat[5] = y[1];
+}
+
+/* 1 when every estimate is finite: z*0 is NaN exactly when z is NaN or infinite, and a sum of them never overflows. */
+static int arm_finite_(const arm_real x[ARM_NX])
+{
+    arm_real z = (arm_real)0;
+    int j;
+    for (j = 0; j < ARM_NX; ++j) z += x[j] * 0;
+    return isfinite(z);
+}
+
 void arm_init(arm_state *s, const arm_real y0[ARM_J])
 {
     int j;
@@ -205,13 +224,24 @@ void arm_step(arm_state *s, const arm_real y[ARM_J], const arm_real r[ARM_J * (A
     arm_inertia_(y, m); /* once per sample: the law and the observers share it */
     arm_law_(s->xhat, m, r, t);
     if (!isfinite(t[0] * 0 + t[1] * 0)) {
-        /* An estimate has overflowed (a diverging loop): flag it, keep the last torques. */
+        /* A NaN or infinite estimate (a corrupted state) would stay so for good: restart
+         * from this finite y instead, keep the last torques, flag it. */
+        arm_restart_(s, y);
         s->fault = 2;
         s->faults += 1;
         for (j = 0; j < ARM_J; ++j) tau[j] = s->u[j];
         return;
     }
     arm_observe_(s, m, y, t);
+    if (!arm_finite_(s->xhat)) {
+        /* The observers overflowed on this sample (a huge finite y, a diverging loop):
+         * the same restart, flagged on this sample rather than the next. */
+        arm_restart_(s, y);
+        s->fault = 2;
+        s->faults += 1;
+        for (j = 0; j < ARM_J; ++j) tau[j] = s->u[j];
+        return;
+    }
     for (j = 0; j < ARM_J; ++j) tau[j] = s->u[j] = t[j];
     s->fault = 0;
 }

@@ -25,9 +25,11 @@
  * r is a flat pointer because C99 does not convert real (*)[N + 1] to its const twin.
  *
  * Non-finite input: if any y[j] or r[i] is NaN or infinite, the step changes nothing,
- * writes the last applied torques, sets s.fault = 1 and counts it in s.faults; a
- * non-finite torque from the law (a diverging estimate) does the same with fault = 2.
- * A good sample sets fault = 0. Do not compile with -ffast-math.
+ * writes the last applied torques, sets s.fault = 1 and counts it in s.faults. A
+ * non-finite torque from the law (a corrupted estimate) or an estimate that overflows in
+ * this sample's observer step (a huge finite y, a diverging loop) restarts every joint's
+ * estimate from its y (x^ = (y_j, 0, ..., 0)), writes the last applied torques and sets
+ * fault = 2, on that sample. A good sample sets fault = 0. Do not compile with -ffast-math.
  *
  * Scalar type: ARM_REAL (default double) sets the storage type; the maths functions
  * (pow, fabs, copysign, cos) and literal suffixes were fixed when this file was generated.
@@ -62,7 +64,7 @@ typedef struct arm_state {
     arm_real xhat[ARM_NX]; /* the joints' estimates, one block per joint (above) */
     arm_real u[ARM_J];     /* last applied torques (0 after init) */
     unsigned long faults;  /* non-finite samples seen since init */
-    int fault;             /* 1 if the last sample was non-finite, 2 if the law's torque was */
+    int fault;             /* 1 if the last sample was non-finite, 2 if an estimate was (restarted) */
 } arm_state;
 
 /* Each joint's x^_0 = y0[j], every other estimate 0, torques 0, no faults. */
