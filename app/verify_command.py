@@ -86,13 +86,8 @@ def format_reports(reports: list[VerificationReport], exp: Experiment, samples: 
         f"rftc verify: experiment {exp.number} (A = {float(exp.amplitude):g}{unit}, {float(exp.frequency):g} Hz, "
         f"{float(exp.duration):g} s = {samples} samples{', load on' if exp.load else ''})",
         "",
-        f"{'design':<14}{'check':<40}{'deviation':>10}{'tolerance':>11}  result  note",
+        *_check_lines(reports),
     ]
-    for rep in reports:
-        for c in rep.checks:
-            mark = "info" if c.info else "pass" if c.passed else "FAIL"
-            lines.append(f"{c.design:<14}{c.name:<40}{_fmt(c.value):>10}{_fmt(c.tolerance):>11}  {mark:<6}  {c.note}")
-    lines.append("")
     for rep in reports:
         t = rep.timings
         parts = [f"C {rep.source}"]
@@ -108,13 +103,26 @@ def format_reports(reports: list[VerificationReport], exp: Experiment, samples: 
             lines.append(f"  {rep.name:<14}{label:<20}[{lo:+.5g}, {hi:+.5g}]")
     if exp.number == 1 and exp.kind == PAPER_KIND:
         lines.append("  paper (hardware, Fig. 3-4): " + ", ".join(f"{k} [{lo:+.4f}, {hi:+.4f}]" for k, (lo, hi) in PAPER_EXP1_BANDS.items()))
+    lines.append("\n" + _summary(reports))
+    return "\n".join(lines)
+
+
+def _check_lines(reports: list[VerificationReport]) -> list[str]:
+    """The table of checks, every J: one row per check, then a blank line."""
+    lines = [f"{'design':<14}{'check':<42}{'deviation':>10}{'tolerance':>11}  result  note"]
+    for rep in reports:
+        for c in rep.checks:
+            mark = "info" if c.info else "pass" if c.passed else "FAIL"
+            lines.append(f"{c.design:<14}{c.name:<42}{_fmt(c.value):>10}{_fmt(c.tolerance):>11}  {mark:<6}  {c.note}")
+    return [*lines, ""]
+
+
+def _summary(reports: list[VerificationReport]) -> str:
     checks = [c for rep in reports for c in rep.checks if not c.info]
     failed = [c for c in checks if not c.passed]
-    lines.append(
-        f"\nverify: {len(checks) - len(failed)} of {len(checks)} checks passed"
-        + (f"; FAILED: {', '.join(f'{c.design}: {c.name}' for c in failed)}" if failed else "")
+    return f"verify: {len(checks) - len(failed)} of {len(checks)} checks passed" + (
+        f"; FAILED: {', '.join(f'{c.design}: {c.name}' for c in failed)}" if failed else ""
     )
-    return "\n".join(lines)
 
 
 def _seconds(text: str | None) -> float | None:
@@ -160,12 +168,14 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 
 def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: float | None) -> int:
-    """A multi-joint design: replay and closed loop of the design's and the baseline's C
-    against the independent reference of eq. 20 on the rig's arm (DESIGN.md §9). The
-    verification runs in one forked child with a time limit, as a single joint's checks
-    do one by one (``c_child``): a crash, abort or hang of the C is one line and exit 1."""
-    from rftc.verification.c_child import default_time_limit, run_in_child
-    from rftc.verification.joints_experiments import CLOSED_LOOP_S, REPLAY_TOL, check_run, prepare_verify_joints, verify_joints
+    """A multi-joint design: the checks of one joint that have a meaning for J joints
+    (``checks.verify_joints_design``: load, replay, closed loop, sensor, C API, fault
+    paths) for the design's and the baseline's C against the independent reference of
+    eq. 20 on the rig's arm (DESIGN.md §9), each check that calls the C in a forked child
+    with a time limit (``c_child``): a crash, abort or hang of the C is one line and exit 1."""
+    from rftc.designer.codegen import generate_files
+    from rftc.verification.checks import verify_joints_design
+    from rftc.verification.joints_experiments import CLOSED_LOOP_S, check_run, ideal_plant, rig_loads, rig_references
 
     if args.set:
         # a malformed pair gets its own message first; a well-formed one has nothing to set
@@ -181,17 +191,32 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: f
         for name in (design.name, f"{design.name}_gpic"):
             if (folder / f"{name}.h").is_file() and (folder / f"{name}.c").is_file():
                 given[name] = {f"{name}.{ext}": (folder / f"{name}.{ext}").read_text() for ext in ("h", "c")}
-    check_run(design)  # the run's lengths and rates: exit 2 before the child forks
-    prepare_verify_joints(design)
-    samples = 2 * int(round(CLOSED_LOOP_S / float(design.spec.ts)))
-    limit = time_limit if time_limit is not None else default_time_limit(samples) + 60  # + the reference's Python loop
-    results = run_in_child(f"{design.name}: check 'replay and closed loop'", limit, lambda: verify_joints(design, given, args.experiment))
-    print(f"{'controller':<14}{'replay tau':>12}{'replay xhat':>13}{'loop |dq| rad':>15}{'bound rad':>11}  verdict")
-    for v in results:
-        print(f"{v.name:<14}{v.replay_tau:>12.2e}{v.replay_xhat:>13.2e}{v.closed_loop_dq:>15.2e}{v.bound_dq:>11.2e}  {'pass' if v.passed else 'FAIL'}")
-    print(f"replay bound {REPLAY_TOL:.0e} of each signal's range; closed loop over {CLOSED_LOOP_S} s on the arm, experiment {args.experiment}")
-    failed = [v.name for v in results if not v.passed]
+    check_run(design)  # the run's lengths and rates: exit 2 before anything is compiled
+    ts = float(design.spec.ts)
+    samples = 2 * int(round(CLOSED_LOOP_S / ts))
+    r = rig_references(design, samples)
+    loads = rig_loads(design, samples) if args.experiment == 2 else None
+    plant = ideal_plant(design)
+    reports = []
+    for d in (design, design.baseline()):
+        files = given.get(d.name) or dict(generate_files(d))
+        report = verify_joints_design(d, files, r, loads, plant, time_limit)
+        report.source = f"from {args.c_dir}" if d.name in given else "generated"
+        reports.append(report)
+    print(
+        f"rftc verify: {design.J} joints on the arm, experiment {args.experiment} ({samples * ts:g} s = {samples} samples{', loads on' if loads is not None else ''})\n"
+    )
+    print("\n".join(_check_lines(reports)))
+    for rep in reports:
+        print(f"{rep.name}: C {rep.source}; " + "; ".join(f"{k} {v:.3f} s" for k, v in rep.timings.items()))
+    print("\nerror band q_j - q_j,r over the second half, rad:")
+    for rep in reports:
+        for label, (lo, hi) in rep.bands.items():
+            print(f"  {rep.name:<14}{label:<20}[{lo:+.5g}, {hi:+.5g}]")
+    print("\n" + _summary(reports))
+    failed = [c for rep in reports for c in rep.checks if not c.passed]
     if failed:
-        print(f"rftc verify: the C of {', '.join(failed)} disagrees with the reference", file=sys.stderr)
+        names = ", ".join(f"{c.design}: {c.name}" for c in failed)
+        print(f"rftc verify: {len(failed)} check{'s' if len(failed) > 1 else ''} failed ({names})", file=sys.stderr)
         return EXIT_CHECK_FAILED
     return EXIT_OK

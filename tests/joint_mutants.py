@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import re
 
+from mutants import constructor, drop_power_factor, flip_observer_sign, scale_constant
+
 
 def _once(pattern: str, repl, text: str) -> str:
     new, count = re.subn(pattern, repl, text, count=1)
@@ -65,4 +67,57 @@ FAULTS = {
     "m0_off_1e-6": m0_off,
     "drop_torque_coupling": drop_torque_coupling,
     "drop_feed_coupling": drop_feed_coupling,
+}
+
+
+# ---- the single joint's faults (tests/mutants.py), planted in joint 0 of the arm's C ----
+
+
+def observe_before_law(text: str, kind: str) -> str:
+    """In the step: every observer advanced (with the last torques) before the law computes τ_k."""
+    law = "arm_law_(s->xhat, m, r, t);" if kind == "model" else "arm_law_(s->xhat, r, t);"
+    observe = "arm_observe_(s, m, y, t);" if kind == "model" else "arm_observe_(s, y, t);"
+    text = _once(re.escape(f"    {observe}\n"), "", text)
+    return _once(re.escape(f"    {law}\n"), f"    {observe.replace(', t);', ', s->u);')}\n    {law}\n", text)
+
+
+def _in_body(text: str, signature: str, statement: str) -> str:
+    """``statement`` first in the body of the function whose definition starts with ``signature``."""
+    text = _once(r"#include <math.h>\n", "#include <math.h>\n#include <stdlib.h>\n", text)
+    return _once(rf"(\n{re.escape(signature)}[^\n]*\n\{{\n)", lambda m: f"{m.group(1)}    {statement}\n", text)
+
+
+def fault_path_returns(text: str, value: str) -> str:
+    """The non-finite input's path writes ``value`` instead of the last applied torques."""
+    return _once(r"(s->fault = 1;\n\s*s->faults \+= 1;\n\s*for \(j = 0; j < ARM_J; \+\+j\) tau\[j\] = )s->u\[j\];", lambda m: f"{m.group(1)}{value};", text)
+
+
+def no_restart(text: str) -> str:
+    """fault = 2 holds the estimate as it was (the multi-joint C before issue 27's fix), on both paths."""
+    new, count = re.subn(r"\n\s*arm_restart_\(s, y\);\n(\s*s->fault = 2;)", lambda m: f"\n{m.group(1)}", text)
+    if count != 2:
+        raise AssertionError("mutation pattern not found twice in the generated C: arm_restart_ before fault = 2")
+    return new
+
+
+#: the single joint's MUTATIONS (``tests/mutants.py``) in joint 0, and faults of the C API
+SINGLE_JOINT_FAULTS = {
+    "gain_l1_1e-6": lambda t, kind: scale_constant(t, "ARM_J0_L1_", 1 + 1e-6),
+    "gain_c1_1e-6": lambda t, kind: scale_constant(t, "ARM_J0_C1_", 1 + 1e-6),
+    "sign_eq3": lambda t, kind: flip_observer_sign(t, "arm_j0", 3),
+    "observe_before_law": observe_before_law,
+    "power_rho1": lambda t, kind: scale_constant(t, "ARM_J0_RHO1_", 13 / 12),
+    "power_missing_factor": lambda t, kind: drop_power_factor(t),
+    "fault_path_1e30": lambda t, kind: fault_path_returns(t, "(arm_real)1e30"),
+    "no_restart": lambda t, kind: no_restart(t),
+}
+
+#: C that takes its process down (the single joint's CRASHES), in the functions verify calls
+CRASHES = {
+    "null_write_in_step": lambda t, kind: _in_body(t, "void arm_step(", "*(volatile int *)0 = 0;"),
+    "abort_in_step": lambda t, kind: _in_body(t, "void arm_step(", "abort();"),
+    "exit_in_step": lambda t, kind: _in_body(t, "void arm_step(", "exit(3);"),
+    "null_write_in_law": lambda t, kind: _in_body(t, "void arm_law(", "*(volatile int *)0 = 0;"),
+    "null_write_in_run": lambda t, kind: _in_body(t, "void arm_run(", "*(volatile int *)0 = 0;"),
+    "abort_on_load": lambda t, kind: constructor(t, "abort();"),
 }

@@ -66,7 +66,7 @@ def test_verify_passes_and_a_planted_fault_fails_it(tmp_path, capsys):
     capsys.readouterr()
     assert main(["verify", str(EXAMPLE), "--c-dir", str(faulty)]) == 1
     out = capsys.readouterr()
-    assert "FAIL" in out.out and "arm disagrees" in out.err
+    assert "FAIL" in out.out and "failed (arm: replay tau, one sample" in out.err
 
 
 def test_design_json_and_refusals(capsys):

@@ -179,5 +179,5 @@ def test_a_multi_joint_c_that_crashes_or_hangs_is_exit_1_with_one_line(tmp_path,
     done = _verify([str(ARM), "--c-dir", str(c_dir), *limit])
     assert done.returncode == 1, done.stderr
     assert done.stderr.count("\n") == 1, done.stderr
-    assert done.stderr.startswith(f"rftc verify: arm: check 'replay and closed loop' failed: {reason}"), done.stderr
+    assert done.stderr.startswith(f"rftc verify: arm: check 'closed loop' failed: {reason}"), done.stderr
     assert "Traceback" not in done.stderr + done.stdout

@@ -32,27 +32,39 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import math
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
+from rftc.designer.joints import JointsDesign
 from rftc.designer.sensors import IDEAL
-from rftc.verification.c_child import IsolatedLibrary, default_time_limit, isolated_library
+from rftc.verification.c_child import IsolatedLibrary, default_time_limit, isolated_library, run_in_child
 from rftc.verification.c_loop import Replay, c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import CLibrary, law_after_observe
 from rftc.verification.cdriver import Setup
 from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, ideal_sensor, rig_plant, run_experiment
 from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
+from rftc.verification.joints_c import JointsLibrary, compile_joints_library
+from rftc.verification.joints_cloop import JointsCLoop, compile_loop, reference_arm_loop
+from rftc.verification.joints_loop import reference_stepper
+from rftc.verification.joints_loop import replay as joints_replay
+from rftc.verification.joints_reference import JointsReference
 from rftc.verification.plants import Plant
 from rftc.verification.reference import SCHEMES as REFERENCE_SCHEMES
 from rftc.verification.reference import ReferenceScheme
 from rftc.verification.reference_loop import Trajectory
 from rftc.verification.roundoff import SAFETY, Spread, band_deviation, max_rel
+from rftc.verification.sensors import noise_sequence
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -381,3 +393,201 @@ def _c_checks(
     gate = innovation_check(design, ref)
     if gate is not None:
         report.checks.append(gate)
+
+
+# ---- J > 1 joints (DESIGN.md §9): the same rows, from the multi-joint C and the reference of eq. 20 ----
+
+#: the one-sample replay of the multi-joint C (relative to each signal's range): measured
+#: ≤ 5e-16 (tests/test_joints_c.py); a 1e-6 fault in one M0 entry shows as ≥ 1e-9
+JOINTS_REPLAY_TOL = 1e-12
+
+
+def _arm_files(c: JointsCompiled, design: JointsDesign) -> tuple[JointsLibrary, JointsCLoop]:
+    return JointsLibrary(c.library, design, strict=False), JointsCLoop.load(c.loop, design, c.plant)
+
+
+@dataclass(frozen=True)
+class JointsCompiled:
+    """The shared objects of one multi-joint C: the controller alone and in the loop with ``plant``."""
+
+    library: Path
+    loop: Path
+    plant: Plant
+    seconds: float  # time limit of one child
+
+    def call(self, design: JointsDesign, check: str, fn: Callable[[JointsLibrary, JointsCLoop], T]) -> T:
+        """``fn(library, loop)`` in a child that loads both (``c_child``); ``check`` names it in an error."""
+        return run_in_child(f"{design.name}: check '{check}'", self.seconds, lambda: fn(*_arm_files(self, design)))
+
+
+def verify_joints_design(
+    design: JointsDesign, files: dict[str, str], r: np.ndarray, loads: np.ndarray | None, plant: Plant, time_limit: float | None = None
+) -> VerificationReport:
+    """Every check of ``verify_design`` that has a meaning for J joints, on the C in ``files``
+    against the reference of eq. 20 (``joints_reference``), on ``plant`` (the rig's arm with
+    an ideal sensor) over the references ``r`` (K×J×(n+1)) and ``loads``. Each check that
+    calls the C runs in its own child (``c_child``)."""
+    from rftc.verification.joints_experiments import CLOSED_LOOP_TOL
+
+    name, ts = design.name, float(design.spec.ts)
+    report = VerificationReport(name, "generated")
+    samples = r.shape[0]
+    seconds = default_time_limit(samples) if time_limit is None else time_limit
+    ref = JointsReference(design)
+    start = time.perf_counter()
+    ref_run = reference_arm_loop(reference_stepper(ref, np.zeros(design.J)), plant, r, ts, loads)
+    report.timings["reference"] = time.perf_counter() - start
+    amplitude = float(np.max(np.abs(r[:, :, 0])))
+    half = slice(samples // 2, None)
+    finite = bool(np.isfinite(ref_run.x).all() and np.isfinite(ref_run.tau).all())
+    tracks = finite and float(np.abs(ref_run.error[half]).max()) < amplitude
+    report.checks.append(Check(name, "reference closed loop tracks q_r", None, None, tracks, "finite, |q - q_r| < max A in the second half"))
+    with tempfile.TemporaryDirectory(prefix="rftc-jc-") as tmp:
+        start = time.perf_counter()
+        compiled = JointsCompiled(
+            compile_joints_library(files, design, Path(tmp) / "lib"), compile_loop(files, design, plant, Path(tmp) / "loop"), plant, seconds
+        )
+        report.timings["C build"] = time.perf_counter() - start
+        layout, orders = compiled.call(design, "load", lambda lib, loop: (lib.layout_ok, lib.c_orders))
+        want = (design.J, design.n, sum(d.N for d in design.joints))
+        report.checks.append(Check(name, "C orders J, n, NX match the design", None, None, orders == want, f"C has J, n, NX = {', '.join(map(str, orders))}"))
+        if orders != want:
+            return report
+        if not layout:
+            report.checks.append(Check(name, "C API (state layout)", None, None, False, f"sizeof({name}_state) differs from the documented struct"))
+            return report
+        run = compiled.call(design, "closed loop", lambda lib, loop: loop.run(r, ts, loads))
+        report.timings["C closed loop"] = run.seconds
+        rep, free = compiled.call(design, "replay", lambda lib, loop: (joints_replay(lib, ref, run.y, r), _free_run(lib, run.y, r)))
+        ref_free = _reference_free_run(ref, run.y.astype(free[0].dtype).astype(float), r.astype(free[0].dtype).astype(float))
+        free_dev = max(
+            float(max_rel(free[0], ref_free[0], np.abs(ref_free[0]).max(axis=0)).max()),
+            float(max_rel(free[1], ref_free[1], np.abs(ref_free[1]).max(axis=0)).max()),
+        )
+        bands = [(float(e.min()), float(e.max())) for e in (run.error[half].T)]
+        ref_bands = [(float(e.min()), float(e.max())) for e in (ref_run.error[half].T)]
+        for j in range(design.J):
+            report.bands[f"reference, q_{j}"], report.bands[f"C, q_{j}"] = ref_bands[j], bands[j]
+        report.checks += [
+            _row(name, "replay tau, one sample", rep.tau, JOINTS_REPLAY_TOL, "rel. to max|tau_j|"),
+            _row(name, "replay x^, one sample", rep.xhat, JOINTS_REPLAY_TOL, "rel. to max per component"),
+            _row(name, "replay free-running tau, x^", free_dev, DOUBLE.free if _real_of(design) == "double" else None, "rel. to max"),
+            _row(name, "closed loop max|q_C - q_ref|", float(np.abs(run.q - ref_run.q).max()), CLOSED_LOOP_TOL * amplitude, "rad; ideal sensor"),
+            _row(name, "closed loop error band", max(band_deviation(a, b) for a, b in zip(ref_bands, bands)), DOUBLE.band, "rel.; worst joint; second half"),
+        ]
+        if design.spec.rig is not None and design.spec.rig.sensor != IDEAL:
+            report.checks.append(_sensed_row(design, files, r, loads, ref_bands, compiled))
+        report.checks += compiled.call(design, "C API", lambda lib, loop: joints_api_checks(design, lib, ref, run.y, r))
+    return report
+
+
+def _real_of(design: JointsDesign) -> str:
+    return design.joints[0].spec.codegen.scalar
+
+
+def _sensed_row(design: JointsDesign, files: dict[str, str], r: np.ndarray, loads: np.ndarray | None, ref_bands: list, compiled: JointsCompiled) -> Check:
+    """The C with the rig's sensor against the ideal reference: information, as for one joint."""
+    from rftc.verification.joints_experiments import SUBSTEPS
+    from rftc.verification.plant_arm import arm_plant
+
+    sensed = arm_plant(design.spec.rig, float(design.spec.ts), SUBSTEPS)
+    noise = noise_sequence(design.spec.rig.sensor, r.shape[0], design.J)
+    with tempfile.TemporaryDirectory(prefix="rftc-jcs-") as tmp:
+        loop_path = compile_loop(files, design, sensed, Path(tmp))
+        run = run_in_child(
+            f"{design.name}: check 'closed loop with the sensor'",
+            compiled.seconds,
+            lambda: JointsCLoop.load(loop_path, design, sensed).run(r, float(design.spec.ts), loads, noise),
+        )
+    half = slice(r.shape[0] // 2, None)
+    dev = max(band_deviation(b, (float(e.min()), float(e.max()))) for b, e in zip(ref_bands, run.error[half].T))
+    return _row(design.name, f"band with the {design.spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands")
+
+
+def _free_run(lib: JointsLibrary, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The C from init on the recorded y: τ (K×J) and x̂ after each sample (K×NX)."""
+    s = lib.init(y[0])
+    taus, xs = np.zeros((y.shape[0], lib.J), dtype=lib.dtype), np.zeros((y.shape[0], lib.nx), dtype=lib.dtype)
+    for k in range(y.shape[0]):
+        taus[k] = lib.step(s, y[k], r[k])
+        xs[k] = s.xhat[:]
+    return taus, xs
+
+
+def _reference_free_run(ref: JointsReference, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    s = ref.initial(y[0])
+    taus, xs = np.zeros((y.shape[0], len(ref.joints))), np.zeros((y.shape[0], sum(j.big_n for j in ref.joints)))
+    for k in range(y.shape[0]):
+        taus[k] = ref.step(s, y[k], r[k])
+        xs[k] = s.flat()
+    return taus, xs
+
+
+def _restart_ok(lib: JointsLibrary, s: ctypes.Structure, y: np.ndarray) -> bool:
+    """x̂ = (y_j, 0, …, 0) in every joint's block."""
+    want = np.zeros(lib.nx)
+    at = 0
+    for j, d in enumerate(lib.design.joints):
+        want[at] = lib.dtype(y[j])
+        at += d.N
+    return bool(np.array_equal(lib.xhat(s), want))
+
+
+def joints_api_checks(design: JointsDesign, lib: JointsLibrary, ref: JointsReference, y: np.ndarray, r: np.ndarray, samples: int = 200) -> list[Check]:
+    """init, M0(q), law + observe = step, run = K steps, and the fault paths (hold on a
+    non-finite y or r; restart from y on a NaN or an overflowing estimate, flagged on that
+    sample, then good), as ``api_checks`` for one joint."""
+    name = design.name
+    k_max = min(samples, y.shape[0] - 3)
+    a, b = lib.init(y[0]), lib.init(y[0])
+    init_ok = _restart_ok(lib, a, y[0]) and not any(a.u[:]) and a.faults == 0 and a.fault == 0
+    worst, taus = 0.0, []
+    tau_max = max(float(np.abs(r[:, :, 0]).max()), np.finfo(float).tiny)
+    for k in range(k_max):
+        t_law = lib.law(a, y[k], r[k])
+        lib.observe(a, y[k], t_law)
+        t_step = lib.step(b, y[k], r[k])
+        taus.append(t_step)
+        worst = max(
+            worst, float(np.abs(t_law - t_step).max()) / tau_max, float(max_rel(lib.xhat(a), lib.xhat(b), np.maximum(np.abs(lib.xhat(b)), 1e-300)).max())
+        )
+    tau_max = max(float(np.abs(taus).max()), np.finfo(float).tiny)
+    batch = lib.init(y[0])
+    run_ok = bool(np.array_equal(lib.run(batch, y[:k_max], r[:k_max]), np.array(taus)) and bytes(batch) == bytes(b))
+    qs = [y[k] for k in range(0, y.shape[0], max(1, y.shape[0] // 16))]
+    m_dev = max(float(np.abs(lib.inertia(q) - ref.m0(q.astype(lib.dtype).astype(float))).max() / np.abs(ref.m0(q)).max()) for q in qs)
+    # non-finite y, then r: hold x̂, the last τ, fault 1, counted; then good
+    held, last = lib.xhat(b), np.array(b.u[:])
+    bad_y = np.array(y[k_max], dtype=float)
+    bad_y[-1] = math.nan
+    bad_r = np.array(r[k_max], dtype=float)
+    bad_r[0, -1] = math.inf
+    hold_ok = np.array_equal(lib.step(b, bad_y, r[k_max]), last) and np.array_equal(lib.xhat(b), held) and b.fault == 1 and b.faults == 1
+    hold_ok = hold_ok and np.array_equal(lib.step(b, y[k_max], bad_r), last) and np.array_equal(lib.xhat(b), held) and b.fault == 1 and b.faults == 2
+    lib.step(b, y[k_max], r[k_max])
+    hold_ok = bool(hold_ok and b.fault == 0 and b.faults == 2)
+    rows = [
+        Check(name, "init: x^ = (y0_j, 0, ...), tau = 0", None, None, init_ok, "every joint's block; no faults"),
+        _row(name, "M0(q) = the reference's", m_dev, JOINTS_REPLAY_TOL, f"rel. to max|M0|; {len(qs)} recorded q"),
+        _row(name, "law + observe = step", worst, DOUBLE.replay, f"first {k_max} samples"),
+        Check(name, "run = K steps", None, None, run_ok, f"the same tau and state bits, first {k_max} samples"),
+        Check(name, "non-finite y or r: hold, last tau, flag", None, None, hold_ok, "fault = 1, faults counted"),
+    ]
+    # a NaN the law reads (x̂_0: the law's path), and the last two estimates of joint 0 at
+    # DBL_MAX (the observer's step overflows; the law reads them too when m < 3)
+    end = design.joints[0].N
+    for label, planted in (
+        ("NaN in x^: restart from y, flag", {0: math.nan}),
+        ("x^ overflowing in the step: restart, flag", dict.fromkeys((end - 2, end - 1), sys.float_info.max)),
+    ):
+        c = lib.init(y[0])
+        for k in range(k_max):
+            lib.step(c, y[k], r[k])
+        last = np.array(c.u[:])
+        for i, value in planted.items():
+            c.xhat[i] = value
+        ok = np.array_equal(lib.step(c, y[k_max], r[k_max]), last) and c.fault == 2 and _restart_ok(lib, c, y[k_max])
+        tau = lib.step(c, y[k_max + 1], r[k_max + 1])
+        ok = bool(ok and np.all(np.isfinite(tau)) and c.fault == 0)
+        rows.append(Check(name, label, None, None, ok, "on that sample fault = 2, then good"))
+    return rows

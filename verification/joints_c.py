@@ -18,13 +18,17 @@ from rftc.designer.errors import CheckFailed
 from rftc.designer.joints import JointsDesign
 from rftc.verification.cbuild import compile_shared
 
-_SIZEOF = "unsigned long {name}_sizeof_state(void) {{ return (unsigned long)sizeof({name}_state); }}\n"
+_SIZEOF = (
+    "unsigned long {name}_sizeof_state(void) {{ return (unsigned long)sizeof({name}_state); }}\n"
+    "long {name}_orders_(int i) {{ return i == 0 ? {upper}_J : i == 1 ? {upper}_N : {upper}_NX; }}\n"
+)
 
 
 class JointsLibrary:
     """One compiled multi-joint controller."""
 
-    def __init__(self, path: Path, design: JointsDesign) -> None:
+    def __init__(self, path: Path, design: JointsDesign, strict: bool = True) -> None:
+        """Load ``path``; ``strict``: a state layout other than the documented one raises (else ``layout_ok``)."""
         self.design = design
         self.J, self.n = design.J, design.n
         self.nx = sum(d.N for d in design.joints)
@@ -36,8 +40,12 @@ class JointsLibrary:
         self.State = type("JointsState", (ctypes.Structure,), {"_fields_": fields})
         sizeof = self.lib[f"{name}_sizeof_state"]
         sizeof.restype = ctypes.c_ulong
-        if sizeof() != ctypes.sizeof(self.State):
+        self.layout_ok = sizeof() == ctypes.sizeof(self.State)
+        if not self.layout_ok and strict:
             raise CheckFailed(f"{name}_state: sizeof {sizeof()} in C, {ctypes.sizeof(self.State)} in the ctypes mirror")
+        orders = self.lib[f"{name}_orders_"]
+        orders.restype, orders.argtypes = ctypes.c_long, [ctypes.c_int]
+        self.c_orders = (orders(0), orders(1), orders(2))  # J, n, NX as the C's header has them
         ptr = ctypes.POINTER(self.real)
         self._init = self._fn("init", [ctypes.c_void_p, ptr])
         self._step = self._fn("step", [ctypes.c_void_p, ptr, ptr, ptr])
@@ -104,13 +112,18 @@ def controller_folder(files: dict[str, str], design: JointsDesign, folder: Path 
         yield root
 
 
-def build_joints_library(files: dict[str, str], design: JointsDesign, folder: Path | None = None, defines: tuple[str, ...] = ()) -> JointsLibrary:
-    """Write ``files`` (the generated C, possibly with a planted fault), compile, load; in
-    ``folder`` when given (kept), else in a temporary folder removed once the library is
-    loaded (a loaded library outlives its file)."""
+def compile_joints_library(files: dict[str, str], design: JointsDesign, folder: Path) -> Path:
+    """Write ``files`` (the generated C, possibly with a planted fault) into ``folder`` and
+    compile the shared object, without loading it (``rftc verify`` loads it in children)."""
     with controller_folder(files, design, folder, "rftc-joints-") as root:
         name = design.name
         extra = root / f"{name}_sizeof.c"
-        extra.write_text(f'#include "{name}.h"\n' + _SIZEOF.format(name=name))
-        out = compile_shared([root / f"{name}.c", extra], [root], root / f"lib{name}.so", defines)
-        return JointsLibrary(out, design)
+        extra.write_text(f'#include "{name}.h"\n' + _SIZEOF.format(name=name, upper=name.upper()))
+        return compile_shared([root / f"{name}.c", extra], [root], root / f"lib{name}.so")
+
+
+def build_joints_library(files: dict[str, str], design: JointsDesign, folder: Path | None = None) -> JointsLibrary:
+    """Write ``files``, compile, load; in ``folder`` when given (kept), else in a temporary
+    folder removed once the library is loaded (a loaded library outlives its file)."""
+    with controller_folder(files, design, folder, "rftc-joints-") as root:
+        return JointsLibrary(compile_joints_library(files, design, root), design)

@@ -93,6 +93,16 @@ class ArmRun:
         return self.q - self.r[:, :, 0]
 
 
+def compile_loop(files: dict[str, str], design: JointsDesign, plant: Plant, folder: Path) -> Path:
+    """The controller's C (``files``) and the plant's in one shared object in ``folder``, not loaded."""
+    with controller_folder(files, design, folder, "rftc-jloop-") as root:
+        name = design.name
+        obj, plant_dir = plant_object(plant.model)  # the plant's C, compiled once per model and process
+        driver = _DRIVER.replace("@SENSOR_LINE@", sensor_line_source(design.J, plant.model.sensor.delay))
+        (root / "rftc_jdriver.c").write_text(driver.replace("@P@", name).replace("@U@", name.upper()))
+        return compile_shared([root / f"{name}.c", obj, root / "rftc_jdriver.c"], [root, plant_dir], root / f"libloop_{name}.so")
+
+
 class JointsCLoop:
     """A compiled loop of one controller's C and one plant model."""
 
@@ -100,12 +110,17 @@ class JointsCLoop:
         """Compile and load; in ``folder`` when given (kept), else in a temporary folder
         removed once the library is loaded (a loaded library outlives its file)."""
         with controller_folder(files, design, folder, "rftc-jloop-") as root:
-            name = design.name
-            obj, plant_dir = plant_object(plant.model)  # the plant's C, compiled once per model and process
-            driver = _DRIVER.replace("@SENSOR_LINE@", sensor_line_source(design.J, plant.model.sensor.delay))
-            (root / "rftc_jdriver.c").write_text(driver.replace("@P@", name).replace("@U@", name.upper()))
-            lib = compile_shared([root / f"{name}.c", obj, root / "rftc_jdriver.c"], [root, plant_dir], root / f"libloop_{name}.so")
-            self.lib = ctypes.CDLL(str(lib))
+            self._load(compile_loop(files, design, plant, root), design, plant)
+
+    @classmethod
+    def load(cls, path: Path, design: JointsDesign, plant: Plant) -> JointsCLoop:
+        """The loop compiled by :func:`compile_loop` into ``path`` (``rftc verify`` loads it in children)."""
+        loop = cls.__new__(cls)
+        loop._load(path, design, plant)
+        return loop
+
+    def _load(self, path: Path, design: JointsDesign, plant: Plant) -> None:
+        self.lib = ctypes.CDLL(str(path))
         self.plant, self.J = plant, design.J
         dp = ctypes.POINTER(ctypes.c_double)
         self.fn = self.lib.rftc_joints_loop

@@ -32,7 +32,6 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import Inertia, JointsDesign, derive_joints
 from rftc.designer.sensors import IDEAL
-from rftc.verification.cbuild import plant_object
 from rftc.verification.joints_c import build_joints_library
 from rftc.verification.joints_cloop import ArmRun, JointsCLoop, reference_arm_loop
 from rftc.verification.joints_loop import reference_stepper, replay, sinusoids
@@ -225,7 +224,7 @@ def run_study(design: JointsDesign, given: Mapping[str, Mapping[str, str]] | Non
     loads = rig_loads(design, samples)
     plant = arm_plant(rig, ts, SUBSTEPS)
     noise = noise_sequence(rig.sensor, samples, design.J)
-    ideal = plant if rig.sensor == IDEAL else _ideal_plant(design)
+    ideal = plant if rig.sensor == IDEAL else ideal_plant(design)
     variants = {"design": design, "decentralised": decentralised(design), "linear": design.baseline(), "linear_decentralised": decentralised(design.baseline())}
     runs: dict[str, dict[str, ArmRun]] = {}
     verifications: list[Verification] = []
@@ -251,32 +250,7 @@ def run_study(design: JointsDesign, given: Mapping[str, Mapping[str, str]] | Non
     return Study(runs, gain, verifications, window, c_files, errors)
 
 
-def _ideal_plant(design: JointsDesign) -> Plant:
+def ideal_plant(design: JointsDesign) -> Plant:
     """The rig's arm read through an ideal sensor: what the verification compares on."""
     rig = design.spec.rig
     return arm_plant(dataclasses.replace(rig, sensor=IDEAL), float(design.spec.ts), SUBSTEPS)
-
-
-def prepare_verify_joints(design: JointsDesign) -> None:
-    """Compile the plant's C that :func:`verify_joints` links, here: a forked child that
-    compiled it would leave its folder behind (it ends by ``os._exit``, and only this
-    process removes the folders at exit)."""
-    plant_object(_ideal_plant(design).model)
-
-
-def verify_joints(design: JointsDesign, given: dict[str, dict[str, str]] | None = None, experiment: int = 1) -> list[Verification]:
-    """``rftc verify`` of a multi-joint design: the design's and the baseline's C (``given``
-    by design name, else generated) against the reference on the rig's arm (experiment 1,
-    or 2 with the loads)."""
-    check_run(design)
-    ts = float(design.spec.ts)
-    samples = 2 * int(round(CLOSED_LOOP_S / ts))
-    r = rig_references(design, samples)
-    loads = rig_loads(design, samples) if experiment == 2 else None
-    plant = _ideal_plant(design)
-    out = []
-    for d in (design, design.baseline()):
-        files = (given or {}).get(d.name) or dict(generate_files(d))
-        loop = JointsCLoop(files, d, plant)
-        out.append(verify_design(d, files, loop, loop.run(r, ts, loads)))
-    return out

@@ -1,0 +1,87 @@
+"""``rftc verify`` of a multi-joint design runs the single joint's checks (issue 22, item 1;
+issue 27, "the arm's verify passes C that is wrong"): the bundled arm's C passes every one,
+and each planted fault, the single joint's and the arm's own, fails a check or is one
+CheckFailed naming the check that ran the planted code. Before, the arm's verify ran three
+numbers (replay and closed loop) and passed a segfaulting ``arm_run``, a NULL write in
+``arm_law`` and fault paths returning 1e30.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import pytest
+from joint_mutants import CRASHES, FAULTS, SINGLE_JOINT_FAULTS
+
+from rftc.designer.codegen import generate_files
+from rftc.designer.errors import CheckFailed
+from rftc.pipeline import certified_any
+from rftc.verification.checks import verify_joints_design
+from rftc.verification.joints_experiments import CLOSED_LOOP_S, ideal_plant, rig_references
+
+ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
+#: the checks that must be there, by name (the single joint's that have a meaning for J joints)
+CHECKS = {
+    "reference closed loop tracks q_r",
+    "C orders J, n, NX match the design",
+    "replay tau, one sample",
+    "replay x^, one sample",
+    "replay free-running tau, x^",
+    "closed loop max|q_C - q_ref|",
+    "closed loop error band",
+    "init: x^ = (y0_j, 0, ...), tau = 0",
+    "M0(q) = the reference's",
+    "law + observe = step",
+    "run = K steps",
+    "non-finite y or r: hold, last tau, flag",
+    "NaN in x^: restart from y, flag",
+    "x^ overflowing in the step: restart, flag",
+}
+
+
+@lru_cache(maxsize=1)
+def _setup():
+    design = certified_any(str(ARM))
+    samples = 2 * round(CLOSED_LOOP_S / float(design.spec.ts))
+    return design, rig_references(design, samples), ideal_plant(design)
+
+
+def _verify(mutate=None):
+    design, r, plant = _setup()
+    files = dict(generate_files(design))
+    if mutate is not None:
+        before = files["arm.c"]
+        files["arm.c"] = mutate(before, design.spec.inertia.kind)
+        assert files["arm.c"] != before
+    return verify_joints_design(design, files, r, None, plant, time_limit=60)
+
+
+def test_the_generated_arm_c_passes_every_check():
+    report = _verify()
+    assert {c.name for c in report.checks} == CHECKS
+    assert report.passed, [c for c in report.checks if not c.passed]
+
+
+@pytest.mark.parametrize("fault", sorted(FAULTS | SINGLE_JOINT_FAULTS))
+def test_a_planted_fault_fails_a_check(fault):
+    report = _verify((FAULTS | SINGLE_JOINT_FAULTS)[fault])
+    failed = [c.name for c in report.checks if not c.passed]
+    assert failed, f"{fault} passed every check"
+
+
+#: mutation -> the check that first calls the planted code
+FIRST_CALL = {
+    "null_write_in_step": "closed loop",
+    "abort_in_step": "closed loop",
+    "exit_in_step": "closed loop",
+    "null_write_in_law": "C API",
+    "null_write_in_run": "C API",
+    "abort_on_load": "load",
+}
+
+
+@pytest.mark.parametrize("crash", sorted(CRASHES))
+def test_c_that_takes_its_process_down_is_one_check_failed(crash):
+    with pytest.raises(CheckFailed, match=rf"^arm: check '{FIRST_CALL[crash]}' failed: the C (was killed by SIG|ended the process)"):
+        _verify(CRASHES[crash])
