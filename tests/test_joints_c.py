@@ -27,7 +27,7 @@ from rftc.verification.cbuild import build_library
 from rftc.verification.files import write_tree
 from rftc.verification.joints_c import build_joints_library
 from rftc.verification.joints_loop import c_stepper, closed_loop, reference_stepper, replay, sinusoids
-from rftc.verification.joints_reference import JointsReference
+from rftc.verification.reference import ChannelsReference
 
 KINDS = ("diagonal", "matrix", "model")
 #: the replay's bound on |C − reference| relative to each signal's largest value (double):
@@ -55,7 +55,7 @@ def recorded() -> tuple[np.ndarray, np.ndarray]:
     Its torque saturates at ±50 N·m and the arm swings wide (several rad): the replay then
     covers saturation and a wide range of q."""
     r = references()
-    run_ = closed_loop(reference_stepper(JointsReference(design("model")), np.zeros(2)), accel, r, TS, np.zeros(2), substeps=2)
+    run_ = closed_loop(reference_stepper(ChannelsReference(design("model")), np.zeros(2)), accel, r, TS, np.zeros(2), substeps=2)
     return run_.q, r
 
 
@@ -146,13 +146,13 @@ def test_model_m0_in_c_is_the_arm_model(tmp_path):
 @pytest.mark.parametrize("scheme", ["euler", "rk4"])
 def test_replay_agrees_with_the_reference(tmp_path, kind, scheme):
     d = design(kind, scheme)
-    result = replay(library(d, tmp_path), JointsReference(d), *recorded())
+    result = replay(library(d, tmp_path), ChannelsReference(d), *recorded())
     assert result.passes(REPLAY_TOL), result
 
 
 def test_float_replay_agrees_to_float_precision(tmp_path):
     d = design("model", "euler", "float")
-    result = replay(library(d, tmp_path), JointsReference(d), *recorded())
+    result = replay(library(d, tmp_path), ChannelsReference(d), *recorded())
     assert result.passes(1e-4), result
 
 
@@ -163,7 +163,7 @@ def test_closed_loop_c_follows_the_reference_and_tracks(tmp_path, kind):
     d = design(kind, limit=1000)
     r = references(3000)
     c_run = closed_loop(c_stepper(library(d, tmp_path), np.zeros(2)), accel, r, TS, np.zeros(2), substeps=2)
-    ref_run = closed_loop(reference_stepper(JointsReference(d), np.zeros(2)), accel, r, TS, np.zeros(2), substeps=2)
+    ref_run = closed_loop(reference_stepper(ChannelsReference(d), np.zeros(2)), accel, r, TS, np.zeros(2), substeps=2)
     assert np.max(np.abs(c_run.q - ref_run.q)) < 1e-9  # rad; amplitudes 0.1 and 0.06
     if kind == "model":  # and it tracks over the last 0.1 s (measured 5e-7 rad)
         assert np.max(np.abs(c_run.error[2000:])) < 1e-5
@@ -202,7 +202,7 @@ def test_run_is_k_steps(tmp_path):
 @pytest.mark.parametrize("fault", sorted(FAULTS))
 def test_planted_faults_fail_the_replay(tmp_path, kind, fault):
     d = design(kind)
-    result = replay(library(d, tmp_path, FAULTS[fault], kind), JointsReference(d), *recorded())
+    result = replay(library(d, tmp_path, FAULTS[fault], kind), ChannelsReference(d), *recorded())
     assert not result.passes(REPLAY_TOL), result
     # and by far: the fault's size, not the tolerance, decides
     assert max(result.tau, result.xhat) > 100 * REPLAY_TOL
@@ -225,7 +225,7 @@ def test_the_reference_sees_an_m0_that_differs_from_the_c():
     off = m.copy()
     off[0, 1] = off[1, 0] = m[0, 1] * (1 + 1e-6)
     y, r = recorded()
-    a, b = JointsReference(d), JointsReference(d, lambda q: off)
+    a, b = ChannelsReference(d), ChannelsReference(d, lambda q: off)
     sa, sb = a.initial(y[0]), b.initial(y[0])
     ta = np.array([a.step(sa, y[k], r[k]) for k in range(200)])
     tb = np.array([b.step(sb, y[k], r[k]) for k in range(200)])

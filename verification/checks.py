@@ -56,10 +56,9 @@ from rftc.verification.joints_c import JointsLibrary, compile_joints_library
 from rftc.verification.joints_cloop import JointsCLoop, compile_loop, reference_arm_loop
 from rftc.verification.joints_loop import reference_stepper
 from rftc.verification.joints_loop import replay as joints_replay
-from rftc.verification.joints_reference import JointsReference
 from rftc.verification.plants import Plant
 from rftc.verification.reference import SCHEMES as REFERENCE_SCHEMES
-from rftc.verification.reference import ReferenceScheme
+from rftc.verification.reference import ChannelsReference, ReferenceScheme
 from rftc.verification.reference_loop import Trajectory
 from rftc.verification.roundoff import SAFETY, Spread, band_deviation, max_rel
 from rftc.verification.sensors import noise_sequence
@@ -424,7 +423,7 @@ def verify_joints_design(
     design: JointsDesign, files: dict[str, str], r: np.ndarray, loads: np.ndarray | None, plant: Plant, time_limit: float | None = None
 ) -> VerificationReport:
     """Every check of ``verify_design`` that has a meaning for J joints, on the C in ``files``
-    against the reference of eq. 20 (``joints_reference``), on ``plant`` (the rig's arm with
+    against the reference of eq. 20 (``reference.ChannelsReference``), on ``plant`` (the rig's arm with
     an ideal sensor) over the references ``r`` (K×J×(n+1)) and ``loads``. Each check that
     calls the C runs in its own child (``c_child``)."""
     from rftc.verification.joints_experiments import CLOSED_LOOP_TOL
@@ -433,7 +432,7 @@ def verify_joints_design(
     report = VerificationReport(name, "generated")
     samples = r.shape[0]
     seconds = default_time_limit(samples) if time_limit is None else time_limit
-    ref = JointsReference(design)
+    ref = ChannelsReference(design)
     start = time.perf_counter()
     ref_run = reference_arm_loop(reference_stepper(ref, np.zeros(design.J)), plant, r, ts, loads)
     report.timings["reference"] = time.perf_counter() - start
@@ -514,7 +513,7 @@ def _free_run(lib: JointsLibrary, y: np.ndarray, r: np.ndarray) -> tuple[np.ndar
     return taus, xs
 
 
-def _reference_free_run(ref: JointsReference, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _reference_free_run(ref: ChannelsReference, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s = ref.initial(y[0])
     taus, xs = np.zeros((y.shape[0], len(ref.joints))), np.zeros((y.shape[0], sum(j.big_n for j in ref.joints)))
     for k in range(y.shape[0]):
@@ -533,7 +532,7 @@ def _restart_ok(lib: JointsLibrary, s: ctypes.Structure, y: np.ndarray) -> bool:
     return bool(np.array_equal(lib.xhat(s), want))
 
 
-def joints_api_checks(design: JointsDesign, lib: JointsLibrary, ref: JointsReference, y: np.ndarray, r: np.ndarray, samples: int = 200) -> list[Check]:
+def joints_api_checks(design: JointsDesign, lib: JointsLibrary, ref: ChannelsReference, y: np.ndarray, r: np.ndarray, samples: int = 200) -> list[Check]:
     """init, M0(q), law + observe = step, run = K steps, and the fault paths (hold on a
     non-finite y or r; restart from y on a NaN or an overflowing estimate, flagged on that
     sample, then good), as ``api_checks`` for one joint."""

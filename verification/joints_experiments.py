@@ -10,7 +10,7 @@ at q = 0):
 Variants: the design, the same laws with M0 decentralised (the nominal M(0)'s diagonal),
 the linear baseline (eq. 21) with the design's M0, and the linear baseline decentralised.
 
-Verification: the C against the independent reference (``joints_reference``), on the same
+Verification: the C against the independent reference (``reference.ChannelsReference``), on the same
 plant with an ideal sensor (as for one joint, ``checks.verify_design``: with an encoder a
 1e-8 rad difference moves a reading by a count now and then and the loops part ways): a
 sample-synchronous replay of the C loop's recorded y, and the two closed loops side by
@@ -35,10 +35,10 @@ from rftc.designer.sensors import IDEAL
 from rftc.verification.joints_c import build_joints_library
 from rftc.verification.joints_cloop import ArmRun, JointsCLoop, reference_arm_loop
 from rftc.verification.joints_loop import reference_stepper, replay, sinusoids
-from rftc.verification.joints_reference import JointsReference
 from rftc.verification.plant_arm import arm_plant
 from rftc.verification.plant_kinds import MAX_SAMPLES, MIN_SAMPLES, plant_kind
 from rftc.verification.plants import Plant
+from rftc.verification.reference import ChannelsReference
 from rftc.verification.sensors import noise_sequence
 
 GAIN_FACTORS = (0.85, 0.9, 1.0, 5.0)  # the paper's experiment 3
@@ -122,7 +122,7 @@ def gain_error_range(design: JointsDesign, m0: JointsDesign) -> tuple[float, flo
     (M depends on q only through the angles between links): the gain factors the lumped
     disturbance must absorb, f = 1 when M0 is exact (the single link's f of experiment 3)."""
     from rftc.designer.arm_model import inertia
-    from rftc.verification.joints_reference import nominal_inertia
+    from rftc.verification.reference import nominal_inertia
 
     true = design.spec.rig.true_arm().map(float)
     m0_of = nominal_inertia(m0)
@@ -185,7 +185,7 @@ def check_run(design: JointsDesign) -> None:
 def verify_design(design: JointsDesign, files: dict[str, str], loop: JointsCLoop, recorded: ArmRun) -> Verification:
     """Replay the C loop's y against the reference; then both closed loops side by side."""
     ts = float(design.spec.ts)
-    ref = JointsReference(design)
+    ref = ChannelsReference(design)
     lib = build_joints_library(files, design)
     k = int(round(CLOSED_LOOP_S / ts))
     rep = replay(lib, ref, recorded.y[: 2 * k], recorded.r[: 2 * k])

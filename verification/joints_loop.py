@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rftc.verification.joints_c import JointsLibrary
-from rftc.verification.joints_reference import JointsReference
+from rftc.verification.reference import ChannelsReference
 
 Accel = Callable[[np.ndarray, np.ndarray, np.ndarray, float], np.ndarray]
 
@@ -77,7 +77,7 @@ def c_stepper(lib: JointsLibrary, q0: np.ndarray) -> Callable[[np.ndarray, np.nd
     return lambda y, r: lib.step(state, y, r)
 
 
-def reference_stepper(ref: JointsReference, q0: np.ndarray) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+def reference_stepper(ref: ChannelsReference, q0: np.ndarray) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     state = ref.initial(q0)
     return lambda y, r: ref.step(state, y, r)
 
@@ -96,7 +96,7 @@ class ReplayResult:
         return self.tau <= tol and self.xhat <= tol
 
 
-def replay(lib: JointsLibrary, ref: JointsReference, y: np.ndarray, r: np.ndarray) -> ReplayResult:
+def replay(lib: JointsLibrary, ref: ChannelsReference, y: np.ndarray, r: np.ndarray) -> ReplayResult:
     """Sample-synchronous replay of recorded y (K×J), r (K×J×(n+1)). The reference reads
     the inputs as the C does, rounded to its scalar type, so that what differs is the
     arithmetic and not the measurement (|e|^(kι+1) is steep at e = 0)."""

@@ -25,14 +25,18 @@ design of the same structure (orders, scheme, which powers are exactly 1, satura
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
+import numpy as np
 
+from rftc.designer.arm_model import inertia
 from rftc.designer.design import Design
+from rftc.designer.joints import JointsDesign
 
 
 def sig(z: ca.SX, power: ca.SX, linear: bool) -> ca.SX:
@@ -273,3 +277,142 @@ class ReferenceController:
     def initial_state(self, y0: float) -> list[float]:
         """x̂_0 = y_0, every other estimate 0 (DESIGN.md §3)."""
         return [float(y0)] + [0.0] * (self.structure.N - 1)
+
+
+# ---- J channels coupled through M0(q): eq. (20), the n-link form (DESIGN.md §9) ----
+#
+# Per joint j the single joint's law (eq. 12) gives the commanded acceleration v_j (ψ0 = 1,
+# no saturation of v); the torque is τ = M0(q)·v, each τ_j saturated to its own bounds, and
+# joint j's observer (eq. 11, ψ0 = 1) is fed the applied acceleration a_j = (M0(q)⁻¹·τ)_j,
+# with q = y the measured positions. Sample order: predictor (τ_k from x̂_k, then x̂_{k+1}).
+# M0 is the spec's constant matrix, or the arm model's inertia(q) in SX at the measured q.
+# For J = 1 and M0 = 1/ψ0 these are the single joint's equations: u = v/ψ0 and ψ0·u.
+
+
+def _m0_sx(design: JointsDesign, q: ca.SX) -> ca.SX:
+    spec = design.spec
+    if spec.inertia.kind == "model":
+        assert spec.model is not None
+        rows = inertia([q[j] for j in range(design.J)], spec.model.map(float), ca)
+        return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+    assert spec.inertia.matrix is not None
+    return ca.SX(ca.DM([[float(v) for v in row] for row in spec.inertia.matrix]))
+
+
+@dataclass
+class RefState:
+    """The reference's state of J joints: each joint's estimate, the last applied τ, the faults."""
+
+    xhat: list[np.ndarray]
+    u: np.ndarray
+    fault: int = 0
+    faults: int = 0
+
+    def flat(self) -> np.ndarray:
+        return np.concatenate(self.xhat)
+
+
+@dataclass(frozen=True)
+class _Channel:
+    big_n: int
+    offset: int
+
+
+class ChannelsReference:
+    """Eqs. (11), (12) for the J channels of a :class:`~rftc.designer.joints.JointsDesign`,
+    coupled by eq. (20), in CasADi SX; ``m0`` (q -> J×J array) overrides M0(q)."""
+
+    def __init__(self, design: JointsDesign, m0: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+        self.design, big_j, n = design, design.J, design.n
+        self.scheme = design.joints[0].spec.codegen.scheme
+        if self.scheme not in EXPLICIT:
+            raise ValueError(f"the multi-joint reference takes {', '.join(EXPLICIT)}, not {self.scheme}")
+        self.joints, offset = [], 0
+        for d in design.joints:
+            self.joints.append(_Channel(d.N, offset))
+            offset += d.N
+        nx = offset
+        xhat, y, r, tau_in = ca.SX.sym("xhat", nx), ca.SX.sym("y", big_j), ca.SX.sym("r", big_j * (n + 1)), ca.SX.sym("tau", big_j)
+        m = ca.SX(ca.DM(np.asarray(m0(np.zeros(big_j)), dtype=float))) if m0 is not None and _constant(m0, big_j) else None
+        if m0 is not None and m is None:
+            raise ValueError("m0 overrides M0 by a constant matrix only")
+        m = _m0_sx(design, y) if m is None else m
+        laws, updates = [], []
+        for j, d in enumerate(design.joints):
+            c = ReferenceController.from_design(d)
+            s = dataclasses.replace(c.structure, has_u_min=False, has_u_max=False)
+            p = list(c.params)
+            p[2 * s.n + 2 * s.N] = 1.0  # ψ0: v is the commanded acceleration, a_j enters as it is
+            laws.append((s, ca.DM(p), j))
+        x_of = lambda x, j: x[self.joints[j].offset : self.joints[j].offset + self.joints[j].big_n]  # noqa: E731
+
+        def law(x: ca.SX) -> ca.SX:
+            v = ca.vertcat(*[control_law(s, x_of(x, j), r[j * (n + 1) : (j + 1) * (n + 1)], p) for s, p, j in laws])
+            tau = ca.mtimes(m, v)
+            out = []
+            for j, d in enumerate(design.joints):
+                t, ctrl = tau[j], d.spec.controller
+                if ctrl.u_min is not None:
+                    t = ca.fmax(t, float(ctrl.u_min))
+                if ctrl.u_max is not None:
+                    t = ca.fmin(t, float(ctrl.u_max))
+                out.append(t)
+            return ca.vertcat(*out)
+
+        def observe(x: ca.SX, tau: ca.SX) -> ca.SX:
+            a = ca.solve(m, tau)
+            for s, p, j in laws:
+                updates.append(observer_update(s, x_of(x, j), y[j], a[j], p))
+            return ca.vertcat(*updates)
+
+        tau = law(xhat)
+        self._step = ca.Function("ref_joints_step", [xhat, y, r], [tau, observe(xhat, tau)])
+        self._law = ca.Function("ref_joints_law", [xhat, y, r], [tau])
+        updates.clear()
+        self._observe = ca.Function("ref_joints_observe", [xhat, y, tau_in], [observe(xhat, tau_in)])
+        self._m0 = ca.Function("ref_m0", [y], [m])
+
+    def m0(self, q: np.ndarray) -> np.ndarray:
+        """M0(q) as the controller sees it."""
+        return np.array(self._m0(np.asarray(q, dtype=float)), dtype=float)
+
+    def initial(self, y0: np.ndarray) -> RefState:
+        xs, fault = [], 0
+        for ch, y in zip(self.joints, y0):
+            x = np.zeros(ch.big_n)
+            if math.isfinite(y):
+                x[0] = y
+            else:
+                fault = 1
+            xs.append(x)
+        return RefState(xs, np.zeros(len(self.joints)), fault, fault)
+
+    def state_from(self, flat: np.ndarray, u: np.ndarray) -> RefState:
+        """A state with the given flat estimate (the C's layout: joint blocks in order)."""
+        return RefState([np.array(flat[ch.offset : ch.offset + ch.big_n], dtype=float) for ch in self.joints], np.array(u, dtype=float))
+
+    def step(self, s: RefState, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """One sample; updates ``s`` in place and returns the applied τ. Non-finite input
+        holds the state and the last τ (fault 1); a non-finite τ does the same (fault 2)."""
+        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(r))):
+            s.fault, s.faults = 1, s.faults + 1
+            return s.u.copy()
+        tau, x_next = self._step(s.flat(), np.asarray(y, dtype=float), np.asarray(r, dtype=float).ravel())
+        tau = np.array(tau, dtype=float).ravel()
+        if not np.all(np.isfinite(tau)):
+            s.fault, s.faults = 2, s.faults + 1
+            return s.u.copy()
+        x = np.array(x_next, dtype=float).ravel()
+        s.xhat = [x[ch.offset : ch.offset + ch.big_n] for ch in self.joints]
+        s.u, s.fault = tau, 0
+        return tau.copy()
+
+
+def _constant(m0: Callable[[np.ndarray], np.ndarray], big_j: int) -> bool:
+    """An override of M0 is taken as a constant matrix (the tests' use): the same at two q."""
+    return bool(np.array_equal(np.asarray(m0(np.zeros(big_j))), np.asarray(m0(np.ones(big_j)))))
+
+
+def nominal_inertia(design: JointsDesign) -> Callable[[np.ndarray], np.ndarray]:
+    """q -> M0(q) as the controller sees it, in floats."""
+    return ChannelsReference(design).m0
