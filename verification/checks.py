@@ -54,8 +54,8 @@ from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, expe
 from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
 from rftc.verification.joints_c import JointsLibrary, compile_joints_library
 from rftc.verification.joints_cloop import JointsCLoop, compile_loop, reference_arm_loop
-from rftc.verification.joints_loop import reference_stepper
-from rftc.verification.joints_loop import replay as joints_replay
+from rftc.verification.joints_loop import c_run, reference_stepper
+from rftc.verification.joints_loop import compare as joints_compare
 from rftc.verification.plants import Plant
 from rftc.verification.reference import SCHEMES as REFERENCE_SCHEMES
 from rftc.verification.reference import ChannelsReference, ReferenceScheme
@@ -457,11 +457,15 @@ def verify_joints_design(
             return report
         run = compiled.call(design, "closed loop", lambda lib, loop: loop.run(r, ts, loads))
         report.timings["C closed loop"] = run.seconds
-        rep, free = compiled.call(design, "replay", lambda lib, loop: (joints_replay(lib, ref, run.y, r), _free_run(lib, run.y, r)))
-        ref_free = _reference_free_run(ref, run.y.astype(free[0].dtype).astype(float), r.astype(free[0].dtype).astype(float))
+        # the C's run in a child; the reference's sample-synchronous and free runs here
+        dtype = np.float32 if _real_of(design) == "float" else np.float64
+        y_c, r_c = run.y.astype(dtype).astype(float), r.astype(dtype).astype(float)
+        c = compiled.call(design, "replay", lambda lib, loop: c_run(lib, y_c, r_c))
+        rep = joints_compare(ref, c, run.y, r, dtype)
+        ref_free = _reference_free_run(ref, y_c, r_c)
         free_dev = max(
-            float(max_rel(free[0], ref_free[0], np.abs(ref_free[0]).max(axis=0)).max()),
-            float(max_rel(free[1], ref_free[1], np.abs(ref_free[1]).max(axis=0)).max()),
+            float(max_rel(c.tau, ref_free[0], np.abs(ref_free[0]).max(axis=0)).max()),
+            float(max_rel(c.xhat, ref_free[1], np.abs(ref_free[1]).max(axis=0)).max()),
         )
         bands = [(float(e.min()), float(e.max())) for e in (run.error[half].T)]
         ref_bands = [(float(e.min()), float(e.max())) for e in (ref_run.error[half].T)]
@@ -501,16 +505,6 @@ def _sensed_row(design: JointsDesign, files: dict[str, str], r: np.ndarray, load
     half = slice(r.shape[0] // 2, None)
     dev = max(band_deviation(b, (float(e.min()), float(e.max()))) for b, e in zip(ref_bands, run.error[half].T))
     return _row(design.name, f"band with the {design.spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands")
-
-
-def _free_run(lib: JointsLibrary, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The C from init on the recorded y: τ (K×J) and x̂ after each sample (K×NX)."""
-    s = lib.init(y[0])
-    taus, xs = np.zeros((y.shape[0], lib.J), dtype=lib.dtype), np.zeros((y.shape[0], lib.nx), dtype=lib.dtype)
-    for k in range(y.shape[0]):
-        taus[k] = lib.step(s, y[k], r[k])
-        xs[k] = s.xhat[:]
-    return taus, xs
 
 
 def _reference_free_run(ref: ChannelsReference, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,6 @@ does not compound (DESIGN.md §3).
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -96,26 +95,51 @@ class ReplayResult:
         return self.tau <= tol and self.xhat <= tol
 
 
-def replay(lib: JointsLibrary, ref: ChannelsReference, y: np.ndarray, r: np.ndarray) -> ReplayResult:
-    """Sample-synchronous replay of recorded y (K×J), r (K×J×(n+1)). The reference reads
-    the inputs as the C does, rounded to its scalar type, so that what differs is the
-    arithmetic and not the measurement (|e|^(kι+1) is steep at e = 0)."""
-    y = y.astype(lib.dtype).astype(float)
-    r = r.astype(lib.dtype).astype(float)
-    state = lib.init(y[0])
+@dataclass(frozen=True)
+class CRun:
+    """The C run from init on recorded inputs: the state before each sample (x̂, u) and
+    what the sample gave (τ, x̂ after it). Made in the child that runs the C; compared
+    with the reference in the parent (:func:`compare`)."""
+
+    xhat_before: np.ndarray  # K×NX
+    u_before: np.ndarray  # K×J
+    tau: np.ndarray  # K×J
+    xhat: np.ndarray  # K×NX, after each sample
+
+
+def c_run(lib: JointsLibrary, y: np.ndarray, r: np.ndarray) -> CRun:
+    """``lib``'s step from init over recorded y (K×J), r (K×J×(n+1)), the inputs as the C reads them."""
     samples = y.shape[0]
-    taus_c, taus_r = np.zeros_like(y), np.zeros_like(y)
-    xs_c, xs_r = np.zeros((samples, lib.nx)), np.zeros((samples, lib.nx))
+    state = lib.init(y[0])
+    out = CRun(np.zeros((samples, lib.nx)), np.zeros((samples, lib.J)), np.zeros((samples, lib.J)), np.zeros((samples, lib.nx)))
     for k in range(samples):
-        mirror = ref.state_from(lib.xhat(state), np.array(state.u[:]))
-        before = copy.copy(mirror)
+        out.xhat_before[k], out.u_before[k] = lib.xhat(state), state.u[:]
+        out.tau[k] = lib.step(state, y[k], r[k])
+        out.xhat[k] = lib.xhat(state)
+    return out
+
+
+def compare(ref: ChannelsReference, c: CRun, y: np.ndarray, r: np.ndarray, dtype: type = np.float64) -> ReplayResult:
+    """Sample-synchronous replay: at every sample the reference starts from the C's own
+    state, so a difference is that sample's alone and does not compound. The reference
+    reads the inputs as the C does, rounded to its scalar type ``dtype``, so that what
+    differs is the arithmetic and not the measurement (|e|^(kι+1) is steep at e = 0)."""
+    y = y.astype(dtype).astype(float)
+    r = r.astype(dtype).astype(float)
+    samples = y.shape[0]
+    taus_r, xs_r = np.zeros_like(c.tau), np.zeros_like(c.xhat)
+    for k in range(samples):
+        before = ref.state_from(c.xhat_before[k], c.u_before[k])
         taus_r[k] = ref.step(before, y[k], r[k])
         xs_r[k] = before.flat()
-        taus_c[k] = lib.step(state, y[k], r[k])
-        xs_c[k] = lib.xhat(state)
     tau_scale = np.maximum(np.max(np.abs(taus_r), axis=0), 1e-300)
     x_scale = np.maximum(np.max(np.abs(xs_r), axis=0), 1e-300)
-    dtau = np.abs(taus_c - taus_r) / tau_scale
-    dx = np.abs(xs_c - xs_r) / x_scale
+    dtau = np.abs(c.tau - taus_r) / tau_scale
+    dx = np.abs(c.xhat - xs_r) / x_scale
     worst = int(np.argmax(np.maximum(dtau.max(axis=1), dx.max(axis=1))))
     return ReplayResult(float(dtau.max()), float(dx.max()), samples, worst)
+
+
+def replay(lib: JointsLibrary, ref: ChannelsReference, y: np.ndarray, r: np.ndarray) -> ReplayResult:
+    """:func:`c_run` then :func:`compare`, in one process."""
+    return compare(ref, c_run(lib, y.astype(lib.dtype).astype(float), r.astype(lib.dtype).astype(float)), y, r, lib.dtype)
