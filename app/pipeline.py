@@ -19,7 +19,8 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
 from rftc.designer.joints import JointsDesign, derive_joints, load_any_spec, validate_joints
 from rftc.designer.spec import Spec, load_spec
-from rftc.designer.tunable import at_values, value_in_c
+from rftc.designer.spec_at import at_values
+from rftc.designer.tunable import value_in_c
 
 if TYPE_CHECKING:  # CasADi loads only when a verification runs
     from rftc.verification.checks import VerificationReport

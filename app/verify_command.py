@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.numbers import parse_number
-from rftc.designer.tunable import at_values
+from rftc.designer.spec_at import at_values
 from rftc.pipeline import certified_any, verify
 from rftc.verification.paper_facts import PAPER_EXP1_BANDS, PAPER_KIND
 

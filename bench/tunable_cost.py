@@ -37,10 +37,11 @@ sys.path.insert(0, str(ROOT / "tests"))
 from rftc.designer.codegen import generate_files  # noqa: E402
 from rftc.designer.design import Design, derive  # noqa: E402
 from rftc.designer.spec import parse_spec  # noqa: E402
+from rftc.designer.spec_at import at_values  # noqa: E402
 from rftc.designer.targets.c99 import STRICT_CFLAGS  # noqa: E402
 from rftc.designer.targets.c99_print import C99Printer  # noqa: E402
 from rftc.designer.targets.c99_tune import sections  # noqa: E402
-from rftc.designer.tunable import at_values, c_name, value_in_c  # noqa: E402
+from rftc.designer.tunable import c_name, value_in_c  # noqa: E402
 from rftc.verification.cbuild import build_library  # noqa: E402
 from rftc.verification.files import write_tree  # noqa: E402
 

@@ -23,10 +23,11 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
 from rftc.designer.errors import EXIT_BAD_INPUT, SpecError
 from rftc.designer.spec import parse_spec
+from rftc.designer.spec_at import at_values
 from rftc.designer.targets.c99 import state_layout
 from rftc.designer.targets.c99_print import C99Printer
 from rftc.designer.targets.c99_tune import sections
-from rftc.designer.tunable import OK, OUTSIDE, UNREPRESENTABLE, at_values, value_in_c
+from rftc.designer.tunable import OK, OUTSIDE, UNREPRESENTABLE, value_in_c
 from rftc.verification.cbuild import CLibrary, build_library, state_type
 from rftc.verification.files import write_tree
 

@@ -11,9 +11,10 @@ from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
 from rftc.designer.spec import parse_spec
+from rftc.verification.loop_step import loop_step
 from rftc.verification.plant_chain import chain_plant
 from rftc.verification.reference import ReferenceController, controller_functions
-from rftc.verification.reference_loop import CHUNK, STOP_CHECK, Signals, loop_step, simulate
+from rftc.verification.reference_loop import CHUNK, STOP_CHECK, Signals, simulate
 
 
 def _design(n: int, m: int, **changes):

@@ -1,6 +1,6 @@
 """The reference loop's one-sample step, CasADi's own C of it, compiled: the same values, faster.
 
-``reference_loop.loop_step`` is a flat SX function; CasADi's SX virtual machine evaluates
+``loop_step.loop_step`` is a flat SX function; CasADi's SX virtual machine evaluates
 its instruction list one operation at a time. ``casadi.CodeGenerator`` prints that same
 instruction list as C, one statement per operation in the same order, calling the same libm
 functions, so compiled without contraction into fused multiply-adds (``-ffp-contract=off``)
@@ -29,6 +29,7 @@ import numpy as np
 from rftc.designer.errors import CheckFailed
 from rftc.verification.background_cc import BackgroundCompile, process_folder
 from rftc.verification.cbuild import CC_FLAGS, find_compiler
+from rftc.verification.loop_step import loop_step
 from rftc.verification.plants import PlantModel
 from rftc.verification.reference import ControllerStructure
 
@@ -130,8 +131,6 @@ def _enabled() -> str | None:
 
 def start_compiles(keys: Iterable[LoopKey]) -> None:
     """Start compiling the step of each (plant model, controller structure) in the background."""
-    from rftc.verification.reference_loop import loop_step
-
     cc = _enabled()
     if cc is None:
         return
