@@ -19,6 +19,7 @@ from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import TS, get_scheme
 from rftc.designer.targets import BANNER_MARK, StateField, Target
 from rftc.designer.targets.c99_print import POW_ACCURACY, SCALARS, C99Printer, SolveFunction
+from rftc.designer.targets.c99_tunable import TUNABLE_OFF, TunableC
 
 #: Warnings beyond -Wall -Wextra -Wpedantic that embedded users turn on: every generated C
 #: file (controller, example, wrappers; double and float) is written to pass them too.
@@ -47,22 +48,6 @@ TUNABLE_LAYOUT = (
 def state_layout(tunable: bool) -> tuple[StateField, ...]:
     """The members of ``NAME_state``: with the gains and parameters when ``tunable``."""
     return STATE_LAYOUT + TUNABLE_LAYOUT if tunable else STATE_LAYOUT
-
-
-@dataclass(frozen=True)
-class TunableC:
-    """What ``codegen.tunable`` adds to the templates (``c99_tune``); all empty when it is off."""
-
-    defines: list[str]
-    declarations: list[str]
-    init_lines: list[str]
-    functions: list[str]
-    observer_param: str
-    law_param: str
-    law_arg: str
-
-
-TUNABLE_OFF = TunableC([], [], [], [], "", "", "")
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
 from rftc.designer.numbers import format_fraction as ff
-from rftc.designer.targets.c99 import TUNABLE_OFF, TunableC
+from rftc.designer.targets.c99_tunable import TUNABLE_OFF, TunableC
 
 if TYPE_CHECKING:
     import sympy
