@@ -14,14 +14,14 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from rftc.build_output import finish, precheck
 from rftc.designer.design import Design
-from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
+from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.spec_text import read_spec_text
 from rftc.designer.targets import BANNER_MARK
 from rftc.designer.templating import render
-from rftc.output import check_target, write_files
-from rftc.pipeline import CFiles, certified_any, generate, prepare_verify, verify_tasks
+from rftc.pipeline import certified_any, generate, prepare_verify, verify_tasks
 
 if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
     from rftc.document import Section
@@ -260,32 +260,6 @@ def generate_both(design: Design | JointsDesign) -> dict[str, dict[str, str]]:
     """The C of the design and of its linear baseline, by design name: generated once per
     build, for the folder's check and for what the build verifies and writes."""
     return {d.name: dict(generate(d)) for d in (design, design.baseline())}  # type: ignore[misc]
-
-
-def precheck(out: str, figures: list[str], c_files: CFiles | None, force: bool) -> None:
-    """Refuse a DIR holding foreign files where rftc will write, before the long steps run:
-    the report's files, ``figures`` and, unless None, the C under ``c/NAME/``."""
-    names = ["report.html", "report.md", "results.json", *figures]
-    names += [f"c/{name}/{fname}" for name, generated in (c_files or {}).items() for fname in generated]
-    check_target(out, names, force)
-
-
-def finish(command: str, args: argparse.Namespace, files: dict[str, str | bytes], c_files: CFiles | None, passed: bool, start: float) -> int:
-    """Write ``files`` (and, unless None, ``c_files`` under ``c/NAME/``) into DIR in one move,
-    say so, and return the exit code: 1 when a verification check failed."""
-    for name, generated in (c_files or {}).items():
-        files.update({f"c/{name}/{fname}": text for fname, text in generated.items()})
-    out = Path(args.output)
-    write_files(args.output, files, force=args.force)
-    total = time.perf_counter() - start
-    print(
-        f"rftc {command}: wrote {len(files)} files to {out} in {total:.1f} s; open {out / 'report.html'} in a browser"
-        + (f"; the C is in {out / 'c'}" if c_files else "")
-    )
-    if not passed:
-        print(f"rftc {command}: verification failed; see the Verification section of the report", file=sys.stderr)
-        return EXIT_CHECK_FAILED
-    return EXIT_OK
 
 
 def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:

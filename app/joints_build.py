@@ -15,7 +15,7 @@ import math
 import sys
 import time
 
-from rftc.build_command import finish, precheck
+from rftc.build_output import finish, precheck
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.targets import BANNER_MARK
