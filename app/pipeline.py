@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
+from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsDesign, derive_joints, load_any_spec, validate_joints
 from rftc.designer.spec import Spec, load_spec
 from rftc.designer.spec_at import at_values
@@ -145,7 +146,7 @@ def designs_to_verify(design: Design) -> list[Design]:
 
 
 def verify(
-    design: Design,
+    design: Design | JointsDesign,
     c_files: CFiles | None = None,
     c_dir: Path | None = None,
     experiment: int = 1,
@@ -165,13 +166,56 @@ def verify(
     designs are verified side by side on ``pool`` (a fresh default one when None).
     The C runs in child processes, each check's run at most ``time_limit`` seconds
     (default: scaled to the experiment's samples, ``rftc.verification.c_child``).
+    A multi-joint design (J > 1) gets the same checks that have a meaning for J joints
+    (``checks.verify_joints_design``) on the rig's arm; ``pool`` and ``settings`` do not
+    apply to it (its C has no setters).
     """
     from rftc.verification.pool import call, shared
+
+    if isinstance(design, JointsDesign):
+        if settings:
+            raise SpecError("--set", "must name a parameter of codegen.tunable (none: a multi-joint design's gains are compiled in)", next(iter(settings)))
+        return verify_joints(design, c_files, c_dir, experiment, time_limit)
 
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp:
         tasks = verify_tasks(design, Path(tmp), c_files, c_dir, experiment, settings, time_limit)
         with shared(pool) as p:
             return p.map(call, tasks)
+
+
+def verify_joints(
+    design: JointsDesign, c_files: CFiles | None = None, c_dir: Path | None = None, experiment: int = 1, time_limit: float | None = None
+) -> list[VerificationReport]:
+    """:func:`verify` of a multi-joint design: the design's and the baseline's C (from
+    ``c_dir`` where ``NAME.h``/``NAME.c`` are there, else ``c_files``, else generated) against
+    the reference of eq. 20 on the rig's arm, experiment 1 (2: with the loads), over twice
+    the verification horizon (DESIGN.md §9). SpecError for a rig but the arm or a run of
+    too few or too many samples, before anything is compiled."""
+    from rftc.verification.checks import verify_joints_design
+    from rftc.verification.joints_experiments import CLOSED_LOOP_S, check_run, ideal_plant, rig_loads, rig_references
+
+    if getattr(design.spec.rig, "kind", None) != "arm":
+        raise SpecError("rig.kind", 'a multi-joint verify runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
+    check_run(design)
+    ts = float(design.spec.ts)
+    samples = 2 * int(round(CLOSED_LOOP_S / ts))
+    r = rig_references(design, samples)
+    loads = rig_loads(design, samples) if experiment == 2 else None
+    plant = ideal_plant(design)
+    reports = []
+    for d in (design, design.baseline()):
+        source = "generated"
+        if c_dir is not None and (Path(c_dir) / f"{d.name}.h").is_file() and (Path(c_dir) / f"{d.name}.c").is_file():
+            files = {f"{d.name}.{ext}": (Path(c_dir) / f"{d.name}.{ext}").read_text() for ext in ("h", "c")}
+            source = f"from {c_dir}"
+        elif c_files is not None and d.name in c_files:
+            files = dict(c_files[d.name])
+        else:
+            files = {k: v for k, v in generate_files(d).items() if isinstance(v, str)}
+        report = verify_joints_design(d, files, r, loads, plant, time_limit)
+        report.source = source
+        reports.append(report)
+    return reports
 
 
 def at_settings(design: Design, settings: dict[str, Fraction]) -> tuple[Design, tuple[tuple[str, float], ...]]:

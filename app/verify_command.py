@@ -168,44 +168,25 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 
 def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: float | None) -> int:
-    """A multi-joint design: the checks of one joint that have a meaning for J joints
-    (``checks.verify_joints_design``: load, replay, closed loop, sensor, C API, fault
-    paths) for the design's and the baseline's C against the independent reference of
-    eq. 20 on the rig's arm (DESIGN.md §9), each check that calls the C in a forked child
-    with a time limit (``c_child``): a crash, abort or hang of the C is one line and exit 1."""
-    from rftc.designer.codegen import generate_files
-    from rftc.verification.checks import verify_joints_design
-    from rftc.verification.joints_experiments import CLOSED_LOOP_S, check_run, ideal_plant, rig_loads, rig_references
+    """A multi-joint design: :func:`rftc.pipeline.verify` (the single joint's checks that
+    have a meaning for J joints, each call of the C in a forked child with a time limit:
+    a crash, abort or hang of the C is one line and exit 1), as one table."""
+    from rftc.verification.joints_experiments import CLOSED_LOOP_S
 
     if args.set:
         # a malformed pair gets its own message first; a well-formed one has nothing to set
         key = next(iter(parse_settings(args.set)))
         raise SpecError("--set", "must name a parameter of codegen.tunable (none: a multi-joint design's gains are compiled in)", key)
-    if getattr(design.spec.rig, "kind", None) != "arm":
-        raise SpecError("rig.kind", 'a multi-joint verify runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
-    given: dict[str, dict[str, str]] = {}
+    c_dir = None
     if args.c_dir is not None:
-        folder = Path(args.c_dir)
-        if not (folder / f"{design.name}.h").is_file() or not (folder / f"{design.name}.c").is_file():
-            raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(folder))
-        for name in (design.name, f"{design.name}_gpic"):
-            if (folder / f"{name}.h").is_file() and (folder / f"{name}.c").is_file():
-                given[name] = {f"{name}.{ext}": (folder / f"{name}.{ext}").read_text() for ext in ("h", "c")}
-    check_run(design)  # the run's lengths and rates: exit 2 before anything is compiled
+        c_dir = Path(args.c_dir)
+        if not (c_dir / f"{design.name}.h").is_file() or not (c_dir / f"{design.name}.c").is_file():
+            raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(c_dir))
+    reports = verify(design, c_dir=c_dir, experiment=args.experiment, time_limit=time_limit)
     ts = float(design.spec.ts)
     samples = 2 * int(round(CLOSED_LOOP_S / ts))
-    r = rig_references(design, samples)
-    loads = rig_loads(design, samples) if args.experiment == 2 else None
-    plant = ideal_plant(design)
-    reports = []
-    for d in (design, design.baseline()):
-        files = given.get(d.name) or dict(generate_files(d))
-        report = verify_joints_design(d, files, r, loads, plant, time_limit)
-        report.source = f"from {args.c_dir}" if d.name in given else "generated"
-        reports.append(report)
-    print(
-        f"rftc verify: {design.J} joints on the arm, experiment {args.experiment} ({samples * ts:g} s = {samples} samples{', loads on' if loads is not None else ''})\n"
-    )
+    loads = ", loads on" if args.experiment == 2 else ""
+    print(f"rftc verify: {design.J} joints on the arm, experiment {args.experiment} ({samples * ts:g} s = {samples} samples{loads})\n")
     print("\n".join(_check_lines(reports)))
     for rep in reports:
         print(f"{rep.name}: C {rep.source}; " + "; ".join(f"{k} {v:.3f} s" for k, v in rep.timings.items()))

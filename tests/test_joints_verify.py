@@ -16,7 +16,7 @@ from joint_mutants import CRASHES, FAULTS, SINGLE_JOINT_FAULTS
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.errors import CheckFailed
-from rftc.pipeline import certified_any
+from rftc.pipeline import certified_any, verify
 from rftc.verification.checks import verify_joints_design
 from rftc.verification.joints_experiments import CLOSED_LOOP_S, ideal_plant, rig_references
 
@@ -57,10 +57,13 @@ def _verify(mutate=None):
     return verify_joints_design(design, files, r, None, plant, time_limit=60)
 
 
-def test_the_generated_arm_c_passes_every_check():
-    report = _verify()
-    assert {c.name for c in report.checks} == CHECKS
-    assert report.passed, [c for c in report.checks if not c.passed]
+def test_the_generated_arm_c_passes_every_check_through_the_python_api():
+    design = _setup()[0]
+    reports = verify(design, time_limit=60)
+    assert [r.name for r in reports] == ["arm", "arm_gpic"]
+    for report in reports:
+        assert {c.name for c in report.checks} == CHECKS
+        assert report.passed, [c for c in report.checks if not c.passed]
 
 
 @pytest.mark.parametrize("fault", sorted(FAULTS | SINGLE_JOINT_FAULTS))
