@@ -21,6 +21,7 @@ from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsDesign, derive_joints, load_any_spec, validate_joints
 from rftc.designer.spec import Spec, load_spec
 from rftc.designer.spec_at import at_values
+from rftc.designer.targets.cortex_m4f import Board
 from rftc.designer.tunable import value_in_c
 
 if TYPE_CHECKING:  # CasADi loads only when a verification runs
@@ -153,6 +154,7 @@ def verify(
     pool: Pool | None = None,
     settings: dict[str, Fraction] | None = None,
     time_limit: float | None = None,
+    board: Board | None = None,
 ) -> list[VerificationReport]:
     """Check the C of ``design`` and of its baseline against the independent reference.
 
@@ -166,6 +168,7 @@ def verify(
     designs are verified side by side on ``pool`` (a fresh default one when None).
     The C runs in child processes, each check's run at most ``time_limit`` seconds
     (default: scaled to the experiment's samples, ``rftc.verification.c_child``).
+    ``board``: run the C on this Cortex-M board too (processor-in-the-loop, ``pil_checks``).
     A multi-joint design (J > 1) gets the same checks that have a meaning for J joints
     (``checks.verify_joints_design``) on the rig's arm; ``pool`` and ``settings`` do not
     apply to it (its C has no setters).
@@ -178,7 +181,7 @@ def verify(
         return verify_joints(design, c_files, c_dir, experiment, time_limit)
 
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp:
-        tasks = verify_tasks(design, Path(tmp), c_files, c_dir, experiment, settings, time_limit)
+        tasks = verify_tasks(design, Path(tmp), c_files, c_dir, experiment, settings, time_limit, board)
         with shared(pool) as p:
             return p.map(call, tasks)
 
@@ -235,6 +238,7 @@ def verify_tasks(
     experiment: int = 1,
     settings: dict[str, Fraction] | None = None,
     time_limit: float | None = None,
+    board: Board | None = None,
 ) -> list[Callable[[], VerificationReport]]:
     """``verify``'s tasks, one per design, with the C written under ``folder`` (which must
     outlive them). The plant's C starts compiling here, before a pool's workers fork (they
@@ -243,6 +247,12 @@ def verify_tasks(
     from rftc.verification.checks import verify_design
     from rftc.verification.experiments import paper_experiment
     from rftc.verification.files import write_tree
+
+    on_board = None
+    if board is not None:  # the board's rows (processor-in-the-loop), only when asked: QEMU and the toolchain
+        from rftc.verification.pil_checks import board_checks
+
+        on_board = (board, board_checks)
 
     for d in designs_to_verify(design):
         start_plant_object(verified_plant(d))
@@ -255,5 +265,5 @@ def verify_tasks(
             write_tree(where, c_files[d.name] if c_files is not None and d.name in c_files else generate(d))
         reference, setup = at_settings(d, settings or {})
         exp = paper_experiment(reference.spec, experiment)
-        tasks.append(functools.partial(verify_design, reference, where, source, exp, setup=setup, time_limit=time_limit))
+        tasks.append(functools.partial(verify_design, reference, where, source, exp, setup=setup, time_limit=time_limit, board=on_board))
     return tasks

@@ -31,6 +31,12 @@ DRIVER_BASENAME = "rftc_driver"
 Setup = tuple[tuple[str, float], ...]
 
 
+def sensor_line_source(channels: int, delay: int) -> str:
+    """C of the sensor's delay line (``rftc_read``) and the merged work sizes (``rftc_work``)
+    for a sensor of ``channels`` readings delayed ``delay`` samples (``_sensor_line.c.jinja``)."""
+    return render("harness/_sensor_line.c.jinja", channels=channels, delay=delay)
+
+
 def _setup_lines(prefix: str, setup: Setup) -> list[str]:
     return [f"status |= {prefix}_set_{parameter.replace('.', '_')}(s, ({prefix}_real){value!r});" for parameter, value in setup]
 
