@@ -40,21 +40,34 @@ class Progress:
     """Numbered progress lines on stderr with the time each step took."""
 
     def __init__(self, command: str, steps: int) -> None:
+        from rftc.bars import bar
+
         self.command, self.steps, self.done = command, steps, 0
         self.start = self.last = time.perf_counter()
         self.timings: dict[str, float] = {}
+        self.bar = bar(steps, f"rftc {command}", unit="step")  # on a terminal: one bar, the stage its name
 
     def step(self, label: str) -> None:
         self.done += 1
-        print(f"rftc {self.command}: [{self.done}/{self.steps}] {label} ...", file=sys.stderr, flush=True)
+        if self.bar is not None:
+            self.bar.set_description_str(f"rftc {self.command} [{self.done}/{self.steps}] {label}")
+        else:
+            print(f"rftc {self.command}: [{self.done}/{self.steps}] {label} ...", file=sys.stderr, flush=True)
         self.current = label
         self.last = time.perf_counter()
 
     def finish_step(self) -> None:
         self.timings[self.current] = time.perf_counter() - self.last
+        if self.bar is not None:
+            self.bar.update(1)
+            if self.done >= self.steps:
+                self.bar.close()
 
     def __call__(self, message: str) -> None:  # sub-steps of a long step
-        print(f"rftc {self.command}:       {message}", file=sys.stderr, flush=True)
+        if self.bar is not None:
+            self.bar.write(f"rftc {self.command}:       {message}", file=sys.stderr)
+        else:
+            print(f"rftc {self.command}:       {message}", file=sys.stderr, flush=True)
 
 
 def _certified(spec_path: str) -> Design | JointsDesign:
@@ -90,7 +103,7 @@ def produce(
     (``start_compiles``, as ``rftc build`` does); what is not, the workers compile.
     """
     from rftc.finite_time_section import study_with_figure
-    from rftc.results import dumps, results_document
+    from rftc.results import _clean, dumps, results_document
     from rftc.verification.pool import Pool, call
     from rftc.verification.suite import assemble_suite, suite_tasks
 
@@ -164,6 +177,12 @@ def produce(
         files.update({path: f.result() for path, f in drawn.items()})
     progress.finish_step()
     document = results_document(suite, reports, facts, dict(progress.timings), study)
+    from rftc.headline import headline_rows, warnings_of
+
+    rows = headline_rows(suite)
+    document["headline"] = _clean([row.as_dict() for row in rows])
+    for warning in warnings_of(suite, rows):  # chatter, saturation, loss: findings, said where the user looks
+        print(f"rftc {progress.command}: warning: {warning}", file=sys.stderr, flush=True)
     if robustness is not None:
         from rftc.robustness import robustness_results
 
@@ -173,6 +192,10 @@ def produce(
 
         document["signoff"] = signoff_results(board, signoff)
     files["results.json"] = dumps(document)
+    from rftc.traces import FILE as TRACES
+    from rftc.traces import suite_parquet
+
+    files[TRACES] = suite_parquet(suite)
     return files, passed, c_files
 
 
@@ -219,20 +242,15 @@ def report_texts(
     facts of the C for results.json."""
     from rftc.document import as_context
     from rftc.finite_time_section import finite_time_section
+    from rftc.headline import headline_rows, headline_section
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, verify_section
     from rftc.symbolic_section import symbolic_section
 
     designs = [design, design.baseline()]
     claim = finite_time_section(study, suite.kind.key)
     facts = c_facts(designs, c_files)
-    sections = [
-        *design_section(design, spec_text),
-        symbolic_section(design),
-        c_section(designs, facts),
-        verify_section(reports),
-        *exp_sections,
-        claim,
-    ]
+    spec_section, *derived = design_section(design, spec_text)
+    sections = [*exp_sections, claim]  # the result first; how it was made after it
     if robustness is not None:
         from rftc.robustness import robustness_section
 
@@ -241,6 +259,7 @@ def report_texts(
         sections.append(periods)
     sections += extra or []
     sections.append(discussion_section(suite))
+    sections += [*derived, symbolic_section(design), c_section(designs, facts), verify_section(reports), spec_section]
     passed = all(c.passed for r in reports for c in r.checks)
     from rftc.designer.sensor_check import sensor_warning
 
@@ -254,6 +273,7 @@ def report_texts(
     context = {
         "title": f"rftc design report: {design.name}",
         "intro": intro,
+        "lead": as_context([headline_section(suite, headline_rows(suite), _sensor_line(robustness))]),
         "sections": as_context(sections),
         "banner_mark": BANNER_MARK,
         "spec_sha256": design.spec.source_sha256,
@@ -262,6 +282,15 @@ def report_texts(
     files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
     return files, passed, facts
+
+
+def _sensor_line(robustness: Robustness | None) -> str | None:
+    """The sensor-robustness section's finding in one sentence, for the headline."""
+    if robustness is None:
+        return None
+    from rftc.robustness import worse_bits, worse_words
+
+    return worse_words(robustness, ("LOSS: " if worse_bits(robustness) else "") + "sensor robustness (section below): ")
 
 
 def start_compiles(design: Design) -> None:
@@ -303,13 +332,17 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     warning = sensor_warning(design)
     if warning:
         print(f"rftc {command}: warning: {warning}", file=sys.stderr)
-    precheck(args.output, [*figure_paths(design.spec), ROBUSTNESS_FIGURE], c_files if with_c else None, args.force)
+    from rftc.traces import FILE as TRACES
+
+    precheck(args.output, [*figure_paths(design.spec), ROBUSTNESS_FIGURE, TRACES], c_files if with_c else None, args.force)
     realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
     if realisations < 0:
         raise SpecError("--sensor-realisations", "must be >= 0", realisations)
     board = target_board(getattr(args, "target", None), {})
     progress = Progress(command, 5 + bool(realisations) + bool(args.period_study) + bool(board))
     files, passed, _ = produce(design, spec_text, progress, realisations, args.period_study, c_files, board)
+    if getattr(args, "no_traces", False):
+        files.pop(TRACES, None)
     return finish(command, args, files, c_files if with_c else None, passed, progress.start)
 
 
@@ -350,6 +383,11 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
             help="add the sign-off table of this Cortex-M target (flash, RAM, stack, instructions per step on the "
             "emulated board, rftc's C and CasADi's, float and double) to the report and results.json; "
             "needs the ARM toolchain and QEMU (docs/targets-cortex-m.md)",
+        )
+        p.add_argument(
+            "--no-traces",
+            action="store_true",
+            help="leave out traces.parquet, the time series of every run the report shows (69 MB for the paper's example at Ts = 0.1 ms)",
         )
         p.add_argument(
             "--period-study",

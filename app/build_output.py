@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK
-from rftc.output import check_target, write_files
+from rftc.output import check_target, count_files, write_files
 from rftc.pipeline import CFiles
 
 
@@ -32,7 +32,7 @@ def finish(command: str, args: argparse.Namespace, files: dict[str, str | bytes]
     write_files(args.output, files, force=args.force)
     total = time.perf_counter() - start
     print(
-        f"rftc {command}: wrote {len(files)} files to {out} in {total:.1f} s; open {out / 'report.html'} in a browser"
+        f"rftc {command}: wrote {count_files(len(files))} to {out} in {total:.1f} s; open {out / 'report.html'} in a browser"
         + (f"; the C is in {out / 'c'}" if c_files else "")
     )
     if not passed:

@@ -78,11 +78,22 @@ class SweepProgress:
         self.stream = stream or sys.stderr
         self.start = self.last = time.perf_counter()
         self.runs = self.samples = 0
+        self.first: tuple[float, int] | None = None  # (time, runs) when the first rows came in
+        from rftc.bars import bar
+
+        self.bar = bar(total or None, label, initial=done, unit="run", stream=stream)  # a terminal: tqdm; a log: the lines below
 
     def update(self, rows: Rows) -> None:
+        if self.first is None:
+            self.first = (time.perf_counter(), len(rows))
         self.runs += len(rows)
         self.done += len(rows)
         self.samples += sum(int(r["samples"]) for r in rows)  # type: ignore[call-overload]
+        if self.bar is not None:
+            self.bar.update(len(rows))
+            if self.done >= self.total:
+                self.bar.close()
+            return
         now = time.perf_counter()
         if now - self.last >= 1.0 or self.done >= self.total:
             self.last = now
@@ -90,10 +101,17 @@ class SweepProgress:
             self.stream.flush()
 
     def line(self, now: float | None = None) -> str:
-        elapsed = max((now or time.perf_counter()) - self.start, 1e-9)
+        now = now or time.perf_counter()
+        elapsed = max(now - self.start, 1e-9)
         rate = self.runs / elapsed
         left = self.total - self.done
-        eta = f"ETA {left / rate:.0f} s" if rate > 0 and left else "done" if not left else "ETA ?"
+        # The ETA's rate counts from the first rows on: the time before them is the cluster's
+        # start and the compiles, which the runs left do not pay again (counted from the start,
+        # a sweep's first ETA said 958 s for a job of 110 s).
+        steady = None
+        if self.first is not None and now - self.first[0] > 1e-3 and self.runs > self.first[1]:
+            steady = (self.runs - self.first[1]) / (now - self.first[0])
+        eta = "done" if not left else f"ETA {left / steady:.0f} s" if steady else "ETA ?"
         pct = 100.0 * self.done / self.total if self.total else 100.0
         return f"{self.label}: {self.done}/{self.total} runs ({pct:.0f} %), {rate:.1f} runs/s, {self.samples / elapsed:.3g} samples/s, {eta}"
 
@@ -110,6 +128,7 @@ class Work:
     pending: dict[int, list[int]]  # point index -> realisations
     experiment: int
     seed: int
+    traces: bool = False  # rows carry their runs' time series (``sweep_runs.TRACE``)
 
     @property
     def runs(self) -> int:
@@ -127,7 +146,7 @@ def _points(work: Work) -> dict[int, Point]:
     for index in sorted(work.pending):
         spec_point = by_index[index]
         draws = tuple(d for d in DRAWS if d not in spec_point.fixed_sensor)
-        points[index] = Point(spec_point.spec, work.experiment, spec_point.gain_factor, draws)
+        points[index] = Point(spec_point.spec, work.experiment, spec_point.gain_factor, draws, work.traces)
     return points
 
 
@@ -195,7 +214,7 @@ def run_work(client: object, work: Work, on_rows: Callable[[Rows], None], batch:
     for index, realisations in sorted(work.pending.items()):
         spec_point = by_index[index]
         draws = tuple(d for d in DRAWS if d not in spec_point.fixed_sensor)
-        point = Point(spec_point.spec, work.experiment, spec_point.gain_factor, draws)
+        point = Point(spec_point.spec, work.experiment, spec_point.gain_factor, draws, work.traces)
         compiled = client.submit(compile_point, point, pure=False, key=f"compile-{index}-{os.getpid()}-{time.time_ns()}")  # type: ignore[attr-defined]
         for start in range(0, len(realisations), batch):
             chunk = realisations[start : start + batch]
