@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from rftc.designer.joints import JointsDesign
 from rftc.designer.numbers import parse_number
+from rftc.designer.spec_at import at_values
 from rftc.designer.targets.cortex_m4f import BOARDS, Board
-from rftc.designer.tunable import at_values
 from rftc.pipeline import certified_any, verify
 from rftc.verification.paper_facts import PAPER_EXP1_BANDS, PAPER_KIND
 
@@ -94,13 +94,8 @@ def format_reports(reports: list[VerificationReport], exp: Experiment, samples: 
         f"rftc verify: experiment {exp.number} (A = {float(exp.amplitude):g}{unit}, {float(exp.frequency):g} Hz, "
         f"{float(exp.duration):g} s = {samples} samples{', load on' if exp.load else ''})",
         "",
-        f"{'design':<14}{'check':<40}{'deviation':>10}{'tolerance':>11}  result  note",
+        *_check_lines(reports),
     ]
-    for rep in reports:
-        for c in rep.checks:
-            mark = "info" if c.info else "pass" if c.passed else "FAIL"
-            lines.append(f"{c.design:<14}{c.name:<40}{_fmt(c.value):>10}{_fmt(c.tolerance):>11}  {mark:<6}  {c.note}")
-    lines.append("")
     for rep in reports:
         t = rep.timings
         parts = [f"C {rep.source}"]
@@ -116,13 +111,26 @@ def format_reports(reports: list[VerificationReport], exp: Experiment, samples: 
             lines.append(f"  {rep.name:<14}{label:<20}[{lo:+.5g}, {hi:+.5g}]")
     if exp.number == 1 and exp.kind == PAPER_KIND:
         lines.append("  paper (hardware, Fig. 3-4): " + ", ".join(f"{k} [{lo:+.4f}, {hi:+.4f}]" for k, (lo, hi) in PAPER_EXP1_BANDS.items()))
+    lines.append("\n" + _summary(reports))
+    return "\n".join(lines)
+
+
+def _check_lines(reports: list[VerificationReport]) -> list[str]:
+    """The table of checks, every J: one row per check, then a blank line."""
+    lines = [f"{'design':<14}{'check':<42}{'deviation':>10}{'tolerance':>11}  result  note"]
+    for rep in reports:
+        for c in rep.checks:
+            mark = "info" if c.info else "pass" if c.passed else "FAIL"
+            lines.append(f"{c.design:<14}{c.name:<42}{_fmt(c.value):>10}{_fmt(c.tolerance):>11}  {mark:<6}  {c.note}")
+    return [*lines, ""]
+
+
+def _summary(reports: list[VerificationReport]) -> str:
     checks = [c for rep in reports for c in rep.checks if not c.info]
     failed = [c for c in checks if not c.passed]
-    lines.append(
-        f"\nverify: {len(checks) - len(failed)} of {len(checks)} checks passed"
-        + (f"; FAILED: {', '.join(f'{c.design}: {c.name}' for c in failed)}" if failed else "")
+    return f"verify: {len(checks) - len(failed)} of {len(checks)} checks passed" + (
+        f"; FAILED: {', '.join(f'{c.design}: {c.name}' for c in failed)}" if failed else ""
     )
-    return "\n".join(lines)
 
 
 def _seconds(text: str | None) -> float | None:
@@ -184,12 +192,10 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 
 def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: float | None) -> int:
-    """A multi-joint design: replay and closed loop of the design's and the baseline's C
-    against the independent reference of eq. 20 on the rig's arm (DESIGN.md §9). The
-    verification runs in one forked child with a time limit, as a single joint's checks
-    do one by one (``c_child``): a crash, abort or hang of the C is one line and exit 1."""
-    from rftc.verification.c_child import default_time_limit, run_in_child
-    from rftc.verification.joints_experiments import CLOSED_LOOP_S, REPLAY_TOL, check_run, prepare_verify_joints, verify_joints
+    """A multi-joint design: :func:`rftc.pipeline.verify` (the single joint's checks that
+    have a meaning for J joints, each call of the C in a forked child with a time limit:
+    a crash, abort or hang of the C is one line and exit 1), as one table."""
+    from rftc.verification.joints_experiments import CLOSED_LOOP_S
 
     if args.target is not None:
         raise SpecError("--target", "runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)
@@ -197,27 +203,29 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: f
         # a malformed pair gets its own message first; a well-formed one has nothing to set
         key = next(iter(parse_settings(args.set)))
         raise SpecError("--set", "must name a parameter of codegen.tunable (none: a multi-joint design's gains are compiled in)", key)
-    if getattr(design.spec.rig, "kind", None) != "arm":
-        raise SpecError("rig.kind", 'a multi-joint verify runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
-    given: dict[str, dict[str, str]] = {}
+    if args.target is not None:
+        raise SpecError("--target", "runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)
+    c_dir = None
     if args.c_dir is not None:
-        folder = Path(args.c_dir)
-        if not (folder / f"{design.name}.h").is_file() or not (folder / f"{design.name}.c").is_file():
-            raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(folder))
-        for name in (design.name, f"{design.name}_gpic"):
-            if (folder / f"{name}.h").is_file() and (folder / f"{name}.c").is_file():
-                given[name] = {f"{name}.{ext}": (folder / f"{name}.{ext}").read_text() for ext in ("h", "c")}
-    check_run(design)  # the run's lengths and rates: exit 2 before the child forks
-    prepare_verify_joints(design)
-    samples = 2 * int(round(CLOSED_LOOP_S / float(design.spec.ts)))
-    limit = time_limit if time_limit is not None else default_time_limit(samples) + 60  # + the reference's Python loop
-    results = run_in_child(f"{design.name}: check 'replay and closed loop'", limit, lambda: verify_joints(design, given, args.experiment))
-    print(f"{'controller':<14}{'replay tau':>12}{'replay xhat':>13}{'loop |dq| rad':>15}{'bound rad':>11}  verdict")
-    for v in results:
-        print(f"{v.name:<14}{v.replay_tau:>12.2e}{v.replay_xhat:>13.2e}{v.closed_loop_dq:>15.2e}{v.bound_dq:>11.2e}  {'pass' if v.passed else 'FAIL'}")
-    print(f"replay bound {REPLAY_TOL:.0e} of each signal's range; closed loop over {CLOSED_LOOP_S} s on the arm, experiment {args.experiment}")
-    failed = [v.name for v in results if not v.passed]
+        c_dir = Path(args.c_dir)
+        if not (c_dir / f"{design.name}.h").is_file() or not (c_dir / f"{design.name}.c").is_file():
+            raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(c_dir))
+    reports = verify(design, c_dir=c_dir, experiment=args.experiment, time_limit=time_limit)
+    ts = float(design.spec.ts)
+    samples = 2 * int(round(CLOSED_LOOP_S / ts))
+    loads = ", loads on" if args.experiment == 2 else ""
+    print(f"rftc verify: {design.J} joints on the arm, experiment {args.experiment} ({samples * ts:g} s = {samples} samples{loads})\n")
+    print("\n".join(_check_lines(reports)))
+    for rep in reports:
+        print(f"{rep.name}: C {rep.source}; " + "; ".join(f"{k} {v:.3f} s" for k, v in rep.timings.items()))
+    print("\nerror band q_j - q_j,r over the second half, rad:")
+    for rep in reports:
+        for label, (lo, hi) in rep.bands.items():
+            print(f"  {rep.name:<14}{label:<20}[{lo:+.5g}, {hi:+.5g}]")
+    print("\n" + _summary(reports))
+    failed = [c for rep in reports for c in rep.checks if not c.passed]
     if failed:
-        print(f"rftc verify: the C of {', '.join(failed)} disagrees with the reference", file=sys.stderr)
+        names = ", ".join(f"{c.design}: {c.name}" for c in failed)
+        print(f"rftc verify: {len(failed)} check{'s' if len(failed) > 1 else ''} failed ({names})", file=sys.stderr)
         return EXIT_CHECK_FAILED
     return EXIT_OK

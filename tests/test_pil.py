@@ -36,7 +36,7 @@ from rftc.verification.checks import verify_design
 from rftc.verification.experiments import experiment_signals, ideal_sensor, paper_experiment, rig_plant
 from rftc.verification.pil import board_closed_loop
 from rftc.verification.pil_board import build_firmware, missing_tools
-from rftc.verification.pil_checks import host_agreement
+from rftc.verification.pil_checks import board_checks, host_agreement
 
 BOARD = BOARDS["cortex-m4f"]
 MISSING = missing_tools(BOARD)
@@ -135,7 +135,7 @@ def test_planted_faults_fail_the_same_rows_on_the_board(tmp_path):
     exp = _experiment(design, FAULT_RUN_S)
     for mutation in MUTATIONS:
         c_dir = write_mutant(design, tmp_path / mutation, mutation)
-        report = verify_design(design, c_dir, "mutant", exp, board=BOARD)
+        report = verify_design(design, c_dir, "mutant", exp, board=(BOARD, board_checks))
         prefix = f"{BOARD.target}: "
         host = {c.name for c in report.checks if not c.passed and not c.name.startswith(prefix)}
         board = {c.name.removeprefix(prefix) for c in report.checks if not c.passed and c.name.startswith(prefix)}

@@ -10,7 +10,7 @@ at q = 0):
 Variants: the design, the same laws with M0 decentralised (the nominal M(0)'s diagonal),
 the linear baseline (eq. 21) with the design's M0, and the linear baseline decentralised.
 
-Verification: the C against the independent reference (``joints_reference``), on the same
+Verification: the C against the independent reference (``reference.ChannelsReference``), on the same
 plant with an ideal sensor (as for one joint, ``checks.verify_design``: with an encoder a
 1e-8 rad difference moves a reading by a count now and then and the loops part ways): a
 sample-synchronous replay of the C loop's recorded y, and the two closed loops side by
@@ -32,14 +32,13 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import Inertia, JointsDesign, derive_joints
 from rftc.designer.sensors import IDEAL
-from rftc.verification.cbuild import plant_object
 from rftc.verification.joints_c import build_joints_library
 from rftc.verification.joints_cloop import ArmRun, JointsCLoop, reference_arm_loop
 from rftc.verification.joints_loop import reference_stepper, replay, sinusoids
-from rftc.verification.joints_reference import JointsReference
 from rftc.verification.plant_arm import arm_plant
 from rftc.verification.plant_kinds import MAX_SAMPLES, MIN_SAMPLES, plant_kind
 from rftc.verification.plants import Plant
+from rftc.verification.reference import ChannelsReference
 from rftc.verification.sensors import noise_sequence
 
 GAIN_FACTORS = (0.85, 0.9, 1.0, 5.0)  # the paper's experiment 3
@@ -123,7 +122,7 @@ def gain_error_range(design: JointsDesign, m0: JointsDesign) -> tuple[float, flo
     (M depends on q only through the angles between links): the gain factors the lumped
     disturbance must absorb, f = 1 when M0 is exact (the single link's f of experiment 3)."""
     from rftc.designer.arm_model import inertia
-    from rftc.verification.joints_reference import nominal_inertia
+    from rftc.verification.reference import nominal_inertia
 
     true = design.spec.rig.true_arm().map(float)
     m0_of = nominal_inertia(m0)
@@ -186,7 +185,7 @@ def check_run(design: JointsDesign) -> None:
 def verify_design(design: JointsDesign, files: dict[str, str], loop: JointsCLoop, recorded: ArmRun) -> Verification:
     """Replay the C loop's y against the reference; then both closed loops side by side."""
     ts = float(design.spec.ts)
-    ref = JointsReference(design)
+    ref = ChannelsReference(design)
     lib = build_joints_library(files, design)
     k = int(round(CLOSED_LOOP_S / ts))
     rep = replay(lib, ref, recorded.y[: 2 * k], recorded.r[: 2 * k])
@@ -225,7 +224,7 @@ def run_study(design: JointsDesign, given: Mapping[str, Mapping[str, str]] | Non
     loads = rig_loads(design, samples)
     plant = arm_plant(rig, ts, SUBSTEPS)
     noise = noise_sequence(rig.sensor, samples, design.J)
-    ideal = plant if rig.sensor == IDEAL else _ideal_plant(design)
+    ideal = plant if rig.sensor == IDEAL else ideal_plant(design)
     variants = {"design": design, "decentralised": decentralised(design), "linear": design.baseline(), "linear_decentralised": decentralised(design.baseline())}
     runs: dict[str, dict[str, ArmRun]] = {}
     verifications: list[Verification] = []
@@ -251,32 +250,7 @@ def run_study(design: JointsDesign, given: Mapping[str, Mapping[str, str]] | Non
     return Study(runs, gain, verifications, window, c_files, errors)
 
 
-def _ideal_plant(design: JointsDesign) -> Plant:
+def ideal_plant(design: JointsDesign) -> Plant:
     """The rig's arm read through an ideal sensor: what the verification compares on."""
     rig = design.spec.rig
     return arm_plant(dataclasses.replace(rig, sensor=IDEAL), float(design.spec.ts), SUBSTEPS)
-
-
-def prepare_verify_joints(design: JointsDesign) -> None:
-    """Compile the plant's C that :func:`verify_joints` links, here: a forked child that
-    compiled it would leave its folder behind (it ends by ``os._exit``, and only this
-    process removes the folders at exit)."""
-    plant_object(_ideal_plant(design).model)
-
-
-def verify_joints(design: JointsDesign, given: dict[str, dict[str, str]] | None = None, experiment: int = 1) -> list[Verification]:
-    """``rftc verify`` of a multi-joint design: the design's and the baseline's C (``given``
-    by design name, else generated) against the reference on the rig's arm (experiment 1,
-    or 2 with the loads)."""
-    check_run(design)
-    ts = float(design.spec.ts)
-    samples = 2 * int(round(CLOSED_LOOP_S / ts))
-    r = rig_references(design, samples)
-    loads = rig_loads(design, samples) if experiment == 2 else None
-    plant = _ideal_plant(design)
-    out = []
-    for d in (design, design.baseline()):
-        files = (given or {}).get(d.name) or dict(generate_files(d))
-        loop = JointsCLoop(files, d, plant)
-        out.append(verify_design(d, files, loop, loop.run(r, ts, loads)))
-    return out
