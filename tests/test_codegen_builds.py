@@ -1,6 +1,23 @@
 """Every order n, m in 1..4, finite-time and linear, double and float, Euler, RK4 and implicit:
 strict C99 with gcc (and clang where installed), the header as C++, the example built
-by the Makefile and by CMake and run."""
+by the Makefile and by CMake and run.
+
+What is built for which variants (the text-only checks read all 192 of them):
+
+- The compilers see a covering array of 16 variants (``MATRIX``), not all 192: every
+  (n, m) cell once, every pair of values of any two of the five factors at least once, and
+  every (kind, scalar, scheme) combination at least once (a test below checks all three
+  properties of the list). The templates branch on the order (array sizes, loops over the
+  estimates and powers), on the kind (no ``pow`` for the linear design), the scalar (the
+  libm wrappers, literal suffixes) and the scheme (the update program, the Newton solve);
+  a warning comes from one branch or from two meeting (float with implicit, n = 1 with
+  RK4), and the array holds every such pair and every branch triple of kind, scalar and
+  scheme. The full 192 cost about 12 times as much (157 s of CPU for this file) and found
+  nothing that the pairs did not.
+- CMake builds one variant: ``cmakelists.txt.jinja`` substitutes only the design's name,
+  and the C it compiles is the C the Makefile builds for the whole array under the same
+  flags; one configure and build shows that the CMakeLists.txt works.
+"""
 
 from __future__ import annotations
 
@@ -24,12 +41,38 @@ from rftc.designer.spec import parse_spec
 from rftc.designer.targets.c99 import libm_calls_per_step, pow_calls_per_step
 from rftc.designer.targets.c99_print import call_sites
 
-VARIANTS = list(itertools.product(range(1, 5), range(1, 5), ("ft", "lin"), ("double", "float"), ("euler", "rk4", "implicit")))
+FACTORS = (range(1, 5), range(1, 5), ("ft", "lin"), ("double", "float"), ("euler", "rk4", "implicit"))
+VARIANTS = list(itertools.product(*FACTORS))
+
+#: The variants the compilers see (module docstring): found by a seeded random search over
+#: assignments of the 12 (kind, scalar, scheme) combinations to the 16 (n, m) cells and
+#: written out, so that the list is read here and not recomputed.
+MATRIX = [
+    (1, 1, "ft", "float", "implicit"),
+    (1, 2, "lin", "float", "implicit"),
+    (1, 3, "ft", "double", "euler"),
+    (1, 4, "ft", "float", "rk4"),
+    (2, 1, "lin", "double", "rk4"),
+    (2, 2, "ft", "float", "euler"),
+    (2, 3, "ft", "double", "implicit"),
+    (2, 4, "lin", "double", "euler"),
+    (3, 1, "lin", "double", "implicit"),
+    (3, 2, "ft", "double", "rk4"),
+    (3, 3, "ft", "double", "rk4"),
+    (3, 4, "lin", "float", "euler"),
+    (4, 1, "ft", "float", "euler"),
+    (4, 2, "lin", "float", "rk4"),
+    (4, 3, "lin", "float", "euler"),
+    (4, 4, "lin", "double", "implicit"),
+]
+
+#: The one variant CMake builds (module docstring): the paper's orders.
+CMAKE_VARIANT = (2, 3, "ft", "double", "euler")
 
 
 def variant_design(n: int, m: int, kind: str, scalar: str, scheme: str):
     doc = minimal_doc(n, m)
-    doc["name"] = f"t{n}{m}_{kind}_{scalar}_{scheme}"
+    doc["name"] = variant_name(n, m, kind, scalar, scheme)
     doc["codegen"] = {"scalar": scalar, "scheme": scheme}
     if kind == "lin":
         doc["controller"]["rho"] = 1
@@ -43,6 +86,21 @@ def _write_variants(root: Path) -> None:
         write(design, root / design.name)
 
 
+def variant_name(n: int, m: int, kind: str, scalar: str, scheme: str) -> str:
+    return f"t{n}{m}_{kind}_{scalar}_{scheme}"
+
+
+MATRIX_NAMES = {variant_name(*v) for v in MATRIX}
+
+
+def test_the_matrix_covers_every_cell_every_pair_and_every_branch_triple():
+    assert len(set(MATRIX)) == len(MATRIX) and set(MATRIX) <= set(VARIANTS)
+    assert {(v[0], v[1]) for v in MATRIX} == set(itertools.product(*FACTORS[:2]))
+    for i, j in itertools.combinations(range(len(FACTORS)), 2):
+        assert {(v[i], v[j]) for v in MATRIX} == set(itertools.product(FACTORS[i], FACTORS[j])), (i, j)
+    assert {v[2:] for v in MATRIX} == set(itertools.product(*FACTORS[2:]))
+
+
 @pytest.fixture(scope="session")
 def tree(tmp_path_factory) -> dict[str, Path]:
     """Every variant's generated files, written once per session (shared by the workers: read only)."""
@@ -51,8 +109,9 @@ def tree(tmp_path_factory) -> dict[str, Path]:
 
 
 def _make_every_variant(sources: Path, root: Path) -> None:
-    """Copy each variant and run its Makefile with gcc and the strict flags; record how it went."""
-    shutil.copytree(sources, root, dirs_exist_ok=True)
+    """Copy each variant of the matrix and run its Makefile with gcc and the strict flags; record how it went."""
+    for name in sorted(MATRIX_NAMES):
+        shutil.copytree(sources / name, root / name)
 
     def one(folder: Path) -> tuple[str, list[object]]:
         proc = subprocess.run(["make", "-s", "CC=gcc", "CFLAGS=" + " ".join(STRICT)], cwd=folder, capture_output=True, text=True)
@@ -65,8 +124,8 @@ def _make_every_variant(sources: Path, root: Path) -> None:
 
 @pytest.fixture(scope="session")
 def made(tree, tmp_path_factory) -> tuple[Path, dict[str, list[object]]]:
-    """Every variant built by its own Makefile, once per session: the strict gcc compile of
-    NAME.c and the example's build and link. (folder, {name: [make's exit code, output]})"""
+    """Every variant of the matrix built by its own Makefile, once per session: the strict gcc
+    compile of NAME.c and the example's build and link. (folder, {name: [make's exit code, output]})"""
     sources = next(iter(tree.values())).parent
     root = shared_folder(tmp_path_factory, "matrix-make", partial(_make_every_variant, sources))
     return root, json.loads((root / "make.json").read_text())
@@ -79,14 +138,14 @@ def _compile_all(tree: dict[str, Path], compiler: str, out: Path) -> None:
         run([compiler, *STRICT, "-c", "example_main.c", "-o", str(out / f"{name}.example.{compiler}.o")], cwd=folder)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
-        list(pool.map(one, sorted(tree.items())))
+        list(pool.map(one, sorted((name, folder) for name, folder in tree.items() if name in MATRIX_NAMES)))
 
 
 def test_gcc_strict_c99(made):
     # The Makefile compiles NAME.c with CC=gcc and CFLAGS = the strict flags: exactly the
     # strict compile, so it is not run a second time.
     root, outcomes = made
-    assert len(outcomes) == len(VARIANTS)
+    assert set(outcomes) == MATRIX_NAMES
     failed = {name: log for name, (code, log) in outcomes.items() if not (root / name / f"{name}.o").is_file()}
     assert not failed, failed
 
@@ -107,7 +166,7 @@ def test_header_compiles_as_cxx(tree, tmp_path):
         run(["g++", "-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-x", "c++", "-fsyntax-only", f"-I{folder}", str(probe)])
 
     with ThreadPoolExecutor(max_workers=2) as pool:
-        list(pool.map(one, sorted(tree.items())))
+        list(pool.map(one, sorted((name, folder) for name, folder in tree.items() if name in MATRIX_NAMES)))
 
 
 def test_makefile_builds_and_the_example_tracks(made):
@@ -124,9 +183,10 @@ def test_makefile_builds_and_the_example_tracks(made):
         # A smoke check that the example closes the loop: it tracks 0.1·sin(2πt) with loops
         # at only 10 and 40 rad/s and Ts = 1 ms, so the finite-time designs chatter; in
         # double with Euler every order stays within half the amplitude over the last
-        # second (2.0e-2 at worst when written). RK4 with y held and float at n = 4 do
-        # worse and are only run here. Backward Euler in the current order tracks at least
-        # as well (1.2e-2 at worst when written).
+        # second (2.0e-2 at worst over all 192 variants when written). RK4 with y held and
+        # float at n = 4 do worse and are only run here. Backward Euler in the current
+        # order tracks at least as well (1.2e-2 at worst when written). The matrix holds
+        # double with Euler or implicit at every n and at m = 1, 3 and 4.
         if name.endswith(("_double_euler", "_double_implicit")):
             assert error < 5e-2, f"{name}: {out}"
 
@@ -134,23 +194,17 @@ def test_makefile_builds_and_the_example_tracks(made):
         list(pool.map(one, sorted(outcomes)))
 
 
-def test_cmake_builds_every_variant(tree, tmp_path):
+def test_cmake_builds_the_example(tree, tmp_path):
     if shutil.which("cmake") is None:
         pytest.fail("cmake is required to test the generated CMakeLists.txt")
-    top = tmp_path / "super"
-    top.mkdir()
-    lines = ["cmake_minimum_required(VERSION 3.10)", "project(all_variants C)"]
-    lines += [f'add_subdirectory("{folder}" "{name}")' for name, folder in sorted(tree.items())]
-    (top / "CMakeLists.txt").write_text("\n".join(lines) + "\n")
+    name = variant_name(*CMAKE_VARIANT)
     build = tmp_path / "build"
     flags = " ".join(f for f in STRICT if f != "-std=c99")
-    # One configure for all variants; Ninja (where installed) runs the compilers without the
-    # Makefile generator's helper cmake processes per target. The CMakeLists.txt is the same.
-    generator = ["-G", "Ninja"] if shutil.which("ninja") else []
-    run(["cmake", "-S", str(top), "-B", str(build), *generator, f"-DCMAKE_C_FLAGS={flags}", "-DCMAKE_BUILD_TYPE=Release"])
-    run(["cmake", "--build", str(build), "-j", "2"])
-    for name in tree:
-        assert (build / name / f"{name}_example").exists()
+    run(["cmake", "-S", str(tree[name]), "-B", str(build), f"-DCMAKE_C_FLAGS={flags}", "-DCMAKE_BUILD_TYPE=Release"])
+    run(["cmake", "--build", str(build)])
+    assert (build / f"lib{name}.a").exists()
+    out = run([str(build / f"{name}_example")])
+    assert re.search(r"max \|y - r\| = \S+, .*faults 0", out), out
 
 
 def test_pow_calls_are_one_plus_n_or_fewer(tree):
@@ -180,8 +234,8 @@ def _compilers() -> list[str]:
     return ["gcc"] + (["clang"] if shutil.which("clang") else [])
 
 
-#: Variants the slower checks below take: every kind, scalar and scheme at two orders.
-SUBSET = [v for v in VARIANTS if (v[0], v[1]) in ((2, 3), (1, 4))]
+#: Variants the slower checks below take: the matrix (every kind, scalar and scheme, every order).
+SUBSET = MATRIX
 
 
 def test_strict_flags_include_the_embedded_warning_set():
