@@ -31,6 +31,15 @@ ROOT = Path(__file__).resolve().parents[1]
 SPEC_PAGE = ROOT / "docs" / "spec.md"
 
 
+def test_the_readmes_two_commands_are_what_ci_runs():
+    blocks = re.findall(r"```sh\n(.*?)```", (ROOT / "README.md").read_text(), flags=re.S)
+    main_job, tests = blocks[0].strip(), blocks[1].strip()
+    assert "rftc build examples/paper-manipulator.toml" in main_job and tests.endswith(".venv/bin/pytest -q")
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert main_job in ci and tests in ci
+    assert ci.index(main_job) < ci.index(tests)
+
+
 def test_the_cli_page_is_the_parsers(update_golden):
     want = page()
     if update_golden:
@@ -50,7 +59,7 @@ def test_the_cli_page_names_every_option_of_every_command():
     sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
     for name, child in sub.choices.items():
         section = text.split(f"## rftc {name}\n", 1)[1].split("\n## ", 1)[0]
-        for option in re.findall(r"(?<![\w-])(--?[a-z][\w-]*)", child.format_help()):
+        for option in set(re.findall(r"(?<![\w-])(--?[a-z][\w-]*)", child.format_help())) - {"-h", "--help"}:
             assert f"`{option}`" in section, (name, option)
 
 

@@ -1,9 +1,10 @@
-"""1000+ malformed specs through the CLI entry point: exit 2, one line, never a traceback.
+"""Malformed specs through the CLI entry point: exit 2, one line, never a traceback.
 
 Every mutation below breaks a rule by construction (a required key gone, a key that no
 table knows, a value of the wrong type or out of its range, a non-number, a wrong pole
 count, an unstable pole, broken TOML, bytes that are not UTF-8), so exit 2 is the only
-right answer.
+right answer. Every listed fault is tried once at every field it applies to, then 300
+random draws combine them with random text, cuts and bytes.
 """
 
 from __future__ import annotations
@@ -88,51 +89,83 @@ def _delete(doc: dict, dotted: str) -> None:
     del node[key]
 
 
-@st.composite
-def malformed(draw) -> bytes:
+def _mutated(kind: str, field: str = "", value: object = None) -> bytes:
+    """The example spec broken one way: ``kind`` as below, at ``field``, with ``value``."""
     doc = example_doc()
-    kind = draw(st.sampled_from(["delete", "unknown", "nan", "type", "range", "count", "unstable", "toml", "bytes", "name"]))
     if kind == "delete":
-        _delete(doc, draw(st.sampled_from(REQUIRED)))
+        _delete(doc, field)
     elif kind == "unknown":
-        where = draw(st.sampled_from(TABLES))
-        key = "zz_" + draw(st.text(alphabet=string.ascii_lowercase, min_size=1, max_size=8))
         node = doc
-        for p in filter(None, where.split(".")):
+        for p in filter(None, field.split(".")):
             node = node[p]
-        node[key] = draw(st.integers())
-    elif kind == "nan":
-        _put(doc, draw(st.sampled_from(NUMERIC)), draw(_NOT_A_NUMBER))
-    elif kind == "type":
-        _put(doc, draw(st.sampled_from(NUMERIC + ["plant.order", "name", "codegen.scalar"])), draw(_WRONG_TYPE))
-    elif kind == "range":
-        field = draw(st.sampled_from(sorted(OUT_OF_RANGE)))
-        _put(doc, field, draw(st.sampled_from(OUT_OF_RANGE[field])))
+        node[f"zz_{value}"] = 1
+    elif kind in ("nan", "type", "range", "name"):
+        _put(doc, field, value)
     elif kind == "count":
-        section, degree = draw(st.sampled_from([("controller", 2), ("observer", 5)]))
-        count = draw(st.integers(0, 9).filter(lambda k: k != degree))
-        _put(doc, f"{section}.poles", [-1] * count)
+        _put(doc, f"{field}.poles", [-1] * int(value))
     elif kind == "unstable":
-        section, degree = draw(st.sampled_from([("controller", 2), ("observer", 5)]))
-        bad = draw(st.sampled_from([0, 1, "0.5", "1+2j", "2j"]))
-        poles = [-1] * (degree - 1) + [bad]
-        if isinstance(bad, str) and bad.endswith("j"):
-            poles = [-1] * (degree - 2) + [bad, bad.replace("+", "-") if "+" in bad else "-" + bad]
-        _put(doc, f"{section}.poles", poles)
-    elif kind == "name":
-        _put(doc, "name", draw(st.sampled_from(["", "1abc", "a-b", "static", "int", "_x", "a b", "é", "x" * 41])))
-    if kind == "toml":
+        degree = {"controller": 2, "observer": 5}[field]
+        poles = [-1] * (degree - 1) + [value]
+        if isinstance(value, str) and value.endswith("j"):
+            poles = [-1] * (degree - 2) + [value, value.replace("+", "-") if "+" in value else "-" + value]
+        _put(doc, f"{field}.poles", poles)
+    elif kind == "toml":
         text = EXAMPLE.read_text()
-        cut = draw(st.integers(0, len(text)))
+        cut = int(value) % (len(text) + 1)
         return (text[:cut] + '\nname = "dup"\nname = "dup"\n' + text[cut:]).encode()
-    if kind == "bytes":
-        return b"\xff\xfe" + draw(st.binary(max_size=40))
+    elif kind == "bytes":
+        return b"\xff\xfe" + bytes(value)
     return tomli_w.dumps(doc).encode()
 
 
-@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(malformed())
-def test_malformed_specs_exit_2_with_one_line(blob):
+NOT_A_NUMBER = ["1/0", "__import__('os').system('true')", "nan", "inf", "1e", "--1", "0x10", "1,5", "1/2/3", "exp(1)", "1e999999"]
+WRONG_TYPES = [True, [1, 2], {"a": 1}]
+NAMES = ["", "1abc", "a-b", "static", "int", "_x", "a b", "é", "x" * 41]
+DEGREES = {"controller": 2, "observer": 5}
+
+#: Every listed fault once, at every field it applies to: what the random draws below
+#: would reach only by chance in a few hundred examples.
+EVERY_LISTED = (
+    [("delete", f, None) for f in REQUIRED]
+    + [("unknown", f, "x") for f in TABLES]
+    + [("nan", f, v) for f in NUMERIC for v in NOT_A_NUMBER]
+    + [("type", f, v) for f in NUMERIC + ["plant.order", "name", "codegen.scalar"] for v in WRONG_TYPES]
+    + [("range", f, v) for f, values in sorted(OUT_OF_RANGE.items()) for v in values]
+    + [("count", s, k) for s, d in DEGREES.items() for k in range(10) if k != d]
+    + [("unstable", s, v) for s in DEGREES for v in (0, 1, "0.5", "1+2j", "2j")]
+    + [("name", "name", v) for v in NAMES]
+    + [("toml", "", cut) for cut in (0, 1, 200, 10**6)]
+    + [("bytes", "", b"")]
+)
+
+
+@st.composite
+def malformed(draw) -> bytes:
+    kind = draw(st.sampled_from(["delete", "unknown", "nan", "type", "range", "count", "unstable", "toml", "bytes", "name"]))
+    if kind == "delete":
+        return _mutated(kind, draw(st.sampled_from(REQUIRED)))
+    if kind == "unknown":
+        return _mutated(kind, draw(st.sampled_from(TABLES)), draw(st.text(alphabet=string.ascii_lowercase, min_size=1, max_size=8)))
+    if kind == "nan":
+        return _mutated(kind, draw(st.sampled_from(NUMERIC)), draw(_NOT_A_NUMBER))
+    if kind == "type":
+        return _mutated(kind, draw(st.sampled_from(NUMERIC + ["plant.order", "name", "codegen.scalar"])), draw(_WRONG_TYPE))
+    if kind == "range":
+        field = draw(st.sampled_from(sorted(OUT_OF_RANGE)))
+        return _mutated(kind, field, draw(st.sampled_from(OUT_OF_RANGE[field])))
+    if kind in ("count", "unstable"):
+        section = draw(st.sampled_from(sorted(DEGREES)))
+        if kind == "count":
+            return _mutated(kind, section, draw(st.integers(0, 9).filter(lambda k: k != DEGREES[section])))
+        return _mutated(kind, section, draw(st.sampled_from([0, 1, "0.5", "1+2j", "2j"])))
+    if kind == "name":
+        return _mutated(kind, "name", draw(st.sampled_from(NAMES)))
+    if kind == "toml":
+        return _mutated(kind, "", draw(st.integers(0, len(EXAMPLE.read_text()))))
+    return _mutated(kind, "", draw(st.binary(max_size=40)))
+
+
+def _exits_2_with_one_line(blob: bytes) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "spec.toml"
         path.write_bytes(blob)
@@ -143,6 +176,22 @@ def test_malformed_specs_exit_2_with_one_line(blob):
     assert code == 2, message
     assert message.count("\n") == 1 and message.startswith("rftc design: "), message
     assert "Traceback" not in message and out.getvalue() == ""
+
+
+def test_every_listed_fault_exits_2_with_one_line():
+    assert len(EVERY_LISTED) > 200
+    for kind, field, value in EVERY_LISTED:
+        blob = _mutated(kind, field, value)
+        assert blob != tomli_w.dumps(example_doc()).encode(), (kind, field, value)
+        _exits_2_with_one_line(blob)
+
+
+# 300 random combinations on top of the list (random text where the list has samples, any
+# cut of the TOML, any bytes): 1000 drew the same few hundred faults again at three times the cost.
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(malformed())
+def test_malformed_specs_exit_2_with_one_line(blob):
+    _exits_2_with_one_line(blob)
 
 
 def test_missing_file_exits_2(tmp_path, capsys):

@@ -1,5 +1,8 @@
-"""The project's habits as a test: ruff (lint and format), import-linter's layer contract
-(application -> verification -> designer, never back) and mypy --strict on designer."""
+"""The layer contract (application -> verification -> designer, never back) must be able to fail.
+
+Lint, format, the contract itself and mypy --strict on designer run in .ci/run (``.ci/lint``),
+not here: inside pytest they only made every run of the suite slower. What stays is the
+check of the check: a copy of the tree with one upward import must break the contract."""
 
 from __future__ import annotations
 
@@ -14,11 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LINT = ROOT / ".ci" / "lint"
 
 
-def test_lint_format_layers_and_types_pass():
-    done = subprocess.run(["bash", str(LINT), sys.executable], capture_output=True, text=True, cwd=ROOT)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-
-
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("module", "back_edge"),
     [("designer/_probe_back_edge.py", "from rftc.verification import plants"), ("verification/_probe_back_edge.py", "from rftc import cli")],

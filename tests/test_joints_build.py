@@ -17,11 +17,27 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "two-link-arm.toml"
 
 
+def _rftc_dirs(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("rftc-"))
+
+
 @pytest.fixture(scope="module")
-def built(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("out2")
-    assert main(["build", str(EXAMPLE), "-o", str(out)]) == 0
-    return out
+def build_run(tmp_path_factory) -> tuple[Path, Path]:
+    """One build of the example, in its own process with a TMPDIR of its own: the tests read
+    its output, and the temporary-folder test sees what the whole process (its workers,
+    the background compiles and their atexit handlers included) left in TMPDIR.
+    (output folder, TMPDIR)"""
+    out, private = tmp_path_factory.mktemp("out2"), tmp_path_factory.mktemp("tmp")
+    done = subprocess.run(
+        [*RFTC, "build", str(EXAMPLE), "-o", str(out)], env={**os.environ, "TMPDIR": str(private)}, capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    return out, private
+
+
+@pytest.fixture(scope="module")
+def built(build_run) -> Path:
+    return build_run[0]
 
 
 def test_build_writes_the_c_the_report_and_the_figures(built):
@@ -105,15 +121,16 @@ def test_the_sensor_robustness_section_states_the_medians_of_its_runs(built):
         assert f"Joint {j}: with 2^12 counts the design's median peak error is larger than its linear baseline's" in report
 
 
-@pytest.mark.parametrize("command", ["verify", "build"])
-def test_a_multi_joint_run_leaves_no_temporary_folder(tmp_path, command):
+def test_a_multi_joint_build_leaves_no_temporary_folder(build_run):
     """Every loop and library compiles in a temporary folder: none is left in TMPDIR after
-    the run (the verify's forked child included)."""
+    the build's process ended (its workers and forked verify children included). The
+    build is the one the other tests read, not a second one."""
+    assert _rftc_dirs(build_run[1]) == []
+
+
+def test_a_multi_joint_verify_leaves_no_temporary_folder(tmp_path):
     private = tmp_path / "tmp"
     private.mkdir()
-    rftc_dirs = lambda: sorted(p.name for p in private.iterdir() if p.name.startswith("rftc-"))  # noqa: E731
-    assert rftc_dirs() == []
-    out = ["-o", str(tmp_path / "out")] if command == "build" else []
-    done = subprocess.run([*RFTC, command, str(EXAMPLE), *out], env={**os.environ, "TMPDIR": str(private)}, capture_output=True, text=True, check=False)
+    done = subprocess.run([*RFTC, "verify", str(EXAMPLE)], env={**os.environ, "TMPDIR": str(private)}, capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
-    assert rftc_dirs() == []
+    assert _rftc_dirs(private) == []

@@ -137,18 +137,25 @@ def test_no_ratio_for_an_unstable_run():
 
 def test_report_for_another_spec_states_its_own_values(tmp_path):
     """A 10° reference and other observer poles: titles follow the spec, and nothing is
-    compared with numbers the paper printed for its own design."""
+    compared with numbers the paper printed for its own design.
+
+    A second whole report beside the shared build, so a cheap one: 3 s instead of 6, no
+    load (experiment 2 is not what this checks) and no sensor-robustness section. What is
+    checked, the titles and the paper comparisons, depends on the spec, not on the horizon.
+    """
     text = (
         EXAMPLE.read_text()
         .replace("amplitude_deg = 5", "amplitude_deg = 10")
         .replace("poles = { bandwidth = 120, damping = 1, kappa = 120 }", "poles = { bandwidth = 150, damping = 1 }")
+        .replace("duration = 6 ", "duration = 3 ")
     )
+    text = "\n".join(line for line in text.splitlines() if not line.startswith("load = "))
     spec = tmp_path / "other.toml"
     spec.write_text(text)
     out = tmp_path / "out"
-    assert main(["report", str(spec), "-o", str(out), "--sensor-realisations", "2"]) == 0
+    assert main(["report", str(spec), "-o", str(out), "--sensor-realisations", "0"]) == 0
     md = (out / "report.md").read_text()
-    assert "Experiment 1: offload (10°, 1 Hz, 6 s), ideal sensor" in md
+    assert "Experiment 1: offload (10°, 1 Hz, 3 s), ideal sensor" in md
     assert "not the paper's design" in md and "hardware bands" not in md
     assert "| l_0 (rftc ℓ_1) |" not in md  # no "printed" values for parameters the paper never used
     assert not (out / "c").exists()

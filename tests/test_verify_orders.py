@@ -2,7 +2,15 @@
 and the planted faults still caught where the loop amplifies round-off.
 
 Short horizons (1 s at Ts = 1e-3, 1000 samples; the band window is then [0.5, 1] s) keep
-each case under a second; every (n, m, scalar) is its own test so xdist spreads them.
+each case under a second of CPU; every (n, m, scalar) is its own test so xdist spreads them.
+
+Every order runs once, in double or in float by a checkerboard (float where n + m is odd),
+not in both: each n and each m then meets both scalars, as do the two larger N. The
+scalar reaches the C through the literal suffixes, the libm wrappers and verify's
+tolerances, which do not depend on the order; the order reaches it through the sizes and
+loops of the templates, which do not depend on the scalar. What could couple them is a
+gain outside float's range, and none is (below). The 18 runs check what the 36 did at half
+the cost (each is a whole verify: two compiles, the reference, the C in its children).
 The spec is the test suite's chain design (tests/spec_docs.minimal_doc: law poles −10,
 observer poles −40, ι = −2/(2N+1), ρ = 9/10) on the default chain rig (ψ_true = 1.25·ψ0,
 ξ = the first m of 1 − 0.8t + 0.3t², the default step in ξ). For n = 6, eq. (7) takes
@@ -35,8 +43,19 @@ def chain_doc(n: int, m: int, scalar: str = "double") -> dict:
     return doc
 
 
-@pytest.mark.parametrize("scalar", ["double", "float"])
-@pytest.mark.parametrize(("n", "m"), ORDERS)
+CASES = [(n, m, "float" if (n + m) % 2 else "double") for n, m in ORDERS]
+
+
+def test_every_order_runs_and_each_n_and_m_meets_both_scalars():
+    assert [(n, m) for n, m, _ in CASES] == ORDERS
+    for axis in (0, 1):
+        for value in {case[axis] for case in CASES[:16]}:
+            assert {case[2] for case in CASES[:16] if case[axis] == value} == {"double", "float"}, (axis, value)
+    assert {case[2] for case in CASES[16:]} == {"double", "float"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("n", "m", "scalar"), CASES)
 def test_verify_passes_on_the_chain(n, m, scalar):
     reports = verify(derive(parse_spec(chain_doc(n, m, scalar))))
     assert [r.name for r in reports] == ["t", "t_gpic"]
@@ -50,9 +69,12 @@ def test_verify_passes_on_the_chain(n, m, scalar):
 FAULTY = [(1, 1), (3, 2), (2, 8)]  # (3, 2): the loop amplifies round-off, its tolerances widen
 # N = 2 has no observer equation 3 to flip
 FAULT_CASES = [(n, m, mu) for n, m in FAULTY for mu in sorted(MUTATIONS) if not (mu == "sign_eq3" and n + m < 3)]
+# The fast tier keeps every fault at (3, 2), where widened tolerances could hide one; the
+# paper's design meets them all too (test_verify_command.py). (1, 1) and (2, 8) are slow.
+FAULT_PARAMS = [pytest.param(*case, marks=() if case[:2] == (3, 2) else pytest.mark.slow) for case in FAULT_CASES]
 
 
-@pytest.mark.parametrize(("n", "m", "mutation"), FAULT_CASES)
+@pytest.mark.parametrize(("n", "m", "mutation"), FAULT_PARAMS)
 def test_a_planted_fault_fails_verify_on_the_chain(n, m, mutation, tmp_path, capsys):
     doc = chain_doc(n, m)
     spec = write(doc, tmp_path / "s.toml")
