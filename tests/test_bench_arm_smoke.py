@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # the benchmarks' smoke runs: scripts, not the package; seconds each
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

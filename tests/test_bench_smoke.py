@@ -20,10 +20,13 @@ ROOT = Path(__file__).resolve().parents[1]
 LABELS = ("paper FT (2,3)", "paper GPI (2,3)")
 CASES = [(label + scheme, scalar) for scheme in ("", " implicit") for label in LABELS for scalar in ("double", "float")]
 
-pytestmark = pytest.mark.skipif(
-    shutil.which("valgrind") is None or shutil.which("gcc") is None,
-    reason="the step benchmark needs gcc and valgrind (.ci/run installs valgrind as root)",
-)
+pytestmark = [
+    pytest.mark.slow,  # the benchmarks' smoke runs: scripts, not the package; seconds each
+    pytest.mark.skipif(
+        shutil.which("valgrind") is None or shutil.which("gcc") is None,
+        reason="the step benchmark needs gcc and valgrind (.ci/run installs valgrind as root)",
+    ),
+]
 
 
 @pytest.fixture(scope="module")

@@ -12,6 +12,8 @@ from pathlib import Path
 import pytest
 from test_target_cortex import MISSING
 
+pytestmark = pytest.mark.slow  # the benchmarks' smoke runs: scripts, not the package; seconds each
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -43,6 +43,7 @@ def _shrinks(coarse: np.ndarray, fine: np.ndarray) -> list[int]:
     return [j for j, (a, b) in enumerate(zip(coarse, fine)) if a > ROUND_OFF and b > SHRINK * a]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("n", "m"), ORDERS)
 def test_finite_time_observer_reaches_and_keeps_its_discretisation_floor(n, m, runs):
     (ft_coarse, lin_coarse), (ft_fine, lin_fine) = runs[n, m]
@@ -60,6 +61,7 @@ def test_finite_time_observer_reaches_and_keeps_its_discretisation_floor(n, m, r
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("n", "m"), ORDERS)
 def test_linear_gpio_reaches_and_keeps_its_floor(n, m, runs):
     (_, coarse), (_, fine) = runs[n, m]

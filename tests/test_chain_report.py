@@ -46,6 +46,7 @@ def test_the_example_has_no_rig_and_the_readme_names_it():
     assert "examples/chain-n3m2.toml" in (ROOT / "README.md").read_text()
 
 
+@pytest.mark.slow
 def test_experiments_and_metrics_of_a_generic_plant(built):
     doc = json.loads((built / "results.json").read_text())
     assert set(doc["experiments"]) == EXPERIMENTS
@@ -57,6 +58,7 @@ def test_experiments_and_metrics_of_a_generic_plant(built):
     assert iv["design"]["low"] < 1 < iv["design"]["high"] and iv["baseline"]["low"] < 1 < iv["baseline"]["high"]
 
 
+@pytest.mark.slow
 def test_the_step_in_the_disturbance_is_what_the_loop_compensates(built):
     """Experiment 2 adds 1 to x^(3) on [2.5, 3.5) s. Once the loop has compensated it, x^(3)
     is as before, so psi_true*du = -1 and the lumped xi = (psi_true - psi0)*u + xi_poly + load
@@ -77,12 +79,14 @@ def test_the_step_in_the_disturbance_is_what_the_loop_compensates(built):
     assert "step in ξ of 1 on [2.5, 3.5) s" in (built / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_every_figure_is_written_and_referenced(built):
     parser = _Images()
     parser.feed((built / "report.html").read_text())
     assert set(parser.src) == FIGURES and all((built / f).is_file() for f in FIGURES)
 
 
+@pytest.mark.slow
 def test_words_and_units_come_from_the_chain(built):
     md = (built / "report.md").read_text()
     experiments = md.split("## Experiment 1", 1)[1]
@@ -93,6 +97,7 @@ def test_words_and_units_come_from_the_chain(built):
     assert "the controller with ψ0/f" in md and "The paper measured its design on a manipulator" in md
 
 
+@pytest.mark.slow
 def test_the_finite_time_claim_is_stated_from_its_numbers(built):
     doc = json.loads((built / "results.json").read_text())
     claim = doc["finite_time"]

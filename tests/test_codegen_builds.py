@@ -41,6 +41,8 @@ from rftc.designer.spec import parse_spec
 from rftc.designer.targets.c99 import libm_calls_per_step, pow_calls_per_step
 from rftc.designer.targets.c99_print import call_sites
 
+pytestmark = pytest.mark.slow  # the compile matrix: tens of seconds of gcc, clang and g++
+
 FACTORS = (range(1, 5), range(1, 5), ("ft", "lin"), ("double", "float"), ("euler", "rk4", "implicit"))
 VARIANTS = list(itertools.product(*FACTORS))
 

@@ -30,6 +30,8 @@ from rftc.figures import curves, experiment_figure, fixed_margins, sweep_figure
 from rftc.verification.finite_time import Estimate
 from rftc.verification.plant_kinds import PLANT_KINDS
 
+pytestmark = pytest.mark.slow  # every figure drawn on its widest labels: seconds of matplotlib
+
 K = 1200  # samples of a synthetic run
 TOLERANCE = 0.5  # px: a bounding box may touch the canvas's edge or a neighbour
 

@@ -65,6 +65,7 @@ def test_the_error_field_is_homogeneous_with_the_weights_used(n, m):
         assert field(lam**weights * e) == pytest.approx(lam**iota * lam**weights * field(e), rel=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("n", "m"), ORDERS)
 def test_law_estimates_floors_shrink_between_the_euler_and_the_homogeneity_factor(n, m, studies):
     s = studies[n, m]
@@ -77,6 +78,7 @@ def test_law_estimates_floors_shrink_between_the_euler_and_the_homogeneity_facto
             assert e.linear_floor_factor == pytest.approx(2, rel=0.05), e.label
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("n", "m"), ORDERS)
 def test_the_ftso_reaches_its_floor_in_finite_time_and_before_the_gpio(n, m, studies):
     s = studies[n, m]
@@ -98,6 +100,7 @@ def test_sentences_follow_the_numbers():
     assert _polynomial((1.0, -0.8, 0.3)) == "1 − 0.8·t + 0.3·t^2"
 
 
+@pytest.mark.slow
 def test_the_section_states_the_studys_numbers(studies):
     s = studies[2, 3]
     sec = finite_time_section(s, "manipulator")

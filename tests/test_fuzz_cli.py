@@ -15,6 +15,7 @@ import string
 import tempfile
 from pathlib import Path
 
+import pytest
 import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -188,6 +189,7 @@ def test_every_listed_fault_exits_2_with_one_line():
 
 # 300 random combinations on top of the list (random text where the list has samples, any
 # cut of the TOML, any bytes): 1000 drew the same few hundred faults again at three times the cost.
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(malformed())
 def test_malformed_specs_exit_2_with_one_line(blob):

@@ -17,7 +17,6 @@ ROOT = Path(__file__).resolve().parents[1]
 LINT = ROOT / ".ci" / "lint"
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     ("module", "back_edge"),
     [("designer/_probe_back_edge.py", "from rftc.verification import plants"), ("verification/_probe_back_edge.py", "from rftc import cli")],

@@ -5,6 +5,7 @@ from __future__ import annotations
 from fractions import Fraction as F
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -30,6 +31,7 @@ def pole_sets(draw):
     return tuple(poles)
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(pole_sets())
 def test_routh_agrees_with_known_roots(poles):

@@ -91,6 +91,7 @@ def _points(sol, per_decade: int = 2) -> np.ndarray:
     return np.unique(np.concatenate([grid, crossings(sol, low, high)]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scalar", ["double", "float"])
 @pytest.mark.parametrize("key", sorted(DESIGNS))
 def test_newton_descends_from_an_upper_bound_and_stops_at_the_root(key, scalar):

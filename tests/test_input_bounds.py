@@ -104,6 +104,7 @@ _VALUES = st.recursive(_SCALARS, lambda inner: st.one_of(st.lists(inner, max_siz
 _DOCS = st.recursive(st.dictionaries(_NASTY, _VALUES, max_size=3), lambda inner: st.dictionaries(_NASTY, inner, max_size=3), max_leaves=6)
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(_DOCS, st.booleans())
 def test_the_nesting_scanner_counts_what_tomllib_nests(doc, multiline):

@@ -13,6 +13,8 @@ from cli_process import RFTC
 
 from rftc.cli import main
 
+pytestmark = pytest.mark.slow  # a whole build of the arm (22 s of CPU); the planted faults of the multi-joint C are test_joints_c's
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "two-link-arm.toml"
 

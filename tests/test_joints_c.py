@@ -66,6 +66,7 @@ def library(d, tmp_path, mutate=None, kind="matrix"):
     return build_joints_library(files, d, tmp_path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("scalar", ["double", "float"])
 @pytest.mark.parametrize("scheme", ["euler", "rk4"])
@@ -156,6 +157,7 @@ def test_float_replay_agrees_to_float_precision(tmp_path):
     assert result.passes(1e-4), result
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["matrix", "model"])
 def test_closed_loop_c_follows_the_reference_and_tracks(tmp_path, kind):
     # ±1000 N·m: never reached (peak 84). At ±50 the finite-time law's start-up transient

@@ -58,6 +58,7 @@ def test_a_noise_sensor_adds_its_seeded_draws_per_joint():
     np.testing.assert_allclose(run.y, run.q + 1e-4 * nu, rtol=0, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_build_reports_the_encoder_and_still_verifies_on_the_ideal_sensor(tmp_path):
     spec = tmp_path / "arm12.toml"
     spec.write_text(_with_sensor('{ kind = "encoder", bits = 12 }'))

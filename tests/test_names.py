@@ -53,6 +53,7 @@ def test_every_listed_reserved_name_is_refused():
             check_name(name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["example", "gpic", "mathx", "all2", "x_gpicx", "p9", "a_b_c"])
 def test_names_next_to_the_rules_build_with_make_and_cmake(tmp_path, name):
     doc = minimal_doc()
@@ -69,6 +70,7 @@ def test_names_next_to_the_rules_build_with_make_and_cmake(tmp_path, name):
         assert done.returncode == 0 and "CMake Error" not in done.stderr, done.stderr
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(st.text(max_size=80))
 def test_a_name_made_from_any_file_name_is_valid(text):

@@ -50,6 +50,7 @@ def _sympy_coeffs(poles):
     return tuple(out)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(stable_poles())
 def test_coefficients_match_sympy_expansion(poles):
