@@ -40,6 +40,7 @@ def _generate(spec: Path, out: Path, env: dict[str, str]) -> subprocess.Complete
     return subprocess.run([*RFTC, "generate", str(spec), "-o", str(out)], env=env, capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("new_name", ["paper", "other"])  # same file names / new files beside old ones
 def test_kill_before_every_rename_leaves_the_old_or_the_new_set(tmp_path, new_name):
     old_spec, new_spec = _spec(tmp_path, "paper", 40), _spec(tmp_path, new_name, 50)
@@ -58,8 +59,9 @@ def test_kill_before_every_rename_leaves_the_old_or_the_new_set(tmp_path, new_na
         seen = snapshot(out)
         assert seen in (old, new), f"kill before rename {k}: DIR holds a mix"
         outcomes.append("old" if seen == old else "new")
-        after = _generate(new_spec, out, QUIET_ENV)  # the next run recovers, then writes
-        assert after.returncode == 0, after.stderr
+        # the next run recovers, then writes; in this process, as the first write was: only
+        # the killed run needs a process of its own (an interpreter start less per case)
+        assert main(["generate", str(new_spec), "-o", str(out)]) == 0
         assert snapshot(out) == new and leftovers(out) == []
     else:
         pytest.fail("the write never completed")
@@ -69,6 +71,7 @@ def test_kill_before_every_rename_leaves_the_old_or_the_new_set(tmp_path, new_na
     assert outcomes == ["old"] * (files + 2) + ["new"] * files
 
 
+@pytest.mark.slow
 def test_a_killed_switch_is_settled_by_any_next_write(tmp_path):
     """A nested set (folders that did not exist) killed before and after the switch; an
     empty write (nothing to install) settles DIR, and undoes the folders of a rollback."""
@@ -103,6 +106,7 @@ def test_a_killed_switch_is_settled_by_any_next_write(tmp_path):
 _FILE_SYSCALLS = ["rename", "renameat", "renameat2", "symlink", "symlinkat", "link", "linkat", "mkdir", "mkdirat", "unlink", "unlinkat", "rmdir"]
 
 
+@pytest.mark.slow
 def test_sigkill_at_every_file_syscall_under_strace(tmp_path):
     """Independent of rftc's own hook: strace kills rftc at the k-th call of each syscall
     that changes a folder, for every k the run makes."""
@@ -128,7 +132,7 @@ def test_sigkill_at_every_file_syscall_under_strace(tmp_path):
             assert done.returncode in (-9, 137), done.stderr
             kills += 1
             assert snapshot(out) in (old, new), f"SIGKILL at {syscall} #{k}: DIR holds a mix"
-            assert _generate(new_spec, out, QUIET_ENV).returncode == 0
+            assert main(["generate", str(new_spec), "-o", str(out)]) == 0  # the recovery, in this process (above)
             assert snapshot(out) == new and leftovers(out) == []
     assert kills >= 12  # at least the 12 renames of this switch were hit
 
@@ -171,6 +175,7 @@ def test_a_lock_held_too_long_is_exit_2_naming_the_holder(tmp_path, monkeypatch,
     assert snapshot(out) == old and (out / f"{STAGING}4242-beef").is_dir()
 
 
+@pytest.mark.slow
 def test_concurrent_runs_on_one_new_dir_end_with_one_complete_set(tmp_path):
     a_spec, b_spec = _spec(tmp_path, "paper", 40), _spec(tmp_path, "paper", 50)
     a, b = _made(a_spec, tmp_path / "ref_a"), _made(b_spec, tmp_path / "ref_b")

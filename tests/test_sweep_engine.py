@@ -59,6 +59,7 @@ def cluster():
         yield client
 
 
+@pytest.mark.slow
 def test_sweep_rows_and_statistics_equal_a_serial_loop_and_a_killed_worker_costs_nothing(cluster):
     pts, realisations = points(), 4
     work = Work(pts, {p.index: list(range(realisations)) for p in pts}, experiment=1, seed=SEED)
@@ -98,6 +99,7 @@ def _sweep(spec: Path, out: Path, *extra: str) -> list[str]:
     return [str(Path(sys.executable).with_name("rftc")), *args, "--workers", "1", "--batch", "1", "-o", str(out), *extra]
 
 
+@pytest.mark.slow
 def test_a_sweep_killed_and_resumed_writes_the_uninterrupted_table(tmp_path):
     spec = short_spec(tmp_path)
     whole, cut = tmp_path / "whole", tmp_path / "cut"
@@ -122,6 +124,7 @@ def test_a_sweep_killed_and_resumed_writes_the_uninterrupted_table(tmp_path):
     assert _table(runs) == _table(whole / "runs.csv")
 
 
+@pytest.mark.slow
 def test_the_cli_runs_on_an_existing_scheduler_and_writes_the_summary(cluster, tmp_path):
     from rftc.cli import main
 

@@ -139,6 +139,7 @@ def test_roughness_cap_and_gain_interval_are_constraints():
     assert result.chosen.bounded_over_gain is True and result.chosen.point.spec.observer.iota == 0
 
 
+@pytest.mark.slow
 def test_a_small_tune_on_a_coarse_encoder_beats_the_bundled_design(tmp_path):
     text = EXAMPLE.read_text().replace("duration = 6 ", 'duration = "2.5" ')
     spec = tmp_path / "short.toml"

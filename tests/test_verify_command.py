@@ -82,6 +82,7 @@ def test_the_band_window_fits_the_horizon(duration, window, tmp_path, capsys):
     assert f"t in {window} s" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_an_unstable_design_fails_verify_rather_than_crashing(tmp_path, capsys):
     # Stable poles, but a gain factor far from the plant: the reference loop blows up.
     doc = example_doc()
@@ -103,7 +104,8 @@ VARIANTS = {
 }
 
 
-@pytest.mark.parametrize("variant", sorted(VARIANTS))
+# The fast tier keeps rk4, the variant with a planted fault; the others only pass.
+@pytest.mark.parametrize("variant", [pytest.param(v, marks=() if v == "rk4" else pytest.mark.slow) for v in sorted(VARIANTS)])
 def test_spec_variants_pass_and_rk4_faults_still_fail(variant, tmp_path, capsys):
     doc = example_doc()
     VARIANTS[variant](doc)
@@ -117,6 +119,7 @@ def test_spec_variants_pass_and_rk4_faults_still_fail(variant, tmp_path, capsys)
         assert main(["verify", str(spec_path), "--c-dir", str(copy)]) == 1
 
 
+@pytest.mark.slow
 def test_an_innovation_limit_the_clean_run_reaches_fails_verify(tmp_path, capsys):
     # the clean run's largest |y − x̂_0| is far above 1e-12 rad: such a limit would reject
     # good samples, and the C would part from the reference, which does not model it
@@ -134,6 +137,7 @@ def _example_lasting(seconds: str, folder) -> str:
     return str(spec)
 
 
+@pytest.mark.slow
 def test_sixty_seconds_pass_on_the_generated_c_and_fail_on_a_gain_off_by_1e6(design, tmp_path, capsys):
     # Over 60 s the free-running replay of a correct C drifts to ~2e-2 (round-off with nothing
     # to correct it, as in the reference's own perturbed runs: roundoff.py), and a planted

@@ -165,7 +165,11 @@ ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
 
 
 @pytest.mark.parametrize(
-    ("statement", "reason"), [("*(volatile int *)0 = 0;", "the C was killed by SIGSEGV"), ("for (;;) {}", "the C did not finish within the time limit")]
+    ("statement", "reason"),
+    [
+        ("*(volatile int *)0 = 0;", "the C was killed by SIGSEGV"),
+        pytest.param("for (;;) {}", "the C did not finish within the time limit", marks=pytest.mark.slow),  # waits out its limit
+    ],
 )
 def test_a_multi_joint_c_that_crashes_or_hangs_is_exit_1_with_one_line(tmp_path, statement, reason):
     c_dir = tmp_path / "c"
