@@ -56,7 +56,7 @@ def _random_sample(rng: random.Random, n: int, N: int):
 
 @pytest.mark.parametrize("linear", [False, True])
 @pytest.mark.parametrize(("n", "m", "scheme"), CASES)
-@pytest.mark.parametrize("scalar", ["double", "float"])
+@pytest.mark.parametrize("scalar", ["double", pytest.param("float", marks=pytest.mark.slow)])  # the fast tier: double
 def test_step_matches_the_paper(tmp_path, n, m, scheme, linear, scalar):
     design = _design(n, m, scheme, scalar, linear, saturation=(n == 2))
     ctrl = build_shared(design, tmp_path)

@@ -52,6 +52,7 @@ def _design(n, m, linear=False, scheme="euler", scalar="double"):
     return derive(parse_spec(doc))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("n", "m", "linear", "scheme", "scalar"),
     [

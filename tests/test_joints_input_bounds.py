@@ -59,6 +59,7 @@ def test_verify_set_on_a_multi_joint_spec_is_exit_2(capsys):
     assert "--set" in _bad(["verify", ARM_EXAMPLE, "--set", "observer.bandwidth="], capsys, "verify")
 
 
+@pytest.mark.slow
 def test_bad_build_options_on_a_multi_joint_spec_are_exit_2(tmp_path, capsys):
     # the multi-joint report has no period study: the option used to be ignored; a
     # realisation count must be a whole number >= 0 (-1 used to be ignored too); nothing written
@@ -85,6 +86,7 @@ def test_a_literal_past_a_double_is_a_spec_error_not_an_overflow():
         SCALARS["double"].literal(Fraction(10) ** 400)
 
 
+@pytest.mark.slow
 def test_verify_set_a_float_build_cannot_hold_is_exit_2(tmp_path, capsys):
     # ω_o = 1e20 gives l_5 = 1e100 > FLT_MAX: the C's set function refuses it (code 2);
     # that used to be exit 1, a failed check, though the input is what cannot be built

@@ -40,6 +40,7 @@ def rows(design):
     return [row for v in VARIANTS for row in variant_rows(design, v, BITS, R, 0)]
 
 
+@pytest.mark.slow
 def test_each_joint_reads_its_own_offset_and_both_designs_read_the_same(design):
     samples, bits = 3000, 10
     quantum = 2 * math.pi / 2**bits
@@ -55,6 +56,7 @@ def test_each_joint_reads_its_own_offset_and_both_designs_read_the_same(design):
         assert np.abs(run.y + swapped - quantum * np.floor((run.q + swapped) / quantum + 0.5)).max() > quantum / 10
 
 
+@pytest.mark.slow
 def test_rows_record_the_same_offsets_for_design_and_baseline(rows):
     def offsets(variant):
         return {(r["bits"], r["realisation"], r["joint"]): r["offset_counts"] for r in rows if r["variant"] == variant}
@@ -80,6 +82,7 @@ def test_the_table_is_numpys_median_and_quartiles_of_the_rows(design, rows):
                     assert (stats[metric]["q1"], stats[metric]["q3"]) == pytest.approx((q1, q3), rel=1e-15)
 
 
+@pytest.mark.slow
 def test_fixed_seeds_reproduce_the_runs(design, rows):
     again = variant_rows(design, "baseline", BITS[:1], R, 0)
     assert again == [r for r in rows if r["variant"] == "baseline" and r["bits"] == BITS[0]]
@@ -115,6 +118,7 @@ def _statements(design, peaks) -> list[str]:
     return [b.text for b in section.blocks if b.kind == "para" and b.text.startswith("Joint ")]
 
 
+@pytest.mark.slow
 def test_the_worse_statement_follows_the_medians(design):
     same = [0.1, 0.1, 0.1]
     # joint 0 at 2^14: the design's median 0.3 above the baseline's 0.2; every other cell
@@ -136,6 +140,7 @@ def test_the_worse_statement_follows_the_medians(design):
     assert joint1.startswith("Joint 1: at every resolution in the table the design's median peak error is below its baseline's")
 
 
+@pytest.mark.slow
 def test_a_table_where_the_design_holds_says_so(design):
     peaks = {(v, k, j): ([0.05] * 3 if v == "design" else [0.2] * 3) for v in VARIANTS for k in (0, 1) for j in (0, 1)}
     assert all("at every resolution in the table the design's median peak error is below" in s for s in _statements(design, peaks))

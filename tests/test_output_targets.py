@@ -196,6 +196,7 @@ def test_build_refuses_an_unusable_dir_before_the_long_steps(tmp_path, capsys):
     assert "[1/4]" not in captured.err  # refused before the first step ran
 
 
+@pytest.mark.slow
 def test_json_into_a_pipe_the_reader_closed_is_quiet(tmp_path):
     """``rftc design --json | head -1``: the reader may stop early; before, exit 3."""
     for args in (["design", "--json", str(EXAMPLE)], ["design", str(EXAMPLE)], ["--help"]):

@@ -81,6 +81,7 @@ def _signals(ts: float, y: np.ndarray, r: np.ndarray, every: int = 1) -> np.ndar
     return np.array(list(zip(t, y, *r.T)), dtype=[("time", float), *((n, float) for n in names)])
 
 
+@pytest.mark.slow
 def test_cli_writes_one_fmu_with_sources_and_a_linux64_binary(fmus, tmp_path):
     path = fmus["double"]
     assert sorted(p.name for p in path.parent.iterdir()) == ["paper.fmu"]
@@ -160,6 +161,7 @@ def test_a_longer_communication_step_takes_every_sample_in_it(fmus, recorded, tm
     assert np.array_equal(res["u"][1:], u[every - 1 :: every]) and np.array_equal(res["x_hat_0"][1:], xhat[every - 1 :: every, 0])
 
 
+@pytest.mark.slow
 def test_fmpy_compile_rebuilds_the_binary_from_the_sources(fmus, recorded, tmp_path):
     if shutil.which("cmake") is None:
         pytest.fail("cmake is required by fmpy compile")
@@ -194,6 +196,7 @@ def test_every_fmi2_function_is_exported(fmus, tmp_path):
     assert [n for n in names if not hasattr(lib, n)] == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("headers", ["own", "official"])
 def test_the_wrapper_compiles_strictly_against_either_header(tmp_path, headers):
     files = generate_files(_design(), "fmu")

@@ -304,6 +304,7 @@ def tuned_paper() -> Design:
     return _design(["observer.bandwidth"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("omega", ["100", "127.3", "140"])
 def test_the_set_c_passes_verify_against_the_reference_regenerated_at_three_bandwidths(tuned_paper, omega):
     from rftc.pipeline import verify
@@ -327,6 +328,7 @@ def test_verify_at_a_value_fails_when_the_set_function_has_a_wrong_coefficient(t
     assert not [f for f in _failed(verify(tuned_paper, c_dir=tmp_path)) if f.startswith("paper:")]
 
 
+@pytest.mark.slow
 def test_verify_without_the_set_call_fails_against_the_reference_at_the_value(tuned_paper, tmp_path):
     # the check is sensitive to the run-time value at all: the C at its init gains (ω_o = 120)
     # against the reference regenerated at ω_o = 130

@@ -84,6 +84,7 @@ def test_c_that_takes_its_process_down_is_exit_1_with_one_line(mutation, design,
     assert _processes_naming(str(c_dir)) == []  # no child left running the C
 
 
+@pytest.mark.slow
 def test_a_math_h_beside_the_c_does_not_replace_the_system_header(design, tmp_path):
     c_dir = write_mutant(design, tmp_path / "c", None)
     (c_dir / "math.h").write_text('#error "the math.h of the C folder was included instead of the system header"\n')
@@ -92,6 +93,7 @@ def test_a_math_h_beside_the_c_does_not_replace_the_system_header(design, tmp_pa
     assert "FAIL" not in done.stdout and done.stderr == ""
 
 
+@pytest.mark.slow
 def test_what_the_c_prints_goes_to_stderr_not_into_the_table(design, tmp_path):
     c_dir = write_mutant(design, tmp_path / "c", None)
     source = c_dir / f"{design.name}.c"
