@@ -88,6 +88,7 @@ def test_strict_gcc_clang_and_cxx_header(tmp_path, kind, scalar, scheme):
     assert len(errors) == 2 and max(errors) < 1e-3, out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 def test_sanitizers_report_nothing_on_the_example(tmp_path, kind):
     write_tree(tmp_path, generate_files(design(kind)))
@@ -96,6 +97,7 @@ def test_sanitizers_report_nothing_on_the_example(tmp_path, kind):
     assert "faults 0" in out and "runtime error" not in out and "Sanitizer" not in out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["euler", "rk4"])
 def test_a_diagonal_m0_is_j_single_joint_controllers_bit_for_bit(tmp_path, scheme):
     """Decentralised: joint j is the single-joint controller with ψ0 = 1/M0_jj, the one that

@@ -37,6 +37,7 @@ def test_largest_in_band_is_the_end_of_the_first_run_in_band(design):
     assert s.largest_in_band("b") is None
 
 
+@pytest.mark.slow
 def test_every_variant_at_every_period_and_the_runs_are_the_ordinary_c_loop(study, design, tmp_path):
     assert {(r.variant, r.ts) for r in study.runs} == {(label, ts) for label, _, _ in VARIANTS for ts in (MS / 10, MS)}
     # the study's own build (controller and driver as one unit, the plant compiled once)

@@ -69,6 +69,7 @@ SENSORS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sensor", SENSORS, ids=list(SENSORS))
 @pytest.mark.parametrize("which", ["design", "baseline"])
 def test_compiled_runs_are_the_vm_runs_bit_for_bit_on_the_manipulator(monkeypatch, paper, which, sensor):
