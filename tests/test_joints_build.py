@@ -71,8 +71,14 @@ def test_m0_of_q_absorbs_only_the_model_error(built):
     assert lo < 1 < 5 < hi
 
 
-def test_verify_passes_and_a_planted_fault_fails_it(tmp_path, capsys):
-    assert main(["verify", str(EXAMPLE)]) == 0
+def test_verify_passes_leaving_no_temporary_folder_and_a_planted_fault_fails_it(tmp_path, capsys):
+    # the passing verify runs in a process of its own with a TMPDIR of its own: none of its
+    # temporary folders (the forked child's included) may be left when that process ends
+    private = tmp_path / "tmp"
+    private.mkdir()
+    done = subprocess.run([*RFTC, "verify", str(EXAMPLE)], env={**os.environ, "TMPDIR": str(private)}, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert _rftc_dirs(private) == []
     faulty = tmp_path / "c"
     faulty.mkdir()
     for ext in ("h", "c"):
@@ -128,11 +134,3 @@ def test_a_multi_joint_build_leaves_no_temporary_folder(build_run):
     the build's process ended (its workers and forked verify children included). The
     build is the one the other tests read, not a second one."""
     assert _rftc_dirs(build_run[1]) == []
-
-
-def test_a_multi_joint_verify_leaves_no_temporary_folder(tmp_path):
-    private = tmp_path / "tmp"
-    private.mkdir()
-    done = subprocess.run([*RFTC, "verify", str(EXAMPLE)], env={**os.environ, "TMPDIR": str(private)}, capture_output=True, text=True, check=False)
-    assert done.returncode == 0, done.stderr
-    assert _rftc_dirs(private) == []
