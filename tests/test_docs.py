@@ -50,9 +50,11 @@ def test_the_cli_page_is_the_parsers(update_golden):
         pytest.fail(f"docs/cli.md is stale (rewrite it: python tests/cli_page.py, or pytest --update-golden):\n{diff[:4000]}")
 
 
-def test_the_cli_page_names_every_option_of_every_command():
+def test_the_cli_page_names_every_option_of_every_command(monkeypatch):
     """A second reading of the parser than the page's writer: argparse's own --help."""
     from rftc.cli import build_parser
+
+    monkeypatch.setenv("COLUMNS", "10000")  # no wrapping: textwrap would break --long-options at their hyphens
 
     text = PAGE.read_text()
     parser = build_parser()
