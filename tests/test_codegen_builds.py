@@ -12,8 +12,8 @@ What is built for which variants (the text-only checks read all 192 of them):
   libm wrappers, literal suffixes) and the scheme (the update program, the Newton solve);
   a warning comes from one branch or from two meeting (float with implicit, n = 1 with
   RK4), and the array holds every such pair and every branch triple of kind, scalar and
-  scheme. The full 192 cost about 12 times as much (157 s of CPU for this file) and found
-  nothing that the pairs did not.
+  scheme. With all 192 this file took 157 s of CPU (all passing when the array replaced
+  them), with the array 33 s.
 - CMake builds one variant: ``cmakelists.txt.jinja`` substitutes only the design's name,
   and the C it compiles is the C the Makefile builds for the whole array under the same
   flags; one configure and build shows that the CMakeLists.txt works.
