@@ -11,6 +11,8 @@ from pathlib import Path
 import pytest
 from hang_guard import HANG_S
 
+pytestmark = pytest.mark.slow  # the benchmarks' smoke runs: scripts, not the package; seconds each
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

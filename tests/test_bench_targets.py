@@ -13,6 +13,8 @@ import pytest
 from hang_guard import HANG_S
 from test_target_cortex import MISSING
 
+pytestmark = pytest.mark.slow  # the benchmarks' smoke runs: scripts, not the package; seconds each
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

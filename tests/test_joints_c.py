@@ -66,6 +66,7 @@ def library(d, tmp_path, mutate=None, kind="matrix"):
     return build_joints_library(files, d, tmp_path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("scalar", ["double", "float"])
 @pytest.mark.parametrize("scheme", ["euler", "rk4"])
@@ -87,6 +88,7 @@ def test_strict_gcc_clang_and_cxx_header(tmp_path, kind, scalar, scheme):
     assert len(errors) == 2 and max(errors) < 1e-3, out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 def test_sanitizers_report_nothing_on_the_example(tmp_path, kind):
     write_tree(tmp_path, generate_files(design(kind)))
@@ -95,6 +97,7 @@ def test_sanitizers_report_nothing_on_the_example(tmp_path, kind):
     assert "faults 0" in out and "runtime error" not in out and "Sanitizer" not in out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["euler", "rk4"])
 def test_a_diagonal_m0_is_j_single_joint_controllers_bit_for_bit(tmp_path, scheme):
     """Decentralised: joint j is the single-joint controller with ψ0 = 1/M0_jj, the one that
@@ -156,6 +159,7 @@ def test_float_replay_agrees_to_float_precision(tmp_path):
     assert result.passes(1e-4), result
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["matrix", "model"])
 def test_closed_loop_c_follows_the_reference_and_tracks(tmp_path, kind):
     # ±1000 N·m: never reached (peak 84). At ±50 the finite-time law's start-up transient

@@ -6,9 +6,12 @@ from __future__ import annotations
 import time
 
 import nbformat
+import pytest
 from conftest import ROOT
 from hang_guard import HANG_S
 from nbclient import NotebookClient
+
+pytestmark = pytest.mark.slow  # notebook: a kernel start and a build
 
 NOTEBOOK = ROOT / "examples" / "traces.ipynb"
 

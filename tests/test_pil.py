@@ -40,10 +40,13 @@ from rftc.verification.pil_checks import board_checks, host_agreement
 
 BOARD = BOARDS["cortex-m4f"]
 MISSING = missing_tools(BOARD)
-pytestmark = pytest.mark.skipif(
-    bool(MISSING) and not os.environ.get("RFTC_REQUIRE_ARM"),
-    reason=f"needs {', '.join(MISSING)} (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)",
-)
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        bool(MISSING) and not os.environ.get("RFTC_REQUIRE_ARM"),
+        reason=f"needs {', '.join(MISSING)} (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)",
+    ),
+]  # the board runs are seconds each; the host faults stay in the fast tier
 RUN_S = Fraction(1, 10)  # s of experiment 1: 1000 samples at the example's 0.1 ms
 FAULT_RUN_S = Fraction(3, 100)  # the planted faults: 300 samples, six verifications
 

@@ -25,6 +25,8 @@ from rftc.verification.experiments import ideal_sensor
 from rftc.verification.pil_board import missing_tools
 from rftc.verification.signoff import build_facts, call_graph, stack_usage, worst_stack
 
+pytestmark = pytest.mark.slow  # builds and runs on the emulated board
+
 BOARD = BOARDS["cortex-m4f"]
 MISSING = missing_tools(BOARD)
 arm = pytest.mark.skipif(bool(MISSING) and not os.environ.get("RFTC_REQUIRE_ARM"), reason=f"needs {', '.join(MISSING)}")

@@ -18,6 +18,8 @@ from conftest import ROOT
 
 import rftc
 
+pytestmark = pytest.mark.slow  # a whole build behind the fixture
+
 CHAIN = ROOT / "examples" / "chain-n3m2.toml"
 
 

@@ -251,6 +251,7 @@ def test_workers_below_one_exit_2_before_any_cluster_starts(tmp_path, capsys, mo
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_a_small_real_tune_writes_two_loadable_specs_and_a_second_tune_is_told_to_resume(tmp_path, capsys, monkeypatch):
     text = EXAMPLE.read_text().replace("duration = 6 ", 'duration = "2.5" ')
     spec = tmp_path / "short.toml"

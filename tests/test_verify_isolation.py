@@ -85,6 +85,7 @@ def test_c_that_takes_its_process_down_is_exit_1_with_one_line(mutation, design,
     assert _processes_naming(str(c_dir)) == []  # no child left running the C
 
 
+@pytest.mark.slow
 def test_a_math_h_beside_the_c_does_not_replace_the_system_header(design, tmp_path):
     c_dir = write_mutant(design, tmp_path / "c", None)
     (c_dir / "math.h").write_text('#error "the math.h of the C folder was included instead of the system header"\n')
@@ -93,6 +94,7 @@ def test_a_math_h_beside_the_c_does_not_replace_the_system_header(design, tmp_pa
     assert "FAIL" not in done.stdout and done.stderr == ""
 
 
+@pytest.mark.slow
 def test_what_the_c_prints_goes_to_stderr_not_into_the_table(design, tmp_path):
     c_dir = write_mutant(design, tmp_path / "c", None)
     source = c_dir / f"{design.name}.c"
@@ -166,7 +168,11 @@ ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
 
 
 @pytest.mark.parametrize(
-    ("statement", "reason"), [("*(volatile int *)0 = 0;", "the C was killed by SIGSEGV"), ("for (;;) {}", "the C did not finish within the time limit")]
+    ("statement", "reason"),
+    [
+        ("*(volatile int *)0 = 0;", "the C was killed by SIGSEGV"),
+        pytest.param("for (;;) {}", "the C did not finish within the time limit", marks=pytest.mark.slow),  # waits out its limit
+    ],
 )
 def test_a_multi_joint_c_that_crashes_or_hangs_is_exit_1_with_one_line(tmp_path, statement, reason):
     c_dir = tmp_path / "c"
