@@ -23,19 +23,19 @@ nav:
       - Command line: cli.md
       - Output and exit codes: output.md
       - The spec: spec.md
-      # - Limits: limits.md                    (issue 27, added when merged)
   - The controller:
       - The generated C: c-api.md
       - Targets: targets.md
-      # - Cortex-M targets: targets-cortex-m.md  (issue 26, added when merged)
-      # - Python API: python-api.md              (issue 25, added when merged)
+      - Cortex-M targets and PIL: targets-cortex-m.md
+      - Python API: python-api.md
   - Checking it:
       - Verification: verification.md
       - The report and the experiments: report.md
       - Multi-joint designs: multi-joint.md
+      - Multi-joint verify: multi-joint-verify.md
   - Real sensors:
       - Sensors, sweeps and tuning: sweeps.md
-      # - Tuning: tuning.md                      (issue 24, added when merged)
+      - Tuning for a sensor: tuning.md
   - Numbers:
       - Benchmarks: benchmarks.md
       - Measurements: measurements.md
