@@ -206,7 +206,10 @@ def draw_panels(ax_e: Any, ax_r: Any, rob: Robustness, names: tuple[str, str], t
     out = rob.kind.output
     ax_e.plot(bits, [r.half_count for r in rob.rows], "k:", lw=1, label=f"half a count, {half_count_words(rob)}")
     for ax, ylabel in ((ax_e, out.label("peak |e| over the band window")), (ax_r, "roughness rms(Δu)/rms(u)")):
-        ax.set_yscale("log")
+        if _has_positive(ax):
+            ax.set_yscale("log")
+        else:  # every run diverged: nothing to put on a log axis
+            ax.text(0.5, 0.5, "every run diverged", transform=ax.transAxes, ha="center", va="center")
         ax.set_xlabel(f"encoder bits b (2^b {rob.kind.encoder_counts})")
         ax.set_ylabel(ylabel)
         ax.set_xticks(bits)
@@ -214,6 +217,14 @@ def draw_panels(ax_e: Any, ax_r: Any, rob: Robustness, names: tuple[str, str], t
         ax.legend(fontsize=7)
         if title:
             ax.set_title(title, fontsize=9)
+
+
+def _has_positive(ax: Any) -> bool:
+    """Whether some line on ``ax`` has a finite value above 0 (a log axis needs one)."""
+    for line in ax.get_lines():
+        if any(math.isfinite(v) and v > 0 for v in map(float, line.get_ydata())):
+            return True
+    return False
 
 
 def robustness_figures(rob: Robustness, names: tuple[str, str]) -> dict[str, Callable[[], bytes]]:

@@ -32,7 +32,7 @@ from rftc.designer.spec import Spec
 from rftc.verification.experiments import detuned, rig_plant
 from rftc.verification.plant_kinds import plant_kind
 from rftc.verification.plants import Plant, linearise
-from rftc.verification.reference import ControllerStructure, ReferenceController, controller_functions
+from rftc.verification.reference import ControllerStructure, ReferenceController, controller_functions, reference_scheme
 from rftc.verification.stability_interval import Interval, interval_around_one
 
 
@@ -73,14 +73,30 @@ def _controller_jacobians(s: ControllerStructure) -> ca.Function:
 
 
 def controller(design: Design, f: float) -> ct.StateSpace:
-    """The baseline as a discrete system from y to −u (negative feedback), built with ψ0/f."""
+    """The baseline as a discrete system from y to −u (negative feedback), built with ψ0/f.
+
+    Predictor order (euler, rk4): the state is x̂_k, u_k = K x̂_k, so
+    x̂_{k+1} = (Φ + Γ_u K) x̂_k + Γ_y y_k and −u_k = −K x̂_k (no feedthrough).
+    Current order (implicit): the state is x̂_{k−1}; x̂_k = Φ x̂_{k−1} + Γ_y y_k + Γ_u u_{k−1}
+    with u_{k−1} = K x̂_{k−1}, and u_k = K x̂_k, so A = Φ + Γ_u K, B = Γ_y, −u_k = −K A x̂_{k−1}
+    − K Γ_y y_k (a feedthrough: u_k depends on y_k).
+
+    The jacobians are taken at y = 1 (x̂ = 0, u = 0): the baseline is linear, so they are
+    the same at every point, but backward Euler's innovation is solved in ln|z| (the
+    reference's bisection), whose derivative is not defined at z = y − … = 0.
+    """
     if not design.is_linear:
         raise ValueError("the linear cross-check models the linear baseline (ι = 0, ρ = 1) only")
     ref = ReferenceController.from_design(detuned(design, Fraction(f)))
     s = ref.structure
-    mats = _controller_jacobians(s)(np.zeros(s.N), 0.0, 0.0, np.zeros(s.n + 1), np.asarray(ref.params))
+    current = reference_scheme(s).law_after_observe
+    y_op = 1.0 if current else 0.0
+    mats = _controller_jacobians(s)(np.zeros(s.N), y_op, 0.0, np.zeros(s.n + 1), np.asarray(ref.params))
     gain, phi, gamma_y, gamma_u = (np.asarray(m, dtype=float) for m in mats)
-    return ct.ss(phi + gamma_u @ gain, gamma_y, -gain, [[0.0]], float(design.spec.ts))
+    a = phi + gamma_u @ gain
+    if current:
+        return ct.ss(a, gamma_y, -gain @ a, -gain @ gamma_y, float(design.spec.ts))
+    return ct.ss(a, gamma_y, -gain, [[0.0]], float(design.spec.ts))
 
 
 @lru_cache(maxsize=16)
