@@ -29,7 +29,7 @@ from rftc.designer.templating import render
 from rftc.joints_command import joints_design_command
 from rftc.output import write_files, write_new
 from rftc.pipeline import certified_any, generate
-from rftc.streams import GuardedStdout
+from rftc.streams import GuardedStdout, reserve_standard_descriptors
 from rftc.sweep_command import add_parser as add_sweep_parser
 from rftc.tune_command import add_parser as add_tune_parser
 from rftc.verify_command import add_parser as add_verify_parser
@@ -151,7 +151,9 @@ SINGLE_THREADED_BLAS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THRE
 def main(argv: Sequence[str] | None = None) -> int:
     for name in SINGLE_THREADED_BLAS:
         os.environ.setdefault(name, "1")
-    out = GuardedStdout(sys.stdout)
+    closed_stdout = sys.stdout is None
+    reserve_standard_descriptors()
+    out = GuardedStdout(None if closed_stdout else sys.stdout)
     command = "rftc"
     try:
         with contextlib.redirect_stdout(out):

@@ -12,6 +12,7 @@ before anything is created. Modes follow the umask.
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,11 +25,21 @@ _HEAD_BYTES = 512
 
 
 def is_generated(path: Path) -> bool:
+    """Whether ``path`` is a regular file whose head holds rftc's banner. Opened without
+    blocking and checked before reading: a FIFO (or a device) named like a generated file
+    is never read, so it cannot hang the check, and counts as a file rftc did not write."""
     try:
-        with path.open("rb") as handle:
-            return BANNER_MARK.encode() in handle.read(_HEAD_BYTES)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except OSError:
         return False
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return False
+        return BANNER_MARK.encode() in os.read(fd, _HEAD_BYTES)
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
 
 
 @dataclass(frozen=True)
@@ -157,11 +168,15 @@ def write_files(out_dir: str | Path, files: dict[str, str | bytes], force: bool 
 
 def write_new(path: Path, text: str, force: bool, field: str = "PATH") -> None:
     """Write one new file via a temporary file and a rename; its folder must exist."""
-    if not path.parent.is_dir():
-        raise SpecError(field, "must be in an existing folder", path.parent)
-    if path.is_dir():
-        raise SpecError(field, "is a folder", path)
-    if os.path.lexists(path) and not force:
+    try:
+        if not path.parent.is_dir():
+            raise SpecError(field, "must be in an existing folder", path.parent)
+        if path.is_dir():
+            raise SpecError(field, "is a folder", path)
+        exists = os.path.lexists(path)
+    except OSError as exc:  # a name too long for the file system, a loop of links
+        raise SpecError(field, f"cannot be written ({exc.strerror or exc})", path) from None
+    if exists and not force:
         raise SpecError(field, "exists already; pass --force to overwrite", path)
     tmp = None
     try:

@@ -5,10 +5,24 @@ code; ``rftc design > /dev/full`` is exit 2 with one line naming stdout and the 
 
 from __future__ import annotations
 
+import errno
 import io
 import os
 from collections.abc import Callable
 from typing import TextIO
+
+
+def reserve_standard_descriptors() -> None:
+    """Point a closed descriptor 0, 1 or 2 at /dev/null, so that no file rftc opens later
+    gets it (a file on descriptor 1 would receive what a child process prints)."""
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+        except OSError:
+            devnull = os.open(os.devnull, os.O_RDWR)
+            if devnull != fd:
+                os.dup2(devnull, fd)
+                os.close(devnull)
 
 
 def silence(stream: TextIO) -> None:
@@ -32,11 +46,14 @@ class GuardedStdout(io.TextIOBase):
     CLI to report once the command has finished.
     """
 
-    def __init__(self, inner: TextIO) -> None:
+    def __init__(self, inner: TextIO | None) -> None:
         super().__init__()
-        self.inner = inner
+        self.inner = inner if inner is not None else io.StringIO()
         self.stopped = False
         self.error: OSError | None = None
+        if inner is None:  # started with stdout closed (``rftc design >&-``): Python sets it to None
+            self.error = OSError(errno.EBADF, "it is closed")
+            self.stopped = True
 
     def writable(self) -> bool:
         return True

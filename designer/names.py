@@ -47,6 +47,17 @@ SYSTEM_HEADERS = frozenset(
 )
 # Lower-case target names CMake reserves (CMP0037: cmGlobalGenerator::IsReservedTarget).
 CMAKE_RESERVED = frozenset("all help install preinstall clean edit_cache rebuild_cache test package package_source".split())
+# Identifiers the C library reserves, which NAME_step, NAME_init, NAME_state and the macros
+# NAME_N, NAME_H would enter: C11 7.31 (future library directions: str/mem/wcs/is/to and a
+# lower-case letter; E and a digit or an upper-case letter, errno's macros; FE_, LC_, SIG,
+# PRI/SCN and x; atomic_, memory_order_, cnd_, mtx_, thrd_, tss_ of <stdatomic.h> and
+# <threads.h>), POSIX.1-2017 2.2.2 (pthread_, sem_, mq_, posix_, aio_, lio_, sched_, shm_,
+# timer_, clock_) and <resolv.h> (res_init). ``sem`` would declare sem_init beside
+# <semaphore.h>'s, ``mtx`` mtx_init beside <threads.h>'s: the header stops compiling.
+_RESERVED_PREFIX = re.compile(
+    r"(?:str|mem|wcs|is|to)[a-z]|e[a-z0-9]|(?:pri|scn)x|sig"
+    r"|(?:fe|lc|atomic|memory_order|cnd|mtx|thrd|tss|pthread|sem|mq|posix|aio|lio|sched|shm|timer|clock|stdc)_|res_$"
+)
 #: Stems of the fixed files a target writes beside NAME.h and NAME.c (example_main.c:
 #: the example; startup.c: the Cortex-M4F target's startup); tests/test_names.py checks
 #: every registered target against this.
@@ -66,6 +77,11 @@ def check_name(value: object, field: str = "name") -> str:
         (value in SYSTEM_HEADERS, f"must not be the name of a system header: {value}.h would replace <{value}.h>"),
         (value in CMAKE_RESERVED, "must not be a target name CMake reserves (all, clean, help, install, test, package, ...)"),
         (value in OTHER_FILES, f"must not be {value}: rftc generate writes {value}.c of its own (the example or the startup)"),
+        (
+            _RESERVED_PREFIX.match(value + "_") is not None,
+            "must not start like a name the C library reserves (str, mem, wcs, is, to + a letter; e + a letter or digit, errno's E...; "
+            "sig; sem, mtx, cnd, thrd, tss, atomic, pthread, posix, mq, aio, sched, timer, clock, res + _, ...)",
+        ),
         (value.endswith(BASELINE_SUFFIX), f"must not end in {BASELINE_SUFFIX}: that suffix names the linear baseline of a design"),
     )
     for broken, rule in rules:
@@ -87,7 +103,7 @@ def name_from(text: str) -> str:
     if name and not name[0].isalpha():
         name = f"d_{name}"
     name = name[:MAX_LENGTH].rstrip("_")
-    for candidate in (name, f"{name[: MAX_LENGTH - 7].rstrip('_')}_design"):
+    for candidate in (name, f"{name[: MAX_LENGTH - 7].rstrip('_')}_design", f"d_{name[: MAX_LENGTH - 2]}".rstrip("_") if name else ""):
         try:
             return check_name(candidate)
         except SpecError:

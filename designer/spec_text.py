@@ -8,7 +8,9 @@ bounds below are far from any real spec and keep every malformed one cheap.
 
 from __future__ import annotations
 
+import os
 import re
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -24,7 +26,13 @@ def read_spec_bytes(path: str | Path) -> bytes:
     """At most MAX_BYTES of ``path``; /dev/zero or a huge file fails fast with SpecError."""
     p = Path(path)
     try:
-        with p.open("rb") as handle:
+        # opened without blocking: a FIFO with no writer would block the open itself
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)
+        with os.fdopen(fd, "rb") as handle:
+            mode = os.fstat(fd).st_mode
+            if stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode):
+                raise SpecError("SPEC", "must be a file, not a FIFO or a socket", str(p))
+            os.set_blocking(fd, True)
             raw = handle.read(MAX_BYTES + 1)
     except FileNotFoundError:
         raise SpecError("SPEC", "file does not exist", str(p)) from None

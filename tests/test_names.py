@@ -31,6 +31,20 @@ BROKEN = [
     ("PAPER", "lower-case"),
     ("paper__x", "single underscores"),  # PAPER__X_N: C++ reserves names holding __
     ("paper_", "not ending in _"),  # PAPER__N
+    # issue 27: names the C library reserves (sem_init of <semaphore.h>, mtx_init of <threads.h>, ...)
+    ("sem", "C library reserves"),
+    ("mtx", "C library reserves"),
+    ("cnd", "C library reserves"),
+    ("atomic", "C library reserves"),
+    ("res", "C library reserves"),
+    ("pthread_mutex", "C library reserves"),
+    ("strain", "C library reserves"),  # str + a letter
+    ("memo", "C library reserves"),
+    ("island", "C library reserves"),
+    ("torque", "C library reserves"),
+    ("elbow", "C library reserves"),  # ELBOW_N: E + an upper-case letter, errno's macros
+    ("e2", "C library reserves"),
+    ("sigma", "C library reserves"),  # SIGMA_N: SIG + an upper-case letter
 ]
 
 
@@ -53,7 +67,7 @@ def test_every_listed_reserved_name_is_refused():
             check_name(name)
 
 
-@pytest.mark.parametrize("name", ["example", "gpic", "mathx", "all2", "x_gpicx", "p9", "a_b_c"])
+@pytest.mark.parametrize("name", ["x_example", "gpic", "mathx", "all2", "x_gpicx", "p9", "a_b_c", "str", "e_x", "res_x", "rest", "sema"])
 def test_names_next_to_the_rules_build_with_make_and_cmake(tmp_path, name):
     doc = minimal_doc()
     doc["name"] = name
@@ -82,7 +96,8 @@ def test_a_name_made_from_any_file_name_is_valid(text):
 @pytest.mark.parametrize(
     ("stem", "name"),
     [
-        ("été", "ete"),
+        ("été", "d_ete"),  # ETE_N would be one of errno's reserved E... macros
+        ("example", "d_example"),
         ("设计", "design"),
         ("a" * 60, "a" * 40),
         ("math", "math_design"),
@@ -96,6 +111,30 @@ def test_rftc_new_derives_a_name_the_user_never_has_to_fix(tmp_path, capsys, ste
     assert main(["new", str(path)]) == 0, capsys.readouterr().err
     assert f'name = "{name}"' in path.read_text(encoding="utf-8")
     assert main(["design", str(path)]) == 0
+
+
+@pytest.mark.parametrize("name", ["sem", "mtx", "cnd", "atomic", "res", "pthread_mutex"])
+def test_a_reserved_name_really_breaks_the_header_beside_the_c_library(tmp_path, name):
+    """The rule is not a guess: each refused name's header, generated anyway (under another
+    name, then renamed), fails to compile beside one of the C library's headers."""
+    from rftc.designer.design import derive
+    from rftc.designer.names import _RESERVED_PREFIX
+    from rftc.designer.spec import parse_spec
+    from rftc.pipeline import generate
+
+    doc = minimal_doc()
+    doc["name"] = "placeholder"
+    header = generate(derive(parse_spec(doc)), "c99")["placeholder.h"]
+    text = header if isinstance(header, str) else header.decode()
+    (tmp_path / f"{name}.h").write_text(text.replace("placeholder", name).replace("PLACEHOLDER", name.upper()))
+    broken = []
+    for system in ["semaphore.h", "threads.h", "stdatomic.h", "resolv.h", "pthread.h"]:
+        src = tmp_path / "t.c"
+        src.write_text(f'#define _GNU_SOURCE\n#include <{system}>\n#include "{name}.h"\nint main(void) {{ return 0; }}\n')
+        done = subprocess.run(["cc", "-std=c11", "-c", str(src), "-o", str(tmp_path / "t.o")], capture_output=True, text=True)
+        broken.append(done.returncode != 0)
+    assert any(broken), name
+    assert _RESERVED_PREFIX.match(name + "_")
 
 
 def test_no_target_writes_a_file_a_valid_name_could_collide_with():
