@@ -36,7 +36,7 @@ RUN_KEYS = ("variant", "gain_factor")
 GRID_KINDS = ("lin", "log")
 RANDOM_KINDS = ("uniform", "loguniform", "int")
 _KEY = re.compile(r"[a-z_][a-z0-9_]*(?:\.[a-z_][a-z0-9_]*)*")
-_INT = re.compile(r"[+-]?\d+")
+_INT = re.compile(r"[+-]?[0-9]+")  # ASCII: int() would also read "١٢" and full-width digits
 MAX_POINTS = 100_000  # far beyond a useful sweep; bounds the work of a typo
 
 

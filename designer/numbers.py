@@ -14,7 +14,11 @@ from fractions import Fraction
 
 from rftc.designer.errors import SpecError
 
-_UNSIGNED = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
+# ASCII digits only ([0-9], not \d, which also takes "١٢" and full-width "１２")
+_UNSIGNED = r"(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+#: the blanks a number may carry around it (and around a complex pole's sign): ASCII space
+#: and tab; another blank (U+00A0, U+3000, ...) is refused rather than silently dropped
+_BLANKS = " \t"
 _DECIMAL = re.compile(rf"[+-]?{_UNSIGNED}")
 _RATIO = re.compile(rf"(?P<num>[+-]?{_UNSIGNED})/(?P<den>[+-]?{_UNSIGNED})")
 _COMPLEX = re.compile(rf"(?P<re>[+-]?{_UNSIGNED})?(?P<im>[+-](?:{_UNSIGNED})?|{_UNSIGNED})[jJ]")
@@ -30,7 +34,7 @@ _EXACT_LIMIT = 10**MAX_EXACT_DIGITS
 
 def _decimal(text: str, field: str) -> Fraction:
     mantissa, _, exponent = text.lower().partition("e")
-    if sum(ch.isdigit() for ch in mantissa) > MAX_TYPED_DIGITS:
+    if sum(ch in "0123456789" for ch in mantissa) > MAX_TYPED_DIGITS:
         raise SpecError(field, f"must have at most {MAX_TYPED_DIGITS} digits before the exponent", text)
     if exponent and (len(exponent.lstrip("+-").lstrip("0")) > 3 or abs(int(exponent)) > _MAX_EXPONENT):
         raise SpecError(field, f"exponent must be within ±{_MAX_EXPONENT}", text)
@@ -81,7 +85,7 @@ def _parse(value: object, field: str) -> Fraction:
         return Fraction(repr(value))
     if not isinstance(value, str):
         raise SpecError(field, 'must be a number or a string such as "7/10"', value)
-    text = value.strip()
+    text = value.strip(_BLANKS)
     if _DECIMAL.fullmatch(text):
         return _decimal(text, field)
     ratio = _RATIO.fullmatch(text)
@@ -96,8 +100,8 @@ def _parse(value: object, field: str) -> Fraction:
 def parse_pole(value: object, field: str) -> tuple[Fraction, Fraction]:
     """Return a pole as (real part, imaginary part), both exact and each within the range
     of :func:`parse_number`."""
-    if isinstance(value, str) and value.strip().lower().endswith("j"):
-        text = "".join(value.split())
+    if isinstance(value, str) and value.strip(_BLANKS).lower().endswith("j"):
+        text = re.sub(r"([^eE \t])[ \t]*([+-])[ \t]*", r"\1\2", value.strip(_BLANKS))  # "-1.5 - 2j": blanks only around a sign
         match = _COMPLEX.fullmatch(text)
         if not match:
             raise SpecError(field, 'must be a real number or a complex string such as "-3+4j"', value)

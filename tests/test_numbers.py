@@ -62,3 +62,17 @@ def test_formatting_round_trips():
     for value in (F(7, 13), F(-600), F(0)):
         assert parse_number(format_fraction(value), "f") == value
     assert parse_pole(format_pole((F(-3), F(-4))), "p") == (F(-3), F(-4))
+
+
+# issue 27: digits other than ASCII 0-9 and blanks other than space and tab are refused,
+# not read as the number they look like (Python's \d and int() take every Unicode digit).
+@pytest.mark.parametrize("text", ["١٢", "１２", "1２", "\u00a012", "12\u3000", "1\u20092", "1 2", "7 /10", "٧/١٠", "1e٣"])
+def test_rejects_unicode_digits_and_other_blanks(text):
+    with pytest.raises(SpecError, match=r"^f: "):
+        parse_number(text, "f")
+
+
+@pytest.mark.parametrize("text", ["-３+4j", "-3+4\u00a0j", "-1 .5-2j", "1 2j", "1e -3j"])
+def test_rejects_unicode_digits_and_blanks_inside_poles(text):
+    with pytest.raises(SpecError, match=r"^p: "):
+        parse_pole(text, "p")
