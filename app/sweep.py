@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from functools import partial
 from typing import TextIO
 
+from rftc.designer.errors import SpecError
 from rftc.sweep_plan import PointSpec
 from rftc.verification.pool import Pool, call
 from rftc.verification.sweep_runs import DRAWS, Point, compile_key, compile_point, run_batch
@@ -51,7 +52,13 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        with Client(scheduler) as client:
+        from rftc.scheduler_check import CONNECT_SECONDS, HANDSHAKE_SECONDS
+
+        try:
+            client = Client(scheduler, timeout=CONNECT_SECONDS + HANDSHAKE_SECONDS)
+        except (OSError, TimeoutError) as exc:  # checked by probe_scheduler, but it may have gone since
+            raise SpecError("--scheduler", f"cannot connect ({exc})", scheduler) from None
+        with client:
             yield client
         return
     with tempfile.TemporaryDirectory(prefix="rftc-dask-") as scratch:

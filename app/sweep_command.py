@@ -11,6 +11,7 @@ import argparse
 import hashlib
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,11 +33,70 @@ def add_cluster_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, metavar="N", help="LocalCluster worker processes (default: every core)")
 
 
+#: LocalCluster worker processes: each is a Python process of ~150 MB.
+MAX_WORKERS = 256
+
+
 def check_cluster_options(args: argparse.Namespace) -> None:
-    """SpecError (exit 2) for ``--workers`` below 1, before anything runs (``dask_client``
-    would read 0 as "every core")."""
-    if args.workers is not None and args.workers < 1:
-        raise SpecError("--workers", "must be >= 1", args.workers)
+    """SpecError (exit 2) for ``--workers`` outside 1..MAX_WORKERS, before anything runs
+    (``dask_client`` would read 0 as "every core"), and for a ``--scheduler`` that is not a
+    Dask scheduler answering within a bounded time (``rftc.scheduler_check``)."""
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise SpecError("--workers", f"must be in 1..{MAX_WORKERS}", args.workers)
+    if args.scheduler is not None:
+        from rftc.scheduler_check import probe_scheduler
+
+        probe_scheduler(args.scheduler)
+
+
+#: Runs one sweep may make (points × realisations): a day of runs on a large cluster, and a
+#: runs.csv of about 300 MB. --realisations alone is bounded by it too; docs/limits.md.
+MAX_RUNS = 1_000_000
+#: --seed: NumPy's SeedSequence takes any integer >= 0; 64 bits are kept in sweep.json.
+MAX_SEED = 2**64 - 1
+
+
+def check_budget(args: argparse.Namespace) -> None:
+    """SpecError (exit 2) for --realisations, --seed, --samples or --batch out of range, before
+    any work: a negative seed is SeedSequence's ValueError, 1e9 realisations a MemoryError."""
+    if not 1 <= args.realisations <= MAX_RUNS:
+        raise SpecError("--realisations", f"must be in 1..{MAX_RUNS}", args.realisations)
+    if not 0 <= args.seed <= MAX_SEED:
+        raise SpecError("--seed", "must be in 0..2^64-1", args.seed)
+    if args.samples < 0:
+        raise SpecError("--samples", "must be >= 0", args.samples)
+    if args.batch is not None and not 1 <= args.batch <= MAX_RUNS:
+        raise SpecError("--batch", f"must be in 1..{MAX_RUNS}", args.batch)
+
+
+def row_check(points: list[PointSpec], keys: list[str], realisations: int, seed: int) -> Callable[[dict[str, object]], str | None]:
+    """The rules a runs.csv row must meet to be resumed into this plan (``RunStore``): its
+    point and realisation in range, its swept values the point's, its seed the one this
+    plan's --seed gives that realisation, and no (point, realisation) twice."""
+    from rftc.sweep_store import format_value
+    from rftc.verification.sweep_runs import realisation_seed
+
+    seen: set[tuple[int, int]] = set()
+
+    def check(row: dict[str, object]) -> str | None:
+        point, realisation = row["point"], row["realisation"]
+        assert isinstance(point, int) and isinstance(realisation, int)
+        if not 0 <= point < len(points):
+            return f"point {point} is not in this plan (0..{len(points) - 1})"
+        if not 0 <= realisation < realisations:
+            return f"realisation {realisation} is not in this plan (0..{realisations - 1})"
+        if (point, realisation) in seen:
+            return f"point {point}, realisation {realisation} is there twice"
+        seen.add((point, realisation))
+        for key in keys:
+            planned = format_value(points[point].overrides.get(key, ""))
+            if row[key] != planned:
+                return f"{key} = {str(row[key])[:40]!r}, but this plan's point {point} has {planned!r}"
+        if row["seed"] != realisation_seed(seed, realisation):
+            return f"seed {row['seed']} is not the one --seed {seed} gives realisation {realisation}"
+        return None
+
+    return check
 
 
 def read_spec_data(path: str) -> tuple[str, dict[str, Any]]:
@@ -76,8 +136,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from rftc.sweep_store import SUMMARY_FILE, RunStore, prepare_folder
     from rftc.verification.experiments import paper_experiment, sample_count
 
-    if args.realisations < 1:
-        raise SpecError("--realisations", "must be >= 1", args.realisations)
+    check_budget(args)
     check_cluster_options(args)
     text, base = read_spec_data(args.spec)
     axes = [parse_vary(v) for v in args.vary]
@@ -86,6 +145,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise SpecError("--vary", "names a key twice", ",".join(keys))
     sets = [parse_set(s) for s in args.set]
     points = plan_points(base, axes, sets, args.samples, args.seed)
+    if len(points) * args.realisations > MAX_RUNS:
+        raise SpecError("--realisations", f"the sweep would make {len(points)} points × {args.realisations} realisations = {len(points) * args.realisations} runs; at most {MAX_RUNS}")
     for p in points:
         paper_experiment(p.spec, args.experiment)  # every point must have a rig the experiment runs on
     plan = {
@@ -99,7 +160,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     }
     out = Path(args.output)
     prepare_folder(out, plan, args.resume, args.force)
-    store = RunStore(out, columns(axes), args.resume)
+    store = RunStore(out, columns(axes), args.resume, row_check(points, keys, args.realisations, args.seed))
     done = store.done()
     pending = {p.index: [k for k in range(args.realisations) if (p.index, k) not in done] for p in points}
     pending = {k: v for k, v in pending.items() if v}

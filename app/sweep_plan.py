@@ -62,6 +62,8 @@ class Axis:
 def _scalar(text: str) -> object:
     """A value as TOML would hold it: an integer, a boolean, or a string for the spec parser."""
     text = text.strip()
+    if len(text) >= 2 and text[0] == text[-1] and text[0] in "\"'":
+        return text[1:-1]  # quoted as in TOML (--vary 'observer.iota="-2/15"'): the string inside, as written
     if _INT.fullmatch(text):
         return int(text)
     if text in ("true", "false"):

@@ -14,7 +14,9 @@ import io
 import json
 import math
 import os
-from collections.abc import Iterable, Sequence
+import re
+import stat
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +27,8 @@ from rftc.output import is_generated
 PLAN_FILE, RUNS_FILE, SUMMARY_FILE = "sweep.json", "runs.csv", "summary.json"
 BOOL_COLUMNS = frozenset({"stable", "diverged", "certified"})
 INT_COLUMNS = frozenset({"point", "realisation", "seed", "samples", "noise_seed"})
+_INTEGER = re.compile(r"-?[0-9]{1,20}")
+_FLOAT = re.compile(r"-?(?:[0-9]+(?:\.[0-9]*)?(?:e[+-]?[0-9]+)?|inf)|nan")  # repr of a float
 FLOAT_COLUMNS = frozenset({"peak_error", "band_min", "band_max", "band_width", "rms_error", "roughness", "max_abs_u", "seconds", "offset_counts"})
 
 
@@ -48,39 +52,122 @@ def parse_value(column: str, text: str) -> object:
     return text
 
 
+def parse_cell(column: str, text: str) -> object:
+    """:func:`parse_value`, strict: ValueError (its message the rule) for a cell rftc would
+    not have written (an integer column holding "nan" or "1.5", a boolean "yes")."""
+    if column in BOOL_COLUMNS:
+        if text not in ("true", "false"):
+            raise ValueError(f"must be true or false, got {text[:40]!r}")
+        return text == "true"
+    if column in INT_COLUMNS:
+        if not _INTEGER.fullmatch(text):
+            raise ValueError(f"must be an integer, got {text[:40]!r}")
+        return int(text)
+    if column in FLOAT_COLUMNS:
+        if not _FLOAT.fullmatch(text):
+            raise ValueError(f"must be a number, got {text[:40]!r}")
+        return float(text)
+    return text
+
+
 def _line(columns: Sequence[str], row: dict[str, object]) -> str:
     buf = io.StringIO()
     csv.writer(buf, lineterminator="\n").writerow([format_value(row[c]) for c in columns])
     return buf.getvalue()
 
 
-class RunStore:
-    """``runs.csv`` opened for appending; :meth:`done` says which runs it already holds."""
+#: Longest field ``--resume`` reads: the csv module's own limit (128 KiB), stated here so
+#: that a longer one is a line naming the row rather than csv.Error.
+MAX_FIELD = 128 * 1024
 
-    def __init__(self, folder: Path, columns: Sequence[str], resume: bool) -> None:
+#: A row's check on ``--resume``: the reason it does not belong to this sweep, or None.
+RowCheck = Callable[[dict[str, object]], "str | None"]
+
+
+def regular_file_or_missing(path: Path, option: str) -> bool:
+    """Whether ``path`` is a regular file (False when it does not exist); SpecError for a
+    folder, a FIFO (whose reading or writing would block), a device or a socket."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        return False
+    except OSError as exc:
+        raise SpecError(option, f"cannot be read ({exc.strerror or exc})", str(path)) from None
+    if not stat.S_ISREG(mode):
+        what = "a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) else "a device or a socket"
+        raise SpecError(option, f"must be a regular file, not {what}", str(path))
+    return True
+
+
+class RunStore:
+    """``runs.csv`` opened for appending; :meth:`done` says which runs it already holds.
+
+    On ``--resume`` every row is checked before anything runs: its cells must parse (an
+    integer column an integer, a float column a float, a boolean column true or false),
+    the row must be as long as the header, and ``check`` (the plan's rules: the point and
+    realisation in range, the swept values and the seed those of the plan, no pair twice)
+    must accept it; the first row that fails is a SpecError naming its line.
+    """
+
+    def __init__(self, folder: Path, columns: Sequence[str], resume: bool, check: RowCheck | None = None) -> None:
         self.path = folder / RUNS_FILE
         self.columns = tuple(columns)
         self.rows: list[dict[str, object]] = []
-        if resume and self.path.is_file():
-            self.rows = self._read_and_repair()
+        if resume and regular_file_or_missing(self.path, "--resume"):
+            self.rows = self._read_and_repair(check)
         else:
+            regular_file_or_missing(self.path, "--output")
             self.path.write_text(_line(self.columns, dict(zip(self.columns, self.columns))))
         self._handle = self.path.open("a", encoding="utf-8", newline="")
 
-    def _read_and_repair(self) -> list[dict[str, object]]:
+    def _read_and_repair(self, check: RowCheck | None) -> list[dict[str, object]]:
         raw = self.path.read_bytes()
         complete = raw[: raw.rfind(b"\n") + 1]  # a line cut by a kill has no newline yet
+        try:
+            text = complete.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            line = complete[: exc.start].count(b"\n") + 1
+            raise SpecError("--resume", f"{self.path} line {line}: is not UTF-8 text (not a runs.csv rftc wrote)") from None
+        if "\0" in text:
+            line = text[: text.index("\0")].count("\n") + 1
+            raise SpecError("--resume", f"{self.path} line {line}: holds a NUL byte (not a runs.csv rftc wrote)")
+        rows = self._parse(text, check)
         if len(complete) != len(raw):
             with self.path.open("r+b") as handle:
                 handle.truncate(len(complete))
-        reader = csv.reader(io.StringIO(complete.decode("utf-8")))
-        header = next(reader, None)
-        if header is None:
+        if rows is None:
             self.path.write_text(_line(self.columns, dict(zip(self.columns, self.columns))))
             return []
+        return rows
+
+    def _parse(self, text: str, check: RowCheck | None) -> list[dict[str, object]] | None:
+        lines = [line for line in text.split("\n")[:-1]]  # rftc writes "\n" alone; the text ends with one
+        if not lines:
+            return None
+        header = next(csv.reader(lines[:1]), [])
         if tuple(header) != self.columns:
-            raise SpecError("--resume", f"{self.path} has other columns than this sweep writes", ",".join(header))
-        return [{c: parse_value(c, v) for c, v in zip(header, line)} for line in reader if line]
+            raise SpecError("--resume", f"{self.path} has other columns than this sweep writes", ",".join(header)[:200])
+        rows = []
+        for number, line in enumerate(lines[1:], start=2):
+            where = f"{self.path} line {number}"
+            if len(line) > MAX_FIELD:
+                raise SpecError("--resume", f"{where}: is longer than {MAX_FIELD} characters (not a row rftc wrote)")
+            cells = next(csv.reader([line]), [])
+            if not cells:
+                continue
+            if len(cells) != len(header):
+                raise SpecError("--resume", f"{where}: has {len(cells)} fields, the header {len(header)}")
+            row = {}
+            for column, cell in zip(header, cells):
+                try:
+                    row[column] = parse_cell(column, cell)
+                except ValueError as exc:
+                    raise SpecError("--resume", f"{where}: {column} {exc}") from None
+            reason = check(row) if check is not None else None
+            if reason is not None:
+                raise SpecError("--resume", f"{where}: {reason}; use a new --output or --force")
+            rows.append(row)
+        return rows
 
     def done(self) -> set[tuple[int, int]]:
         return {(int(r["point"]), int(r["realisation"])) for r in self.rows}  # type: ignore[call-overload]
@@ -106,12 +193,15 @@ def prepare_folder(folder: Path, plan: dict[str, Any], resume: bool, force: bool
         raise SpecError("--output", "must be a folder, not a file", str(folder))
     plan_path, runs_path = folder / PLAN_FILE, folder / RUNS_FILE
     if resume:
-        if not plan_path.is_file():
+        if not regular_file_or_missing(plan_path, "--resume"):
             raise SpecError("--resume", f"{folder} holds no {PLAN_FILE} to resume; run without --resume first", str(folder))
         try:
-            stored = json.loads(plan_path.read_text(encoding="utf-8"))["plan"]
-        except (OSError, ValueError, KeyError):
-            raise SpecError("--resume", f"{plan_path} is not a sweep plan rftc wrote", str(plan_path)) from None
+            document = json.loads(plan_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            document = None
+        stored = document.get("plan") if isinstance(document, dict) else None
+        if not isinstance(stored, dict):
+            raise SpecError("--resume", f"{plan_path} is not a sweep plan rftc wrote", str(plan_path))
         if stored != json.loads(json.dumps(plan)):
             changed = sorted(k for k in set(stored) | set(plan) if stored.get(k) != json.loads(json.dumps(plan)).get(k))
             raise SpecError("--resume", f"{folder} holds another sweep (differs in {', '.join(changed)}); use a new --output or --force", str(folder))
