@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from fractions import Fraction
 from pathlib import Path
@@ -130,6 +131,25 @@ def _seconds(text: str | None) -> float | None:
     return value
 
 
+def readable_c_dir(folder: Path, name: str) -> Path:
+    """``folder`` when it is a folder this process may list and holds readable regular files
+    NAME.h and NAME.c; SpecError naming the rule otherwise (a folder the user may not read
+    raised PermissionError from the checks themselves)."""
+    try:
+        if not folder.is_dir():
+            raise SpecError("--c-dir", "must be an existing folder", str(folder))
+        if not os.access(folder, os.R_OK | os.X_OK):
+            raise SpecError("--c-dir", "cannot be read (permission denied)", str(folder))
+        for file in (folder / f"{name}.h", folder / f"{name}.c"):
+            if not file.is_file():
+                raise SpecError("--c-dir", f"must contain {name}.h and {name}.c (regular files)", str(folder))
+            if not os.access(file, os.R_OK):
+                raise SpecError("--c-dir", f"cannot read {file.name} (permission denied)", str(folder))
+    except OSError as exc:
+        raise SpecError("--c-dir", f"cannot be read ({exc.strerror or exc})", str(folder)) from None
+    return folder
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     """Handler of ``rftc verify``; returns the exit code."""
     from rftc.verification.experiments import paper_experiment, sample_count
@@ -143,11 +163,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     at_values(design.spec, settings)  # bad names or values: exit 2 before anything runs
     given = None
     if args.c_dir is not None:
-        given = Path(args.c_dir)
-        if not given.is_dir():
-            raise SpecError("--c-dir", "must be an existing folder", str(given))
-        if not (given / f"{design.name}.h").is_file() or not (given / f"{design.name}.c").is_file():
-            raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(given))
+        given = readable_c_dir(Path(args.c_dir), design.name)
     exp = paper_experiment(design.spec, args.experiment)
     reports = verify(design, c_dir=given, experiment=args.experiment, settings=settings, time_limit=time_limit)
     print(format_reports(reports, exp, sample_count(exp.duration, design.spec.ts)))

@@ -99,9 +99,12 @@ def test_one_huge_finite_sample_opens_the_loop_for_one_sample(built, scalar, hug
     ctrl, psi0 = built(scalar=scalar, linear=True)
     clean, _ = _loop(ctrl, psi0)
     err, faults = _loop(ctrl, psi0, hit={HIT: huge})
-    # the linear observer takes it and overflows; the next sample's test restarts from y
-    assert list(np.flatnonzero(faults)) == [HIT + 1]
-    assert faults[HIT + 1] == 2
+    # the linear observer takes it and overflows: flagged and restarted from y on that very
+    # sample (issue 27: the flag came one call late, from the next sample's law); the next
+    # sample's update, from x̂_0 = huge back to the plant's y, overflows too and restarts
+    # from that good y
+    assert list(np.flatnonzero(faults)) == [HIT, HIT + 1]
+    assert faults[HIT] == faults[HIT + 1] == 2
     assert _recovery(err, clean) < RECOVERED_WITHIN and np.abs(err).max() < WORST
 
 

@@ -19,7 +19,10 @@ worker processes it forks meanwhile wait for the file (``background_cc``).
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import os
+import signal
 import shutil
 import subprocess
 import tempfile
@@ -82,10 +85,29 @@ def compile_shared(sources: list[Path], include: list[Path], out: Path, defines:
         *map(str, sources),
         "-lm",
     ]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        raise _compile_error(proc.stderr)
+    returncode, stderr = run_compiler(cmd)
+    if returncode != 0:
+        raise _compile_error(stderr)
     return out
+
+
+#: The longest one compile may take: the bundled designs compile in well under a second;
+#: C that includes a FIFO or /dev/stdin would otherwise wait for ever (docs/limits.md).
+COMPILE_SECONDS = 120.0
+
+
+def run_compiler(cmd: list[str]) -> tuple[int, str]:
+    """(exit status, stderr) of the compiler, stopped with its whole process group (the
+    driver and cc1) after COMPILE_SECONDS: CheckFailed then, naming the limit."""
+    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        _, stderr = proc.communicate(timeout=COMPILE_SECONDS)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        raise CheckFailed(f"C does not compile within {COMPILE_SECONDS:g} s (does it include a FIFO or a device?); the compiler was stopped") from None
+    return proc.returncode, stderr
 
 
 class _PlantObject:

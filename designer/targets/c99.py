@@ -231,9 +231,12 @@ def render_context(design: Design) -> RenderContext:
     scheme = get_scheme(spec.codegen.scheme)
     name = design.name
     finite = " + ".join(["y * 0"] + [f"r[{i}] * 0" for i in range(design.n + 1)])
-    # the law reads x^_0..x^_{n-1} and xi^_0, so u is non-finite when any of them is; the
-    # rest are tested by z*0 (NaN exactly for NaN or inf), added to u so nothing overflows
-    estimate = " + ".join(["u"] + [f"s->xhat[{j}] * 0" for j in range(design.n + 1, design.N)])
+    # current order (the law after the update): the law reads x^_0..x^_{n-1} and xi^_0, so
+    # u is non-finite when any of them is; the rest are tested by z*0 (NaN exactly for NaN
+    # or inf), added to u so nothing overflows. Predictor order: tested after the update
+    # (u was formed from the estimate before it), so every estimate is tested by z*0.
+    tested = range(design.n + 1, design.N) if scheme.law_after_observe else range(design.N)
+    estimate = " + ".join(["u"] + [f"s->xhat[{j}] * 0" for j in tested])
     limit = spec.observer.innovation_limit
     gate = "" if limit is None else f"{pr.call('fabs', 'y - s->xhat[0]')} > {pr.constant('INNOVATION_LIMIT')}"
     ctrl = spec.controller

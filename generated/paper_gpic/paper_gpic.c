@@ -106,16 +106,17 @@ paper_gpic_real paper_gpic_step(paper_gpic_state *s, paper_gpic_real y, const pa
         return s->u;
     }
     u = paper_gpic_law_(s->xhat, r);
+    paper_gpic_observe_(s, y, u);
     /* u or an estimate NaN or infinite (an overflow, e.g. after a huge finite y, or a
      * corrupted state) would stay so for good: restart from this finite y instead, keep
-     * the last u, flag it. u covers the estimates the law reads; z*0 the others. */
-    if (!isfinite(u + s->xhat[3] * 0 + s->xhat[4] * 0)) {
+     * the last u, flag it. Tested after the update, so that the sample whose update
+     * overflowed is the one flagged; z*0 is NaN exactly when z is NaN or infinite. */
+    if (!isfinite(u + s->xhat[0] * 0 + s->xhat[1] * 0 + s->xhat[2] * 0 + s->xhat[3] * 0 + s->xhat[4] * 0)) {
         paper_gpic_restart_(s, y);
         s->fault = 2;
         s->faults += 1;
         return s->u;
     }
-    paper_gpic_observe_(s, y, u);
     s->u = u;
     s->fault = 0;
     return u;
