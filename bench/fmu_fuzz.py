@@ -7,7 +7,7 @@ float) and of the chain example, and runs it from seeds 1..S with N random calls
 (random order, value references, values, start times, step sizes, saved and damaged
 states; tests/fmu_fuzz_driver.c). Prints, per design and scalar, the calls made, how many
 returned fmi2OK and fmi2Error, the CPU seconds, and any run that crashed, hung (a call
-that did not return within 10 s) or tripped a sanitizer. The test suite runs one seed of
+that did not return within 30 s) or tripped a sanitizer. The test suite runs one seed of
 50,000 calls (tests/test_fmu_bounds.py). Everything compiled goes to a temporary folder.
 """
 

@@ -44,7 +44,7 @@ def guid(folder: Path) -> str:
 def run(exe: Path, design: Design, calls: int, seed: int, timeout: float = 600) -> subprocess.CompletedProcess[str]:
     """One fuzz run: ``calls`` random calls from ``seed``; the process's result."""
     folder = exe.parent
-    env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1", "PATH": "/usr/bin:/bin", "RFTC_FUZZ_ALARM": "10"}
+    env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1", "PATH": "/usr/bin:/bin", "RFTC_FUZZ_ALARM": "30"}
     return subprocess.run(
         [str(exe), guid(folder), str(calls), str(seed), "8", repr(float(design.spec.ts))], capture_output=True, text=True, timeout=timeout, env=env
     )

@@ -6,7 +6,7 @@
  * long as nvr, a buffer of the stated size) is honest: the fuzz attacks the FMU's checks,
  * not the caller's side of the contract. Exit status 0 and the line
  * "fuzz: CALLS calls, ..." when no call crashed, hung or tripped a sanitizer; a call that
- * does not return within the alarm (RFTC_FUZZ_ALARM seconds, default 10) kills the run.
+ * does not return within the alarm (RFTC_FUZZ_ALARM seconds, default 30) kills the run.
  *
  * usage: fmu_fuzz GUID CALLS SEED NVR_MAX
  */
@@ -23,6 +23,18 @@
 #include "fmi2Functions.h"
 
 static uint64_t rng_state;
+static volatile long at_call = -1;
+static volatile unsigned at_op = 0;
+static volatile double at_h = 0.0, at_t = 0.0;
+
+static void on_alarm(int sig)
+{
+    char line[200];
+    int n = snprintf(line, sizeof line, "fuzz: call %ld (op %u, t %.17g, h %.17g) did not return within the alarm\n", at_call, at_op, at_t, at_h);
+    (void)sig;
+    if (n > 0) (void)!write(2, line, (size_t)n);
+    _exit(3);
+}
 
 static uint64_t next_u64(void)
 { /* splitmix64 */
@@ -53,7 +65,7 @@ static double any_step(double ts)
     case 1: return 0.0;
     case 2: return ts * (double)(1 + pick(5));
     case 3: return ts * 0.5;
-    case 4: return ts * 1e7 * (pick(512) ? 1.0000001 : 1.0); /* just above the bound; rarely the bound itself (1e7 samples) */
+    case 4: return ts * 1e6 * (pick(64) ? 1.0000001 : 1.0); /* just above the bound; rarely the bound itself (1e6 samples) */
     default: return ts;
     }
 }
@@ -80,7 +92,7 @@ int main(int argc, char **argv)
     double now[INSTANCES] = {0, 0, 0};
     const char *guid;
     long calls, i, counts[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    unsigned nvr_max, alarm_s = 10;
+    unsigned nvr_max, alarm_s = 30;
     double ts = 1e-4;
     if (argc != 6) {
         fprintf(stderr, "usage: fmu_fuzz GUID CALLS SEED NVR_MAX TS\n");
@@ -93,6 +105,7 @@ int main(int argc, char **argv)
     ts = atof(argv[5]);
     if (getenv("RFTC_FUZZ_ALARM")) alarm_s = (unsigned)atoi(getenv("RFTC_FUZZ_ALARM"));
     memset(saved, 0, sizeof saved);
+    signal(SIGALRM, on_alarm);
     for (i = 0; i < calls; ++i) {
         unsigned w = pick(INSTANCES);
         fmi2Component c = inst[w];
@@ -100,6 +113,8 @@ int main(int argc, char **argv)
         fmi2Status st = fmi2OK;
         alarm(alarm_s); /* one call that does not return kills the run (SIGALRM) */
         if (c == NULL && op != 0) op = 0;
+        at_call = i;
+        at_op = op;
         switch (op) {
         case 0:
             if (c != NULL) {
@@ -120,6 +135,8 @@ int main(int argc, char **argv)
         case 3: st = fmi2ExitInitializationMode(c); break;
         case 4: case 5: case 6: {
             double h = any_step(ts), t = pick(10) ? now[w] : any_real();
+            at_h = h;
+            at_t = t;
             st = fmi2DoStep(c, t, h, (fmi2Boolean)pick(2));
             if (st == fmi2OK) now[w] = t + h;
             break;

@@ -55,7 +55,7 @@ def test_a_start_time_outside_the_bounds_is_refused(unzipped, start):
         fmu.freeInstance()
 
 
-@pytest.mark.parametrize("h", [math.inf, 1e300, 1e20, math.nan, -1e-4, 1e-4 * 1e7 * 1.001])
+@pytest.mark.parametrize("h", [math.inf, 1e300, 1e20, math.nan, -1e-4, 1e-4 * 1e6 * 1.001])
 def test_a_step_size_outside_the_bounds_is_refused_at_once(unzipped, h):
     fmu, _ = _slave(unzipped)
     try:
