@@ -146,7 +146,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     sets = [parse_set(s) for s in args.set]
     points = plan_points(base, axes, sets, args.samples, args.seed)
     if len(points) * args.realisations > MAX_RUNS:
-        raise SpecError("--realisations", f"the sweep would make {len(points)} points × {args.realisations} realisations = {len(points) * args.realisations} runs; at most {MAX_RUNS}")
+        raise SpecError(
+            "--realisations",
+            f"the sweep would make {len(points)} points × {args.realisations} realisations = {len(points) * args.realisations} runs; at most {MAX_RUNS}",
+        )
     for p in points:
         paper_experiment(p.spec, args.experiment)  # every point must have a rig the experiment runs on
     plan = {

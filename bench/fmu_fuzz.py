@@ -50,7 +50,7 @@ def main() -> int:
     args = parser.parse_args()
     calls, seeds = (20_000, 1) if args.smoke else (args.calls, args.seeds)
     bad, total = 0, 0
-    print(f"| design | seeds | calls | fmi2OK | fmi2Error | CPU s | failures |\n|---|---|---|---|---|---|---|")
+    print("| design | seeds | calls | fmi2OK | fmi2Error | CPU s | failures |\n|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="rftc-fmu-fuzz-") as tmp:
         for label, design in designs():
             folder = Path(tmp) / label.replace(" ", "_")
@@ -63,7 +63,7 @@ def main() -> int:
                 done = run(exe, design, calls, seed, timeout=max(600, calls / 100))
                 match = re.match(r"fuzz: (\d+) calls, (\d+) fmi2OK, (\d+) fmi2Error", done.stdout)
                 if done.returncode != 0 or match is None:
-                    failures.append(f"seed {seed}: exit {done.returncode} {done.stderr.strip().splitlines()[-1:] }")
+                    failures.append(f"seed {seed}: exit {done.returncode} {done.stderr.strip().splitlines()[-1:]}")
                     continue
                 ok, err = ok + int(match[2]), err + int(match[3])
             total += calls * seeds

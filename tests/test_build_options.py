@@ -103,7 +103,9 @@ def test_the_chain_example_builds_with_every_scheme(tmp_path, scheme):
 def test_the_period_study_runs_with_the_implicit_scheme(tmp_path):
     spec = _spec(tmp_path, PAPER, codegen={"scheme": "implicit"})
     out = tmp_path / "out"
-    done = subprocess.run([*RFTC, "report", str(spec), "-o", str(out), "--period-study", "--sensor-realisations", "0"], capture_output=True, text=True, timeout=1800)
+    done = subprocess.run(
+        [*RFTC, "report", str(spec), "-o", str(out), "--period-study", "--sensor-realisations", "0"], capture_output=True, text=True, timeout=1800
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert "period" in (out / "report.md").read_text().lower()
 

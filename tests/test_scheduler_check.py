@@ -20,7 +20,20 @@ def _sweep(tmp_path, address: str) -> list[str]:
     return ["sweep", str(EXAMPLE), "--vary", "rig.duration=1", "--scheduler", address, "-o", str(tmp_path / "out")]
 
 
-@pytest.mark.parametrize("address", ["tcp://127.0.0.1:99999", "tcp://127.0.0.1:0", "tcp://", "http://127.0.0.1:8786", "tls://127.0.0.1:8786", "inproc://x", "", "127.0.0.1:8786", "tcp://127.0.0.1:8786/x"])
+@pytest.mark.parametrize(
+    "address",
+    [
+        "tcp://127.0.0.1:99999",
+        "tcp://127.0.0.1:0",
+        "tcp://",
+        "http://127.0.0.1:8786",
+        "tls://127.0.0.1:8786",
+        "inproc://x",
+        "",
+        "127.0.0.1:8786",
+        "tcp://127.0.0.1:8786/x",
+    ],
+)
 def test_a_malformed_address_is_exit_2_at_once(tmp_path, capsys, address):
     assert main(_sweep(tmp_path, address)) == 2
     err = capsys.readouterr().err
@@ -66,7 +79,11 @@ class _Server:
 
 @pytest.mark.parametrize(
     ("reply", "words"),
-    [(b"", "no handshake within"), (b"\xff" * 64, "its first message claims 18446744073709551615 bytes"), (b"HTTP/1.1 200 OK\r\n\r\n", "its first message claims")],
+    [
+        (b"", "no handshake within"),
+        (b"\xff" * 64, "its first message claims 18446744073709551615 bytes"),
+        (b"HTTP/1.1 200 OK\r\n\r\n", "its first message claims"),
+    ],
 )
 def test_a_server_that_is_not_a_scheduler_is_exit_2_within_the_bounds(tmp_path, capsys, reply, words):
     from rftc.designer.errors import SpecError
