@@ -36,7 +36,7 @@ RUN_KEYS = ("variant", "gain_factor")
 GRID_KINDS = ("lin", "log")
 RANDOM_KINDS = ("uniform", "loguniform", "int")
 _KEY = re.compile(r"[a-z_][a-z0-9_]*(?:\.[a-z_][a-z0-9_]*)*")
-_INT = re.compile(r"[+-]?\d+")
+_INT = re.compile(r"[+-]?[0-9]+")  # ASCII: int() would also read "١٢" and full-width digits
 MAX_POINTS = 100_000  # far beyond a useful sweep; bounds the work of a typo
 
 
@@ -62,6 +62,8 @@ class Axis:
 def _scalar(text: str) -> object:
     """A value as TOML would hold it: an integer, a boolean, or a string for the spec parser."""
     text = text.strip()
+    if len(text) >= 2 and text[0] == text[-1] and text[0] in "\"'":
+        return text[1:-1]  # quoted as in TOML (--vary 'observer.iota="-2/15"'): the string inside, as written
     if _INT.fullmatch(text):
         return int(text)
     if text in ("true", "false"):
