@@ -166,8 +166,9 @@ def verify(
     ``c_files``, else generated. Returns one ``VerificationReport`` per design; each has
     ``checks`` (``passed``, ``value``, ``tolerance``), ``bands`` and ``timings``. The
     designs are verified side by side on ``pool`` (a fresh default one when None).
-    The C runs in child processes, each check's run at most ``time_limit`` seconds
-    (default: scaled to the experiment's samples, ``rftc.verification.c_child``).
+    The C runs in child processes, each check's run at most ``time_limit`` seconds of CPU
+    time (default: scaled to the experiment's samples, ``rftc.verification.c_child``; a run
+    that uses no CPU is stopped at ``c_child.wall_backstop`` of it in wall-clock time).
     ``board``: run the C on this Cortex-M board too (processor-in-the-loop, ``pil_checks``).
     A multi-joint design (J > 1) gets the same checks that have a meaning for J joints
     (``checks.verify_joints_design``) on the rig's arm; ``pool`` and ``settings`` do not

@@ -62,7 +62,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--time-limit",
         metavar="SECONDS",
-        help="the longest one check's run of the C may take before it is stopped and the check fails (default: 10 s + 0.1 ms per sample of the experiment)",
+        help="the CPU time one check's run of the C may use before it is stopped and the check fails (default: 10 s + 0.1 ms "
+        "per sample of the experiment); CPU time, so a busy machine does not run it out. A run that uses no CPU (it sleeps "
+        "or blocks) is stopped after 20 times this in wall-clock time, never less than 5 minutes",
     )
     p.set_defaults(func=cmd_verify)
 

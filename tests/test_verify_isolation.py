@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -26,7 +27,7 @@ from rftc.cli import main
 from rftc.designer.design import derive
 from rftc.designer.errors import CheckFailed
 from rftc.designer.spec import load_spec
-from rftc.verification.c_child import run_in_child
+from rftc.verification.c_child import cpu_seconds, run_in_child, wall_backstop
 
 #: far beyond a verify of the example (~2 s), even under load: only a hang reaches it
 HANG = HANG_S
@@ -66,7 +67,7 @@ def _processes_naming(text: str) -> list[int]:
 EXPECTED = {
     "null_write": ("replay", "the C was killed by SIGSEGV"),
     "abort": ("replay", "the C was killed by SIGABRT"),
-    "endless_loop": ("replay", "the C did not finish within the time limit of 1 s"),
+    "endless_loop": ("replay", "the C used more than its CPU time limit of 1 s and was stopped"),
     "exit": ("replay", "the C ended the process with exit status 3"),
     "abort_on_load": ("load", "the C was killed by SIGABRT"),
 }
@@ -145,28 +146,111 @@ def test_a_signal_or_an_exit_in_the_child_names_it():
         run_in_child("t", 60, lambda: os._exit(7))
 
 
-def test_a_child_past_its_time_is_killed_with_what_it_started(tmp_path):
+def _gone(marker: str) -> bool:
+    """Whether no process names ``marker`` (SIGKILL is delivered at once; the kernel may take
+    a moment to reap: a guard against a hang, not a measure of speed)."""
+    deadline = time.monotonic() + HANG
+    while _processes_naming(marker) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return _processes_naming(marker) == []
+
+
+def _spin() -> None:
+    while True:
+        pass
+
+
+def test_a_child_past_its_cpu_time_is_killed_with_what_it_started():
     marker = f"rftc-test-{os.getpid()}-{time.monotonic_ns()}"
 
-    def starts_and_hangs() -> None:
+    def starts_and_spins() -> None:
+        subprocess.Popen(["sh", "-c", f"sleep 300 # {marker}"])
+        _spin()
+
+    # the wall-clock limit is far away: only the CPU limit can stop the spin in time
+    with pytest.raises(CheckFailed, match=r"^t failed: the C used more than its CPU time limit of 0.5 s and was stopped \(--time-limit sets it\)$"):
+        run_in_child("t", 0.5, starts_and_spins, wall=HANG)
+    assert _gone(marker)
+
+
+def test_a_child_that_sleeps_or_is_stopped_is_caught_by_the_wall_clock_limit():
+    """No CPU used, so only the wall-clock backstop can end these (here 1 s, not the default minutes)."""
+    marker = f"rftc-test-{os.getpid()}-{time.monotonic_ns()}"
+
+    def starts_and_sleeps() -> None:
         subprocess.Popen(["sh", "-c", f"sleep 300 # {marker}"])
         time.sleep(300)
 
+    wall = r"the C did not finish within the wall-clock limit of 1 s and was stopped \(it used less than its CPU time limit of 60 s"
+    with pytest.raises(CheckFailed, match=rf"^x: check 'replay' failed: {wall}"):
+        run_in_child("x: check 'replay'", 60, starts_and_sleeps, wall=1)
+    assert _gone(marker)
+    with pytest.raises(CheckFailed, match=rf"^t failed: {wall}"):
+        run_in_child("t", 60, lambda: os.kill(os.getpid(), signal.SIGSTOP), wall=1)
+
+
+def test_the_wall_clock_backstop_is_generous():
+    assert wall_backstop(16) == 20 * 16
+    assert wall_backstop(1) == wall_backstop(0.5) == 300  # never less than five minutes
+
+
+def _cpu_burn(seconds: float) -> None:
+    """Use ``seconds`` of this process's CPU time."""
+    end = time.process_time() + seconds
+    while time.process_time() < end:
+        pass
+
+
+def test_a_child_starved_of_the_cpu_is_not_stopped_and_one_that_computes_past_the_limit_is():
+    """Starved to the extreme: the child is stopped (SIGSTOP) for 3 s of wall-clock time, six
+    times its CPU limit, by a helper that then continues it (SIGCONT). Counted in wall time,
+    as before, the limit ran out while the child waited its turn; in CPU time it uses 0.1 s
+    of its 0.5 s. The same child computing for 5 s is stopped at the CPU limit."""
+
+    def starved(work: float) -> str:
+        me = os.getpid()
+        if os.fork() == 0:  # the helper: it holds no result; it only wakes the child
+            try:
+                time.sleep(3)
+                os.kill(me, signal.SIGCONT)
+            finally:
+                os._exit(0)
+        os.kill(me, signal.SIGSTOP)
+        _cpu_burn(work)
+        return "finished"
+
     start = time.monotonic()
-    with pytest.raises(CheckFailed, match="did not finish within the time limit of 0.5 s"):
-        run_in_child("t", 0.5, starts_and_hangs)
-    assert time.monotonic() - start < 30
-    deadline = time.monotonic() + 5  # SIGKILL is delivered at once; the kernel may take a moment to reap
-    while _processes_naming(marker) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert _processes_naming(marker) == []
+    assert run_in_child("t", 0.5, lambda: starved(0.1), wall=HANG) == "finished"
+    assert time.monotonic() - start > 0.5  # not a timing claim: the limit was passed in wall time
+    with pytest.raises(CheckFailed, match="the C used more than its CPU time limit of 0.5 s"):
+        run_in_child("t", 0.5, lambda: starved(5), wall=HANG)
+
+
+def test_the_cpu_time_counts_what_the_child_started():
+    """A process the child started and still runs burns CPU in its stead (a QEMU board, a
+    compiler): the child only waits, yet the limit runs out."""
+
+    def waits_on_a_spinner() -> None:
+        subprocess.run([sys.executable, "-c", "while True: pass"], check=False)
+
+    with pytest.raises(CheckFailed, match="the C used more than its CPU time limit of 0.5 s"):
+        run_in_child("t", 0.5, waits_on_a_spinner, wall=HANG)
+
+
+def test_cpu_seconds_reads_the_cpu_time_of_a_process():
+    before = cpu_seconds(os.getpid())
+    spent = time.process_time()
+    _cpu_burn(0.3)
+    spent = time.process_time() - spent
+    # /proc's ticks (10 ms) against the interpreter's own clock, a second method
+    assert abs((cpu_seconds(os.getpid()) - before) - spent) < 0.05
 
 
 ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
 
 
 @pytest.mark.parametrize(
-    ("statement", "reason"), [("*(volatile int *)0 = 0;", "the C was killed by SIGSEGV"), ("for (;;) {}", "the C did not finish within the time limit")]
+    ("statement", "reason"), [("*(volatile int *)0 = 0;", "the C was killed by SIGSEGV"), ("for (;;) {}", "the C used more than its CPU time limit of 20 s")]
 )
 def test_a_multi_joint_c_that_crashes_or_hangs_is_exit_1_with_one_line(tmp_path, statement, reason):
     c_dir = tmp_path / "c"

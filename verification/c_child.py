@@ -4,9 +4,19 @@
 process, a NULL write in ``NAME_step`` ended rftc with 139 and no line, ``abort()`` with
 134, an endless loop hung it. Here each check that calls the C forks a child for it: the
 child loads the shared object (its constructors run there), makes the calls, writes the
-result into a memfd and its length into a pipe; the parent waits at most the time limit,
-then kills the child's process group. A child that dies by a signal, ends the process itself or runs out
-of time becomes one ``CheckFailed`` naming the check and the reason (exit 1).
+result into a memfd and its length into a pipe; the parent waits until the child has used
+its CPU time limit or, as a backstop, until a wall-clock limit far beyond it, then kills the
+child's process group. A child that dies by a signal, ends the process itself or runs out
+of time becomes one ``CheckFailed`` naming the check, the reason and which limit ran out (exit 1).
+
+The limit counts CPU time, not wall time: on a busy machine (a load average of ~30 on 2
+cores) a child starved of the CPU ran out of a wall-clock limit it would never have
+reached on its own. The CPU time is that of the child and of everything it started (its
+threads, the processes it waited for, and those still running: a QEMU board, a compiler),
+read from /proc every ``_POLL`` seconds; the child also has RLIMIT_CPU a little above the
+limit, in case the parent itself is starved. A child that uses no CPU (it sleeps, blocks
+on a read, or is stopped) is caught by the wall-clock backstop, ``wall_backstop``:
+WALL_FACTOR times the CPU limit, never less than WALL_MIN_SECONDS.
 
 This contains accidents, not an attacker: the child is rftc's own user with its files and
 network, and whatever the C does before it crashes (a constructor calling ``system()``)
@@ -23,6 +33,7 @@ from __future__ import annotations
 import contextlib
 import faulthandler
 import gc
+import math
 import mmap
 import os
 import pickle
@@ -44,29 +55,42 @@ from rftc.verification.plants import PlantModel
 
 T = TypeVar("T")
 
-#: The default time limit of one check's run of the C: BASE_SECONDS plus SECONDS_PER_SAMPLE
+#: The default (CPU) time limit of one check's run of the C: BASE_SECONDS plus SECONDS_PER_SAMPLE
 #: per sample of the experiment. rftc's own C runs the paper's 60 000-sample closed loop
 #: in ~0.04 s (1.5e6 samples/s, plant included), so the default of 16 s leaves a factor of
 #: ~400 for slower C, a loaded machine and the Python around the calls.
 BASE_SECONDS = 10.0
 SECONDS_PER_SAMPLE = 1e-4
+#: The wall-clock backstop of a child that uses no CPU: WALL_FACTOR times its CPU limit, and
+#: never less than WALL_MIN_SECONDS (what a starved child could need at a load of ~30 on 2 cores
+#: and more: the CPU limit catches a child that computes; this only one that sleeps or blocks).
+WALL_FACTOR = 20.0
+WALL_MIN_SECONDS = 300.0
 _HEADER = struct.Struct("<Q")  # the length of the pickled result, sent once it is written
 _ALIGN = 64  # bytes: each array of the result starts on a cache line
 _POLL = 0.1  # s between looks at a child that has closed nothing yet
 _EXIT_PICKLE_FAILED = 70
+_TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100  # /proc's clock ticks per second
 
 
 def default_time_limit(samples: int) -> float:
-    """The time limit (s) of one run of the C over ``samples`` samples."""
+    """The CPU time limit (s) of one run of the C over ``samples`` samples."""
     return BASE_SECONDS + SECONDS_PER_SAMPLE * samples
 
 
-def run_in_child(label: str, seconds: float, fn: Callable[[], T]) -> T:
+def wall_backstop(seconds: float) -> float:
+    """The wall-clock limit (s) of a child whose CPU time limit is ``seconds``."""
+    return max(WALL_FACTOR * seconds, WALL_MIN_SECONDS)
+
+
+def run_in_child(label: str, seconds: float, fn: Callable[[], T], wall: float | None = None) -> T:
     """``fn()`` in a forked child; its result, or the exception it raised, comes back here.
 
-    A child killed by a signal, ended early (``exit()`` in the C) or still running after
-    ``seconds`` is a CheckFailed: "<label> failed: <reason>".
+    A child killed by a signal, ended early (``exit()`` in the C), that used more than
+    ``seconds`` of CPU time, or still running after ``wall`` seconds of wall-clock time
+    (default ``wall_backstop(seconds)``) is a CheckFailed: "<label> failed: <reason>".
     """
+    wall = wall_backstop(seconds) if wall is None else wall
     result = _result_file()
     try:
         read, write = os.pipe()
@@ -78,21 +102,26 @@ def run_in_child(label: str, seconds: float, fn: Callable[[], T]) -> T:
             raise
         if pid == 0:  # the child never returns into the caller
             os.close(read)
-            _child(write, result, fn)
+            _child(write, result, seconds, fn)
         os.close(write)
         with contextlib.suppress(OSError):  # the child does the same; whichever runs first
             os.setpgid(pid, pid)
-        length, ended = None, False
+        length, out = None, None
         try:
-            length, ended = _wait(read, pid, time.monotonic() + seconds)
+            length, out = _wait(read, pid, seconds, time.monotonic() + wall)
         finally:
             os.close(read)
             # Before the child is reaped its pid, and so its group's id, cannot be reused: the
             # kill reaches the child (out of time) and whatever the C started, nothing else.
             _kill_group(pid)
             _, status = os.waitpid(pid, 0)
-        if not ended:
-            raise CheckFailed(f"{label} failed: the C did not finish within the time limit of {seconds:g} s and was stopped (--time-limit sets it)")
+        if out == "cpu" or (os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGXCPU):  # RLIMIT_CPU
+            raise CheckFailed(f"{label} failed: the C used more than its CPU time limit of {seconds:g} s and was stopped (--time-limit sets it)")
+        if out == "wall":
+            raise CheckFailed(
+                f"{label} failed: the C did not finish within the wall-clock limit of {wall:g} s and was stopped "
+                f"(it used less than its CPU time limit of {seconds:g} s: it slept, waited or was stopped)"
+            )
         if length is not None and os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0:
             try:
                 ok, value = _unpack(result, length)
@@ -157,11 +186,12 @@ def _unpack(fd: int, length: int) -> tuple[bool, object]:
     return pickle.loads(parts[0], buffers=parts[1:])  # type: ignore[no-any-return]
 
 
-def _child(write: int, result: int, fn: Callable[[], object]) -> None:
+def _child(write: int, result: int, seconds: float, fn: Callable[[], object]) -> None:
     code = _EXIT_PICKLE_FAILED
     try:
         os.setpgid(0, 0)  # its own group: a kill of the group reaches what the C starts
         resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # a crash leaves no core file behind
+        _limit_cpu(seconds)
         faulthandler.disable()  # the C's crash is reported by the parent, without a Python dump
         gc.disable()  # a short life: a collection would only touch (and copy) the parent's pages
         os.dup2(2, 1)  # the C's printf goes to stderr, never into rftc's stdout (a table, --json)
@@ -179,25 +209,72 @@ def _child(write: int, result: int, fn: Callable[[], object]) -> None:
         os._exit(code)  # no atexit handlers, no interpreter shutdown: they belong to the parent
 
 
-def _wait(read: int, pid: int, deadline: float) -> tuple[int | None, bool]:
-    """(the length of the child's result, or None when it sent none; whether the child ended
-    before ``deadline``). The child is left to be reaped."""
+def _limit_cpu(seconds: float) -> None:
+    """RLIMIT_CPU of the child (and of what it starts) a little above ``seconds``: SIGXCPU
+    there, SIGKILL a second later. The parent's poll stops the child first; this is for a
+    parent that is itself too starved to look in time."""
+    soft = math.ceil(seconds) + 1
+    _, hard = resource.getrlimit(resource.RLIMIT_CPU)
+    if hard != resource.RLIM_INFINITY:
+        soft = min(soft, hard)
+        new_hard = hard if soft >= hard else min(hard, soft + 1)
+    else:
+        new_hard = soft + 1
+    resource.setrlimit(resource.RLIMIT_CPU, (soft, new_hard))
+
+
+def _wait(read: int, pid: int, seconds: float, deadline: float) -> tuple[int | None, str | None]:
+    """(the length of the child's result, or None when it sent none; None when the child
+    ended, else the limit that ran out first: "cpu", ``seconds`` of CPU time, or "wall", the
+    monotonic ``deadline``). The child is left to be reaped."""
     data = b""
     while len(data) < _HEADER.size:
-        left = deadline - time.monotonic()
-        if left <= 0:
-            return None, False
-        ready, _, _ = select.select([read], [], [], min(left, _POLL))
+        out = _out_of_time(pid, seconds, deadline)
+        if out:
+            return None, out
+        ready, _, _ = select.select([read], [], [], max(0.0, min(deadline - time.monotonic(), _POLL)))
         chunk = os.read(read, _HEADER.size - len(data)) if ready else None
         if chunk:
             data += chunk
         elif chunk == b"" or _ended(pid):  # every writer closed, or the child died while
             break  # something it forked holds the pipe
     while not _ended(pid):  # the result is in (or never will be): the child is about to end
-        if time.monotonic() >= deadline:
-            return None, False
+        out = _out_of_time(pid, seconds, deadline)
+        if out:
+            return None, out
         time.sleep(0.002)
-    return (_HEADER.unpack(data)[0] if len(data) == _HEADER.size else None), True
+    return (_HEADER.unpack(data)[0] if len(data) == _HEADER.size else None), None
+
+
+def _out_of_time(pid: int, seconds: float, deadline: float) -> str | None:
+    if time.monotonic() >= deadline:
+        return "wall"
+    if cpu_seconds(pid) > seconds:
+        return "cpu"
+    return None
+
+
+def cpu_seconds(pid: int) -> float:
+    """CPU time (s, user + system) of process ``pid`` and its descendants: its threads, the
+    children it has waited for, and those still running (each counted once: a child is in
+    its parent's ``cutime`` only once it is reaped, and then no longer under /proc/PID/task).
+    0 where /proc cannot be read (the process ended, or no /proc): the wall backstop holds."""
+    ticks, seen, todo = 0, set(), [pid]
+    while todo:
+        p = todo.pop()
+        if p in seen:
+            continue
+        seen.add(p)
+        try:
+            stat = Path(f"/proc/{p}/stat").read_bytes()
+            fields = stat[stat.rindex(b")") + 2 :].split()
+            ticks += sum(int(f) for f in fields[11:15])  # utime, stime, cutime, cstime
+            for task in os.scandir(f"/proc/{p}/task"):
+                with contextlib.suppress(OSError):
+                    todo += [int(c) for c in Path(task.path, "children").read_bytes().split()]
+        except (OSError, ValueError):
+            continue
+    return ticks / _TICKS
 
 
 def _ended(pid: int) -> bool:
@@ -232,7 +309,7 @@ class IsolatedLibrary:
     plant: PlantModel | None
     law_after_observe: bool
     setup: Setup  # run-time settings of a codegen.tunable build, made after every init
-    seconds: float  # time limit of one call
+    seconds: float  # CPU time limit of one call (c_child.wall_backstop: its wall-clock limit)
     n: int
     m: int
     nx: int

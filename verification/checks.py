@@ -338,8 +338,9 @@ def verify_design(
     the ideal one, both bands are reported as information.
 
     The C runs in child processes (``c_child``), each check's run limited to
-    ``time_limit`` seconds (default ``c_child.default_time_limit`` of the experiment's
-    samples); a crash, an early exit or a run out of time is a CheckFailed naming the check.
+    ``time_limit`` seconds of CPU time (default ``c_child.default_time_limit`` of the
+    experiment's samples; ``c_child.wall_backstop`` of it in wall-clock time); a crash, an
+    early exit or a run out of time is a CheckFailed naming the check.
 
     ``board``: a Cortex-M target's board and the function of its rows
     (``pil_checks.board_checks``, passed in: that module builds on this one's rows); the C

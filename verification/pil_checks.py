@@ -8,9 +8,10 @@ its closed loop against the host C's closed loop, held to the bound ``pil_bound`
 derives (what the two libms' powers can make of the loop). Information rows: the
 instructions per step over the closed loop (mean and max) and the samples per second.
 
-Each run on the board is in a forked child (``c_child``) with a time limit of
-PIL_BASE_SECONDS + PIL_SECONDS_PER_SAMPLE per sample: a step that never returns (the
-endless loop of a bad C, or a hard fault, whose handler spins) is one failed check.
+Each run on the board is in a forked child (``c_child``) with a CPU time limit of
+PIL_BASE_SECONDS + PIL_SECONDS_PER_SAMPLE per sample, counting the QEMU (and the cross
+compiler) the child runs: a step that never returns (the endless loop of a bad C, or a hard
+fault, whose handler spins) is one failed check.
 """
 
 from __future__ import annotations
