@@ -7,8 +7,15 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# Hypothesis fails an example that takes over 200 ms of wall-clock time by default: a limit a
+# busy machine breaks (issue 25 item 7). No deadline for any property test; a hang is caught
+# by tests/hang_guard.py.
+settings.register_profile("rftc", deadline=None)
+settings.load_profile("rftc")
 EXAMPLE = ROOT / "examples" / "paper-manipulator.toml"
 
 

@@ -105,7 +105,7 @@ def test_a_sweep_killed_and_resumed_writes_the_uninterrupted_table(tmp_path):
     subprocess.run(_sweep(spec, whole), check=True, capture_output=True, timeout=HANG_S)
     proc = subprocess.Popen(_sweep(spec, cut), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     runs = cut / "runs.csv"
-    deadline = time.monotonic() + 240
+    deadline = time.monotonic() + HANG_S  # a hang guard: a loaded machine may take minutes for two rows
     while time.monotonic() < deadline and proc.poll() is None:
         if runs.is_file() and runs.read_text().count("\n") >= 3:  # header and two rows
             break

@@ -38,6 +38,7 @@ import numpy as np
 import pytest
 from c_harness import build_shared, run
 from conftest import EXAMPLE
+from hang_guard import HANG_S
 from recorded import nominal_loop, with_faults
 
 from rftc.cli import main
@@ -160,8 +161,8 @@ def _generate(folder: Path, scalar: str) -> Path:
     return folder
 
 
-def _qemu(elf: Path, timeout: float = 120) -> str:
-    proc = subprocess.run([*QEMU, str(elf)], capture_output=True, text=True, timeout=timeout)
+def _qemu(elf: Path) -> str:
+    proc = subprocess.run([*QEMU, str(elf)], capture_output=True, text=True, timeout=HANG_S)  # a hang guard: load can slow QEMU past any tighter limit
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr
     return proc.stdout
 

@@ -250,7 +250,7 @@ ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
 
 
 @pytest.mark.parametrize(
-    ("statement", "reason"), [("*(volatile int *)0 = 0;", "the C was killed by SIGSEGV"), ("for (;;) {}", "the C used more than its CPU time limit of 20 s")]
+    ("statement", "reason"), [("*(volatile int *)0 = 0;", "the C was killed by SIGSEGV"), ("for (;;) {}", "the C used more than its CPU time limit of 3 s")]
 )
 def test_a_multi_joint_c_that_crashes_or_hangs_is_exit_1_with_one_line(tmp_path, statement, reason):
     c_dir = tmp_path / "c"
@@ -260,7 +260,7 @@ def test_a_multi_joint_c_that_crashes_or_hangs_is_exit_1_with_one_line(tmp_path,
     entry = "void arm_step(arm_state *s, const arm_real y[ARM_J], const arm_real r[ARM_J * (ARM_N + 1)], arm_real tau[ARM_J])\n{\n"
     assert entry in text
     source.write_text(text.replace(entry, entry + f"    {statement}\n", 1))
-    limit = ["--time-limit", "20"] if "for" in statement else []
+    limit = ["--time-limit", "3"] if "for" in statement else []  # CPU s; every arm check needs < 0.25 s
     done = _verify([str(ARM), "--c-dir", str(c_dir), *limit])
     assert done.returncode == 1, done.stderr
     assert done.stderr.count("\n") == 1, done.stderr
