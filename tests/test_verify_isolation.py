@@ -27,7 +27,7 @@ from rftc.cli import main
 from rftc.designer.design import derive
 from rftc.designer.errors import CheckFailed
 from rftc.designer.spec import load_spec
-from rftc.verification.c_child import cpu_seconds, run_in_child, wall_backstop
+from rftc.verification.c_child import WALL_FACTOR, WALL_MIN_SECONDS, cpu_seconds, run_in_child, wall_backstop
 
 #: far beyond a verify of the example (~2 s), even under load: only a hang reaches it
 HANG = HANG_S
@@ -189,9 +189,14 @@ def test_a_child_that_sleeps_or_is_stopped_is_caught_by_the_wall_clock_limit():
         run_in_child("t", 60, lambda: os.kill(os.getpid(), signal.SIGSTOP), wall=1)
 
 
-def test_the_wall_clock_backstop_is_generous():
+def test_the_wall_clock_backstop_is_generous_and_the_help_states_it(capsys):
     assert wall_backstop(16) == 20 * 16
     assert wall_backstop(1) == wall_backstop(0.5) == 300  # never less than five minutes
+    with pytest.raises(SystemExit):
+        main(["verify", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "the CPU time one check's run of the C may use" in text
+    assert f"after {WALL_FACTOR:g} times this in wall-clock time, never less than {WALL_MIN_SECONDS / 60:g} minutes" in text
 
 
 def _cpu_burn(seconds: float) -> None:
@@ -228,13 +233,16 @@ def test_a_child_starved_of_the_cpu_is_not_stopped_and_one_that_computes_past_th
 
 def test_the_cpu_time_counts_what_the_child_started():
     """A process the child started and still runs burns CPU in its stead (a QEMU board, a
-    compiler): the child only waits, yet the limit runs out."""
+    compiler): the child only sleeps, yet the limit runs out. The child never reaps the
+    spinner, so its CPU is not in the child's own count (cutime): only reading the running
+    descendants finds it (else only the wall-clock limit would end this)."""
 
-    def waits_on_a_spinner() -> None:
-        subprocess.run([sys.executable, "-c", "while True: pass"], check=False)
+    def sleeps_beside_a_spinner() -> None:
+        subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        time.sleep(HANG)
 
     with pytest.raises(CheckFailed, match="the C used more than its CPU time limit of 0.5 s"):
-        run_in_child("t", 0.5, waits_on_a_spinner, wall=HANG)
+        run_in_child("t", 0.5, sleeps_beside_a_spinner, wall=HANG)
 
 
 def test_cpu_seconds_reads_the_cpu_time_of_a_process():
