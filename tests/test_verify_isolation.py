@@ -274,3 +274,14 @@ def test_a_multi_joint_c_that_crashes_or_hangs_is_exit_1_with_one_line(tmp_path,
     assert done.stderr.count("\n") == 1, done.stderr
     assert done.stderr.startswith(f"rftc verify: arm: check 'closed loop' failed: {reason}"), done.stderr
     assert "Traceback" not in done.stderr + done.stdout
+
+
+def test_the_kernel_stops_a_spinning_child_when_the_parent_cannot_look(monkeypatch):
+    """RLIMIT_CPU, set in the child a little above the limit (here 2 s of CPU for 0.5 s):
+    with the parent's reading of the CPU time blinded, SIGXCPU still ends the spin, and it is
+    reported as the CPU limit, not as a signal."""
+    import rftc.verification.c_child as c_child
+
+    monkeypatch.setattr(c_child, "cpu_seconds", lambda pid: 0.0)
+    with pytest.raises(CheckFailed, match=r"^t failed: the C used more than its CPU time limit of 0.5 s and was stopped"):
+        run_in_child("t", 0.5, _spin, wall=HANG)
