@@ -23,6 +23,7 @@ nav:
       - Command line: cli.md
       - Output and exit codes: output.md
       - The spec: spec.md
+      - Limits: limits.md
   - The controller:
       - The generated C: c-api.md
       - Targets: targets.md
@@ -33,6 +34,7 @@ nav:
       - The report and the experiments: report.md
       - Multi-joint designs: multi-joint.md
       - Multi-joint verify: multi-joint-verify.md
+      - The time limit of rftc verify: verify-time-limit.md
   - Real sensors:
       - Sensors, sweeps and tuning: sweeps.md
       - Tuning for a sensor: tuning.md
