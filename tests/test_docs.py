@@ -79,6 +79,14 @@ def _spec_documents() -> list[tuple[str, dict]]:
     gains["observer"]["relax_parity"] = False
     gains["codegen"] = {"scalar": "float", "scheme": "rk4", "pow": "exp2log2", "tunable": []}
     docs.append(("gains", gains))
+    peer = copy.deepcopy(paper)
+    peer["comparison"] = {
+        "kind": "tuned-linear",
+        "disturbance_order": 2,
+        "controller": {"poles": {"bandwidth": "152", "damping": "0.93"}},
+        "observer": {"poles": {"bandwidth": "437", "damping": "0.77"}},
+    }
+    docs.append(("comparison", peer))
     for kind, sensor in (
         ("encoder", {"kind": "encoder", "bits": 14, "offset": "0.5", "sigma": "1e-5", "seed": 3, "delay": 1}),
         ("noise", {"kind": "noise", "sigma": "1e-4", "seed": 1, "delay": 2}),
