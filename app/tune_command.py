@@ -30,7 +30,6 @@ from rftc.document import as_context
 from rftc.output import check_target, write_files
 from rftc.sweep_command import add_cluster_options, check_cluster_options, read_spec_data
 from rftc.sweep_plan import build_point
-from rftc.sweep_stats import point_stats
 from rftc.tune import fresh_seed
 from rftc.tune_families import FAMILIES
 
@@ -117,8 +116,9 @@ def _design_json(d: Any) -> dict[str, Any]:
         "trial": d.number,
         "params": d.params,
         "overrides": d.overrides,
-        "search": point_stats(d.rows),
-        "fresh": point_stats(d.fresh) if d.fresh else None,
+        # the worst case over the uncertainty set per realisation, as the choice and the verdict
+        "search": d.stats(),
+        "fresh": d.stats(True) if d.fresh else None,
         "bounded_over_gain_interval": d.bounded_over_gain,
     }
 

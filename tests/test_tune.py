@@ -18,6 +18,7 @@ from rftc.designer.powers import iota_conditions
 from rftc.designer.spec import load_spec
 from rftc.sweep_plan import build_point
 from rftc.tune import Design, Tuner, TuneSettings, pareto, verdict, worst_case
+from rftc.tune_command import _design_json
 from rftc.tune_families import IOTA_SCALE, Bounds, edges, overrides, snap_iota, warm_start
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -188,6 +189,11 @@ def test_a_robust_tune_scores_each_design_by_its_worst_plant(tmp_path):
     bw = float(lin.overrides["observer.poles"]["bandwidth"])
     assert lin.median("peak_error", True) == pytest.approx(0.02 * (1 + abs(math.log(bw / 400))))  # M/M0 = 2, the worst
     assert "worst case over 3 plants" in result.verdict.words(result.chosen["finite-time"], lin, 0.35)
+    # tune.json states the same worst case, not the median pooled over the plants (0.008·… at M/M0 = 0.8)
+    doc = _design_json(lin)
+    assert doc["fresh"]["peak_error"]["median"] == pytest.approx(0.02 * (1 + abs(math.log(bw / 400))))
+    assert doc["search"]["peak_error"]["median"] == pytest.approx(0.02 * (1 + abs(math.log(bw / 400))))
+    assert doc["fresh"]["runs"] == 3
 
 
 def test_resume_keeps_the_trials_told_and_runs_only_the_rest(tmp_path):
