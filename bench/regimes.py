@@ -124,6 +124,10 @@ def design_words(d: Design) -> str:
     )
 
 
+def row_text(cells: tuple[str, ...], widths: tuple[int, ...]) -> str:
+    return "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--regimes", default=",".join(REGIMES), help=f"comma-separated, of {', '.join(REGIMES)}")
@@ -146,7 +150,10 @@ def main() -> int:
         f"# spec    : {SPEC.name}, roughness cap {CAP}, budget {a.budget} trials per family, K = {a.realisations} per trial, "
         f"K' = {a.fresh_realisations} fresh, seed {a.seed}, {a.workers} workers"
     )
-    header = f"{'regime':28} {'finite-time peak [deg]':30} {'rough':6} {'linear peak [deg]':30} {'rough':6} {'lin/FT (paired) [q1, q3]':26} {'wall s':>7} {'CPU s':>7} load"
+    widths = (28, 30, 7, 30, 7, 26, 7, 7, 0)  # cells are joined by two spaces: a cell never runs into the next
+    header = row_text(
+        ("regime", "finite-time peak [deg]", "rough", "linear peak [deg]", "rough", "lin/FT (paired) [q1, q3]", "wall s", "CPU s", "load"), widths
+    )
     rows: list[str] = []
     with tempfile.TemporaryDirectory(prefix="rftc-bench-regimes-") as tmp, dask_client(None, a.workers) as client:
         for key in a.regimes.split(","):
@@ -164,9 +171,19 @@ def main() -> int:
                 ratio = f"{v.ratio:.3g} (no spread)"
             else:
                 ratio = f"{v.ratio:.3g} [{v.q1:.3g}, {v.q3:.3g}]"
-            line = (
-                f"{regime.words:28} {cell(ft, 'peak_error'):30} {ft.median('roughness', True):<6.3g} {cell(lin, 'peak_error'):30} "
-                f"{lin.median('roughness', True):<6.3g} {ratio:26} {wall:7.0f} {cpu:7.0f} {load0:.1f}->{os.getloadavg()[0]:.1f}"
+            line = row_text(
+                (
+                    regime.words,
+                    cell(ft, "peak_error"),
+                    f"{ft.median('roughness', True):.3g}",
+                    cell(lin, "peak_error"),
+                    f"{lin.median('roughness', True):.3g}",
+                    ratio,
+                    f"{wall:.0f}",
+                    f"{cpu:.0f}",
+                    f"{load0:.1f}->{os.getloadavg()[0]:.1f}",
+                ),
+                widths,
             )
             rows.append(line)
             print(f"\n## {regime.words}: verdict {v.winner}; K' = {result.settings.fresh_realisations} fresh realisations, {result.runs} runs")
