@@ -17,6 +17,7 @@ import sys
 from fractions import Fraction
 from pathlib import Path
 
+import pytest
 from hang_guard import HANG_S
 
 from rftc.sweep_command import read_spec_data
@@ -50,6 +51,7 @@ def test_every_regime_builds_the_rig_it_names() -> None:
     assert bench.REGIMES["load"].experiment == 2 and all(r.experiment == 1 for k, r in bench.REGIMES.items() if k != "load")  # type: ignore[attr-defined]
 
 
+@pytest.mark.slow  # a real tune of both families: tens of seconds
 def test_smoke_prints_one_finite_row() -> None:
     proc = subprocess.run([sys.executable, str(SCRIPT), "--smoke", "--workers", "1"], cwd=ROOT, capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stdout + proc.stderr
