@@ -225,9 +225,7 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: f
         raise SpecError("--target", "runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)
     c_dir = None
     if args.c_dir is not None:
-        c_dir = Path(args.c_dir)
-        if not (c_dir / f"{design.name}.h").is_file() or not (c_dir / f"{design.name}.c").is_file():
-            raise SpecError("--c-dir", f"must contain {design.name}.h and {design.name}.c", str(c_dir))
+        c_dir = readable_c_dir(Path(args.c_dir), design.name)
     reports = verify(design, c_dir=c_dir, experiment=args.experiment, time_limit=time_limit)
     ts = float(design.spec.ts)
     samples = 2 * int(round(CLOSED_LOOP_S / ts))

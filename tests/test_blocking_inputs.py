@@ -52,16 +52,17 @@ def test_c_that_includes_a_fifo_fails_its_compile_within_the_limit(tmp_path, mon
     assert "C does not compile within 3 s" in capsys.readouterr().err
 
 
-def test_a_c_dir_the_user_may_not_read_is_exit_2(tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize("spec", [EXAMPLE, EXAMPLE.parent / "two-link-arm.toml"], ids=["one joint", "two joints"])
+def test_a_c_dir_the_user_may_not_read_is_exit_2(tmp_path, monkeypatch, capsys, spec):
     c_dir = tmp_path / "c"
-    assert main(["generate", str(EXAMPLE), "-o", str(c_dir)]) == 0
+    assert main(["generate", str(spec), "-o", str(c_dir)]) == 0
     c_dir.chmod(0)
     try:
         if os.geteuid() == 0:  # root reads it anyway: take root's view of the permission away
             real = os.access
             monkeypatch.setattr(os, "access", lambda p, mode, *a, **k: False if os.fspath(p) == str(c_dir) else real(p, mode, *a, **k))
         capsys.readouterr()
-        assert main(["verify", str(EXAMPLE), "--c-dir", str(c_dir)]) == 2
+        assert main(["verify", str(spec), "--c-dir", str(c_dir)]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "--c-dir: cannot be read" in err, err
     finally:
