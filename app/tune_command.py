@@ -30,7 +30,6 @@ from rftc.document import as_context
 from rftc.output import check_target, write_files
 from rftc.sweep_command import add_cluster_options, check_cluster_options, read_spec_data
 from rftc.sweep_plan import build_point
-from rftc.tune import fresh_seed
 from rftc.tune_families import FAMILIES
 
 OUTPUTS = ("tuned.toml", "tuned-linear.toml", "tune.json", "runs.csv", "tune.md", "tune.html")
@@ -124,6 +123,8 @@ def _design_json(d: Any) -> dict[str, Any]:
 
 
 def _json(result: Any, sensor: SensorChoice, warnings: list[str]) -> str:
+    from rftc.tune import fresh_seed  # the tuner loads the sweep engine and CasADi: not at the CLI's start
+
     s = result.settings
     v = result.verdict
     doc = {
