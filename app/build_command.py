@@ -8,6 +8,7 @@ DIR that rftc did not write are never replaced without --force.
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import tempfile
 import time
@@ -263,9 +264,7 @@ def report_texts(
     """report.html and report.md around ``exp_sections`` (without the figures they show),
     with the ``extra`` sections before the discussion; whether every check passed; the
     facts of the C for results.json."""
-    from rftc.document import as_context
     from rftc.finite_time_section import finite_time_section
-    from rftc.headline import headline_rows, headline_section
     from rftc.report_sections import c_facts, c_section, design_section, discussion_section, verify_section
     from rftc.symbolic_section import symbolic_section
 
@@ -285,6 +284,7 @@ def report_texts(
     sections += [*derived, symbolic_section(design), c_section(designs, facts), verify_section(reports), spec_section]
     passed = all(c.passed for r in reports for c in r.checks)
     from rftc.designer.sensor_check import sensor_warning
+    from rftc.headline import headline_rows, headline_section
 
     warning = sensor_warning(design)
     intro = [
@@ -292,10 +292,18 @@ def report_texts(
         "Verification: " + ("every check passed." if passed else "SOME CHECKS FAILED (see Verification)."),
         *([f"Warning: {warning}."] if warning else []),
     ]
+    lead = headline_section(suite, headline_rows(suite), _sensor_line(robustness))
+    return render_report(design, intro, lead, sections), passed, facts
+
+
+def render_report(design: Design | JointsDesign, intro: list[str], lead: Section, sections: list[Section]) -> dict[str, str | bytes]:
+    """report.html and report.md of a design of J >= 1 joints: the one pair of templates."""
+    from rftc.document import as_context
+
     context = {
         "title": f"rftc design report: {design.name}",
         "intro": intro,
-        "lead": as_context([headline_section(suite, headline_rows(suite), _sensor_line(robustness))]),
+        "lead": as_context([lead]),
         "sections": as_context(sections),
         "banner_mark": BANNER_MARK,
         "spec_sha256": design.spec.source_sha256,
@@ -303,7 +311,7 @@ def report_texts(
     files: dict[str, str | bytes] = {}
     files["report.html"] = render("report/report.html.jinja", template="report.html.jinja", **context)
     files["report.md"] = render("report/report.md.jinja", template="report.md.jinja", **context)
-    return files, passed, facts
+    return files
 
 
 def _sensor_line(robustness: Robustness | None) -> str | None:
@@ -334,32 +342,183 @@ def generate_both(design: Design | JointsDesign) -> dict[str, dict[str, str]]:
     return {d.name: dict(generate(d)) for d in (design, design.baseline())}  # type: ignore[misc]
 
 
+def claim_figures_of(groups: list[tuple[list[int], Design]]) -> dict[tuple[int, ...], str]:
+    """The finite-time figure of each group of joints (one group: the single joint's path)."""
+    from rftc.finite_time_section import FIGURE
+
+    return {tuple(joints): FIGURE if len(groups) == 1 else f"figures/finite_time_joint{joints[0]}.png" for joints, _ in groups}
+
+
+def joint_groups(design: JointsDesign) -> list[tuple[list[int], Design]]:
+    """The joints that share an observer and a law (equal specs), each group with one of its
+    joints' designs: what the per-joint sections that depend on the law alone are made of."""
+    groups: list[tuple[list[int], Design]] = []
+    for j, d in enumerate(design.joints):
+        same = next((g for g in groups if g[1].spec == d.spec), None)
+        if same is None:
+            groups.append(([j], d))
+        else:
+            same[0].append(j)
+    return groups
+
+
+def _joints_words(joints: list[int], total: int) -> str:
+    if len(joints) == total:
+        return "every joint" if total > 1 else ""
+    return ("joint " if len(joints) == 1 else "joints ") + ", ".join(map(str, joints))
+
+
+def produce_joints(
+    design: JointsDesign, spec_text: str, progress: Progress, sensor_realisations: int, c_files: dict[str, dict[str, str]]
+) -> tuple[dict[str, str | bytes], bool]:
+    """:func:`produce` of a multi-joint design (J > 1): the C's verification (every check of
+    ``checks.verify_joints_design``), the finite-time claim per group of joints sharing a law,
+    the sensor robustness on the workers while this process runs the arm's experiments (C in
+    the loop); then the report from the same sections and templates as one joint's."""
+    from rftc.bars import bar
+    from rftc.finite_time_section import finite_time_section, study_with_figure
+    from rftc.headline import arm_headline_rows, arm_sweep_line, result_section
+    from rftc.joints_command import inertia_words
+    from rftc.joints_robustness import Pending, joints_robustness_results
+    from rftc.pipeline import prepare_verify_joints, verify_joints
+    from rftc.report_sections import (
+        arm_discussion_section,
+        arm_experiment_sections,
+        arm_tables,
+        c_facts,
+        c_section,
+        joints_design_sections,
+        verify_section,
+    )
+    from rftc.results import _clean, dumps, joints_results_document
+    from rftc.symbolic_section import symbolic_section
+    from rftc.verification.joints_experiments import arm_kind, run_study, study_runs
+    from rftc.verification.pool import Pool, call
+
+    designs = [design, design.baseline()]
+    names = (design.name, designs[1].name)
+    groups = joint_groups(design)
+    claim_figure = claim_figures_of(groups)
+    progress.step("generate C for the design and its baseline")
+    progress.finish_step()
+    from rftc.verification import finite_time
+    from rftc.verification.reference_c import start_compiles as start_loops
+
+    prepare_verify_joints(design)  # in this process, before the workers fork (they wait for these compiles)
+    start_loops(set().union(*(finite_time.reference_keys(d) for _, d in groups)))
+    with Pool() as pool:
+        verifying = pool.submit(call, functools.partial(verify_joints, design, c_files))
+        studying = [pool.submit(study_with_figure, d, claim_figure[tuple(joints)]) for joints, d in groups]
+        pending = Pending(pool, design, sensor_realisations, names) if sensor_realisations else None
+        progress.step("run the experiments on the simulated arm (C in the loop)")
+        runs_bar = bar(study_runs(design), f"rftc {progress.command}: arm experiments", unit="run")
+        study = run_study(design, c_files, (lambda: runs_bar.update(1)) if runs_bar is not None else (lambda: None))
+        if runs_bar is not None:
+            runs_bar.close()
+        progress.finish_step()
+        tables = arm_tables(study, design)
+        exp_sections, figure_jobs = arm_experiment_sections(study, design, *tables)
+        drawn = {path: pool.submit(call, job) for path, job in figure_jobs.items()}
+        progress.step("verify the C against the CasADi reference (experiment 1)")
+        reports = verifying.result()
+        progress.finish_step()
+        progress.step("the finite-time claim: FTSO and GPIO on the exact chain at Ts and Ts/2, per law")
+        claims = [f.result() for f in studying]
+        progress.finish_step()
+        robustness_section, files = None, {}
+        if pending is not None:
+            progress.step("sensor robustness: experiment 1 with encoders, C in the loop, per joint")
+            robustness, robustness_section, figures = pending.result()
+            files.update(figures)
+            progress.finish_step()
+        progress.step("figures, report.html, report.md, results.json")
+        spec_section, *derived = joints_design_sections(design, spec_text)
+        facts = c_facts(designs, c_files)
+        kind = arm_kind(design)
+        sections = list(exp_sections)
+        for (joints, _), (claim, figure) in zip(groups, claims):
+            sections.append(finite_time_section(claim, kind.key, claim_figure[tuple(joints)], _joints_words(joints, design.J)))
+            files.update(figure)
+        if robustness_section is not None:
+            sections.append(robustness_section)
+        sections.append(arm_discussion_section(study, design, *tables))
+        sections += derived
+        for joints, d in groups:
+            sym = symbolic_section(d)
+            words = _joints_words(joints, design.J)
+            sym.title, sym.anchor = f"{sym.title}, {words}", f"{sym.anchor}-joint{joints[0]}"
+            sections.append(sym)
+        sections += [c_section(designs, facts), verify_section(reports), spec_section]
+        passed = all(c.passed for r in reports for c in r.checks)
+        rows = arm_headline_rows(study, design)
+        for row in rows:
+            for warning in row.warnings:
+                print(f"rftc {progress.command}: warning: {row.experiment}, {warning}", file=sys.stderr, flush=True)
+        lead = result_section(names, kind.output, kind.input, rows, study.window, True, arm_sweep_line(study, design))
+        intro = [
+            f"Design {design.name}: {design.J} joints coupled through M0 (eq. 20), {inertia_words(design)}; each joint (n = {design.n}) has its own "
+            "finite-time FTSO (eq. 11) and FTOF law (eq. 12) with unit input gain, the torque τ = M0(q)·v saturated per joint, the observers fed "
+            f"a = M0(q)⁻¹·τ_sat; against its linear GPIO/GPI baseline {names[1]} (eq. 21) with the same poles and M0. The rig is the simulated arm of "
+            f"this spec's [rig] (C in the loop, from rest at q = 0); every joint reads through the {design.spec.rig.sensor.describe()}.",
+            "Verification: " + ("every check passed." if passed else "SOME CHECKS FAILED (see Verification)."),
+        ]
+        files.update(render_report(design, intro, lead, sections))
+        files.update({path: f.result() for path, f in drawn.items()})
+    progress.finish_step()
+    document = joints_results_document(
+        design,
+        study.window,
+        tables,
+        study.gain_errors,
+        reports,
+        facts,
+        dict(progress.timings),
+        [(joints, claim) for (joints, _), (claim, _) in zip(groups, claims)],
+    )
+    document["headline"] = _clean([row.as_dict() for row in rows])
+    if pending is not None:
+        document["sensor_robustness"] = joints_robustness_results(robustness)
+    files["results.json"] = dumps(document)
+    return files, passed
+
+
 def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     design = _certified(args.spec)
     if isinstance(design, Design):
         start_compiles(design)  # on the other core, while this process generates the C and loads the report's modules
     c_files = generate_both(design)
     spec_text = read_spec_text(args.spec)
-    if not isinstance(design, Design):
-        from rftc.joints_build import joints_build
+    realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
+    if realisations < 0:
+        raise SpecError("--sensor-realisations", "must be >= 0", realisations)
+    from rftc.report_sections import figure_paths
+    from rftc.robustness import FIGURE as ROBUSTNESS_FIGURE
+    from rftc.traces import FILE as TRACES
+
+    if isinstance(design, JointsDesign):
+        from rftc.report_sections import joint_figure_path
+        from rftc.verification.joints_experiments import check_run
 
         if getattr(args, "target", None) is not None:
             raise SpecError("--target", "the sign-off runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)
-
-        return joints_build(args, command, with_c, design, spec_text, c_files)
+        if args.period_study:
+            raise SpecError(
+                "--period-study",
+                "is single-joint for now: it runs every scheme (the implicit one too) C in the loop on one joint's rig, and an arm's joints have no rig of their own",
+            )
+        check_run(design)  # a bad duration or period is exit 2 before the first step
+        claims = claim_figures_of(joint_groups(design)).values()
+        precheck(args.output, [*(joint_figure_path(j) for j in range(design.J)), *claims, ROBUSTNESS_FIGURE], c_files if with_c else None, args.force)
+        progress = Progress(command, 5 + bool(realisations))
+        files, passed = produce_joints(design, spec_text, progress, realisations, c_files)
+        return finish(command, args, files, c_files if with_c else None, passed, progress.start)
     from rftc.designer.sensor_check import sensor_warning
-    from rftc.report_sections import figure_paths
-    from rftc.robustness import FIGURE as ROBUSTNESS_FIGURE
 
     warning = sensor_warning(design)
     if warning:
         print(f"rftc {command}: warning: {warning}", file=sys.stderr)
-    from rftc.traces import FILE as TRACES
 
     precheck(args.output, [*figure_paths(design.spec), ROBUSTNESS_FIGURE, TRACES], c_files if with_c else None, args.force)
-    realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
-    if realisations < 0:
-        raise SpecError("--sensor-realisations", "must be >= 0", realisations)
     board = target_board(getattr(args, "target", None), {})
     progress = Progress(command, 5 + bool(realisations) + bool(args.period_study) + bool(board))
     files, passed, _ = produce(design, spec_text, progress, realisations, args.period_study, c_files, board)

@@ -182,3 +182,43 @@ def sweep_limits(runs: Sequence[Curves | None], window: tuple[float, float], sca
         return lo - pad, hi + pad
 
     return {"error": span(errs), "input": span(us)}
+
+
+#: the arm study's variants as the figures and tables name them
+ARM_LABELS = {
+    "design": "design, M0 as stated",
+    "decentralised": "design, M0 = diag M(0)",
+    "linear": "linear baseline (eq. 21)",
+    "linear_decentralised": "linear, M0 = diag M(0)",
+}
+
+
+def joint_figure(study, design, j: int) -> bytes:  # type: ignore[no-untyped-def]
+    """Joint ``j`` of the arm: its tracking error in every experiment, for every variant of
+    the study (a run that left the amplitude is named in the title, not drawn)."""
+    experiments = list(study.runs["design"])
+    fig, axes = plt.subplots(len(experiments), 1, figsize=(8, 3 * len(experiments)), squeeze=False)
+    ts = float(design.spec.ts)
+    amplitude = float(design.spec.rig.joints[j].reference.amplitude)
+    lo, hi = study.window
+    for ax, exp in zip(axes[:, 0], experiments):
+        peaks, lost = [], []
+        for label, runs in study.runs.items():
+            e = runs[exp].error[:, j] * (180 / np.pi)
+            t = np.arange(e.size) * ts
+            peak = float(np.max(np.abs(e[(t >= lo) & (t <= hi)])))
+            if not peak < amplitude:
+                lost.append(ARM_LABELS[label])
+                continue
+            k = slice(None, None, max(1, e.size // 4000))
+            ax.plot(t[k], e[k], lw=0.8, label=ARM_LABELS[label])
+            peaks.append(peak)
+        ax.set_xlim(0, t[-1])
+        if peaks:
+            ax.set_ylim(-1.2 * max(peaks), 1.2 * max(peaks))
+        ax.set_ylabel(f"q{j} - q{j},r [deg]")
+        ax.set_title(f"joint {j}, {exp}" + (f"; not drawn (error beyond the amplitude): {', '.join(lost)}" if lost else ""), fontsize=9)
+        ax.legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("t [s]")
+    fixed_margins(fig, left=1.0, right=0.15, top=0.35, bottom=0.55, hgap=0.6)
+    return _png(fig)

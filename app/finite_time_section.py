@@ -68,11 +68,11 @@ def within_bounds(e: Estimate) -> bool | None:
     return bool(SLACK * 2 <= e.ft_floor_factor <= e.ft_bound / SLACK)
 
 
-def study_with_figure(design: Design) -> tuple[FiniteTimeStudy, dict[str, bytes]]:
+def study_with_figure(design: Design, figure: str = FIGURE) -> tuple[FiniteTimeStudy, dict[str, bytes]]:
     """The study of ``design`` and its figure: one task of the build's pool, which draws the
     figure where the study's runs already are instead of sending them to another worker."""
     study = finite_time_study(design)
-    return study, {FIGURE: claim_figure(study)}
+    return study, {figure: claim_figure(study)}
 
 
 def claim_figures(study: FiniteTimeStudy) -> dict[str, Callable[[], bytes]]:
@@ -80,11 +80,15 @@ def claim_figures(study: FiniteTimeStudy) -> dict[str, Callable[[], bytes]]:
     return {FIGURE: partial(claim_figure, study)}
 
 
-def finite_time_section(study: FiniteTimeStudy, spec_kind: str) -> Section:
-    """The section (its figure: ``claim_figures``)."""
+def finite_time_section(study: FiniteTimeStudy, spec_kind: str, figure: str = FIGURE, joints: str = "") -> Section:
+    """The section (its figure: ``claim_figures``, at ``figure``); ``joints``: the joints of
+    a multi-joint design whose observer and law it studies, in words."""
     d, b = study.design, study.baseline
     n, m = d.n, d.m
-    sec = Section("The finite-time claim: FTSO against GPIO where Assumption 1 holds exactly", "finite-time")
+    sec = Section(
+        "The finite-time claim: FTSO against GPIO where Assumption 1 holds exactly" + (f", {joints}" if joints else ""),
+        "finite-time" + "".join(c for c in joints if c.isdigit()),
+    )
     where = "" if spec_kind == "chain" else f" (not this spec's {spec_kind} rig: only there is the disturbance exactly what the observer models)"
     x0 = ", ".join(f"{v:g}" for v in initial_state(n))
     sec.para(
@@ -140,7 +144,7 @@ def finite_time_section(study: FiniteTimeStudy, spec_kind: str) -> Section:
     sec.para(_floors_compared(study))
     sec.para(_floor_sentence(study))
     sec.figure(
-        FIGURE,
+        figure,
         f"Estimation error of every estimate relative to max|truth|, log scale, Ts = {study.ts:g} s: {d.name}'s FTSO and {b.name}'s GPIO; "
         "each point is the largest error over its stretch of samples; dashed: the threshold, dotted: when each settles.",
     )

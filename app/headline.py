@@ -23,7 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rftc.designer.joints import JointsDesign
 from rftc.document import Cell, Section
+from rftc.verification.joints_cloop import ArmRun
+from rftc.verification.joints_experiments import Study, arm_kind
+from rftc.verification.plants import Channel
 from rftc.verification.suite import Comparison, Run, Suite
 
 #: the design's roughness over its comparison's above which the verdict says "chatter"
@@ -193,6 +197,68 @@ def headline_rows(suite: Suite) -> list[HeadlineRow]:
     return rows
 
 
+DEG = 180 / math.pi
+#: the arm study's variant the headline compares with (the linear baseline with the same M0)
+ARM_COMPARISON = "linear"
+
+
+def arm_run_figures(run: ArmRun, j: int, ts: float, window: tuple[float, float], amplitude_deg: float, bounds: tuple[float | None, float | None]) -> RunFigures:
+    """:func:`run_figures` of joint ``j`` of an arm run (error in degrees, torque in N·m)."""
+    t = np.arange(run.q.shape[0]) * ts
+    inside, before = (t >= window[0]) & (t <= window[1]), t < window[0]
+    e, u = run.error[:, j] * DEG, run.tau[:, j]
+    with np.errstate(invalid="ignore", over="ignore"):
+        if not (np.all(np.isfinite(e)) and np.all(np.isfinite(u))):
+            nan = math.nan
+            return RunFigures(True, False, nan, nan, nan, nan, nan, _at_bound(np.nan_to_num(u), bounds))
+        ew, uw = e[inside], u[inside]
+        rms = float(np.sqrt(np.mean(uw**2)))
+        peak = float(np.max(np.abs(ew)))
+        return RunFigures(
+            False,
+            peak < amplitude_deg,
+            peak,
+            float(np.max(np.abs(e[before]))) if np.any(before) else math.nan,
+            float(np.max(ew) - np.min(ew)),
+            float(np.sqrt(np.mean(np.diff(uw) ** 2))) / rms if rms > 0 else math.nan,
+            float(np.max(np.abs(uw))),
+            _at_bound(u, bounds),
+        )
+
+
+def arm_headline_rows(study: Study, design: JointsDesign) -> list[HeadlineRow]:
+    """One row per experiment and joint of the arm's study, with the verdict rules of one joint."""
+    names = (design.name, design.baseline().name)
+    kind = arm_kind(design)
+    ts = float(design.spec.ts)
+    rows = []
+    for exp, run in study.runs["design"].items():
+        other = study.runs[ARM_COMPARISON][exp]
+        for j in range(design.J):
+            ctrl = design.joints[j].spec.controller
+            bounds = (None if ctrl.u_min is None else float(ctrl.u_min), None if ctrl.u_max is None else float(ctrl.u_max))
+            amplitude = float(design.spec.rig.joints[j].reference.amplitude)
+            d = arm_run_figures(run, j, ts, study.window, amplitude, bounds)
+            c = arm_run_figures(other, j, ts, study.window, amplitude, bounds)
+            ratio = c.band_width / d.band_width if d.stable and c.stable and d.band_width > 0 else None
+            findings, verdict, said = _judge(d, c, ratio, names, kind.output.inline, kind.input.quantity)
+            rows.append(HeadlineRow(exp, exp, j, d, c, ratio, findings, verdict, tuple(f"joint {j}: {w}" for w in said)))
+    return rows
+
+
+def arm_sweep_line(study: Study, design: JointsDesign) -> str:
+    """Experiment 3 of the arm in one sentence: the factors f (f·M0 in the law and the
+    observers) at which every joint stayed below its amplitude."""
+    ts = float(design.spec.ts)
+    amplitudes = [float(jt.reference.amplitude) for jt in design.spec.rig.joints]
+    kept, lost = [], []
+    for f, run in study.gain.items():
+        ok = all(arm_run_figures(run, j, ts, study.window, a, (None, None)).stable for j, a in enumerate(amplitudes))
+        (kept if ok else lost).append(f"{f:g}")
+    text = f"Experiment 3 (f·M0 in the law and the observers): every joint of {design.name} stays bounded for f = {', '.join(kept) or 'none'}"
+    return text + (f"; not for f = {', '.join(lost)}." if lost else ".")
+
+
 def sweep_line(suite: Suite) -> tuple[str, bool]:
     """Experiment 3 in one sentence: the f-interval each loop stays bounded in; and whether
     the design's is the narrower (a loss)."""
@@ -214,8 +280,15 @@ def _pair(d: float, c: float, digits: int = 3) -> str:
 def headline_section(suite: Suite, rows: list[HeadlineRow], *more: str | None) -> Section:
     """The headline table, the rules of its verdicts, experiment 3 in a sentence and ``more``
     sentences (the sensor robustness' finding)."""
-    names = (suite.design.name, suite.baseline.name)
-    out, inp = suite.kind.output, suite.kind.input
+    text, _ = sweep_line(suite)
+    window = suite.comparisons[0].experiment.band_window
+    return result_section((suite.design.name, suite.baseline.name), suite.kind.output, suite.kind.input, rows, window, False, text, *more)
+
+
+def result_section(
+    names: tuple[str, str], out: Channel, inp: Channel, rows: list[HeadlineRow], window: tuple[float, float], per_joint: bool, *more: str | None
+) -> Section:
+    """The headline of J >= 1 joints (a joint column when ``per_joint``), its rules and ``more`` sentences."""
     sec = Section(f"Result: {names[0]} against its comparison {names[1]}", "result")
     table_rows: list[list[object]] = []
     for row in rows:
@@ -224,6 +297,7 @@ def headline_section(suite: Suite, rows: list[HeadlineRow], *more: str | None) -
         table_rows.append(
             [
                 row.experiment,
+                *([str(row.joint)] if per_joint else []),
                 _pair(d.peak_error, c.peak_error),
                 _pair(d.band_width, c.band_width),
                 "–" if row.ratio is None else f"{row.ratio:.3g}",
@@ -232,10 +306,10 @@ def headline_section(suite: Suite, rows: list[HeadlineRow], *more: str | None) -
                 Cell(row.verdict, css),
             ]
         )
-    lo, hi = suite.comparisons[0].experiment.band_window
+    lo, hi = window
     sec.table(
         [
-            "experiment (joint 0)",
+            *(["experiment", "joint"] if per_joint else ["experiment (joint 0)"]),
             out.label(f"peak |error| {names[0]} / {names[1]}"),
             out.label("error band width"),
             "band ratio (comparison / design)",
@@ -250,8 +324,6 @@ def headline_section(suite: Suite, rows: list[HeadlineRow], *more: str | None) -
         f"Chatter: the design's roughness above {CHATTER_FACTOR:g}× its comparison's and above {ROUGHNESS_FLOOR:g}; "
         "saturation: the applied input at controller.u_min/u_max; loss: the comparison's band narrower, or the design unbounded where the comparison is not.",
     )
-    text, _ = sweep_line(suite)
-    sec.para(text)
     for line in more:
         if line:
             sec.para(line)

@@ -187,6 +187,16 @@ def verify(
             return p.map(call, tasks)
 
 
+def prepare_verify_joints(design: JointsDesign) -> None:
+    """Start compiling the arm's plant C that :func:`verify_joints` links, in this process:
+    a pool's workers forked after it wait for it instead of compiling their own (and leaving
+    their folder behind: a forked worker leaves by os._exit)."""
+    from rftc.verification.cbuild import start_plant_object
+    from rftc.verification.joints_experiments import ideal_plant
+
+    start_plant_object(ideal_plant(design).model)
+
+
 def verify_joints(
     design: JointsDesign, c_files: CFiles | None = None, c_dir: Path | None = None, experiment: int = 1, time_limit: float | None = None
 ) -> list[VerificationReport]:

@@ -3,21 +3,24 @@ states a result (each computed from a measured number, never written ahead of it
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from functools import partial
 
+from rftc.compare_figures import ARM_LABELS, joint_figure, sweep_limits
 from rftc.compare_figures import experiment_figure as compared_figure
 from rftc.compare_figures import sweep_figure as compared_sweep_figure
-from rftc.compare_figures import sweep_limits
 from rftc.designer.design import Design
 from rftc.designer.hurwitz import Certificate
+from rftc.designer.joints import JointsDesign
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.spec import Spec
 from rftc.designer.targets.c99 import STRICT_CFLAGS
 from rftc.document import Cell, Section, verdict
 from rftc.figures import curves
 from rftc.verification.checks import VerificationReport
+from rftc.verification.joints_experiments import GAIN_FACTORS, Study, arm_kind, joint_metrics
 from rftc.verification.metrics import RunMetrics
 from rftc.verification.paper_facts import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_KIND, PAPER_REFERENCE, is_paper_design, printed_values
 from rftc.verification.plants import PlantKind
@@ -74,7 +77,19 @@ def design_section(design: Design, spec_text: str) -> list[Section]:
     return [spec, sec, paper]
 
 
-def c_section(designs: list[Design], c_facts: dict[str, dict]) -> Section:
+def joints_design_sections(design: JointsDesign, spec_text: str) -> list[Section]:
+    """:func:`design_section` of every joint (the spec once, first), each titled with its joint."""
+    spec, *_ = design_section(design.joints[0], spec_text)
+    out = [spec]
+    for j, d in enumerate(design.joints):
+        _, derived, paper = design_section(d, spec_text)
+        for sec in (derived, paper):
+            sec.title, sec.anchor = f"{sec.title}, joint {j}", f"{sec.anchor}-joint{j}"
+        out += [derived, paper]
+    return out
+
+
+def c_section(designs: list[Design] | list[JointsDesign], c_facts: dict[str, dict]) -> Section:
     sec = Section("The generated C", "generated-c")
     rows = []
     for d in designs:
@@ -97,17 +112,21 @@ def c_section(designs: list[Design], c_facts: dict[str, dict]) -> Section:
     return sec
 
 
-def c_facts(designs: list[Design], c_files: dict[str, dict[str, str]]) -> dict[str, dict]:
-    """Files, lines and pow calls of each design's C, for the report and results.json."""
+def c_facts(designs: list[Design] | list[JointsDesign], c_files: dict[str, dict[str, str]]) -> dict[str, dict]:
+    """Files, lines and pow calls of each design's C, for the report and results.json (a
+    multi-joint step's pow calls: its joints' laws' and observers', summed)."""
     from rftc.designer.targets.c99 import pow_calls_per_step
     from rftc.designer.targets.c99_print import call_sites
+
+    def per_step(d: Design | JointsDesign) -> int:
+        return sum(pow_calls_per_step(j) for j in d.joints) if isinstance(d, JointsDesign) else pow_calls_per_step(d)
 
     return {
         d.name: {
             "files": sorted(c_files[d.name]),
             "lines": sum(t.count("\n") for t in c_files[d.name].values()),
             "pow_in_source": call_sites(c_files[d.name][f"{d.name}.c"], d.name, "pow"),
-            "pow_calls_per_step": pow_calls_per_step(d),
+            "pow_calls_per_step": per_step(d),
         }
         for d in designs
     }
@@ -370,4 +389,134 @@ def discussion_section(suite: Suite) -> Section:
         sec.note(
             "Finite-time stability of the law holds for ρ in some (1−δ, 1) the theorem does not compute: the runs above are evidence for this ρ on this rig, not a proof."
         )
+    return sec
+
+
+DEG = 180 / math.pi
+
+
+def arm_tables(study: Study, design: JointsDesign) -> tuple[list[dict], list[dict]]:
+    """Per experiment and joint, the peak error and roughness of every variant of the
+    study; per gain factor f, every joint's peak error: the rows of the report and of
+    results.json."""
+    ts = float(design.spec.ts)
+    rows = []
+    for exp in study.runs["design"]:
+        metrics = {label: joint_metrics(runs[exp], ts, study.window) for label, runs in study.runs.items()}
+        for j in range(design.J):
+            d, c, lin, lc = metrics["design"][j], metrics["decentralised"][j], metrics["linear"][j], metrics["linear_decentralised"][j]
+            rows.append(
+                {
+                    "experiment": exp,
+                    "joint": j,
+                    "design_deg": d.peak_error * DEG,
+                    "decentralised_deg": c.peak_error * DEG,
+                    "linear_deg": lin.peak_error * DEG,
+                    "linear_decentralised_deg": lc.peak_error * DEG,
+                    "ratio": d.peak_error / lin.peak_error if lin.peak_error > 0 else math.nan,
+                    "design_roughness": d.roughness,
+                    "decentralised_roughness": c.roughness,
+                    "linear_roughness": lin.roughness,
+                }
+            )
+    amplitude = [float(jt.reference.amplitude) for jt in design.spec.rig.joints]
+    gain = []
+    for f, run in study.gain.items():
+        ms = joint_metrics(run, ts, study.window)
+        gain.append({"f": f, "peaks_deg": [m.peak_error * DEG for m in ms], "stable": all(m.finite and m.peak_error * DEG < a for m, a in zip(ms, amplitude))})
+    return rows, gain
+
+
+def joint_figure_path(j: int) -> str:
+    return figure_path(f"joint{j}")
+
+
+def arm_experiment_sections(study: Study, design: JointsDesign, rows: list[dict], gain: list[dict]) -> tuple[list[Section], FigureJobs]:
+    """The arm's experiments (per joint), experiment 3 and the figure of each joint."""
+    sensor = design.spec.rig.sensor
+    lo, hi = study.window
+    sections: list[Section] = []
+    titles = {"offload": "Experiment 1: offload", "onload": "Experiment 2: onload (each joint's [[rig.joints]] load)"}
+    for exp in study.runs["design"]:
+        sec = Section(f"{titles.get(exp, exp)}, {sensor.describe()}", exp)
+        sec.table(
+            [
+                "joint",
+                *(f"{ARM_LABELS[k]} [deg]" for k in ARM_LABELS),
+                "ratio design / linear",
+                *(f"roughness {k}" for k in ("design", "decentralised", "linear")),
+            ],
+            [
+                [
+                    r["joint"],
+                    _g(r["design_deg"]),
+                    _g(r["decentralised_deg"]),
+                    _g(r["linear_deg"]),
+                    _g(r["linear_decentralised_deg"]),
+                    _g(r["ratio"], 3),
+                    _g(r["design_roughness"], 3),
+                    _g(r["decentralised_roughness"], 3),
+                    _g(r["linear_roughness"], 3),
+                ]
+                for r in rows
+                if r["experiment"] == exp
+            ],
+            f"Peak |q_j − q_j,r| over t ∈ [{lo:g}, {hi:g}] s; roughness rms(Δτ)/rms(τ). Decentralised: the same laws with M0 = the nominal M(0)'s "
+            "diagonal (no coupling in τ or in the observers' feed)",
+        )
+        if sensor.kind != "ideal":
+            sec.note(
+                f"With the {sensor.describe()} the quantised loop is chaotic: each row is one realisation (the spec's sensor offset and seed), "
+                "one sample of a spread; the sensor-robustness section gives medians over realisations of the encoders' offsets."
+            )
+        sections.append(sec)
+    sec = Section("Experiment 3: robustness to the input gain (f·M0 in the law and the observers)", "gain-robustness")
+    sec.table(
+        ["f", *(f"joint {j} peak error [deg]" for j in range(design.J)), "stable (every joint's peak below its amplitude)"],
+        [[f"{g['f']:g}", *(_g(p) for p in g["peaks_deg"]), verdict(g["stable"], "yes", "NO")] for g in gain],
+        f"Experiment 1's run with M0 scaled by f ∈ {{{', '.join(f'{f:g}' for f in GAIN_FACTORS)}}} in the law and the observers; the arm keeps its true inertia",
+    )
+    sec.para(
+        "Gain factors the lumped disturbance absorbs (the eigenvalues of M_true(q)⁻¹·M0(q) over the links' angles; 1 when M0 is exact, the single link's f of experiment 3): "
+        + "; ".join(f"{ARM_LABELS[k]}: {lo_:.3g} to {hi_:.3g}" for k, (lo_, hi_) in study.gain_errors.items())
+        + "."
+    )
+    sections.append(sec)
+    figures: FigureJobs = {joint_figure_path(j): partial(joint_figure, study, design, j) for j in range(design.J)}
+    panel = Section("Tracking error per joint", "joint-figures")
+    for j in range(design.J):
+        panel.figure(joint_figure_path(j), f"Joint {j}: q_{j} − q_{j},r in every experiment, for every variant of the tables above.")
+    sections.append(panel)
+    return sections, figures
+
+
+def arm_discussion_section(study: Study, design: JointsDesign, rows: list[dict], gain: list[dict]) -> Section:
+    """What the arm's runs show, from their numbers; the paper's are of a single link."""
+    sec = Section("What the simulation reproduces, and what it does not", "discussion")
+    sec.para(
+        f"The paper measured a single link ({PAPER_KIND}); this spec is a {design.J}-joint arm coupled through M0 (eq. 20), so the paper's numbers are not compared."
+    )
+    for exp in study.runs["design"]:
+        mine = [r for r in rows if r["experiment"] == exp]
+        ratios = ", ".join(f"joint {r['joint']} {_g(r['ratio'], 3)}" for r in mine)
+        worse = [r["joint"] for r in mine if not r["ratio"] < 1]
+        sec.para(
+            f"{exp}: the design's peak error over the linear baseline's is {ratios}"
+            + (f"; the design does NOT beat the baseline at joint(s) {', '.join(map(str, worse))}." if worse else ": the design's is smaller at every joint.")
+        )
+        lost = [r["joint"] for r in mine if not r["decentralised_deg"] < float(design.spec.rig.joints[r["joint"]].reference.amplitude)]
+        if lost:
+            sec.para(
+                f"{exp}: with M0 decentralised (the nominal M(0)'s diagonal) joint(s) {', '.join(map(str, lost))} leave the reference amplitude: the coupling of M0 matters."
+            )
+    lo, hi = study.gain_errors["design"]
+    stable = [g["f"] for g in gain if g["stable"]]
+    sec.para(
+        f"With M0 as stated the lumped disturbance absorbs gain factors {lo:.3g} to {hi:.3g}; experiment 3 stays bounded for f = "
+        + (", ".join(f"{f:g}" for f in stable) or "none")
+        + " of "
+        + ", ".join(f"{g['f']:g}" for g in gain)
+        + f" (a {float(design.spec.rig.duration):g} s run: a slower divergence would count as bounded)."
+    )
+    sec.note(arm_kind(design).describe_rig(dataclasses.replace(design.spec.joints[0], rig=design.spec.rig)))
     return sec

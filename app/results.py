@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from rftc.designer.joints import JointsDesign
 from rftc.designer.serialize import design_to_dict
 from rftc.designer.targets import BANNER_MARK
 from rftc.verification.checks import VerificationReport
@@ -106,17 +107,54 @@ def results_document(
                 "phase_margin_deg": sw.linear_margins[1],
             },
         },
-        "verification": [
-            {"design": c.design, "check": c.name, "deviation": c.value, "tolerance": c.tolerance, "passed": c.passed, "info": c.info, "note": c.note}
-            for r in reports
-            for c in r.checks
-        ],
+        "verification": _checks(reports),
         "generated_c": c_facts,
         "timings_s": timings,
     }
     if finite_time is not None:
         doc["finite_time"] = _finite_time(finite_time)
     return _clean(doc)
+
+
+def _checks(reports: list[VerificationReport]) -> list[dict[str, Any]]:
+    return [
+        {"design": c.design, "check": c.name, "deviation": c.value, "tolerance": c.tolerance, "passed": c.passed, "info": c.info, "note": c.note}
+        for r in reports
+        for c in r.checks
+    ]
+
+
+def joints_results_document(
+    design: JointsDesign,
+    window: tuple[float, float],
+    tables: tuple[list[dict], list[dict]],
+    gain_errors: dict[str, tuple[float, float]],
+    reports: list[VerificationReport],
+    c_facts: dict[str, Any],
+    timings: dict[str, float],
+    finite_time: list[tuple[list[int], FiniteTimeStudy]],
+) -> dict[str, Any]:
+    """results.json of a multi-joint design: the experiments per joint (``report_sections.arm_tables``),
+    every verification check, the C's facts, the finite-time claim per group of joints that share
+    an observer and a law."""
+    rows, gain = tables
+    return _clean(
+        {
+            "generator": BANNER_MARK,
+            "schema_version": SCHEMA_VERSION,
+            "name": design.name,
+            "joints": design.J,
+            "window_s": list(window),
+            "experiments": rows,
+            "gain": gain,
+            "gain_errors": {k: list(v) for k, v in gain_errors.items()},
+            "verification": _checks(reports),
+            "passed": all(c.passed for r in reports for c in r.checks),
+            "generated_c": c_facts,
+            "timings_s": timings,
+            "finite_time": [{"joints": joints, **_finite_time(study)} for joints, study in finite_time],
+        }
+    )
 
 
 def dumps(doc: dict[str, Any]) -> str:

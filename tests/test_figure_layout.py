@@ -197,7 +197,7 @@ def test_claim_figure_fits(drawn, n, m):
 
 @pytest.mark.parametrize("experiments", [1, 2])
 def test_joint_figure_fits(drawn, experiments):
-    from rftc.joints_build import _figure
+    from rftc.compare_figures import joint_figure as _figure
 
     t = np.arange(6000) * 1e-3
 

@@ -50,9 +50,39 @@ def test_build_writes_the_c_the_report_and_the_figures(built):
 
 
 def test_the_c_passes_verification_against_the_reference(built):
+    """The build's verification is `rftc verify`'s: every check of verify_joints_design, for
+    both designs, with the replay at the reference's round-off and the closed loops together."""
     results = json.loads((built / "results.json").read_text())
-    assert results["passed"] and [v["name"] for v in results["verification"]] == ["arm", "arm_gpic"]
-    assert all(v["replay_tau"] < 1e-12 and v["closed_loop_dq"] < v["bound_dq"] for v in results["verification"])
+    checks = results["verification"]
+    assert results["passed"] and all(c["passed"] for c in checks)
+    assert sorted({c["design"] for c in checks}) == ["arm", "arm_gpic"]
+    by = {(c["design"], c["check"]): c for c in checks}
+    for name in ("arm", "arm_gpic"):
+        assert by[name, "replay tau, one sample"]["deviation"] < 1e-12
+        loop = by[name, "closed loop max|q_C - q_ref|"]
+        assert loop["deviation"] < loop["tolerance"]
+
+
+def test_the_report_has_every_section_of_one_joints(built):
+    """The arm's report is made by the single joint's code and templates: the symbolic,
+    C-facts, finite-time and discussion sections are there, the finite-time claim has its figure."""
+    report = (built / "report.md").read_text()
+    for title in (
+        "## Result: arm against its comparison arm_gpic",
+        "## The finite-time claim",
+        "## What the simulation reproduces, and what it does not",
+        "## The design, derived exactly, joint 1",
+        "## Gains as formulas (symbolic path)",
+        "## The generated C",
+        "## Verification: generated C against the CasADi reference",
+        "## The spec",
+    ):
+        assert title in report, title
+    assert "from template report.md.jinja" in report and (built / "figures" / "finite_time.png").is_file()
+    results = json.loads((built / "results.json").read_text())
+    # the C's pow calls per step: each joint's law and observer (3 for the paper's design), summed
+    assert results["generated_c"]["arm"]["pow_calls_per_step"] == 6 and results["generated_c"]["arm_gpic"]["pow_calls_per_step"] == 0
+    assert [g["joints"] for g in results["finite_time"]] == [[0, 1]]
 
 
 def test_each_joint_peaks_below_a_tenth_of_the_baseline(built):

@@ -72,9 +72,9 @@ def test_build_reports_the_encoder_and_still_verifies_on_the_ideal_sensor(tmp_pa
     assert main(["build", str(tmp_path / "ideal.toml"), "-o", str(ideal), "--sensor-realisations", "0"]) == 0
 
     def peaks(md: str) -> list[float]:
-        table = md.split("## Peak error and roughness per joint", 1)[1].split("\n## ", 1)[0]  # not the headline's cells
-        rows = [line.split("|") for line in table.splitlines() if line.startswith("| offload |")]
-        return [float(cells[3]) for cells in rows]
+        table = md.split("## Experiment 1: offload", 1)[1].split("\n## ", 1)[0]  # not the headline's cells
+        rows = [line.split("|") for line in table.splitlines() if line.startswith(("| 0 |", "| 1 |"))]
+        return [float(cells[2]) for cells in rows]
 
     # 12 bits: a count is 0.088°, far above the ideal loop's 0.007° and 0.025° peaks
     assert len(peaks(report)) == 2 and all(p > 0.04 for p in peaks(report)), peaks(report)

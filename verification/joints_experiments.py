@@ -10,18 +10,15 @@ at q = 0):
 Variants: the design, the same laws with M0 decentralised (the nominal M(0)'s diagonal),
 the linear baseline (eq. 21) with the design's M0, and the linear baseline decentralised.
 
-Verification: the C against the independent reference (``reference.ChannelsReference``), on the same
-plant with an ideal sensor (as for one joint, ``checks.verify_design``: with an encoder a
-1e-8 rad difference moves a reading by a count now and then and the loops part ways): a
-sample-synchronous replay of the C loop's recorded y, and the two closed loops side by
-side over :data:`CLOSED_LOOP_S`.
+The C's verification is ``pipeline.verify_joints`` (``checks.verify_joints_design``), on
+:func:`ideal_plant` over twice :data:`CLOSED_LOOP_S`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -32,18 +29,15 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import Inertia, JointsDesign, derive_joints
 from rftc.designer.sensors import IDEAL
-from rftc.verification.joints_c import build_joints_library
-from rftc.verification.joints_cloop import ArmRun, JointsCLoop, reference_arm_loop
-from rftc.verification.joints_loop import reference_stepper, replay, sinusoids
+from rftc.verification.joints_cloop import ArmRun, JointsCLoop
+from rftc.verification.joints_loop import sinusoids
 from rftc.verification.plant_arm import arm_plant
 from rftc.verification.plant_kinds import MAX_SAMPLES, MIN_SAMPLES, plant_kind
-from rftc.verification.plants import Plant
-from rftc.verification.reference import ChannelsReference
+from rftc.verification.plants import Plant, PlantKind
 from rftc.verification.sensors import noise_sequence
 
 GAIN_FACTORS = (0.85, 0.9, 1.0, 5.0)  # the paper's experiment 3
 SUBSTEPS = 4
-REPLAY_TOL = 1e-12  # relative to each signal's range; measured ≤ 1e-15 (tests/test_joints_c.py)
 CLOSED_LOOP_S = 0.3  # the Python reference loop's horizon (about 1 s of wall time)
 CLOSED_LOOP_TOL = 1e-6  # max |q_C − q_ref| relative to the largest reference amplitude
 
@@ -155,24 +149,16 @@ def joint_metrics(run: ArmRun, ts: float, window: tuple[float, float]) -> list[J
     return out
 
 
-@dataclass(frozen=True)
-class Verification:
-    name: str
-    replay_tau: float
-    replay_xhat: float
-    closed_loop_dq: float  # rad
-    bound_dq: float  # rad
-
-    @property
-    def passed(self) -> bool:
-        return self.replay_tau <= REPLAY_TOL and self.replay_xhat <= REPLAY_TOL and self.closed_loop_dq <= self.bound_dq
+def arm_kind(design: JointsDesign) -> PlantKind:
+    """The arm rig's plant kind (its channels' units and words), as one joint sees it."""
+    return plant_kind(dataclasses.replace(design.spec.joints[0], rig=design.spec.rig))
 
 
 def check_run(design: JointsDesign) -> None:
     """The arm rig's rules as for one joint (plant.order 2, the run's length, every sinusoid
     below Nyquist), and CLOSED_LOOP_S of MIN_SAMPLES to MAX_SAMPLES samples, or a
     SpecError; before any array is made."""
-    plant_kind(dataclasses.replace(design.spec.joints[0], rig=design.spec.rig))
+    arm_kind(design)
     ts = design.spec.ts
     horizon = Fraction(str(CLOSED_LOOP_S))
     if not MIN_SAMPLES * ts <= horizon <= MAX_SAMPLES * ts:
@@ -182,40 +168,31 @@ def check_run(design: JointsDesign) -> None:
         raise SpecError("sampling.period", f"{rule}, {MIN_SAMPLES} to {MAX_SAMPLES} samples", f"{float(ts):g}")
 
 
-def verify_design(design: JointsDesign, files: dict[str, str], loop: JointsCLoop, recorded: ArmRun) -> Verification:
-    """Replay the C loop's y against the reference; then both closed loops side by side."""
-    ts = float(design.spec.ts)
-    ref = ChannelsReference(design)
-    lib = build_joints_library(files, design)
-    k = int(round(CLOSED_LOOP_S / ts))
-    rep = replay(lib, ref, recorded.y[: 2 * k], recorded.r[: 2 * k])
-    r = recorded.r[:k]
-    ref_run = reference_arm_loop(reference_stepper(ref, np.zeros(design.J)), loop.plant, r, ts)
-    c_run = loop.run(r, ts)
-    bound = CLOSED_LOOP_TOL * float(np.max(np.abs(r[:, :, 0])))
-    return Verification(design.name, rep.tau, rep.xhat, float(np.max(np.abs(c_run.q - ref_run.q))), bound)
-
-
 @dataclass(frozen=True)
 class Study:
-    """Every run of the build: {variant: {experiment: ArmRun}}, the gain sweep, the verifications."""
+    """Every run of the build: {variant: {experiment: ArmRun}}, the gain sweep (the C's
+    verification is ``pipeline.verify_joints``: every check of ``checks.verify_joints_design``)."""
 
     runs: dict[str, dict[str, ArmRun]]
     gain: dict[float, ArmRun]
-    verifications: list[Verification]
     window: tuple[float, float]
     c_files: dict[str, dict[str, str]]
     gain_errors: dict[str, tuple[float, float]]  # variant -> eigenvalue range of M_true⁻¹·M0
 
 
-#: the variants whose C is verified against the reference and written by a build
+#: the variants whose C a build verifies and writes
 _VERIFIED = ("design", "linear")
 
 
-def run_study(design: JointsDesign, given: Mapping[str, Mapping[str, str]] | None = None) -> Study:
+def study_runs(design: JointsDesign) -> int:
+    """How many closed-loop runs :func:`run_study` makes (its progress bar's total)."""
+    return 4 * (1 + has_load(design)) + len(GAIN_FACTORS)
+
+
+def run_study(design: JointsDesign, given: Mapping[str, Mapping[str, str]] | None = None, tick: Callable[[], None] = lambda: None) -> Study:
     """Every run of the multi-joint report; the C of the design and of its baseline (the
-    variants verified and written) taken from ``given`` (by design name) when there, else
-    generated."""
+    variants written) taken from ``given`` (by design name) when there, else generated.
+    ``tick`` is called after each run."""
     check_run(design)
     rig, ts = design.spec.rig, float(design.spec.ts)
     samples = run_samples(design)
@@ -224,30 +201,27 @@ def run_study(design: JointsDesign, given: Mapping[str, Mapping[str, str]] | Non
     loads = rig_loads(design, samples)
     plant = arm_plant(rig, ts, SUBSTEPS)
     noise = noise_sequence(rig.sensor, samples, design.J)
-    ideal = plant if rig.sensor == IDEAL else ideal_plant(design)
     variants = {"design": design, "decentralised": decentralised(design), "linear": design.baseline(), "linear_decentralised": decentralised(design.baseline())}
     runs: dict[str, dict[str, ArmRun]] = {}
-    verifications: list[Verification] = []
     c_files: dict[str, dict[str, str]] = {}
     for label, d in variants.items():
         # the decentralised twins share their designs' names, not their C
         files = dict(given[d.name]) if given is not None and label in _VERIFIED and d.name in given else dict(generate_files(d))
         loop = JointsCLoop(files, d, plant)
         runs[label] = {"offload": loop.run(r, ts, None, noise)}
+        tick()
         if has_load(design):
             runs[label]["onload"] = loop.run(r, ts, loads, noise)
+            tick()
         if label in _VERIFIED:
             c_files[d.name] = files
-            if ideal is not plant:
-                loop = JointsCLoop(files, d, ideal)
-            recorded = runs[label]["offload"] if ideal is plant else loop.run(r[: 2 * int(round(CLOSED_LOOP_S / ts))], ts)
-            verifications.append(verify_design(d, files, loop, recorded))
     gain = {}
     for f in GAIN_FACTORS:
         d = scaled(design, Fraction(f).limit_denominator(100))
         gain[f] = JointsCLoop(dict(generate_files(d)), d, plant).run(r, ts, None, noise)
+        tick()
     errors = {k: gain_error_range(design, variants[k]) for k in ("design", "decentralised")}
-    return Study(runs, gain, verifications, window, c_files, errors)
+    return Study(runs, gain, window, c_files, errors)
 
 
 def ideal_plant(design: JointsDesign) -> Plant:
