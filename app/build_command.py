@@ -379,7 +379,6 @@ def produce_joints(
     from rftc.finite_time_section import finite_time_section, study_with_figure
     from rftc.headline import arm_headline_rows, arm_sweep_line, result_section
     from rftc.joints_command import inertia_words
-    from rftc.joints_robustness import Pending, joints_robustness_results
     from rftc.pipeline import prepare_verify_joints, verify_joints
     from rftc.report_sections import (
         arm_discussion_section,
@@ -391,9 +390,11 @@ def produce_joints(
         verify_section,
     )
     from rftc.results import _clean, dumps, joints_results_document
+    from rftc.robustness import Pending, joints_robustness_results
     from rftc.symbolic_section import symbolic_section
-    from rftc.verification.joints_experiments import arm_kind, run_study, study_runs
+    from rftc.verification.experiments import arm_kind
     from rftc.verification.pool import Pool, call
+    from rftc.verification.suite import run_study, study_runs
 
     designs = [design, design.baseline()]
     names = (design.name, designs[1].name)
@@ -437,7 +438,9 @@ def produce_joints(
         kind = arm_kind(design)
         sections = list(exp_sections)
         for (joints, _), (claim, figure) in zip(groups, claims):
-            sections.append(finite_time_section(claim, kind.key, claim_figure[tuple(joints)], _joints_words(joints, design.J)))
+            sec = finite_time_section(claim, kind.key, claim_figure[tuple(joints)], _joints_words(joints, design.J))
+            sec.anchor += "" if len(groups) == 1 else f"-joint{joints[0]}"
+            sections.append(sec)
             files.update(figure)
         if robustness_section is not None:
             sections.append(robustness_section)
@@ -497,7 +500,7 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
 
     if isinstance(design, JointsDesign):
         from rftc.report_sections import joint_figure_path
-        from rftc.verification.joints_experiments import check_run
+        from rftc.verification.experiments import check_run
 
         if getattr(args, "target", None) is not None:
             raise SpecError("--target", "the sign-off runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)
@@ -554,7 +557,7 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument(
             "--sensor-realisations",
             type=int,
-            default=None,  # None: the section's default (SENSOR_REALISATIONS; joints_robustness.REALISATIONS for a multi-joint spec)
+            default=None,  # None: the section's default (SENSOR_REALISATIONS; the same REALISATIONS per joint for a multi-joint spec)
             metavar="K",
             help=f"encoder zero offsets per row of the sensor-robustness section (default {SENSOR_REALISATIONS}; 0 leaves the section out; a multi-joint spec: per joint, its own draws)",
         )

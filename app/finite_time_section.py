@@ -85,10 +85,7 @@ def finite_time_section(study: FiniteTimeStudy, spec_kind: str, figure: str = FI
     a multi-joint design whose observer and law it studies, in words."""
     d, b = study.design, study.baseline
     n, m = d.n, d.m
-    sec = Section(
-        "The finite-time claim: FTSO against GPIO where Assumption 1 holds exactly" + (f", {joints}" if joints else ""),
-        "finite-time" + "".join(c for c in joints if c.isdigit()),
-    )
+    sec = Section("The finite-time claim: FTSO against GPIO where Assumption 1 holds exactly" + (f", {joints}" if joints else ""), "finite-time")
     where = "" if spec_kind == "chain" else f" (not this spec's {spec_kind} rig: only there is the disturbance exactly what the observer models)"
     x0 = ", ".join(f"{v:g}" for v in initial_state(n))
     sec.para(

@@ -25,10 +25,10 @@ import numpy as np
 
 from rftc.designer.joints import JointsDesign
 from rftc.document import Cell, Section
+from rftc.verification.experiments import arm_kind
 from rftc.verification.joints_cloop import ArmRun
-from rftc.verification.joints_experiments import Study, arm_kind
 from rftc.verification.plants import Channel
-from rftc.verification.suite import Comparison, Run, Suite
+from rftc.verification.suite import Comparison, Run, Study, Suite
 
 #: the design's roughness over its comparison's above which the verdict says "chatter"
 CHATTER_FACTOR = 10.0

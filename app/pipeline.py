@@ -192,7 +192,7 @@ def prepare_verify_joints(design: JointsDesign) -> None:
     a pool's workers forked after it wait for it instead of compiling their own (and leaving
     their folder behind: a forked worker leaves by os._exit)."""
     from rftc.verification.cbuild import start_plant_object
-    from rftc.verification.joints_experiments import ideal_plant
+    from rftc.verification.experiments import ideal_plant
 
     start_plant_object(ideal_plant(design).model)
 
@@ -206,7 +206,7 @@ def verify_joints(
     the verification horizon (DESIGN.md §9). SpecError for a rig but the arm or a run of
     too few or too many samples, before anything is compiled."""
     from rftc.verification.checks import verify_joints_design
-    from rftc.verification.joints_experiments import CLOSED_LOOP_S, check_run, ideal_plant, rig_loads, rig_references
+    from rftc.verification.experiments import CLOSED_LOOP_S, check_run, ideal_plant, rig_loads, rig_references
 
     if getattr(design.spec.rig, "kind", None) != "arm":
         raise SpecError("rig.kind", 'a multi-joint verify runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))

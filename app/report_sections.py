@@ -20,11 +20,11 @@ from rftc.designer.targets.c99 import STRICT_CFLAGS
 from rftc.document import Cell, Section, verdict
 from rftc.figures import curves
 from rftc.verification.checks import VerificationReport
-from rftc.verification.joints_experiments import GAIN_FACTORS, Study, arm_kind, joint_metrics
+from rftc.verification.experiments import GAIN_FACTORS, arm_kind, joint_metrics
 from rftc.verification.metrics import RunMetrics
 from rftc.verification.paper_facts import ERRATA, PAPER_EXP1_BANDS, PAPER_EXP3_RANGE, PAPER_KIND, PAPER_REFERENCE, is_paper_design, printed_values
 from rftc.verification.plants import PlantKind
-from rftc.verification.suite import Comparison, Suite, comparison_keys, describe
+from rftc.verification.suite import Comparison, Study, Suite, comparison_keys, describe
 
 
 def _g(value: float | None, digits: int = 4) -> str:

@@ -213,7 +213,7 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: f
     """A multi-joint design: :func:`rftc.pipeline.verify` (the single joint's checks that
     have a meaning for J joints, each call of the C in a forked child with a time limit:
     a crash, abort or hang of the C is one line and exit 1), as one table."""
-    from rftc.verification.joints_experiments import CLOSED_LOOP_S
+    from rftc.verification.experiments import CLOSED_LOOP_S
 
     if args.target is not None:
         raise SpecError("--target", "runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)

@@ -171,7 +171,7 @@ def test_robustness_figure_fits(drawn, span):
 
 @pytest.mark.parametrize("joints", [1, 3])
 def test_joints_robustness_figure_fits(drawn, joints):
-    from rftc.joints_robustness import JointsRobustness, joints_robustness_figure
+    from rftc.robustness import JointsRobustness, joints_robustness_figure
 
     bits = list(range(12, 17))
     tables = tuple(_rob(bits, [0.3 * 2.0 ** -(b - 12) for b in bits], [0.2 + 0.04 * (b - 12) for b in bits], PLANT_KINDS["arm"]) for _ in range(joints))

@@ -17,10 +17,14 @@ import numpy as np
 import pytest
 
 from rftc.designer.joints import derive_joints, parse_any_text
-from rftc.joints_robustness import joints_robustness_section, table
-from rftc.verification.joints_experiments import rig_references
-from rftc.verification.joints_robustness import VARIANTS, robustness_loop, run_realisation, variant_rows
+from rftc.robustness import joints_robustness_section
+from rftc.robustness import joints_table as table
+from rftc.verification.experiments import rig_references
+from rftc.verification.sweep_runs import ARM_VARIANTS as VARIANTS
+from rftc.verification.sweep_runs import arm_encoder_loop as robustness_loop
+from rftc.verification.sweep_runs import arm_variant_rows as variant_rows
 from rftc.verification.sweep_runs import joint_offsets
+from rftc.verification.sweep_runs import run_arm_realisation as run_realisation
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = (ROOT / "examples" / "two-link-arm.toml").read_text()

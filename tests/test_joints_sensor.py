@@ -18,8 +18,8 @@ import pytest
 from rftc.cli import main
 from rftc.designer.codegen import generate_files
 from rftc.designer.joints import derive_joints, parse_any_text
+from rftc.verification.experiments import SUBSTEPS, rig_references
 from rftc.verification.joints_cloop import JointsCLoop
-from rftc.verification.joints_experiments import SUBSTEPS, rig_references
 from rftc.verification.plant_arm import arm_plant
 from rftc.verification.sensors import noise_sequence
 

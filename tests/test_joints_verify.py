@@ -18,7 +18,7 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.errors import CheckFailed
 from rftc.pipeline import certified_any, verify
 from rftc.verification.checks import verify_joints_design
-from rftc.verification.joints_experiments import CLOSED_LOOP_S, ideal_plant, rig_references
+from rftc.verification.experiments import CLOSED_LOOP_S, ideal_plant, rig_references
 
 ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
 #: the checks that must be there, by name (the single joint's that have a meaning for J joints)

@@ -51,7 +51,7 @@ from rftc.verification.c_child import IsolatedLibrary, default_time_limit, isola
 from rftc.verification.c_loop import Replay, c_closed_loop, replay, replay_sync
 from rftc.verification.cbuild import CLibrary, law_after_observe
 from rftc.verification.cdriver import Setup
-from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, experiment_signals, ideal_sensor, rig_plant, run_experiment
+from rftc.verification.experiments import CLOSED_LOOP_TOL, SUBSTEPS, Experiment, error_band, experiment_signals, ideal_sensor, rig_plant, run_experiment
 from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
 from rftc.verification.joints_c import JointsLibrary, compile_joints_library
 from rftc.verification.joints_cloop import JointsCLoop, compile_loop, reference_arm_loop
@@ -466,8 +466,6 @@ def verify_joints_design(
     against the reference of eq. 20 (``reference.ChannelsReference``), on ``plant`` (the rig's arm with
     an ideal sensor) over the references ``r`` (K×J×(n+1)) and ``loads``. Each check that
     calls the C runs in its own child (``c_child``)."""
-    from rftc.verification.joints_experiments import CLOSED_LOOP_TOL
-
     name, ts = design.name, float(design.spec.ts)
     report = VerificationReport(name, "generated")
     samples = r.shape[0]
@@ -530,7 +528,6 @@ def _real_of(design: JointsDesign) -> str:
 
 def _sensed_row(design: JointsDesign, files: dict[str, str], r: np.ndarray, loads: np.ndarray | None, ref_bands: list, compiled: JointsCompiled) -> Check:
     """The C with the rig's sensor against the ideal reference: information, as for one joint."""
-    from rftc.verification.joints_experiments import SUBSTEPS
     from rftc.verification.plant_arm import arm_plant
 
     sensed = arm_plant(design.spec.rig, float(design.spec.ts), SUBSTEPS)

@@ -5,6 +5,13 @@ no load. Experiment 2 (onload): as 1, plus the rig's load on [start, stop), swit
 samples. Experiment 3 (gain robustness): the kind's amplitude (the paper's 8° on the
 manipulator), controller and observer built with ψ0/f (μ̂ = f·M0) while the plant keeps
 its true input gain. Amplitudes are in the display unit of the kind's output channel.
+
+A multi-joint design (J > 1) runs on the arm rig: joint j tracks its ``[[rig.joints]]``
+sinusoid, experiment 2 adds each joint's load step, experiment 3 puts f·M0 in the law and
+the observers (:func:`scaled`), f ∈ :data:`GAIN_FACTORS` (the paper's F_VALUES); every run
+is reported per joint over the same band window (:func:`joint_metrics`). The suite of those
+runs, C in the loop, is ``suite.run_study``; the C's verification ``pipeline.verify_joints``
+on :func:`ideal_plant` over twice :data:`CLOSED_LOOP_S`.
 """
 
 from __future__ import annotations
@@ -18,21 +25,29 @@ from functools import lru_cache
 
 import numpy as np
 
+from rftc.designer.arm_model import ArmParams, Link, inertia
 from rftc.designer.design import Design, derive
 from rftc.designer.errors import SpecError
+from rftc.designer.joints import Inertia, JointsDesign, derive_joints
 from rftc.designer.rig import Rig
 from rftc.designer.sensors import IDEAL, Sensor
 from rftc.designer.spec import Spec
-from rftc.verification.paper_facts import BAND_START
-from rftc.verification.plant_kinds import PLANT_KINDS, check_duration, plant_kind
+from rftc.verification.joints_cloop import ArmRun
+from rftc.verification.joints_loop import sinusoids
+from rftc.verification.paper_facts import BAND_START, F_VALUES
+from rftc.verification.plant_arm import arm_plant
+from rftc.verification.plant_kinds import MAX_SAMPLES, MIN_SAMPLES, PLANT_KINDS, check_duration, plant_kind
 from rftc.verification.plant_kinds import rig_plant as _kind_plant
-from rftc.verification.plants import Channel, Plant
-from rftc.verification.reference import ReferenceController
+from rftc.verification.plants import Channel, Plant, PlantKind
+from rftc.verification.reference import ReferenceController, nominal_inertia
 from rftc.verification.reference_c import LoopKey
 from rftc.verification.reference_loop import Signals, Trajectory, simulate
 from rftc.verification.sensors import noise_sequence
 
 SUBSTEPS = 4  # RK4 steps of the plant per sample; see README (verification) for the choice
+GAIN_FACTORS = tuple(float(f) for f in F_VALUES)  # experiment 3's f on the arm
+CLOSED_LOOP_S = 0.3  # a multi-joint verification's closed loop (the Python reference's horizon, about 1 s of wall time)
+CLOSED_LOOP_TOL = 1e-6  # max |q_C − q_ref| relative to the largest reference amplitude
 
 
 @dataclass(frozen=True)
@@ -58,9 +73,13 @@ class Experiment:
 
     @property
     def band_window(self) -> tuple[float, float]:
-        """The paper's steady-state window [2 s, duration]; [duration/2, duration] for a
-        horizon of 4 s or less, so that a short run still has one."""
-        return float(min(BAND_START, self.duration / 2)), float(self.duration)
+        return band_window(self.duration)
+
+
+def band_window(duration: Fraction) -> tuple[float, float]:
+    """The paper's steady-state window [2 s, duration]; [duration/2, duration] for a
+    horizon of 4 s or less, so that a short run still has one."""
+    return float(min(BAND_START, duration / 2)), float(duration)
 
 
 def require_rig(spec: Spec) -> Rig:
@@ -173,3 +192,131 @@ def error_band(traj: Trajectory, window: tuple[float, float], channel: Channel) 
         raise ValueError(f"no samples in window {window}")
     err = traj.error[mask] * channel.scale
     return float(err.min()), float(err.max())
+
+
+# --- a multi-joint design on the arm rig
+
+
+def run_samples(design: JointsDesign) -> int:
+    """Samples of an experiment: the rig's duration."""
+    return int(round(float(design.spec.rig.duration) / float(design.spec.ts)))
+
+
+def experiment_window(design: JointsDesign) -> tuple[float, float]:
+    """The arm's band window: :func:`band_window` of the rig's duration, as for one joint."""
+    return band_window(design.spec.rig.duration)
+
+
+def rig_references(design: JointsDesign, samples: int) -> np.ndarray:
+    rig = design.spec.rig
+    amps = [float(j.reference.amplitude) * math.pi / 180 for j in rig.joints]
+    return sinusoids(amps, [float(j.reference.frequency) for j in rig.joints], design.n, float(design.spec.ts), samples)
+
+
+def rig_loads(design: JointsDesign, samples: int) -> np.ndarray:
+    rig, ts = design.spec.rig, float(design.spec.ts)
+    t = np.arange(samples) * ts
+    out = np.zeros((samples, design.J))
+    for j, joint in enumerate(rig.joints):
+        if joint.load is not None:
+            out[:, j] = np.where((t >= float(joint.load.start)) & (t < float(joint.load.stop)), float(joint.load.value), 0.0)
+    return out
+
+
+def has_load(design: JointsDesign) -> bool:
+    return any(j.load is not None for j in design.spec.rig.joints)
+
+
+def decentralised(design: JointsDesign) -> JointsDesign:
+    """The same laws with M0 the nominal arm's M(0) diagonal: no coupling in τ or in a."""
+    m = inertia([Fraction(0)] * design.J, design.spec.rig.nominal(), _ExactCos())
+    diag = tuple(tuple(m[i][j] if i == j else Fraction(0) for j in range(design.J)) for i in range(design.J))
+    return derive_joints(design.spec.with_inertia(Inertia("diagonal", diag)))
+
+
+class _ExactCos:
+    """cos/sin at 0 exactly (M(0) in Fractions)."""
+
+    @staticmethod
+    def cos(x: object) -> Fraction:
+        if x != 0:
+            raise ValueError("exact cos only at 0")
+        return Fraction(1)
+
+    @staticmethod
+    def sin(x: object) -> Fraction:
+        if x != 0:
+            raise ValueError("exact sin only at 0")
+        return Fraction(0)
+
+
+def scaled(design: JointsDesign, f: Fraction) -> JointsDesign:
+    """The design with f·M0 in the law and the observers (experiment 3)."""
+    spec = design.spec
+    if spec.inertia.kind == "model":
+        assert spec.model is not None
+        links = tuple(Link(k.length, f * k.mass, k.com, f * k.inertia, f * k.armature) for k in spec.model.links)
+        return derive_joints(dataclasses.replace(spec, model=ArmParams(links, spec.model.gravity)))
+    assert spec.inertia.matrix is not None
+    m = tuple(tuple(f * v for v in row) for row in spec.inertia.matrix)
+    return derive_joints(spec.with_inertia(Inertia(spec.inertia.kind, m)))
+
+
+def gain_error_range(design: JointsDesign, m0: JointsDesign) -> tuple[float, float]:
+    """The least and largest eigenvalue of M_true(q)⁻¹·M0(q) over q_1..q_{J−1} on a grid
+    (M depends on q only through the angles between links): the gain factors the lumped
+    disturbance must absorb, f = 1 when M0 is exact (the single link's f of experiment 3)."""
+    true = design.spec.rig.true_arm().map(float)
+    m0_of = nominal_inertia(m0)
+    lo, hi = math.inf, -math.inf
+    for angle in np.linspace(-math.pi, math.pi, 73):
+        q = np.array([0.0] + [angle] * (design.J - 1))
+        eig = np.linalg.eigvals(np.linalg.solve(np.array(inertia(list(q), true, math)), m0_of(q))).real
+        lo, hi = min(lo, float(eig.min())), max(hi, float(eig.max()))
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class JointMetrics:
+    peak_error: float  # rad, over the window
+    roughness: float  # rms(Δτ)/rms(τ) over the window
+    finite: bool
+
+
+def joint_metrics(run: ArmRun, ts: float, window: tuple[float, float]) -> list[JointMetrics]:
+    t = np.arange(run.q.shape[0]) * ts
+    inside = (t >= window[0]) & (t <= window[1])
+    out = []
+    for j in range(run.q.shape[1]):
+        e, u = run.error[inside, j], run.tau[inside, j]
+        finite = bool(np.all(np.isfinite(run.q[:, j])) and np.all(np.isfinite(run.tau[:, j])))
+        rms = float(np.sqrt(np.mean(u**2))) if finite else math.nan
+        out.append(
+            JointMetrics(float(np.max(np.abs(e))) if finite else math.inf, float(np.sqrt(np.mean(np.diff(u) ** 2))) / rms if rms > 0 else math.nan, finite)
+        )
+    return out
+
+
+def arm_kind(design: JointsDesign) -> PlantKind:
+    """The arm rig's plant kind (its channels' units and words), as one joint sees it."""
+    return plant_kind(dataclasses.replace(design.spec.joints[0], rig=design.spec.rig))
+
+
+def check_run(design: JointsDesign) -> None:
+    """The arm rig's rules as for one joint (plant.order 2, the run's length, every sinusoid
+    below Nyquist), and CLOSED_LOOP_S of MIN_SAMPLES to MAX_SAMPLES samples, or a
+    SpecError; before any array is made."""
+    arm_kind(design)
+    ts = design.spec.ts
+    horizon = Fraction(str(CLOSED_LOOP_S))
+    if not MIN_SAMPLES * ts <= horizon <= MAX_SAMPLES * ts:
+        rule = (
+            f"must lie in [{CLOSED_LOOP_S / MAX_SAMPLES:g}, {CLOSED_LOOP_S / MIN_SAMPLES:g}] s: a multi-joint verification's closed loop runs {CLOSED_LOOP_S} s"
+        )
+        raise SpecError("sampling.period", f"{rule}, {MIN_SAMPLES} to {MAX_SAMPLES} samples", f"{float(ts):g}")
+
+
+def ideal_plant(design: JointsDesign) -> Plant:
+    """The rig's arm read through an ideal sensor: what the verification compares on."""
+    rig = design.spec.rig
+    return arm_plant(dataclasses.replace(rig, sensor=IDEAL), float(design.spec.ts), SUBSTEPS)

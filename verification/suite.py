@@ -9,39 +9,61 @@ closed loop; units and words come from the rig's plant kind.
 Every comparison, each bisection and the linear prediction is independent of the others:
 they run as tasks of one ``pool.Pool`` (both cores by default), longest first, and are
 put back in report order, so the suite is the same whatever the number of workers.
+
+A multi-joint design's suite (:func:`run_study`) is C in the loop on the rig's true arm
+(the arm's reference loop is the Python one of ``joints_loop``, too slow for 6 s runs):
+experiments 1 and 2 and the gain factors for the design, the same laws with M0
+decentralised (the nominal M(0)'s diagonal), the linear baseline with the design's M0 and
+the linear baseline decentralised.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import partial
 
 import numpy as np
 
+from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
+from rftc.designer.joints import JointsDesign
 from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import Spec
 from rftc.verification.disturbance import lumped_disturbance
 from rftc.verification.experiments import (
+    GAIN_FACTORS,
+    SUBSTEPS,
     Experiment,
+    check_run,
+    decentralised,
     detuned,
     experiment_signals,
+    experiment_window,
+    gain_error_range,
+    has_load,
     paper_experiment,
     reference_key,
+    rig_loads,
     rig_plant,
+    rig_references,
     run_experiment,
+    run_samples,
+    scaled,
     with_sensor,
 )
+from rftc.verification.joints_cloop import ArmRun, JointsCLoop
 from rftc.verification.metrics import RunMetrics, run_metrics, shows_instability
 from rftc.verification.paper_facts import F_VALUES
+from rftc.verification.plant_arm import arm_plant
 from rftc.verification.plant_kinds import plant_kind
 from rftc.verification.plants import PlantKind
 from rftc.verification.pool import Pool, call, shared
 from rftc.verification.reference_c import LoopKey
 from rftc.verification.reference_loop import Trajectory
+from rftc.verification.sensors import noise_sequence
 from rftc.verification.stability_interval import Interval, interval_around_one
 
 ENCODER_BITS = 16  # the report's encoder run (not the paper's: it names no resolution)
@@ -219,3 +241,59 @@ def assemble_suite(design: Design, tasks: SuiteTasks, results: list[object], sec
     comparisons, sweep_runs = runs[: len(tasks.comparisons)], runs[len(tasks.comparisons) :]
     sweep = Sweep(tuple(sweep_runs), design_interval, baseline_interval, linear, margins)  # type: ignore[arg-type]
     return Suite(design, design.baseline(), plant_kind(design.spec), tuple(comparisons), sweep, seconds)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class Study:
+    """Every run of the build: {variant: {experiment: ArmRun}}, the gain sweep (the C's
+    verification is ``pipeline.verify_joints``: every check of ``checks.verify_joints_design``)."""
+
+    runs: dict[str, dict[str, ArmRun]]
+    gain: dict[float, ArmRun]
+    window: tuple[float, float]
+    c_files: dict[str, dict[str, str]]
+    gain_errors: dict[str, tuple[float, float]]  # variant -> eigenvalue range of M_true⁻¹·M0
+
+
+#: the variants whose C a build verifies and writes
+_VERIFIED = ("design", "linear")
+
+
+def study_runs(design: JointsDesign) -> int:
+    """How many closed-loop runs :func:`run_study` makes (its progress bar's total)."""
+    return 4 * (1 + has_load(design)) + len(GAIN_FACTORS)
+
+
+def run_study(design: JointsDesign, given: Mapping[str, Mapping[str, str]] | None = None, tick: Callable[[], None] = lambda: None) -> Study:
+    """Every run of the multi-joint report; the C of the design and of its baseline (the
+    variants written) taken from ``given`` (by design name) when there, else generated.
+    ``tick`` is called after each run."""
+    check_run(design)
+    rig, ts = design.spec.rig, float(design.spec.ts)
+    samples = run_samples(design)
+    window = experiment_window(design)
+    r = rig_references(design, samples)
+    loads = rig_loads(design, samples)
+    plant = arm_plant(rig, ts, SUBSTEPS)
+    noise = noise_sequence(rig.sensor, samples, design.J)
+    variants = {"design": design, "decentralised": decentralised(design), "linear": design.baseline(), "linear_decentralised": decentralised(design.baseline())}
+    runs: dict[str, dict[str, ArmRun]] = {}
+    c_files: dict[str, dict[str, str]] = {}
+    for label, d in variants.items():
+        # the decentralised twins share their designs' names, not their C
+        files = dict(given[d.name]) if given is not None and label in _VERIFIED and d.name in given else dict(generate_files(d))
+        loop = JointsCLoop(files, d, plant)
+        runs[label] = {"offload": loop.run(r, ts, None, noise)}
+        tick()
+        if has_load(design):
+            runs[label]["onload"] = loop.run(r, ts, loads, noise)
+            tick()
+        if label in _VERIFIED:
+            c_files[d.name] = files
+    gain = {}
+    for f in GAIN_FACTORS:
+        d = scaled(design, Fraction(f).limit_denominator(100))
+        gain[f] = JointsCLoop(dict(generate_files(d)), d, plant).run(r, ts, None, noise)
+        tick()
+    errors = {k: gain_error_range(design, variants[k]) for k in ("design", "decentralised")}
+    return Study(runs, gain, window, c_files, errors)

@@ -29,13 +29,28 @@ import numpy as np
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
+from rftc.designer.joints import JointsDesign
 from rftc.designer.sensors import EncoderSensor
 from rftc.designer.spec import Spec
 from rftc.verification.c_loop import c_closed_loop
-from rftc.verification.cbuild import CLibrary, compile_shared, law_after_observe, plant_object
+from rftc.verification.cbuild import CLibrary, compile_shared, law_after_observe, plant_object, start_plant_object
 from rftc.verification.cdriver import write_driver
-from rftc.verification.experiments import detuned, experiment_signals, paper_experiment, rig_plant, with_sensor
+from rftc.verification.experiments import (
+    SUBSTEPS,
+    detuned,
+    experiment_signals,
+    experiment_window,
+    joint_metrics,
+    paper_experiment,
+    rig_plant,
+    rig_references,
+    run_samples,
+    with_sensor,
+)
+from rftc.verification.joints_cloop import ArmRun, JointsCLoop
 from rftc.verification.metrics import run_metrics
+from rftc.verification.plant_arm import arm_plant
+from rftc.verification.plants import Plant
 from rftc.verification.reference_loop import Signals
 from rftc.verification.sensors import noise_sequence
 
@@ -207,3 +222,74 @@ def run_batch(point: Point, shared_object: bytes | None, realisations: list[int]
 def evaluate(point: Point, realisation: int, base_seed: int) -> dict[str, object]:
     """One row computed in this process alone (compile, load, run): the serial path."""
     return run_batch(point, compile_point(point), [realisation], base_seed)[0]
+
+
+#: the arm's encoder runs: the design and its linear baseline
+ARM_VARIANTS = ("design", "baseline")
+_DEG = 180 / math.pi
+
+
+def arm_encoder(design: JointsDesign, bits: int) -> EncoderSensor:
+    """The encoder of 2^bits counts every joint reads through (the spec's sensor delay, no noise)."""
+    return EncoderSensor(bits, delay=design.spec.rig.sensor.delay)
+
+
+def arm_encoder_plant(design: JointsDesign, bits: int, offsets: tuple[Fraction, ...]) -> Plant:
+    """The rig's true arm read through encoders of 2^bits counts, joint j's zero ``offsets[j]`` counts off."""
+    rig = dataclasses.replace(design.spec.rig, sensor=arm_encoder(design, bits))
+    return arm_plant(rig, design.spec.ts, SUBSTEPS, offsets=tuple(float(o) for o in offsets))
+
+
+def prepare_arm_encoders(design: JointsDesign) -> None:
+    """Compile the encoder plant's C here, before a pool forks: the workers link this one
+    object (not one each), and its folder is this process's to remove. The build's own
+    plant (the spec's sensor) starts compiling first, beside it, for the study to find."""
+    start_plant_object(arm_plant(design.spec.rig, design.spec.ts, SUBSTEPS).model)
+    plant_object(arm_encoder_plant(design, 16, (Fraction(0),) * design.J).model)
+
+
+def arm_encoder_loop(design: JointsDesign, variant: str) -> JointsCLoop:
+    """The C loop of ``variant`` (the design or its baseline) on the encoder plant: one
+    compile, any bits and offsets being parameters of it."""
+    d = design if variant == "design" else design.baseline()
+    return JointsCLoop(dict(generate_files(d)), d, arm_encoder_plant(design, 16, (Fraction(0),) * design.J))
+
+
+def run_arm_realisation(loop: JointsCLoop, design: JointsDesign, bits: int, offsets: tuple[Fraction, ...], r: np.ndarray | None = None) -> ArmRun:
+    """Experiment 1 of ``loop`` with encoders of 2^bits counts zeroed at ``offsets`` (``r``
+    the references, when already made)."""
+    r = rig_references(design, run_samples(design)) if r is None else r
+    return loop.run(r, float(design.spec.ts), plant=arm_encoder_plant(design, bits, offsets))
+
+
+def arm_variant_rows(design: JointsDesign, variant: str, bits: tuple[int, ...], realisations: int, seed: int) -> list[dict[str, object]]:
+    """Every run of ``variant`` (compiled here: one pool task per variant): for each b in
+    ``bits`` and realisation i < ``realisations``, one row per joint. The row's ``point``
+    is the (b, variant) cell's index in the table's order (b by b, the design first)."""
+    loop = arm_encoder_loop(design, variant)
+    ts, window = float(design.spec.ts), experiment_window(design)
+    amplitudes = [float(j.reference.amplitude) for j in design.spec.rig.joints]  # degrees
+    r = rig_references(design, run_samples(design))
+    out: list[dict[str, object]] = []
+    for k, b in enumerate(bits):
+        for i in range(realisations):
+            offsets = joint_offsets(seed, i, design.J)
+            run = run_arm_realisation(loop, design, b, offsets, r)
+            for j, m in enumerate(joint_metrics(run, ts, window)):
+                peak = m.peak_error * _DEG
+                out.append(
+                    {
+                        "point": 2 * k + ARM_VARIANTS.index(variant),
+                        "variant": variant,
+                        "bits": b,
+                        "realisation": i,
+                        "joint": j,
+                        "offset_counts": float(offsets[j]),
+                        "certified": True,
+                        "diverged": not m.finite,
+                        "stable": m.finite and peak < amplitudes[j],
+                        "peak_error": peak if m.finite else math.nan,
+                        "roughness": m.roughness,
+                    }
+                )
+    return out
