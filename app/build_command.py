@@ -482,6 +482,10 @@ def produce_joints(
     if pending is not None:
         document["sensor_robustness"] = joints_robustness_results(robustness)
     files["results.json"] = dumps(document)
+    from rftc.traces import FILE as TRACES
+    from rftc.traces import study_parquet
+
+    files[TRACES] = study_parquet(study, design)
     return files, passed
 
 
@@ -511,9 +515,11 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
             )
         check_run(design)  # a bad duration or period is exit 2 before the first step
         claims = claim_figures_of(joint_groups(design)).values()
-        precheck(args.output, [*(joint_figure_path(j) for j in range(design.J)), *claims, ROBUSTNESS_FIGURE], c_files if with_c else None, args.force)
+        precheck(args.output, [*(joint_figure_path(j) for j in range(design.J)), *claims, ROBUSTNESS_FIGURE, TRACES], c_files if with_c else None, args.force)
         progress = Progress(command, 5 + bool(realisations))
         files, passed = produce_joints(design, spec_text, progress, realisations, c_files)
+        if getattr(args, "no_traces", False):
+            files.pop(TRACES, None)
         return finish(command, args, files, c_files if with_c else None, passed, progress.start)
     from rftc.designer.sensor_check import sensor_warning
 

@@ -10,7 +10,8 @@ One row per sample of one run (long format), the columns:
 - ``experiment``: the key of the run's experiment in results.json (``offload``,
   ``offload_encoder16``, ``onload``, ``gain_f0.5`` ...); ``role``: ``design`` or
   ``comparison`` (the design the report compares with, ``headline.comparison_run``);
-  ``design``: its name; ``joint``: 0 for a single-joint design;
+  ``design``: its name; ``joint``: 0 for a single-joint design (a multi-joint one: a series
+  per joint, and the roles ``decentralised`` and ``comparison_decentralised`` too, :func:`arm_runs`);
 - ``t`` [s], ``r`` (the reference), ``output`` (h(x), the controlled output: the angle q of
   the manipulator), ``y`` (the sensor's measurement), ``x0`` … (the plant's state),
   ``xhat0`` … (the observer's estimate x̂ used for u; ``xhat{n}`` is ξ̂_0), ``u`` (the
@@ -52,7 +53,7 @@ def run_columns(experiment: str, role: str, name: str, traj, joint: int = 0) -> 
     }
     for i, col in enumerate(_columns(traj.x, k).T):
         cols[f"x{i}"] = col
-    for i, col in enumerate(_columns(traj.xhat, k).T):
+    for i, col in enumerate(_columns(traj.xhat, k).T if traj.xhat is not None else ()):
         cols[f"xhat{i}"] = col
     cols["u"] = _columns(traj.u, k)[:, 0]
     return cols
@@ -67,7 +68,33 @@ def suite_runs(suite) -> Iterable[tuple[str, str, str, object]]:
         yield comp.key, "comparison", suite.baseline.name, comparison_run(comp).traj
 
 
-def table(runs: Iterable[tuple[str, str, str, object]], metadata: dict[str, object] | None = None):
+#: the arm study's variants as traces.parquet's roles (the headline's comparison is "comparison")
+ARM_ROLES = {"design": "design", "linear": "comparison", "decentralised": "decentralised", "linear_decentralised": "comparison_decentralised"}
+
+
+def arm_runs(study, design) -> Iterable[tuple[str, str, str, object, int]]:  # type: ignore[no-untyped-def]
+    """(experiment, role, design name, trajectory, joint) of every run of a multi-joint
+    study, one per joint: the state x is (q_j, q̇_j), the input τ_j; the arm's loop records
+    no estimate, so there are no xhat columns. Experiment 3's runs are ``gain_f<f>``."""
+    from types import SimpleNamespace
+
+    names = {"design": design.name, "linear": design.baseline().name, "decentralised": design.name, "linear_decentralised": design.baseline().name}
+    ts = float(design.spec.ts)
+    runs = [(exp, label, run) for label, by_exp in study.runs.items() for exp, run in by_exp.items()]
+    runs += [(f"gain_f{f:g}", "design", run) for f, run in study.gain.items()]
+    for exp, label, run in runs:
+        t = np.arange(run.tau.shape[0]) * ts
+        for j in range(design.J):
+            traj = SimpleNamespace(t=t, r=run.r[:, j, 0], output=run.q[:, j], y=run.y[:, j], x=run.x[:, 2 * j : 2 * j + 2], xhat=None, u=run.tau[:, j])
+            yield exp, ARM_ROLES[label], names[label], traj, j
+
+
+def study_parquet(study, design) -> bytes:  # type: ignore[no-untyped-def]
+    """traces.parquet of a multi-joint build or report: every run of its study, per joint."""
+    return parquet_bytes(table(arm_runs(study, design), {"design": design.name, "comparison": design.baseline().name, "joints": design.J}))
+
+
+def table(runs: Iterable[tuple], metadata: dict[str, object] | None = None):
     """A ``pyarrow.Table`` of ``runs`` ((experiment, role, name, trajectory)); the columns a run
     lacks (another state size) are null there."""
     import pyarrow as pa

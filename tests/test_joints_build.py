@@ -164,3 +164,19 @@ def test_a_multi_joint_build_leaves_no_temporary_folder(build_run):
     the build's process ended (its workers and forked verify children included). The
     build is the one the other tests read, not a second one."""
     assert _rftc_dirs(build_run[1]) == []
+
+
+def test_traces_hold_every_run_per_joint_and_give_the_tables_peaks(built):
+    """traces.parquet of the arm: every run of the study, one series per joint; each joint's
+    peak |q − r| over the window recomputed from it is the experiments table's (a second path)."""
+    import pyarrow.parquet as pq
+
+    runs = pq.read_table(built / "traces.parquet").to_pandas()
+    rows = json.loads((built / "results.json").read_text())["experiments"]
+    assert set(runs.role) == {"design", "comparison", "decentralised", "comparison_decentralised"}
+    assert set(runs.experiment) == {"offload", "onload", "gain_f0.85", "gain_f0.9", "gain_f1", "gain_f5"}
+    for r in rows:
+        for role, key in (("design", "design_deg"), ("comparison", "linear_deg")):
+            one = runs[(runs.experiment == r["experiment"]) & (runs.role == role) & (runs.joint == r["joint"])]
+            inside = (one.t >= 2.0) & (one.t <= 6.0)
+            assert np.degrees(np.max(np.abs(one.output[inside] - one.r[inside]))) == pytest.approx(r[key], rel=1e-12)
