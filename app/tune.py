@@ -47,7 +47,41 @@ ENQUEUED = 2  # linear points enqueued into the finite-time study
 WARM_MIN_BUDGET = 20  # below this budget the studies start from TPE's own random trials alone
 FRESH_STREAM = 24  # fresh realisations come from SeedSequence([seed, FRESH_STREAM])
 
+REFINE_SHARE = 0.4  # of each family's budget: the local refinement after the TPE search
+REFINE_MIN_BUDGET = 20  # below this budget TPE has it all
+REFINE_STEPS = (1.6, 1.26, 1.12, 1.06)  # the local grid's factor on ω_o and ω_c, stage by stage
+#: a stage of the local grid: the 8 neighbours of the centre (in powers of the stage's factor), axial first
+NEIGHBOURS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1))
+PENALTY = 10.0  # the refinement's score: peak × (1 + PENALTY · excess of roughness over the cap, relative)
+INFEASIBLE = 1e6
+
 Evaluate = Callable[[Work], Rows]
+Progress = Callable[[str, int, int], None]  # (stage, its runs done, its runs): a stage's total is fixed when it starts
+
+
+def split(budget: int) -> tuple[int, int]:
+    """(TPE trials, local refinement trials) of a family's budget."""
+    refine = int(REFINE_SHARE * budget) if budget >= REFINE_MIN_BUDGET else 0
+    return budget - refine, refine
+
+
+def local_grid(centre: dict[str, Any], step: float, bounds: Bounds) -> list[dict[str, Any]]:
+    """The centre's neighbours in ω_o × ω_c by factors of ``step`` (within the bounds), the rest as the centre."""
+    out = []
+    for a, b in NEIGHBOURS:
+        wo = min(max(centre["omega_o"] * step**a, bounds.observer[0]), bounds.observer[1])
+        wc = min(max(centre["omega_c"] * step**b, bounds.controller[0]), bounds.controller[1])
+        out.append({**centre, "omega_o": wo, "omega_c": wc})
+    return out
+
+
+def score(d: Design, cap: float) -> float:
+    """The refinement's one objective: the median peak error, raised steeply (and continuously)
+    by a median roughness over the cap; INFEASIBLE for a diverged or uncertified design."""
+    if not d.feasible():
+        return INFEASIBLE
+    rough = d.median("roughness")
+    return d.median("peak_error") * (1 + PENALTY * max(0.0, rough / cap - 1))
 
 
 def fresh_seed(seed: int) -> int:
@@ -302,20 +336,12 @@ class Tuner:
         for _, _, rows in jobs:
             rows.sort(key=lambda r: (int(r["realisation"]), int(r.get("scenario", 0))))  # type: ignore[call-overload]
 
-    def _study(self, family: str) -> Any:
+    def _study(self, name: str, sampler: Any, directions: list[str]) -> Any:
         optuna = _quiet_optuna()
-        s = self.settings
-        sampler = optuna.samplers.TPESampler(
-            seed=s.seed + FAMILIES.index(family),
-            multivariate=True,
-            constant_liar=True,
-            n_startup_trials=max(4, min(10, s.budget // 4)),
-        )
-        name = f"rftc-{family}"
         exists = name in {x.study_name for x in optuna.get_all_study_summaries(self.storage)}
         if exists and not self.resume:
-            raise SpecError("--output", f"holds a tune ({family} study in tune.db); pass --resume to continue it or --force to start again")
-        study = optuna.create_study(study_name=name, storage=self.storage, sampler=sampler, directions=["minimize", "minimize"], load_if_exists=True)
+            raise SpecError("--output", f"holds a tune ({name} study in tune.db); pass --resume to continue it or --force to start again")
+        study = optuna.create_study(study_name=name, storage=self.storage, sampler=sampler, directions=directions, load_if_exists=True)
         if exists:
             stored = study.user_attrs.get("plan")
             if stored != self.plan:
@@ -331,37 +357,34 @@ class Tuner:
     def _told(self, study: Any) -> list[Any]:
         return [t for t in study.get_trials(deepcopy=False) if "rows" in t.user_attrs or "spec_error" in t.user_attrs]
 
-    def search(self, family: str, enqueue: list[dict[str, Any]], progress: Callable[[str, int, int], None]) -> list[Design]:
-        """Run ``family``'s study up to the budget; every told trial as a Design."""
+    def _drive(
+        self, study: Any, family: str, target: int, stage: str, tell: Callable[[Any, Any, Design], None], progress: Progress, total: int | None = None
+    ) -> None:
+        """Ask, run (one engine call per batch) and tell ``study``'s trials until ``target`` are told
+        (progress reported against ``total`` trials, the stage's, default ``target``)."""
         optuna = _quiet_optuna()
         s = self.settings
-        study = self._study(family)
-        if not self._told(study):
-            for params in enqueue:
-                study.enqueue_trial(params, skip_if_exists=True)
-        cap = ROUGHNESS_SLACK * s.max_roughness
-        while (done := len(self._told(study))) < s.budget:
-            progress(family, done, s.budget)
+        per = s.realisations * len(self.scenarios or [None])  # runs per trial
+        whole = (total or target) * per
+        while (done := len(self._told(study))) < target:
+            progress(stage, done * per, whole)
             asked = []
-            for _ in range(min(s.batch, s.budget - done)):
+            for _ in range(min(s.batch, target - done)):
                 trial = study.ask()
                 params = suggest(trial, family, self.bounds)
                 try:
                     rows: list[dict[str, object]] = []
-                    asked.append((trial, params, self._run_design(overrides(params, self.plant_order), rows), rows))
+                    asked.append((trial, self._run_design(overrides(params, self.plant_order), rows), rows))
                 except SpecError as exc:
                     trial.set_user_attr("spec_error", str(exc))
                     study.tell(trial, state=optuna.trial.TrialState.FAIL)
-            self._run_scenarios([job for _, _, jobs, _ in asked for job in jobs], list(range(s.realisations)), s.seed)
-            for trial, _params, _p, rows in asked:
-                d = Design(family, trial.number, {}, {}, rows)
+            self._run_scenarios([job for _, jobs, _ in asked for job in jobs], list(range(s.realisations)), s.seed)
+            for trial, _jobs, rows in asked:
                 trial.set_user_attr("rows", rows)
-                feasible = d.feasible()
-                rough = d.median("roughness")
-                # Optuna's constraint: <= 0 is feasible (bounded, certified, roughness within the slack of the cap)
-                trial.set_constraint("infeasible", 0.0 if feasible and rough <= cap else 1.0 + (rough - cap if math.isfinite(rough) else 1.0))
-                study.tell(trial, [d.median("peak_error"), rough] if feasible else [1e6, 1e6])
-        progress(family, s.budget, s.budget)
+                tell(study, trial, Design(family, trial.number, {}, {}, rows))
+        progress(stage, target * per, whole)
+
+    def _designs(self, study: Any, family: str, first: int = 0) -> list[Design]:
         out = []
         for t in self._told(study):
             if "rows" not in t.user_attrs:
@@ -370,18 +393,70 @@ class Tuner:
             if family == "linear":
                 params.pop("iota_x", None)
                 params.pop("rho", None)
-            out.append(Design(family, t.number, params, overrides(params, self.plant_order), list(t.user_attrs["rows"])))
-        return out[: s.budget]
+            out.append(Design(family, first + t.number, params, overrides(params, self.plant_order), list(t.user_attrs["rows"])))
+        return out
 
-    def run(self, progress: Callable[[str, int, int], None] = lambda f, d, t: None) -> TuneResult:
+    def search(self, family: str, enqueue: list[dict[str, Any]], progress: Progress) -> list[Design]:
+        """Run ``family``'s TPE study up to its share of the budget; every told trial as a Design."""
+        optuna = _quiet_optuna()
+        s = self.settings
+        target, _ = split(s.budget)
+        sampler = optuna.samplers.TPESampler(
+            seed=s.seed + FAMILIES.index(family),
+            multivariate=True,
+            constant_liar=True,
+            n_startup_trials=max(4, min(10, s.budget // 4)),
+        )
+        study = self._study(f"rftc-{family}", sampler, ["minimize", "minimize"])
+        if not self._told(study):
+            for params in enqueue:
+                study.enqueue_trial(params, skip_if_exists=True)
+        cap = ROUGHNESS_SLACK * s.max_roughness
+
+        def tell(study: Any, trial: Any, d: Design) -> None:
+            feasible = d.feasible()
+            rough = d.median("roughness")
+            # Optuna's constraint: <= 0 is feasible (bounded, certified, roughness within the slack of the cap)
+            trial.set_constraint("infeasible", 0.0 if feasible and rough <= cap else 1.0 + (rough - cap if math.isfinite(rough) else 1.0))
+            study.tell(trial, [d.median("peak_error"), rough] if feasible else [1e6, 1e6])
+
+        self._drive(study, family, target, f"{family} search", tell, progress)
+        return self._designs(study, family)[:target]
+
+    def refine(self, family: str, searched: list[Design], progress: Progress) -> list[Design]:
+        """The rest of ``family``'s budget: a local grid in the two bandwidths around the best
+        design so far (:func:`score`, the peak error at the cap), coarse to fine (``REFINE_STEPS``),
+        the other parameters the centre's; its trials as Designs (numbered after the TPE trials)."""
+        optuna = _quiet_optuna()
+        s = self.settings
+        first, target = split(s.budget)
+        if not target or not searched:
+            return []
+        cap = s.max_roughness
+        study = self._study(f"rftc-{family}-refine", optuna.samplers.RandomSampler(seed=s.seed), ["minimize"])
+
+        def tell(study: Any, trial: Any, d: Design) -> None:
+            study.tell(trial, score(d, cap))
+
+        while len(refined := self._designs(study, family, first)) < target:
+            stage = len(refined) // len(NEIGHBOURS)
+            centre = min(searched + refined, key=lambda d: score(d, cap))
+            for params in local_grid(centre.params, REFINE_STEPS[min(stage, len(REFINE_STEPS) - 1)], self.bounds):
+                study.enqueue_trial(params, skip_if_exists=True)
+            self._drive(study, family, min(target, (stage + 1) * len(NEIGHBOURS)), f"{family} refinement", tell, progress, target)
+        return self._designs(study, family, first)[:target]
+
+    def run(self, progress: Progress = lambda stage, done, total: None) -> TuneResult:
         s = self.settings
         trials: dict[str, list[Design]] = {}
         warm = {f: warm_start(f, self.bounds, self.spec_m, self.spec_iota_x, self.spec_rho) if s.budget >= WARM_MIN_BUDGET else [] for f in FAMILIES}
-        trials["linear"] = self.search("linear", warm["linear"], progress)
+        searched = self.search("linear", warm["linear"], progress)
+        trials["linear"] = searched + self.refine("linear", searched, progress)
         lin_front = pareto(trials["linear"])
         seeds = [choose(lin_front, s.max_roughness)] if lin_front else []
         seeds += [d for d in lin_front if d not in seeds][: ENQUEUED - len(seeds)]
-        trials["finite-time"] = self.search("finite-time", [{**d.params, "iota_x": 0.0, "rho": 1.0} for d in seeds] + warm["finite-time"], progress)
+        searched = self.search("finite-time", [{**d.params, "iota_x": 0.0, "rho": 1.0} for d in seeds] + warm["finite-time"], progress)
+        trials["finite-time"] = searched + self.refine("finite-time", searched, progress)
         fronts = {f: pareto(trials[f]) for f in FAMILIES}
         if not all(fronts.values()):
             empty = [f for f in FAMILIES if not fronts[f]]
@@ -399,5 +474,7 @@ class Tuner:
                 rows: list[dict[str, object]] = []
                 chosen[f].gain_rows[str(g)] = rows
                 jobs.append((None, self.point({**chosen[f].overrides, "gain_factor": str(g)}), rows))  # the spec's plant
+        progress("fresh re-runs", 0, len(jobs) * s.fresh_realisations)
         self._run_scenarios(jobs, list(range(s.fresh_realisations)), fresh_seed(s.seed))
+        progress("fresh re-runs", len(jobs) * s.fresh_realisations, len(jobs) * s.fresh_realisations)
         return TuneResult(s, self.bounds, trials, fronts, chosen, given, baseline, self.plant_order, self.runs, self.samples, self.scenarios)

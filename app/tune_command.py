@@ -206,8 +206,9 @@ def _check_seed(seed: int) -> None:
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
-    from rftc.sweep import SweepProgress, batch_size, dask_client, default_workers, run_work
+    from rftc.sweep import batch_size, dask_client, default_workers, run_work
     from rftc.tune import Tuner, TuneSettings
+    from rftc.tune_progress import PhaseProgress
     from rftc.tune_report import PARETO_FIGURE, article, edge_warnings, pareto_figure, tune_section, tuned_toml
     from rftc.verification.experiments import paper_experiment, sample_count
 
@@ -265,7 +266,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     if db.exists() and args.force and not args.resume:
         db.unlink()
-    progress = SweepProgress(0, 0, "rftc tune")
+    progress = PhaseProgress("rftc tune")
     print(
         f"rftc tune: {sensor.words}, {args.budget} trials per family (finite-time, linear) × {args.realisations} realisations, "
         f"fronts re-run on {args.fresh_realisations} fresh realisations",
@@ -276,17 +277,17 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
         def evaluate(work: Any) -> list[dict[str, object]]:
             rows: list[dict[str, object]] = []
-            progress.total += work.runs
 
             def take(batch: list[dict[str, object]]) -> None:
                 rows.extend(batch)
-                progress.update(batch)
+                progress.rows(len(batch))
 
             run_work(client, work, take, batch_size(samples, max(len(v) for v in work.pending.values())))
             return rows
 
         tuner = Tuner(base, fixed, settings, evaluate, f"sqlite:///{db.resolve()}", plan, args.resume, scenarios)
-        result = tuner.run()
+        result = tuner.run(progress)
+        progress.close()
     floor = sensor.floor_deg
     warnings = edge_warnings(result)
     section = tune_section(result, sensor.words, floor)

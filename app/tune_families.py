@@ -9,13 +9,16 @@ family contains the linear one (ι → 0, ρ → 1 are the edges of its ranges),
 only be worse than the linear family's by the search's luck; ``rftc tune`` enqueues the
 linear family's best points into the finite-time search to close that gap.
 
-Bounds come from the sampling period Ts and the sensor's delay d (in samples): a
-bandwidth above ``OMEGA_TS / ((1 + d)·Ts)`` (ω·Ts = 0.3 per sample of delay) is beyond
-what a sampled loop with that delay carries, so that is the top of ω_o; ω_c may go a third
-as high and both reach down by a factor of 300 (ω_o) and 600 (ω_c), far below any useful
-design. A winner on an edge of a range (:func:`edges`) is reported, because then the range,
-not the loop, chose it; the linear edges of ι and ρ are the finite-time family's own linear
-member and are reported as such, not as a warning.
+Bounds come from the sampling period Ts and the sensor's delay d (in samples). The loop's
+discrete poles are those of its Euler step, 1 − ω·Ts for a real pole at −ω: at ω·Ts = 1 the
+step puts it at 0 (deadbeat) and beyond that it alternates in sign and leaves the unit circle
+at ω·Ts = 2, so no sampled design carries a bandwidth above ``OMEGA_TS / ((1 + d)·Ts)``
+(ω·Ts = 1 per sample of delay); that is the top of ω_o, and ω_c may go a third as high. Both
+reach down by a factor of 1000 (ω_o) and 2000 (ω_c), far below any useful design. (The top
+was ω·Ts = 0.3 until the ideal sensor's tuned linear design sat on it.) A winner on an edge of
+a range (:func:`edges`) is reported, because then the range, not the loop, chose it; the
+linear edges of ι and ρ are the finite-time family's own linear member and are reported as
+such, not as a warning.
 """
 
 from __future__ import annotations
@@ -28,7 +31,8 @@ from typing import Any
 from rftc.designer.numbers import format_fraction
 
 FAMILIES = ("finite-time", "linear")
-OMEGA_TS = 0.3  # the top of ω_o is OMEGA_TS / ((1 + delay)·Ts)
+OMEGA_TS = 1.0  # the top of ω_o is OMEGA_TS / ((1 + delay)·Ts): the Euler step's deadbeat bandwidth
+SPAN_O, SPAN_C = 1000, 2000  # ω_o reaches down to top/SPAN_O, ω_c to top/SPAN_C (and up to top/3)
 ORDERS = (1, 2, 3, 4)  # disturbance order m
 DAMPING = (0.25, 2.5)
 KAPPA_RATIO = (0.3, 3.0)  # κ_o / ω_o
@@ -50,7 +54,7 @@ class Bounds:
     @classmethod
     def derive(cls, ts: float, delay: int) -> Bounds:
         top = OMEGA_TS / ((1 + delay) * ts)
-        return cls(ts, delay, (top / 300, top), (top / 600, top / 3))
+        return cls(ts, delay, (top / SPAN_O, top), (top / SPAN_C, top / 3))
 
     def words(self, family: str) -> list[str]:
         d = f" and a {self.delay}-sample sensor delay" if self.delay else ""
@@ -70,9 +74,10 @@ class Bounds:
 
 def warm_start(family: str, bounds: Bounds, spec_m: int, spec_iota_x: float, spec_rho: float) -> list[dict[str, float | int]]:
     """The first trials of both studies: the paper's shape (ζ = 1, κ_o = ω_o, the spec's m) on a
-    3 × 3 grid of ω_o (top/30, top/10, top/3) and ω_c (top/60, top/20, top/6), the same in both
-    families; the finite-time family's at the spec's own ι·N and ρ (clipped to the ranges)."""
-    top = bounds.observer[1]
+    3 × 3 grid of ω_o·Ts·(1 + d) ∈ {0.01, 0.03, 0.1} and ω_c·Ts·(1 + d) ∈ {0.005, 0.015, 0.05}
+    (at Ts = 1e-4 s: ω_o ∈ {100, 300, 1000}, ω_c ∈ {50, 150, 500}), the same in both families;
+    the finite-time family's at the spec's own ι·N and ρ (clipped to the ranges)."""
+    top = 0.3 / ((1 + bounds.delay) * bounds.ts)
     m = min(max(spec_m, ORDERS[0]), ORDERS[-1])
     out: list[dict[str, float | int]] = []
     for wo in (top / 30, top / 10, top / 3):

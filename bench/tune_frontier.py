@@ -73,6 +73,13 @@ def tune(spec: Path, sensor: str, out: Path, budget: int | None, workers: int, r
     return json.loads((out / "tune.json").read_text()), wall, cpu, (load0, os.getloadavg()[0])
 
 
+def _words(o: dict) -> str:
+    return (
+        f"m={o['disturbance.order']} wo={o['observer.poles']['bandwidth']} zo={o['observer.poles']['damping']} "
+        f"wc={o['controller.poles']['bandwidth']} zc={o['controller.poles']['damping']} iota={o['observer.iota']} rho={o['controller.rho']}"
+    )
+
+
 def print_fronts(label: str, doc: dict) -> None:
     print(f"\n### {label}: fronts (fresh runs, {doc['settings']['fresh_realisations']} realisations; * chosen at roughness <= {CAP})")
     print(f"{'family':12} {'':1} {'peak |e| [deg]':28} {'roughness':26} {'max|u|':>9}  design")
@@ -81,11 +88,7 @@ def print_fronts(label: str, doc: dict) -> None:
         for d in doc["fronts"][fam]:
             mark = "*" if d["overrides"] == chosen and d["trial"] == doc["chosen"][fam]["trial"] else ""
             u = d["fresh"]["max_abs_u"]["median"] if d["fresh"] else None
-            o = d["overrides"]
-            words = (
-                f"m={o['disturbance.order']} wo={o['observer.poles']['bandwidth']} zo={o['observer.poles']['damping']} "
-                f"wc={o['controller.poles']['bandwidth']} zc={o['controller.poles']['damping']} iota={o['observer.iota']} rho={o['controller.rho']}"
-            )
+            words = _words(d["overrides"])
             print(f"{fam:12} {mark:1} {_cell(d['fresh'], 'peak_error'):28} {_cell(d['fresh'], 'roughness'):26} {u if u is None else f'{u:.3g}':>9}  {words}")
     for name, key in (("spec as given", "given"), ("paper baseline", "paper_baseline")):
         d = doc[key]
@@ -97,9 +100,31 @@ def print_fronts(label: str, doc: dict) -> None:
 
 
 def grid_best(
-    spec: Path, bits: int, n: int, seed: int, realisations: int, workers: int, box: tuple[float, float, float, float]
-) -> tuple[float | None, float | None, int, float]:
-    """(best median peak at roughness <= CAP, its roughness, grid points, wall s) of the linear ω_o × ω_c grid over ``box``."""
+    spec: Path, bits: int, n: int, seed: int, realisations: int, workers: int, box: tuple[float, float, float, float], keep: Path | None
+) -> tuple[float | None, float | None, int, float, str]:
+    """(best median peak at roughness <= CAP, its roughness, grid points, wall s, its ω_o and ω_c) of the
+    linear ω_o × ω_c grid over ``box``; kept in ``keep`` (the grid does not depend on rftc tune's code)."""
+    cached = keep / f"grid-{bits}-{n}-{':'.join(f'{x:g}' for x in box)}-{seed}-{realisations}.json" if keep else None
+    if cached and cached.is_file():
+        summary, wall = json.loads(cached.read_text()), 0.0
+    else:
+        summary, wall = _grid_sweep(spec, bits, n, seed, realisations, workers, box)
+        if cached:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            cached.write_text(json.dumps(summary))
+    ok = [
+        p
+        for p in summary["points"]
+        if p["certified"] and p["stable_fraction"] == 1 and p["roughness"]["median"] is not None and p["roughness"]["median"] <= CAP
+    ]
+    if not ok:
+        return None, None, len(summary["points"]), wall, "–"
+    best = min(ok, key=lambda p: p["peak_error"]["median"])
+    where = ", ".join(f"{k.split('.')[0]} {v}" for k, v in best.get("values", best).items() if "bandwidth" in k)
+    return best["peak_error"]["median"], best["roughness"]["median"], len(summary["points"]), wall, where
+
+
+def _grid_sweep(spec: Path, bits: int, n: int, seed: int, realisations: int, workers: int, box: tuple[float, float, float, float]) -> tuple[dict, float]:
     b = SimpleNamespace(observer=box[:2], controller=box[2:])
     with tempfile.TemporaryDirectory(prefix="rftc-bench-grid-") as tmp:
         args = [
@@ -123,23 +148,14 @@ def grid_best(
         wall = time.perf_counter() - wall
         if code != 0:
             raise SystemExit(f"rftc sweep (grid at 2^{bits}) exited {code}")
-        summary = json.loads((Path(tmp) / "summary.json").read_text())
-    ok = [
-        p
-        for p in summary["points"]
-        if p["certified"] and p["stable_fraction"] == 1 and p["roughness"]["median"] is not None and p["roughness"]["median"] <= CAP
-    ]
-    if not ok:
-        return None, None, len(summary["points"]), wall
-    best = min(ok, key=lambda p: p["peak_error"]["median"])
-    return best["peak_error"]["median"], best["roughness"]["median"], len(summary["points"]), wall
+        return json.loads((Path(tmp) / "summary.json").read_text()), wall
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bits", default="12,14,16,20,ideal")
     ap.add_argument("--grid-bits", default="14,16")
-    ap.add_argument("--grid", type=int, default=10, help="points per axis of the ω_o × ω_c grid")
+    ap.add_argument("--grid", type=int, default=8, help="points per axis of the ω_o × ω_c grid")
     ap.add_argument("--box", default="100:1500:30:600", help="the grid's ω_o and ω_c ranges, WO_LO:WO_HI:WC_LO:WC_HI (rad/s, log-spaced)")
     ap.add_argument("--budget", type=int, help="trials per family (default: rftc tune's)")
     ap.add_argument("--realisations", type=int, help="per trial (default: rftc tune's); the fresh re-runs take twice as many")
@@ -185,13 +201,14 @@ def main() -> int:
         doc = results[b][0]
         k = doc["settings"]["fresh_realisations"]
         box = tuple(float(x) for x in a.box.split(":"))
-        best, rough, points, wall = grid_best(spec, int(b), a.grid, fresh_seed(doc["settings"]["seed"]), k, a.workers, box)  # type: ignore[arg-type]
+        best, rough, points, wall, where = grid_best(spec, int(b), a.grid, fresh_seed(doc["settings"]["seed"]), k, a.workers, box, Path(a.keep) if a.keep else None)  # type: ignore[arg-type]
         tuned = doc["chosen"]["linear"]["fresh"]["peak_error"]["median"]
         print(
             f"\n### grid at 2^{b}: {points} linear GPIO points (m = 3, ζ = 1, κ_o = ω_o; ω_o × ω_c over {a.box}), {k} realisations (the tune's fresh ones), {wall:.0f} s wall"
         )
         print(
-            f"grid best at roughness <= {CAP}: {best if best is None else f'{best:.3g}'} deg (roughness {rough if rough is None else f'{rough:.3g}'}); tuned linear {tuned:.3g} deg"
+            f"grid best at roughness <= {CAP}: {best if best is None else f'{best:.3g}'} deg (roughness {rough if rough is None else f'{rough:.3g}'}; {where}); "
+            f"tuned linear {tuned:.3g} deg ({_words(doc['chosen']['linear']['overrides'])})"
         )
         if best is not None:
             goals.append((tuned <= 1.1 * best, f"tuned linear at 2^{b} within 10 % of the grid's best: {tuned:.3g} vs {best:.3g} deg ({tuned / best:.2f}x)"))

@@ -39,9 +39,9 @@ def test_snapped_iota_obeys_the_parity_rule_and_the_range_and_reaches_the_linear
 
 def test_bounds_come_from_the_period_and_the_sensor_delay():
     b = Bounds.derive(1e-4, 0)
-    assert b.observer[1] == pytest.approx(3000) and b.observer[0] == pytest.approx(10)  # 0.3/Ts, /300
-    assert b.controller == pytest.approx((5, 1000))
-    assert Bounds.derive(1e-4, 2).observer[1] == pytest.approx(1000)  # a 2-sample delay: 0.3/(3 Ts)
+    assert b.observer[1] == pytest.approx(1e4) and b.observer[0] == pytest.approx(10)  # 1/Ts (Euler's deadbeat), /1000
+    assert b.controller == pytest.approx((5, 1e4 / 3))
+    assert Bounds.derive(1e-4, 2).observer[1] == pytest.approx(1e4 / 3)  # a 2-sample delay: 1/(3 Ts)
 
 
 def test_the_warm_start_is_the_papers_shape_on_a_bandwidth_grid_the_same_in_both_families():
@@ -75,7 +75,8 @@ def test_every_family_point_is_a_valid_spec_with_the_stated_poles(m):
 def test_edges_name_a_parameter_on_a_bound_but_not_the_finite_time_familys_linear_member():
     b = Bounds.derive(1e-4, 0)
     assert edges(_params(), "finite-time", b, 2) == []
-    assert any("ω_o" in e and "upper" in e for e in edges(_params(omega_o=3000.0), "finite-time", b, 2))
+    assert any("ω_o" in e and "upper" in e for e in edges(_params(omega_o=1e4), "finite-time", b, 2))
+    assert edges(_params(omega_o=3000.0), "linear", b, 2) == []  # the old top (ω·Ts = 0.3) is inside the range now
     assert any("ζ_c" in e and "lower" in e for e in edges(_params(zeta_c=0.25), "linear", b, 2))
     assert edges(_params(iota_x=0.0, rho=1.0), "finite-time", b, 2) == []  # ι = 0, ρ = 1: the linear design it contains
     assert any("ρ" in e for e in edges(_params(rho=0.5), "finite-time", b, 2))
@@ -302,3 +303,40 @@ def test_a_small_real_tune_writes_two_loadable_specs_and_a_second_tune_is_told_t
     assert main(args) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "holds a tune (tune.db); pass --resume" in err, err
+
+
+def _bowl(spec):
+    """A smooth bowl in both bandwidths (the linear family best at ω_o = 437, ω_c = 152), the finite-time family 3x worse."""
+    linear = spec.observer.iota == 0 and spec.controller.rho == 1
+    wo, wc = float(spec.observer.poles.bandwidth), float(spec.controller.poles.bandwidth)
+    return 0.01 * (1 + math.log(wo / 437) ** 2 + math.log(wc / 152) ** 2) * (1 if linear else 3), 0.1
+
+
+def test_the_refinement_takes_its_share_of_the_budget_and_improves_on_the_tpe_stage(tmp_path):
+    from rftc.tune import split
+
+    assert split(40) == (24, 16) and split(19) == (19, 0)  # 40 % to the local refinement from a budget of 20 on
+    stages: list[tuple[str, int, int]] = []
+    result = _tuner(tmp_path, _bowl, budget=20).run(lambda stage, done, total: stages.append((stage, done, total)))
+    lin = result.trials["linear"]
+    tpe, cma = lin[:12], lin[12:]
+    assert len(cma) == 8 and [d.number for d in cma] == list(range(12, 20))  # trial numbers go on
+    best = min(d.median("peak_error") for d in tpe)
+    assert min(d.median("peak_error") for d in cma) < best  # the local stage beats the TPE stage's best on a bowl
+    assert len(result.trials["finite-time"]) == 20  # the same budget in both families
+    # each stage reports runs with one total, counts that only go up, in this order
+    order = ["linear search", "linear refinement", "finite-time search", "finite-time refinement", "fresh re-runs"]
+    assert list(dict.fromkeys(s for s, _, _ in stages)) == order
+    for name in order:
+        mine = [(d, t) for s, d, t in stages if s == name]
+        assert len({t for _, t in mine}) == 1 and [d for d, _ in mine] == sorted(d for d, _ in mine) and mine[-1][0] == mine[-1][1]
+    assert {t for s, _, t in stages if s == "linear search"} == {12 * 2}  # 12 trials × K = 2
+
+
+@pytest.mark.slow
+def test_a_refined_tune_resumes_without_running_its_trials_again(tmp_path):
+    first = _tuner(tmp_path, _bowl, budget=20).run()
+    calls: list[int] = []
+    again = _tuner(tmp_path, _bowl, budget=20, resume=True, calls=calls).run()
+    assert [d.overrides for d in again.trials["linear"]] == [d.overrides for d in first.trials["linear"]]
+    assert len(calls) == 1  # the fresh re-runs alone
