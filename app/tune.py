@@ -112,9 +112,16 @@ class Design:
     rows: list[dict[str, object]] = field(default_factory=list)  # the search's runs
     fresh: list[dict[str, object]] = field(default_factory=list)  # the fresh re-runs
     gain_rows: dict[str, list[dict[str, object]]] = field(default_factory=dict)  # f -> fresh runs at f
+    _stats: dict[tuple[bool, int], dict[str, Any]] = field(default_factory=dict, repr=False, compare=False)
 
     def stats(self, fresh: bool = False) -> dict[str, Any]:
-        return point_stats(worst_case(self.fresh if fresh else self.rows))
+        """The statistics of the search's runs (or the fresh ones), computed once per count of runs
+        (the rows only grow: the fronts compare every pair of trials, thousands of calls)."""
+        rows = self.fresh if fresh else self.rows
+        key = (fresh, len(rows))
+        if key not in self._stats:
+            self._stats[key] = point_stats(worst_case(rows))
+        return self._stats[key]
 
     def median(self, metric: str, fresh: bool = False) -> float:
         value = self.stats(fresh)[metric]["median"]
@@ -274,6 +281,24 @@ def _quiet_optuna() -> Any:
     return optuna
 
 
+def sqlite_storage(url: str) -> Any:
+    """Optuna's RDB storage on ``url``; on SQLite without waiting for the disk at each commit
+    (``PRAGMA synchronous = OFF``: a tune commits a thousand times, and at each one SQLite's
+    default waits for the disk; a killed tune keeps every commit, only a crash of the machine
+    itself could lose the file, and then the tune is run again)."""
+    optuna = _quiet_optuna()
+    storage = optuna.storages.RDBStorage(url)
+    if url.startswith("sqlite:"):
+        from sqlalchemy import event
+
+        def fast(connection: Any, _record: Any) -> None:
+            connection.execute("PRAGMA synchronous = OFF")
+
+        event.listen(storage.engine, "connect", fast)
+        storage.engine.dispose()  # the connections made before the listener: new ones get it
+    return storage
+
+
 class Tuner:
     """The two studies on ``storage`` (an Optuna storage URL) and their runs through ``evaluate``."""
 
@@ -292,7 +317,7 @@ class Tuner:
         #: the uncertainty set: rig overrides per scenario (None: the spec's plant alone); a
         #: design's score is its worst case over them, realisation by realisation (worst_case)
         self.scenarios = scenarios
-        self.storage, self.plan, self.resume = storage, plan, resume
+        self.storage, self.plan, self.resume = sqlite_storage(storage), plan, resume
         probe = build_point(0, base, fixed).spec
         assert probe.rig is not None
         self.plant_order = probe.n
