@@ -11,16 +11,21 @@
    the paper's polynomial shape on a 3 × 3 bandwidth grid, at a budget of 20 or more). The
    linear family runs first; its best points are enqueued into the finite-time study (which
    contains the linear family), inside the same budget.
-2. Fronts. Per family, the trials no feasible trial of that family beats in both median
+2. Refinement. From a budget of 20 on, TPE has 60 % of each family's budget and a local
+   refinement the rest (:meth:`Tuner.refine`): 3 × 3 grids in ω_o × ω_c around the best
+   design so far at the cap (:func:`score`), coarse to fine, an Optuna study of its own.
+3. Fronts. Per family, the trials no feasible trial of that family beats in both median
    peak error and median roughness.
-3. Fresh re-runs. Every front point (at most ``FRONT_MAX`` per family), the spec as given
+4. Choice (:meth:`Tuner.validate`). Per family, its ``VALIDATE`` best trials at the cap run
+   on 2K more realisations of the search's stream; the choice is the one with the least
+   median peak error at median roughness ≤ R over its 3K runs (the least rough when none
+   is). The finite-time family's candidates include the linear choice.
+5. Fresh re-runs. Every front point (at most ``FRONT_MAX`` per family), the spec as given
    and its paper-gains linear baseline are run again on K' fresh realisations (another
    base seed: new offsets and noise seeds), and the two chosen designs at both ends of the
    gain-factor interval; every number reported comes from these runs, so the search's
-   selection of lucky draws does not reach the report.
-4. Choice. Per family, the front point with the smallest screening median peak error among
-   those with screening median roughness ≤ R (the one with the least roughness when none
-   is). The verdict (:func:`verdict`) compares the two on the fresh runs.
+   selection of lucky draws does not reach the report. The verdict (:func:`verdict`)
+   compares the two choices on the fresh runs.
 """
 
 from __future__ import annotations
@@ -52,6 +57,8 @@ REFINE_MIN_BUDGET = 20  # below this budget TPE has it all
 REFINE_STEPS = (1.6, 1.26, 1.12, 1.06)  # the local grid's factor on ω_o and ω_c, stage by stage
 #: a stage of the local grid: the 8 neighbours of the centre (in powers of the stage's factor), axial first
 NEIGHBOURS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1))
+VALIDATE = 4  # candidates per family run on more realisations before the choice
+VALIDATION_FACTOR = 2  # ... on VALIDATION_FACTOR·K more (K + 2K = 12 at the default K = 4)
 PENALTY = 10.0  # the refinement's score: peak × (1 + PENALTY · excess of roughness over the cap, relative)
 INFEASIBLE = 1e6
 
@@ -63,6 +70,17 @@ def split(budget: int) -> tuple[int, int]:
     """(TPE trials, local refinement trials) of a family's budget."""
     refine = int(REFINE_SHARE * budget) if budget >= REFINE_MIN_BUDGET else 0
     return budget - refine, refine
+
+
+def candidates(designs: list[Design], cap: float, most: int) -> list[Design]:
+    """The ``most`` feasible designs of least :func:`score` at the cap, one per design (overrides)."""
+    out: list[Design] = []
+    for d in sorted((d for d in designs if d.feasible()), key=lambda d: score(d, cap)):
+        if all(d.overrides != o.overrides for o in out):
+            out.append(d)
+        if len(out) == most:
+            break
+    return out
 
 
 def local_grid(centre: dict[str, Any], step: float, bounds: Bounds) -> list[dict[str, Any]]:
@@ -471,6 +489,25 @@ class Tuner:
             self._drive(study, family, min(target, (stage + 1) * len(NEIGHBOURS)), f"{family} refinement", tell, progress, target)
         return self._designs(study, family, first)[:target]
 
+    def validate(self, trials: dict[str, list[Design]], progress: Progress) -> dict[str, Design]:
+        """The choice per family: its ``VALIDATE`` best trials at the cap (:func:`score`) run on
+        ``VALIDATION_FACTOR``·K more realisations of the search's stream (not the fresh ones), then
+        :func:`choose` on all their runs; the finite-time family's candidates include the linear
+        choice (the family contains it), so its choice is never worse on these runs."""
+        s = self.settings
+        cap = s.max_roughness
+        cands = {f: candidates(trials[f], cap, VALIDATE) for f in FAMILIES}
+        jobs = [job for f in FAMILIES for d in cands[f] for job in self._run_design(d.overrides, d.rows)]
+        ks = list(range(s.realisations, (1 + VALIDATION_FACTOR) * s.realisations))
+        progress("validation", 0, len(jobs) * len(ks))
+        self._run_scenarios(jobs, ks, s.seed)
+        progress("validation", len(jobs) * len(ks), len(jobs) * len(ks))
+        lin = choose(cands["linear"], cap)
+        ft = choose([*cands["finite-time"], lin], cap)
+        if ft is lin:  # the finite-time trial of the same design (enqueued from the linear study), when there is one
+            ft = next((d for d in cands["finite-time"] if d.overrides == lin.overrides), lin)
+        return {"finite-time": ft, "linear": lin}
+
     def run(self, progress: Progress = lambda stage, done, total: None) -> TuneResult:
         s = self.settings
         trials: dict[str, list[Design]] = {}
@@ -486,15 +523,23 @@ class Tuner:
         if not all(fronts.values()):
             empty = [f for f in FAMILIES if not fronts[f]]
             raise SpecError("--budget", f"no {' or '.join(empty)} trial stayed bounded and certified; raise the budget or check the spec's rig", s.budget)
-        chosen = {f: choose(fronts[f], s.max_roughness) for f in FAMILIES}
+        chosen = self.validate(trials, progress)
+        for f in FAMILIES:
+            if chosen[f] not in fronts[f]:  # a candidate the search's few realisations had put off the front
+                fronts[f] = sorted([*fronts[f], chosen[f]], key=lambda d: d.median("roughness"))
         given = Design("given", -1, {}, {})
         baseline = Design("paper baseline", -1, {}, {"variant": "baseline"})
         jobs = self._run_design({}, given.fresh, self.base) + self._run_design({"variant": "baseline"}, baseline.fresh, self.base)
+        ran: set[int] = set()
         for f in FAMILIES:
             fronts[f] = thin(fronts[f], [chosen[f]], FRONT_MAX)
             for d in fronts[f]:
-                jobs += self._run_design(d.overrides, d.fresh)
+                if id(d) not in ran:
+                    ran.add(id(d))
+                    jobs += self._run_design(d.overrides, d.fresh)
         for f in FAMILIES:
+            if f != FAMILIES[0] and chosen[f] is chosen[FAMILIES[0]]:
+                continue  # one design chosen for both: its runs at the interval's ends once
             for g in s.gain_interval:
                 rows: list[dict[str, object]] = []
                 chosen[f].gain_rows[str(g)] = rows

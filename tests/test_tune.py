@@ -204,7 +204,7 @@ def test_resume_keeps_the_trials_told_and_runs_only_the_rest(tmp_path):
     before = {d.number: d.overrides for d in first.trials["linear"]}
     after = {d.number: d.overrides for d in again.trials["linear"]}
     assert all(after[k] == v for k, v in before.items()) and len(after) == 8
-    search_runs = sum(calls[:-1])  # the last call is the fresh re-runs
+    search_runs = sum(calls[:-2])  # the last two calls are the validation and the fresh re-runs
     assert search_runs == 2 * 2 * 2  # two new trials per family, two realisations each
     with pytest.raises(SpecError, match="another tune"):
         _tuner(tmp_path, _linear_best_score, budget=8, resume=True, plan={"p": 2}).run()
@@ -325,7 +325,7 @@ def test_the_refinement_takes_its_share_of_the_budget_and_improves_on_the_tpe_st
     assert min(d.median("peak_error") for d in cma) < best  # the local stage beats the TPE stage's best on a bowl
     assert len(result.trials["finite-time"]) == 20  # the same budget in both families
     # each stage reports runs with one total, counts that only go up, in this order
-    order = ["linear search", "linear refinement", "finite-time search", "finite-time refinement", "fresh re-runs"]
+    order = ["linear search", "linear refinement", "finite-time search", "finite-time refinement", "validation", "fresh re-runs"]
     assert list(dict.fromkeys(s for s, _, _ in stages)) == order
     for name in order:
         mine = [(d, t) for s, d, t in stages if s == name]
@@ -339,4 +339,31 @@ def test_a_refined_tune_resumes_without_running_its_trials_again(tmp_path):
     calls: list[int] = []
     again = _tuner(tmp_path, _bowl, budget=20, resume=True, calls=calls).run()
     assert [d.overrides for d in again.trials["linear"]] == [d.overrides for d in first.trials["linear"]]
-    assert len(calls) == 1  # the fresh re-runs alone
+    assert len(calls) == 2  # the validation and the fresh re-runs alone
+
+
+def test_the_choice_is_made_on_more_realisations_and_the_finite_time_one_includes_the_linear_choice(tmp_path):
+    """Realisations 0 and 1 (the search's K = 2) flatter ω_o = 150; on the 4 more the validation runs,
+    ω_o = 400 is better by far: the choice is the design that is best over all 6 runs."""
+    tuner = _tuner(tmp_path, lambda spec: (0.0, 0.1))
+
+    def lucky(work):
+        out = []
+        for p in work.points:
+            wo = float(p.spec.observer.poles.bandwidth)
+            linear = p.spec.observer.iota == 0 and p.spec.controller.rho == 1
+            for k in work.pending[p.index]:
+                peak = (0.5 if k < 2 and abs(wo - 150) < 1 else 1.0) if abs(wo - 400) > 1 else (0.8 if k < 2 else 0.3)
+                out.append({"point": p.index, **_row(k, peak * (1 if linear else 2))})
+        return out
+
+    tuner.evaluate = lucky
+    fixed = {"m": 3, "zeta_o": 1.0, "kappa_ratio": 1.0, "omega_c": 80.0, "zeta_c": 1.0}
+    lin = [Design("linear", i, {**fixed, "omega_o": wo}, overrides({**fixed, "omega_o": wo}, 2)) for i, wo in enumerate((150.0, 400.0, 900.0))]
+    ft = [Design("finite-time", 0, _params(omega_o=150.0), overrides(_params(omega_o=150.0), 2))]
+    for d in lin + ft:
+        tuner._run_scenarios(tuner._run_design(d.overrides, d.rows), [0, 1], 1)
+    assert min(lin, key=lambda d: d.median("peak_error")).params["omega_o"] == 150  # the search's K alone picks the lucky one
+    chosen = tuner.validate({"linear": lin, "finite-time": ft}, lambda *a: None)
+    assert chosen["linear"].params["omega_o"] == 400 and len(chosen["linear"].rows) == 6  # 2 + 2·2 realisations
+    assert chosen["finite-time"] is chosen["linear"]  # the finite-time trial (2x worse) loses to the linear design it contains
