@@ -321,9 +321,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "tune",
         help="tune the finite-time and the linear family for a stated sensor, with the same budget, and say which wins",
-        description="Search two families for a stated sensor with the same budget on Optuna (multi-objective TPE): the finite-time "
+        description="Search two families for a stated sensor with the same budget on Optuna (multi-objective TPE, then local grids in the two "
+        "bandwidths around the best at the roughness cap): the finite-time "
         "family (ι, ρ, the observer's and controller's bandwidths and dampings, κ_o, the disturbance order m) and the linear family "
-        "(ι = 0, ρ = 1, the same parameters), over bounds derived from Ts and the sensor. Each family's Pareto front of median peak "
+        "(ι = 0, ρ = 1, the same parameters), over bounds derived from Ts and the sensor. Each family's best few are run on more realisations "
+        "before the choice; each family's Pareto front of median peak "
         "error against median roughness is re-run on fresh realisations; the verdict says which family wins at the roughness cap, "
         "and recommends the simpler linear design unless finite time wins beyond the spread. Writes tuned.toml (the recommendation), "
         "tuned-linear.toml, tune.json, runs.csv, tune.md/html and figures/tune_pareto.png; tune.db holds the studies for --resume.",

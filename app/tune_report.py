@@ -1,7 +1,7 @@
 """What ``rftc tune`` writes: the fronts as a table and a figure, the verdict, the two specs.
 
 Every number in a table or a sentence is a median (with quartiles) over the fresh
-realisations (``rftc.tune``, step 3); the search's own medians choose, they are not reported
+realisations (``rftc.tune``, step 5); the search's and the validation's medians choose, they are not reported
 except in the column that says so.
 """
 
@@ -16,7 +16,7 @@ from rftc.document import Cell, Section, verdict
 from rftc.figures import _png, fixed_margins, plt
 from rftc.sweep_plan import put
 from rftc.toml_out import dumps
-from rftc.tune import Design, TuneResult
+from rftc.tune import VALIDATE, VALIDATION_FACTOR, Design, TuneResult, split
 from rftc.tune_families import FAMILIES, edges
 
 PARETO_FIGURE = "figures/tune_pareto.png"
@@ -127,9 +127,11 @@ def tune_section(result: TuneResult, sensor: str, floor_deg: float | None) -> Se
     sec = Section(f"Tuning for {article(sensor)}", "tune")
     n = {f: len(result.trials[f]) for f in FAMILIES}
     sec.para(
-        f"rftc tune searched two families with the same budget ({s.budget} trials each; Optuna's multi-objective TPE): the finite-time family "
+        f"rftc tune searched two families with the same budget ({s.budget} trials each: Optuna's multi-objective TPE, then {split(s.budget)[1]} trials "
+        f"of local 3 × 3 grids in ω_o × ω_c around the best at the cap): the finite-time family "
         f"({n['finite-time']} trials) and the linear family ι = 0, ρ = 1 ({n['linear']} trials). Each trial ran {s.realisations} realisations of the sensor "
-        f"(encoder zero offset, noise seed; the same for every trial). Each family's Pareto front of median peak error against median roughness "
+        f"(encoder zero offset, noise seed; the same for every trial); each family's {VALIDATE} best at the cap ran on {VALIDATION_FACTOR * s.realisations} "
+        f"more before the choice (the finite-time family's with the linear choice among them, the design it contains). Each family's Pareto front of median peak error against median roughness "
         f"(at most {len(result.fronts['linear'])} points shown), the spec as given and its paper-gains linear baseline were then run on "
         f"{s.fresh_realisations} fresh realisations (new offsets and seeds); every number below comes from those fresh runs. {result.runs} runs in all."
     )
@@ -146,7 +148,11 @@ def tune_section(result: TuneResult, sensor: str, floor_deg: float | None) -> Se
     sec.para(v.words(result.chosen["finite-time"], result.chosen["linear"], s.max_roughness))
     for w in edge_warnings(result):
         sec.para(w)
-    sec.table(FRONT_HEADER, front_rows(result), "Each family's front (least rough first); chosen: the least peak error at roughness ≤ R by the search")
+    sec.table(
+        FRONT_HEADER,
+        front_rows(result),
+        "Each family's front (least rough first); chosen: the least peak error at roughness ≤ R on the search's and the validation's realisations",
+    )
     rows: list[list[object]] = []
     for role, d in (
         ("tuned finite-time", result.chosen["finite-time"]),

@@ -39,11 +39,18 @@ from rftc.tune import fresh_seed
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "examples" / "paper-manipulator.toml"
 CAP = 0.35
+OWN: dict[str, float] = {}  # tune folder -> this process's CPU seconds in it
 
 
 def cpu_seconds() -> float:
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def own_cpu_seconds() -> float:
+    """This process alone (the Optuna studies, the points' specs, the statistics): the serial part."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    return own.ru_utime + own.ru_stime
 
 
 def quiet(args: list[str]) -> int:
@@ -65,9 +72,10 @@ def tune(spec: Path, sensor: str, out: Path, budget: int | None, workers: int, r
     if realisations:
         args += ["--realisations", str(realisations), "--fresh-realisations", str(2 * realisations)]
     load0 = os.getloadavg()[0]
-    wall, cpu = time.perf_counter(), cpu_seconds()
+    wall, cpu, own = time.perf_counter(), cpu_seconds(), own_cpu_seconds()
     code = quiet(args)
-    wall, cpu = time.perf_counter() - wall, cpu_seconds() - cpu
+    wall, cpu, own = time.perf_counter() - wall, cpu_seconds() - cpu, own_cpu_seconds() - own
+    OWN[str(out)] = own
     if code != 0:
         raise SystemExit(f"rftc tune {sensor} exited {code}")
     return json.loads((out / "tune.json").read_text()), wall, cpu, (load0, os.getloadavg()[0])
@@ -184,7 +192,11 @@ def main() -> int:
         results[b] = tune(spec, sensor, out, a.budget, a.workers, a.realisations)
         doc, wall, cpu, (l0, l1) = results[b]
         print_fronts("ideal sensor" if b == "ideal" else f"2^{b} counts", doc)
-        print(f"tune: {wall:.1f} s wall, {cpu:.1f} s CPU (this process and its children), {doc['runs']} runs; load average {l0:.1f} -> {l1:.1f}")
+        own = OWN[str(out)]
+        print(
+            f"tune: {wall:.1f} s wall, {cpu:.1f} s CPU (this process and its children; {own:.1f} s this process), {doc['runs']} runs; "
+            f"load average {l0:.1f} -> {l1:.1f}; on 2 idle cores about {own + (cpu - own) / 2:.0f} s (this process's CPU + the workers' / 2)"
+        )
         sys.stdout.flush()
     print("\n## summary at roughness <= 0.35 (fresh medians [quartiles])")
     print(f"{'sensor':8} {'finite-time peak':26} {'rough':7} {'linear peak':26} {'rough':7} {'paper GPIC peak':16} {'verdict':12} {'wall s':>7}")
@@ -201,7 +213,9 @@ def main() -> int:
         doc = results[b][0]
         k = doc["settings"]["fresh_realisations"]
         box = tuple(float(x) for x in a.box.split(":"))
-        best, rough, points, wall, where = grid_best(spec, int(b), a.grid, fresh_seed(doc["settings"]["seed"]), k, a.workers, box, Path(a.keep) if a.keep else None)  # type: ignore[arg-type]
+        best, rough, points, wall, where = grid_best(
+            spec, int(b), a.grid, fresh_seed(doc["settings"]["seed"]), k, a.workers, box, Path(a.keep) if a.keep else None
+        )  # type: ignore[arg-type]
         tuned = doc["chosen"]["linear"]["fresh"]["peak_error"]["median"]
         print(
             f"\n### grid at 2^{b}: {points} linear GPIO points (m = 3, ζ = 1, κ_o = ω_o; ω_o × ω_c over {a.box}), {k} realisations (the tune's fresh ones), {wall:.0f} s wall"
