@@ -54,7 +54,8 @@ FRESH_STREAM = 24  # fresh realisations come from SeedSequence([seed, FRESH_STRE
 
 REFINE_SHARE = 0.4  # of each family's budget: the local refinement after the TPE search
 REFINE_MIN_BUDGET = 20  # below this budget TPE has it all
-REFINE_STEPS = (1.6, 1.26, 1.12, 1.06)  # the local grid's factor on ω_o and ω_c, stage by stage
+REFINE_STEPS = (1.26, 1.12, 1.06)  # the local grid's factor on ω_o and ω_c, stage by stage
+CAP_AIM = 0.95  # to_cap scales a design's bandwidths towards roughness CAP_AIM·R
 #: a stage of the local grid: the 8 neighbours of the centre (in powers of the stage's factor), axial first
 NEIGHBOURS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1))
 VALIDATE = 4  # candidates per family run on more realisations before the choice
@@ -78,6 +79,28 @@ def candidates(designs: list[Design], cap: float, most: int) -> list[Design]:
     for d in sorted((d for d in designs if d.feasible()), key=lambda d: score(d, cap)):
         if all(d.overrides != o.overrides for o in out):
             out.append(d)
+        if len(out) == most:
+            break
+    return out
+
+
+def to_cap(designs: list[Design], cap: float, bounds: Bounds, most: int) -> list[dict[str, Any]]:
+    """The ``most`` designs that trade peak error for roughness best (least peak × roughness/R:
+    along each front of the bundled spec peak error goes nearly as 1/roughness, exponent 0.9 at
+    2^14), each with both bandwidths scaled by CAP_AIM·R/roughness (within 1/2..2 and the bounds),
+    the roughness rising about in proportion: the same trade-off, moved to the cap. Designs already
+    within 5 % of it are left out."""
+    out: list[dict[str, Any]] = []
+    usable = [d for d in designs if d.feasible() and 0 < d.median("roughness") < math.inf]
+    for d in sorted(usable, key=lambda d: d.median("peak_error") * d.median("roughness") / cap):
+        factor = min(max(CAP_AIM * cap / d.median("roughness"), 0.5), 2.0)
+        if abs(math.log(factor)) < math.log(1.05):
+            continue
+        wo = min(max(d.params["omega_o"] * factor, bounds.observer[0]), bounds.observer[1])
+        wc = min(max(d.params["omega_c"] * factor, bounds.controller[0]), bounds.controller[1])
+        params = {**d.params, "omega_o": wo, "omega_c": wc}
+        if all(abs(math.log(params["omega_o"] / o["omega_o"])) + abs(math.log(params["omega_c"] / o["omega_c"])) > 0.05 for o in out):
+            out.append(params)
         if len(out) == most:
             break
     return out
@@ -467,9 +490,12 @@ class Tuner:
         return self._designs(study, family)[:target]
 
     def refine(self, family: str, searched: list[Design], progress: Progress) -> list[Design]:
-        """The rest of ``family``'s budget: a local grid in the two bandwidths around the best
-        design so far (:func:`score`, the peak error at the cap), coarse to fine (``REFINE_STEPS``),
-        the other parameters the centre's; its trials as Designs (numbered after the TPE trials)."""
+        """The rest of ``family``'s budget: first the TPE trials that trade peak error for
+        roughness best, scaled to the cap (:func:`to_cap`), then local 3 × 3 grids in the two
+        bandwidths around the best design so far (:func:`score`), finer at each stage
+        (``REFINE_STEPS``), the other parameters the centre's; its trials as Designs (numbered
+        after the TPE trials). Every stage follows from the trials before it, so a resume
+        enqueues the same ones."""
         optuna = _quiet_optuna()
         s = self.settings
         first, target = split(s.budget)
@@ -481,12 +507,16 @@ class Tuner:
         def tell(study: Any, trial: Any, d: Design) -> None:
             study.tell(trial, score(d, cap))
 
+        scaled = to_cap(searched, cap, self.bounds, min(target, len(NEIGHBOURS)))
+        for params in scaled:
+            study.enqueue_trial(params, skip_if_exists=True)
+        self._drive(study, family, len(scaled), f"{family} refinement", tell, progress, target)
         while len(refined := self._designs(study, family, first)) < target:
-            stage = len(refined) // len(NEIGHBOURS)
+            stage = (len(refined) - len(scaled)) // len(NEIGHBOURS)
             centre = min(searched + refined, key=lambda d: score(d, cap))
             for params in local_grid(centre.params, REFINE_STEPS[min(stage, len(REFINE_STEPS) - 1)], self.bounds):
                 study.enqueue_trial(params, skip_if_exists=True)
-            self._drive(study, family, min(target, (stage + 1) * len(NEIGHBOURS)), f"{family} refinement", tell, progress, target)
+            self._drive(study, family, min(target, len(scaled) + (stage + 1) * len(NEIGHBOURS)), f"{family} refinement", tell, progress, target)
         return self._designs(study, family, first)[:target]
 
     def validate(self, trials: dict[str, list[Design]], progress: Progress) -> dict[str, Design]:
