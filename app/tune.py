@@ -12,8 +12,9 @@
    linear family runs first; its best points are enqueued into the finite-time study (which
    contains the linear family), inside the same budget.
 2. Refinement. From a budget of 20 on, TPE has 60 % of each family's budget and a local
-   refinement the rest (:meth:`Tuner.refine`): 3 × 3 grids in ω_o × ω_c around the best
-   design so far at the cap (:func:`score`), coarse to fine, an Optuna study of its own.
+   refinement the rest (:meth:`Tuner.refine`): the best trade-offs scaled to the cap
+   (:func:`to_cap`), then 3 × 3 grids in ω_o × ω_c around the best design so far at the cap
+   (:func:`score`), finer at each stage; an Optuna study of its own.
 3. Fronts. Per family, the trials no feasible trial of that family beats in both median
    peak error and median roughness.
 4. Choice (:meth:`Tuner.validate`). Per family, its ``VALIDATE`` best trials at the cap run

@@ -128,7 +128,7 @@ def tune_section(result: TuneResult, sensor: str, floor_deg: float | None) -> Se
     n = {f: len(result.trials[f]) for f in FAMILIES}
     sec.para(
         f"rftc tune searched two families with the same budget ({s.budget} trials each: Optuna's multi-objective TPE, then {split(s.budget)[1]} trials "
-        f"of local 3 × 3 grids in ω_o × ω_c around the best at the cap): the finite-time family "
+        f"of refinement: the best trade-offs scaled to the cap, then local 3 × 3 grids in ω_o × ω_c around the best at the cap): the finite-time family "
         f"({n['finite-time']} trials) and the linear family ι = 0, ρ = 1 ({n['linear']} trials). Each trial ran {s.realisations} realisations of the sensor "
         f"(encoder zero offset, noise seed; the same for every trial); each family's {VALIDATE} best at the cap ran on {VALIDATION_FACTOR * s.realisations} "
         f"more before the choice (the finite-time family's with the linear choice among them, the design it contains). Each family's Pareto front of median peak error against median roughness "

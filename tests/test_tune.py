@@ -367,3 +367,22 @@ def test_the_choice_is_made_on_more_realisations_and_the_finite_time_one_include
     chosen = tuner.validate({"linear": lin, "finite-time": ft}, lambda *a: None)
     assert chosen["linear"].params["omega_o"] == 400 and len(chosen["linear"].rows) == 6  # 2 + 2·2 realisations
     assert chosen["finite-time"] is chosen["linear"]  # the finite-time trial (2x worse) loses to the linear design it contains
+
+
+def test_to_cap_scales_the_best_trade_offs_to_the_cap_and_leaves_those_at_it():
+    from rftc.tune import to_cap
+
+    b = Bounds.derive(1e-4, 0)
+
+    def design(wo, wc, peak, rough):
+        d = _design("linear", [peak] * 4, rough)
+        d.params = {"m": 3, "omega_o": wo, "zeta_o": 1.0, "kappa_ratio": 1.0, "omega_c": wc, "zeta_c": 1.0}
+        return d
+
+    smooth = design(149.0, 302.0, 0.0163, 0.175)  # peak × roughness/R = 0.00815: the best trade-off
+    at_cap = design(238.0, 189.0, 0.0121, 0.34)  # within 5 % of 0.95 R already: left out
+    coarse = design(100.0, 50.0, 0.06, 0.05)  # 0.0086: second; scaled by 2 at most
+    poor = design(30.0, 20.0, 1.0, 0.01)  # 0.029: last
+    out = to_cap([poor, at_cap, coarse, smooth], 0.35, b, 2)
+    assert [x for p in out for x in (p["omega_o"], p["omega_c"])] == pytest.approx([149 * 1.9, 302 * 1.9, 200.0, 100.0])  # 0.95·0.35/0.175 = 1.9
+    assert all(p["zeta_o"] == 1.0 and p["m"] == 3 for p in out)  # the rest kept
