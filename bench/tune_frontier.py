@@ -40,6 +40,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "examples" / "paper-manipulator.toml"
 CAP = 0.35
 OWN: dict[str, float] = {}  # tune folder -> this process's CPU seconds in it
+GRID_BEST: dict[int, dict[str, object]] = {}  # bits -> the grid's best point's overrides
+SECOND_SEED, SECOND_K = 12345, 16  # the second look: realisations neither the grid nor the tune chose on
 
 
 def cpu_seconds() -> float:
@@ -128,8 +130,20 @@ def grid_best(
     if not ok:
         return None, None, len(summary["points"]), wall, "–"
     best = min(ok, key=lambda p: p["peak_error"]["median"])
+    GRID_BEST[bits] = best["values"]
     where = ", ".join(f"{k.split('.')[0]} {v}" for k, v in best.get("values", best).items() if "bandwidth" in k)
     return best["peak_error"]["median"], best["roughness"]["median"], len(summary["points"]), wall, where
+
+
+def second_look(spec: Path, sets: dict[str, object], workers: int) -> dict:
+    """Median [q1, q3] of peak |e| and roughness of one design on SECOND_K realisations of SECOND_SEED,
+    a stream neither the grid nor the tune chose on."""
+    with tempfile.TemporaryDirectory(prefix="rftc-bench-second-") as tmp:
+        args = ["sweep", str(spec), *(x for k, v in sets.items() for x in ("--set", f"{k}={v}"))]
+        args += ["--realisations", str(SECOND_K), "--seed", str(SECOND_SEED), "--workers", str(workers), "-o", tmp]
+        if quiet(args) != 0:
+            raise SystemExit(f"rftc sweep (second look of {spec.name}) exited {quiet(args)}")
+        return json.loads((Path(tmp) / "summary.json").read_text())["points"][0]
 
 
 def _grid_sweep(spec: Path, bits: int, n: int, seed: int, realisations: int, workers: int, box: tuple[float, float, float, float]) -> tuple[dict, float]:
@@ -226,6 +240,22 @@ def main() -> int:
         )
         if best is not None:
             goals.append((tuned <= 1.1 * best, f"tuned linear at 2^{b} within 10 % of the grid's best: {tuned:.3g} vs {best:.3g} deg ({tuned / best:.2f}x)"))
+            # the grid chose its best on the very realisations it is scored on; both again on a third stream
+            grid_sets = {"rig.sensor.kind": "encoder", "rig.sensor.bits": b, "observer.poles.damping": 1, "controller.poles.damping": 1}
+            grid_again = second_look(spec, {**grid_sets, **GRID_BEST[int(b)]}, a.workers)
+            tuned_again = second_look(root / b / "tuned-linear.toml", {}, a.workers)
+            g, t = grid_again["peak_error"]["median"], tuned_again["peak_error"]["median"]
+            print(
+                f"second look ({SECOND_K} realisations of seed {SECOND_SEED}, chosen on by neither): grid's best {_cell(grid_again, 'peak_error')} deg "
+                f"(roughness {grid_again['roughness']['median']:.3g}), tuned linear {_cell(tuned_again, 'peak_error')} deg "
+                f"(roughness {tuned_again['roughness']['median']:.3g}): {t / g:.2f}x"
+            )
+            goals.append(
+                (
+                    t <= 1.1 * g,
+                    f"second look at 2^{b}: tuned linear within 10 % of the grid's best, both on fresh realisations: {t:.3g} vs {g:.3g} deg ({t / g:.2f}x)",
+                )
+            )
     for b, (doc, _w, _c, _l) in results.items():
         ft, lin = (doc["chosen"][f]["fresh"]["peak_error"]["median"] for f in ("finite-time", "linear"))
         goals.append((ft <= lin * 1.0000001, f"finite-time best never worse than linear best at {b}: {ft:.3g} vs {lin:.3g} deg"))
