@@ -206,8 +206,9 @@ def _check_seed(seed: int) -> None:
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
-    from rftc.sweep import SweepProgress, batch_size, dask_client, default_workers, run_work
+    from rftc.sweep import batch_size, dask_client, default_workers, run_work
     from rftc.tune import Tuner, TuneSettings
+    from rftc.tune_progress import PhaseProgress
     from rftc.tune_report import PARETO_FIGURE, article, edge_warnings, pareto_figure, tune_section, tuned_toml
     from rftc.verification.experiments import paper_experiment, sample_count
 
@@ -265,7 +266,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     if db.exists() and args.force and not args.resume:
         db.unlink()
-    progress = SweepProgress(0, 0, "rftc tune")
+    progress = PhaseProgress("rftc tune")
     print(
         f"rftc tune: {sensor.words}, {args.budget} trials per family (finite-time, linear) × {args.realisations} realisations, "
         f"fronts re-run on {args.fresh_realisations} fresh realisations",
@@ -276,17 +277,17 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
         def evaluate(work: Any) -> list[dict[str, object]]:
             rows: list[dict[str, object]] = []
-            progress.total += work.runs
 
             def take(batch: list[dict[str, object]]) -> None:
                 rows.extend(batch)
-                progress.update(batch)
+                progress.rows(len(batch))
 
             run_work(client, work, take, batch_size(samples, max(len(v) for v in work.pending.values())))
             return rows
 
         tuner = Tuner(base, fixed, settings, evaluate, f"sqlite:///{db.resolve()}", plan, args.resume, scenarios)
-        result = tuner.run()
+        result = tuner.run(progress)
+        progress.close()
     floor = sensor.floor_deg
     warnings = edge_warnings(result)
     section = tune_section(result, sensor.words, floor)
@@ -320,9 +321,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "tune",
         help="tune the finite-time and the linear family for a stated sensor, with the same budget, and say which wins",
-        description="Search two families for a stated sensor with the same budget on Optuna (multi-objective TPE): the finite-time "
+        description="Search two families for a stated sensor with the same budget on Optuna (multi-objective TPE, then local grids in the two "
+        "bandwidths around the best at the roughness cap): the finite-time "
         "family (ι, ρ, the observer's and controller's bandwidths and dampings, κ_o, the disturbance order m) and the linear family "
-        "(ι = 0, ρ = 1, the same parameters), over bounds derived from Ts and the sensor. Each family's Pareto front of median peak "
+        "(ι = 0, ρ = 1, the same parameters), over bounds derived from Ts and the sensor. Each family's best few are run on more realisations "
+        "before the choice; each family's Pareto front of median peak "
         "error against median roughness is re-run on fresh realisations; the verdict says which family wins at the roughness cap, "
         "and recommends the simpler linear design unless finite time wins beyond the spread. Writes tuned.toml (the recommendation), "
         "tuned-linear.toml, tune.json, runs.csv, tune.md/html and figures/tune_pareto.png; tune.db holds the studies for --resume.",

@@ -39,11 +39,20 @@ from rftc.tune import fresh_seed
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "examples" / "paper-manipulator.toml"
 CAP = 0.35
+OWN: dict[str, float] = {}  # tune folder -> this process's CPU seconds in it
+GRID_BEST: dict[int, dict[str, object]] = {}  # bits -> the grid's best point's overrides
+SECOND_SEED, SECOND_K = 12345, 16  # the second look: realisations neither the grid nor the tune chose on
 
 
 def cpu_seconds() -> float:
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def own_cpu_seconds() -> float:
+    """This process alone (the Optuna studies, the points' specs, the statistics): the serial part."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    return own.ru_utime + own.ru_stime
 
 
 def quiet(args: list[str]) -> int:
@@ -65,12 +74,20 @@ def tune(spec: Path, sensor: str, out: Path, budget: int | None, workers: int, r
     if realisations:
         args += ["--realisations", str(realisations), "--fresh-realisations", str(2 * realisations)]
     load0 = os.getloadavg()[0]
-    wall, cpu = time.perf_counter(), cpu_seconds()
+    wall, cpu, own = time.perf_counter(), cpu_seconds(), own_cpu_seconds()
     code = quiet(args)
-    wall, cpu = time.perf_counter() - wall, cpu_seconds() - cpu
+    wall, cpu, own = time.perf_counter() - wall, cpu_seconds() - cpu, own_cpu_seconds() - own
+    OWN[str(out)] = own
     if code != 0:
         raise SystemExit(f"rftc tune {sensor} exited {code}")
     return json.loads((out / "tune.json").read_text()), wall, cpu, (load0, os.getloadavg()[0])
+
+
+def _words(o: dict) -> str:
+    return (
+        f"m={o['disturbance.order']} wo={o['observer.poles']['bandwidth']} zo={o['observer.poles']['damping']} "
+        f"wc={o['controller.poles']['bandwidth']} zc={o['controller.poles']['damping']} iota={o['observer.iota']} rho={o['controller.rho']}"
+    )
 
 
 def print_fronts(label: str, doc: dict) -> None:
@@ -81,11 +98,7 @@ def print_fronts(label: str, doc: dict) -> None:
         for d in doc["fronts"][fam]:
             mark = "*" if d["overrides"] == chosen and d["trial"] == doc["chosen"][fam]["trial"] else ""
             u = d["fresh"]["max_abs_u"]["median"] if d["fresh"] else None
-            o = d["overrides"]
-            words = (
-                f"m={o['disturbance.order']} wo={o['observer.poles']['bandwidth']} zo={o['observer.poles']['damping']} "
-                f"wc={o['controller.poles']['bandwidth']} zc={o['controller.poles']['damping']} iota={o['observer.iota']} rho={o['controller.rho']}"
-            )
+            words = _words(d["overrides"])
             print(f"{fam:12} {mark:1} {_cell(d['fresh'], 'peak_error'):28} {_cell(d['fresh'], 'roughness'):26} {u if u is None else f'{u:.3g}':>9}  {words}")
     for name, key in (("spec as given", "given"), ("paper baseline", "paper_baseline")):
         d = doc[key]
@@ -97,9 +110,43 @@ def print_fronts(label: str, doc: dict) -> None:
 
 
 def grid_best(
-    spec: Path, bits: int, n: int, seed: int, realisations: int, workers: int, box: tuple[float, float, float, float]
-) -> tuple[float | None, float | None, int, float]:
-    """(best median peak at roughness <= CAP, its roughness, grid points, wall s) of the linear ω_o × ω_c grid over ``box``."""
+    spec: Path, bits: int, n: int, seed: int, realisations: int, workers: int, box: tuple[float, float, float, float], keep: Path | None
+) -> tuple[float | None, float | None, int, float, str]:
+    """(best median peak at roughness <= CAP, its roughness, grid points, wall s, its ω_o and ω_c) of the
+    linear ω_o × ω_c grid over ``box``; kept in ``keep`` (the grid does not depend on rftc tune's code)."""
+    cached = keep / f"grid-{bits}-{n}-{':'.join(f'{x:g}' for x in box)}-{seed}-{realisations}.json" if keep else None
+    if cached and cached.is_file():
+        summary, wall = json.loads(cached.read_text()), 0.0
+    else:
+        summary, wall = _grid_sweep(spec, bits, n, seed, realisations, workers, box)
+        if cached:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            cached.write_text(json.dumps(summary))
+    ok = [
+        p
+        for p in summary["points"]
+        if p["certified"] and p["stable_fraction"] == 1 and p["roughness"]["median"] is not None and p["roughness"]["median"] <= CAP
+    ]
+    if not ok:
+        return None, None, len(summary["points"]), wall, "–"
+    best = min(ok, key=lambda p: p["peak_error"]["median"])
+    GRID_BEST[bits] = best["values"]
+    where = ", ".join(f"{k.split('.')[0]} {v}" for k, v in best.get("values", best).items() if "bandwidth" in k)
+    return best["peak_error"]["median"], best["roughness"]["median"], len(summary["points"]), wall, where
+
+
+def second_look(spec: Path, sets: dict[str, object], workers: int) -> dict:
+    """Median [q1, q3] of peak |e| and roughness of one design on SECOND_K realisations of SECOND_SEED,
+    a stream neither the grid nor the tune chose on."""
+    with tempfile.TemporaryDirectory(prefix="rftc-bench-second-") as tmp:
+        args = ["sweep", str(spec), *(x for k, v in sets.items() for x in ("--set", f"{k}={v}"))]
+        args += ["--realisations", str(SECOND_K), "--seed", str(SECOND_SEED), "--workers", str(workers), "-o", tmp]
+        if quiet(args) != 0:
+            raise SystemExit(f"rftc sweep (second look of {spec.name}) exited {quiet(args)}")
+        return json.loads((Path(tmp) / "summary.json").read_text())["points"][0]
+
+
+def _grid_sweep(spec: Path, bits: int, n: int, seed: int, realisations: int, workers: int, box: tuple[float, float, float, float]) -> tuple[dict, float]:
     b = SimpleNamespace(observer=box[:2], controller=box[2:])
     with tempfile.TemporaryDirectory(prefix="rftc-bench-grid-") as tmp:
         args = [
@@ -123,23 +170,14 @@ def grid_best(
         wall = time.perf_counter() - wall
         if code != 0:
             raise SystemExit(f"rftc sweep (grid at 2^{bits}) exited {code}")
-        summary = json.loads((Path(tmp) / "summary.json").read_text())
-    ok = [
-        p
-        for p in summary["points"]
-        if p["certified"] and p["stable_fraction"] == 1 and p["roughness"]["median"] is not None and p["roughness"]["median"] <= CAP
-    ]
-    if not ok:
-        return None, None, len(summary["points"]), wall
-    best = min(ok, key=lambda p: p["peak_error"]["median"])
-    return best["peak_error"]["median"], best["roughness"]["median"], len(summary["points"]), wall
+        return json.loads((Path(tmp) / "summary.json").read_text()), wall
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bits", default="12,14,16,20,ideal")
     ap.add_argument("--grid-bits", default="14,16")
-    ap.add_argument("--grid", type=int, default=10, help="points per axis of the ω_o × ω_c grid")
+    ap.add_argument("--grid", type=int, default=8, help="points per axis of the ω_o × ω_c grid")
     ap.add_argument("--box", default="100:1500:30:600", help="the grid's ω_o and ω_c ranges, WO_LO:WO_HI:WC_LO:WC_HI (rad/s, log-spaced)")
     ap.add_argument("--budget", type=int, help="trials per family (default: rftc tune's)")
     ap.add_argument("--realisations", type=int, help="per trial (default: rftc tune's); the fresh re-runs take twice as many")
@@ -168,7 +206,11 @@ def main() -> int:
         results[b] = tune(spec, sensor, out, a.budget, a.workers, a.realisations)
         doc, wall, cpu, (l0, l1) = results[b]
         print_fronts("ideal sensor" if b == "ideal" else f"2^{b} counts", doc)
-        print(f"tune: {wall:.1f} s wall, {cpu:.1f} s CPU (this process and its children), {doc['runs']} runs; load average {l0:.1f} -> {l1:.1f}")
+        own = OWN[str(out)]
+        print(
+            f"tune: {wall:.1f} s wall, {cpu:.1f} s CPU (this process and its children; {own:.1f} s this process), {doc['runs']} runs; "
+            f"load average {l0:.1f} -> {l1:.1f}; on 2 idle cores about {own + (cpu - own) / 2:.0f} s (this process's CPU + the workers' / 2)"
+        )
         sys.stdout.flush()
     print("\n## summary at roughness <= 0.35 (fresh medians [quartiles])")
     print(f"{'sensor':8} {'finite-time peak':26} {'rough':7} {'linear peak':26} {'rough':7} {'paper GPIC peak':16} {'verdict':12} {'wall s':>7}")
@@ -185,16 +227,35 @@ def main() -> int:
         doc = results[b][0]
         k = doc["settings"]["fresh_realisations"]
         box = tuple(float(x) for x in a.box.split(":"))
-        best, rough, points, wall = grid_best(spec, int(b), a.grid, fresh_seed(doc["settings"]["seed"]), k, a.workers, box)  # type: ignore[arg-type]
+        best, rough, points, wall, where = grid_best(
+            spec, int(b), a.grid, fresh_seed(doc["settings"]["seed"]), k, a.workers, box, Path(a.keep) if a.keep else None
+        )  # type: ignore[arg-type]
         tuned = doc["chosen"]["linear"]["fresh"]["peak_error"]["median"]
         print(
             f"\n### grid at 2^{b}: {points} linear GPIO points (m = 3, ζ = 1, κ_o = ω_o; ω_o × ω_c over {a.box}), {k} realisations (the tune's fresh ones), {wall:.0f} s wall"
         )
         print(
-            f"grid best at roughness <= {CAP}: {best if best is None else f'{best:.3g}'} deg (roughness {rough if rough is None else f'{rough:.3g}'}); tuned linear {tuned:.3g} deg"
+            f"grid best at roughness <= {CAP}: {best if best is None else f'{best:.3g}'} deg (roughness {rough if rough is None else f'{rough:.3g}'}; {where}); "
+            f"tuned linear {tuned:.3g} deg ({_words(doc['chosen']['linear']['overrides'])})"
         )
         if best is not None:
             goals.append((tuned <= 1.1 * best, f"tuned linear at 2^{b} within 10 % of the grid's best: {tuned:.3g} vs {best:.3g} deg ({tuned / best:.2f}x)"))
+            # the grid chose its best on the very realisations it is scored on; both again on a third stream
+            grid_sets = {"rig.sensor.kind": "encoder", "rig.sensor.bits": b, "observer.poles.damping": 1, "controller.poles.damping": 1}
+            grid_again = second_look(spec, {**grid_sets, **GRID_BEST[int(b)]}, a.workers)
+            tuned_again = second_look(root / b / "tuned-linear.toml", {}, a.workers)
+            g, t = grid_again["peak_error"]["median"], tuned_again["peak_error"]["median"]
+            print(
+                f"second look ({SECOND_K} realisations of seed {SECOND_SEED}, chosen on by neither): grid's best {_cell(grid_again, 'peak_error')} deg "
+                f"(roughness {grid_again['roughness']['median']:.3g}), tuned linear {_cell(tuned_again, 'peak_error')} deg "
+                f"(roughness {tuned_again['roughness']['median']:.3g}): {t / g:.2f}x"
+            )
+            goals.append(
+                (
+                    t <= 1.1 * g,
+                    f"second look at 2^{b}: tuned linear within 10 % of the grid's best, both on fresh realisations: {t:.3g} vs {g:.3g} deg ({t / g:.2f}x)",
+                )
+            )
     for b, (doc, _w, _c, _l) in results.items():
         ft, lin = (doc["chosen"][f]["fresh"]["peak_error"]["median"] for f in ("finite-time", "linear"))
         goals.append((ft <= lin * 1.0000001, f"finite-time best never worse than linear best at {b}: {ft:.3g} vs {lin:.3g} deg"))
