@@ -289,13 +289,6 @@ def validate_joints(spec: JointsSpec) -> JointsSpec:
     """The rules across joints (also after an override of codegen): ``spec`` unchanged."""
     if spec.joints[0].codegen.tunable:
         raise SpecError("codegen.tunable", "is single-joint for now: a multi-joint design's gains are compiled in", list(spec.joints[0].codegen.tunable))
-    for j, joint in enumerate(spec.joints):
-        # the multi-joint C has no outlier rejection (fault 3): refuse, rather than ignore, the key
-        if joint.observer.innovation_limit is not None:
-            rule = f"is single-joint for now: the multi-joint C takes every finite y (set for joint {j})"
-            raise SpecError("observer.innovation_limit", rule, format_fraction(joint.observer.innovation_limit))
-    if spec.joints[0].codegen.scheme == "implicit":
-        raise SpecError("codegen.scheme", "multi-joint designs take the explicit schemes (euler, rk4); implicit is single-joint for now", "implicit")
     return spec
 
 

@@ -195,10 +195,12 @@ def test_an_override_of_a_joint_that_does_not_exist_lists_the_joints_that_do(tmp
     ],
     ids=["shared", "joint 1"],
 )
-def test_an_innovation_limit_the_multi_joint_c_would_ignore_is_exit_2(tmp_path, capsys, changes):
-    # the multi-joint C has no fault 3: the key was accepted and the C took every y
+def test_an_innovation_limit_reaches_the_multi_joint_c(tmp_path, changes):
+    # once refused (exit 2: the multi-joint C had no fault 3); now the C rejects outliers
+    # of each joint with a limit (tests/test_joints_outliers.py)
     path = tmp_path / "s.toml"
     path.write_text(tomli_w.dumps(doc(**changes)))
     out = tmp_path / "out"
-    assert "observer.innovation_limit: is single-joint for now" in _bad(["generate", str(path), "-o", str(out)], capsys, "generate")
-    assert not out.exists()
+    assert main(["generate", str(path), "-o", str(out)]) == 0
+    text = (out / "arm.c").read_text()
+    assert "ARM_J1_INNOVATION_LIMIT_" in text and ("ARM_J0_INNOVATION_LIMIT_" in text) == ("observer" in changes)

@@ -104,9 +104,9 @@ def test_tunable_gains_are_refused_for_now():
     assert error_of(data).field == "codegen.tunable"
 
 
-def test_the_implicit_scheme_is_refused_for_now():
-    data = doc(codegen={"scheme": "implicit"})
-    assert error_of(data).field == "codegen.scheme"
+def test_the_implicit_scheme_is_every_joints():
+    spec = parse_joints_spec(doc(codegen={"scheme": "implicit"}))
+    assert [j.codegen.scheme for j in spec.joints] == ["implicit", "implicit"]
 
 
 def test_diagonal_and_matrix_forms_hold_exact_numbers():

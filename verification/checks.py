@@ -439,6 +439,9 @@ def _c_checks(
 #: the one-sample replay of the multi-joint C (relative to each signal's range): measured
 #: ≤ 5e-16 (tests/test_joints_c.py); a 1e-6 fault in one M0 entry shows as ≥ 1e-9
 JOINTS_REPLAY_TOL = 1e-12
+#: a float build's planted outlier against the (double) reference, one sample: float's
+#: rounding of one step, relative to each signal's range
+FLOAT_OUTLIER_TOL = 1e-5
 
 
 def _arm_files(c: JointsCompiled, design: JointsDesign) -> tuple[JointsLibrary, JointsCLoop]:
@@ -503,6 +506,7 @@ def verify_joints_design(
         c = compiled.call(design, "replay", lambda lib, loop: c_run(lib, y_c, r_c))
         rep = joints_compare(ref, c, run.y, r, dtype)
         ref_free = _reference_free_run(ref, y_c, r_c)
+        report.checks += joints_innovation_rows(design, y_c, ref_free[1], y_c[0])
         free_dev = max(
             float(max_rel(c.tau, ref_free[0], np.abs(ref_free[0]).max(axis=0)).max()),
             float(max_rel(c.xhat, ref_free[1], np.abs(ref_free[1]).max(axis=0)).max()),
@@ -521,6 +525,9 @@ def verify_joints_design(
         if design.spec.rig is not None and design.spec.rig.sensor != IDEAL:
             report.checks.append(_sensed_row(design, files, r, loads, ref_bands, compiled))
         report.checks += compiled.call(design, "C API", lambda lib, loop: joints_api_checks(design, lib, ref, run.y, r))
+        tol = JOINTS_REPLAY_TOL if _real_of(design) == "double" else FLOAT_OUTLIER_TOL
+        if any(d.spec.observer.innovation_limit is not None for d in design.joints):
+            report.checks += compiled.call(design, "outliers", lambda lib, loop: joints_outlier_checks(design, lib, ref, run.y, r, min(200, samples - 3), tol))
     return report
 
 
@@ -577,8 +584,13 @@ def joints_api_checks(design: JointsDesign, lib: JointsLibrary, ref: ChannelsRef
     worst, taus = 0.0, []
     tau_max = max(float(np.abs(r[:, :, 0]).max()), np.finfo(float).tiny)
     for k in range(k_max):
-        t_law = lib.law(a, y[k], r[k])
-        lib.observe(a, y[k], t_law)
+        if ref.law_after_observe:  # current order: observe with the torques applied since the last sample, then the law
+            lib.observe(a, y[k], np.array(a.u[:]))
+            t_law = lib.law(a, y[k], r[k])
+            a.u[:] = [float(v) for v in t_law]  # what the step stores; law and observe change no u
+        else:
+            t_law = lib.law(a, y[k], r[k])
+            lib.observe(a, y[k], t_law)
         t_step = lib.step(b, y[k], r[k])
         taus.append(t_step)
         worst = max(
@@ -623,4 +635,106 @@ def joints_api_checks(design: JointsDesign, lib: JointsLibrary, ref: ChannelsRef
         tau = lib.step(c, y[k_max + 1], r[k_max + 1])
         ok = bool(ok and np.all(np.isfinite(tau)) and c.fault == 0)
         rows.append(Check(name, label, None, None, ok, "on that sample fault = 2, then good"))
+    return rows
+
+
+# ---- observer.innovation_limit for J joints (outlier rejection, fault 3) -----------------
+#
+# As for one joint (innovation_check), the reference has no model of the limit: verify
+# compares C and reference on clean runs, and a row fails a limit the clean run reaches.
+# The fault path is planted on the C and its result checked against the documented one,
+# computed by the reference: an outlier y_j (|y_j - x^_j0| beyond joint j's limit, x^ held
+# before the step) is replaced by x^_j0 for joint j's observer and for M0(q), the laws run
+# as usual, fault = 3; after observer.max_rejects rejections of joint j in a row, the next
+# restarts every estimate from y (fault = 2).
+
+
+def _offsets(design: JointsDesign) -> list[int]:
+    out, at = [], 0
+    for d in design.joints:
+        out.append(at)
+        at += d.N
+    return out
+
+
+def joints_innovation_rows(design: JointsDesign, y: np.ndarray, xhat_after: np.ndarray, y0: np.ndarray) -> list[Check]:
+    """Per joint with a limit: the largest |y_j − x̂_j0| of a clean reference run (``y``
+    K×J its readings, ``xhat_after`` K×NX the estimate after each sample, from init at
+    ``y0``) against the limit, x̂ as held before each step."""
+    rows = []
+    for j, (d, at) in enumerate(zip(design.joints, _offsets(design))):
+        limit = d.spec.observer.innovation_limit
+        if limit is None:
+            continue
+        before = np.concatenate([[y0[j]], xhat_after[:-1, at]])
+        worst = float(np.abs(y[:, j] - before).max())
+        rows.append(
+            Check(
+                design.name,
+                f"innovation limit of joint {j} never fires on the clean run",
+                worst,
+                float(limit),
+                worst <= float(limit),
+                "max |y_j - x^_j0|, ideal sensor",
+            )
+        )
+    return rows
+
+
+def _copy(s: ctypes.Structure) -> ctypes.Structure:
+    return type(s).from_buffer_copy(s)
+
+
+def joints_outlier_checks(
+    design: JointsDesign, lib: JointsLibrary, ref: ChannelsReference, y: np.ndarray, r: np.ndarray, k_max: int, tol: float
+) -> list[Check]:
+    """The planted outlier on each joint with a limit, after ``k_max`` clean samples of the
+    recorded ``y`` (K×J), ``r`` (K×J×(n+1)): fault 3 with the reference's τ and x̂ for the
+    substituted y (within ``tol`` relative to the clean run's range), rejects counted, a
+    clean sample then good; ``max_rejects`` outliers in a row, then the restart (fault 2)."""
+    name, rows = design.name, []
+    clean = lib.init(y[0])
+    taus, xs = [], []
+    for k in range(k_max):
+        taus.append(lib.step(clean, y[k], r[k]))
+        xs.append(lib.xhat(clean))
+    tau_scale = np.maximum(np.abs(np.array(taus)).max(axis=0), 1e-300)
+    x_scale = np.maximum(np.abs(np.array(xs)).max(axis=0), 1e-300)
+    as_c = lambda v: np.asarray(v, dtype=lib.dtype).astype(float)  # noqa: E731 - the inputs as the C reads them
+    for j, (d, at) in enumerate(zip(design.joints, _offsets(design))):
+        limit = d.spec.observer.innovation_limit
+        if limit is None:
+            continue
+        bad = as_c(y[k_max]).copy()
+        bad[j] = float(as_c(bad[j] + 4 * float(limit) + 1.0))  # beyond the limit whatever x^_j0 is near y_j
+        # one outlier: the reference's step with y_j replaced by x^_j0, from the C's state
+        c = _copy(clean)
+        held, last = lib.xhat(c), np.array(c.u[:], dtype=float)
+        seen = bad.copy()
+        seen[j] = held[at]
+        want = ref.state_from(held, last)
+        tau_want = ref.step(want, seen, as_c(r[k_max]))
+        tau = lib.step(c, bad, r[k_max])
+        dev = max(float((np.abs(tau - tau_want) / tau_scale).max()), float((np.abs(lib.xhat(c) - want.flat()) / x_scale).max()))
+        ok = c.fault == 3 and c.faults == 1 and c.rejects[j] == 1 and dev <= tol and np.array_equal(np.array(c.u[:]), tau)
+        lib.step(c, y[k_max + 1], r[k_max + 1])
+        ok = bool(ok and c.fault == 0 and c.rejects[j] == 0 and c.faults == 1)
+        rows.append(Check(name, f"outlier on joint {j}: y_{j} := x^_0, fault 3", dev, tol, ok, "the reference's tau, x^; rejects counted, then good"))
+        # max_rejects outliers in a row are rejected, the next restarts from y
+        c = _copy(clean)
+        ok = True
+        for _ in range(d.spec.observer.max_rejects):
+            lib.step(c, bad, r[k_max])
+            ok = ok and c.fault == 3
+        last = np.array(c.u[:])
+        tau = lib.step(c, bad, r[k_max])
+        want_x = np.zeros(lib.nx)
+        for i, a in enumerate(_offsets(design)):
+            want_x[a] = float(as_c(bad[i]))
+        ok = ok and np.array_equal(tau, last) and c.fault == 2 and np.array_equal(lib.xhat(c), want_x) and c.rejects[j] == 0
+        lib.step(c, bad, r[k_max])
+        ok = bool(ok and c.fault == 0 and c.rejects[j] == 0)
+        rows.append(
+            Check(name, f"{d.spec.observer.max_rejects} outliers in a row on joint {j}: restart", None, None, ok, "then y_j is taken: fault 2, then good")
+        )
     return rows

@@ -1,6 +1,6 @@
 """Compile and call a multi-joint controller's C (``templates/c99/joints.*.jinja``) through ctypes.
 
-The state is mirrored member by member (``xhat[NX]``, ``u[J]``, ``faults``, ``fault``) and
+The state is mirrored member by member (``c99_joints.joints_state_layout``) and
 its size checked against the compiler's ``sizeof``; arrays go in and out as numpy.
 """
 
@@ -16,6 +16,7 @@ import numpy as np
 
 from rftc.designer.errors import CheckFailed
 from rftc.designer.joints import JointsDesign
+from rftc.designer.targets.c99_joints import joints_state_layout
 from rftc.verification.cbuild import compile_shared
 
 _SIZEOF = (
@@ -36,7 +37,9 @@ class JointsLibrary:
         self.dtype = np.float32 if self.real is ctypes.c_float else np.float64
         self.lib = ctypes.CDLL(str(path))
         name = design.name
-        fields = [("xhat", self.real * self.nx), ("u", self.real * self.J), ("faults", ctypes.c_ulong), ("fault", ctypes.c_int)]
+        kinds = {"real": self.real, "unsigned long": ctypes.c_ulong, "int": ctypes.c_int}
+        sizes = {"NX": self.nx, "J": self.J}
+        fields = [(f.name, kinds[f.ctype] * f.count(sizes) if f.length else kinds[f.ctype]) for f in joints_state_layout(design)]
         self.State = type("JointsState", (ctypes.Structure,), {"_fields_": fields})
         sizeof = self.lib[f"{name}_sizeof_state"]
         sizeof.restype = ctypes.c_ulong

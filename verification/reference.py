@@ -284,7 +284,9 @@ class ReferenceController:
 # Per joint j the single joint's law (eq. 12) gives the commanded acceleration v_j (ψ0 = 1,
 # no saturation of v); the torque is τ = M0(q)·v, each τ_j saturated to its own bounds, and
 # joint j's observer (eq. 11, ψ0 = 1) is fed the applied acceleration a_j = (M0(q)⁻¹·τ)_j,
-# with q = y the measured positions. Sample order: predictor (τ_k from x̂_k, then x̂_{k+1}).
+# with q = y the measured positions. Sample order: the scheme's; predictor (τ_k from x̂_k,
+# then x̂_{k+1}) or current (backward Euler: x̂_k from y_k and a_{k−1} = M0(y_k)⁻¹·τ_{k−1},
+# then τ_k from x̂_k).
 # M0 is the spec's constant matrix, or the arm model's inertia(q) in SX at the measured q.
 # For J = 1 and M0 = 1/ψ0 these are the single joint's equations: u = v/ψ0 and ψ0·u.
 
@@ -325,14 +327,17 @@ class ChannelsReference:
     def __init__(self, design: JointsDesign, m0: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
         self.design, big_j, n = design, design.J, design.n
         self.scheme = design.joints[0].spec.codegen.scheme
-        if self.scheme not in EXPLICIT:
-            raise ValueError(f"the multi-joint reference takes {', '.join(EXPLICIT)}, not {self.scheme}")
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"the multi-joint reference takes {', '.join(SCHEMES)}, not {self.scheme}")
+        #: current order (backward Euler): x̂_k = Φ(x̂_{k−1}, y_k, a_{k−1}), a_{k−1} = M0(y_k)⁻¹·τ_{k−1}, then τ_k = law(x̂_k)
+        self.law_after_observe = SCHEMES[self.scheme].law_after_observe
         self.joints, offset = [], 0
         for d in design.joints:
             self.joints.append(_Channel(d.N, offset))
             offset += d.N
         nx = offset
         xhat, y, r, tau_in = ca.SX.sym("xhat", nx), ca.SX.sym("y", big_j), ca.SX.sym("r", big_j * (n + 1)), ca.SX.sym("tau", big_j)
+        u_prev = ca.SX.sym("u_prev", big_j)
         m = ca.SX(ca.DM(np.asarray(m0(np.zeros(big_j)), dtype=float))) if m0 is not None and _constant(m0, big_j) else None
         if m0 is not None and m is None:
             raise ValueError("m0 overrides M0 by a constant matrix only")
@@ -365,10 +370,14 @@ class ChannelsReference:
                 updates.append(observer_update(s, x_of(x, j), y[j], a[j], p))
             return ca.vertcat(*updates)
 
-        tau = law(xhat)
-        self._step = ca.Function("ref_joints_step", [xhat, y, r], [tau, observe(xhat, tau)])
-        self._law = ca.Function("ref_joints_law", [xhat, y, r], [tau])
+        if self.law_after_observe:
+            x_next = observe(xhat, u_prev)
+            self._step = ca.Function("ref_joints_step", [xhat, y, r, u_prev], [law(x_next), x_next])
+        else:
+            tau = law(xhat)
+            self._step = ca.Function("ref_joints_step", [xhat, y, r, u_prev], [tau, observe(xhat, tau)])
         updates.clear()
+        self._law = ca.Function("ref_joints_law", [xhat, y, r], [law(xhat)])
         self._observe = ca.Function("ref_joints_observe", [xhat, y, tau_in], [observe(xhat, tau_in)])
         self._m0 = ca.Function("ref_m0", [y], [m])
 
@@ -397,7 +406,7 @@ class ChannelsReference:
         if not (np.all(np.isfinite(y)) and np.all(np.isfinite(r))):
             s.fault, s.faults = 1, s.faults + 1
             return s.u.copy()
-        tau, x_next = self._step(s.flat(), np.asarray(y, dtype=float), np.asarray(r, dtype=float).ravel())
+        tau, x_next = self._step(s.flat(), np.asarray(y, dtype=float), np.asarray(r, dtype=float).ravel(), np.asarray(s.u, dtype=float))
         tau = np.array(tau, dtype=float).ravel()
         if not np.all(np.isfinite(tau)):
             s.fault, s.faults = 2, s.faults + 1

@@ -27,9 +27,34 @@ from fractions import Fraction
 from rftc.designer.joints import JointsDesign
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import get_scheme
-from rftc.designer.targets import BANNER_MARK
+from rftc.designer.targets import BANNER_MARK, StateField
 from rftc.designer.targets.c99 import _constants, pow_calls_per_step
-from rftc.designer.targets.c99_print import SCALARS, C99Printer, libm_names
+from rftc.designer.targets.c99_print import SCALARS, C99Printer, SolveFunction, libm_names
+
+#: ``NAME_state`` of a multi-joint design, member by member: the header declares it from
+#: :func:`joints_state_layout` and ``rftc.verification`` mirrors it in ctypes from it
+JOINTS_STATE = (
+    StateField("xhat", "real", "NX", "the joints' estimates, one block per joint (above)"),
+    StateField("u", "real", "J", "last applied torques (0 after init)"),
+    StateField("faults", "unsigned long", None, "non-finite samples seen since init"),
+    StateField("fault", "int", None, "1 if the last sample was non-finite, 2 if an estimate was (restarted)"),
+)
+#: the member a design with ``observer.innovation_limit`` on some joint appends
+REJECTS = StateField("rejects", "int", "J", "samples each joint's innovation limit rejected in a row")
+_GATED_FAULT = StateField("fault", "int", None, "1 if the last sample was non-finite, 2 if an estimate was (restarted), 3 if a y was rejected")
+
+
+def gated(design: JointsDesign) -> bool:
+    """True when some joint has ``observer.innovation_limit`` (outlier rejection, fault 3)."""
+    return any(d.spec.observer.innovation_limit is not None for d in design.joints)
+
+
+def joints_state_layout(design: JointsDesign) -> tuple[StateField, ...]:
+    """The members of ``NAME_state``: the fixed ones, then those the design's features add
+    (their offsets after the fixed ones, so a plain design's layout never changes)."""
+    if not gated(design):
+        return JOINTS_STATE
+    return (*JOINTS_STATE[:3], _GATED_FAULT, REJECTS)
 
 
 @dataclass(frozen=True)
@@ -52,6 +77,9 @@ class JointContext:
     rows: list[str]
     math_lines: list[str]  # the libm wrappers this joint's lines call (C99Printer.math_lines)
     libm_used: frozenset[str]  # the libm functions those wrappers call (C99Printer.used)
+    solve_functions: list[SolveFunction]  # the implicit stages' solves (none for explicit schemes)
+    gate: str  # the C test |y_j - x^_j0| > limit_j (observer.innovation_limit), or ""
+    max_rejects: int
 
 
 def joint_printer(design: JointsDesign, j: int) -> C99Printer:
@@ -70,6 +98,9 @@ def _joint(design: JointsDesign, j: int, offset: int) -> JointContext:
     consts = [(pr.constant("NX"), str(d.N))]
     consts += [(k, f"(({design.name}_real){v})") for k, v in _constants(d, pr) if not k.endswith("_INV_PSI0_")]
     ctrl = d.spec.controller
+    limit = d.spec.observer.innovation_limit
+    # x^_j0 as held before the step: s->xhat, not the law's or observer's slice
+    gate = "" if limit is None else f"{pr.call('fabs', f'y[{j}] - s->xhat[{offset}]')} > {pr.constant('INNOVATION_LIMIT')}"
     rows = [
         f"c_1..c_{d.n} = {', '.join(map(ff, d.c))}; rho_1..rho_{d.n} = {', '.join(map(ff, d.rho))}",
         f"l_1..l_{d.N} = {', '.join(map(ff, d.ell))}",
@@ -79,6 +110,8 @@ def _joint(design: JointsDesign, j: int, offset: int) -> JointContext:
         lo = "-inf" if ctrl.u_min is None else ff(ctrl.u_min)
         hi = "+inf" if ctrl.u_max is None else ff(ctrl.u_max)
         rows.append(f"tau_{j} in [{lo}, {hi}]")
+    if limit is not None:
+        rows.append(f"|y_{j} - x^_0| > {ff(limit)} rejects y_{j} (fault 3); {d.spec.observer.max_rejects} in a row restart")
     return JointContext(
         index=j,
         tag=pr.tag,
@@ -87,13 +120,16 @@ def _joint(design: JointsDesign, j: int, offset: int) -> JointContext:
         n=d.n,
         m=d.m,
         constants=consts,
-        rhs_lines=pr.rhs_lines(),
+        rhs_lines=pr.rhs_lines() if scheme.evaluations else [],
         law_lines=pr.law_lines(scaled=False),
         update_lines=pr.update_lines(scheme),
+        solve_functions=pr.solve_functions(scheme),
         u_min=None if ctrl.u_min is None else pr.constant("U_MIN"),
         u_max=None if ctrl.u_max is None else pr.constant("U_MAX"),
         kind="linear GPIO + GPI (eq. 21)" if d.is_linear else "FTSO (eq. 11) + FTOF law (eq. 12)",
         rows=rows,
+        gate=gate,
+        max_rejects=d.spec.observer.max_rejects,
         math_lines=pr.math_lines(),  # after every line above is printed
         libm_used=pr.used(),
     )
@@ -209,15 +245,15 @@ def render_context(design: JointsDesign) -> Mapping[str, object]:
     pows = sum(pow_calls_per_step(d) for d in design.joints)
     trig = [f"{fn}{sc.suffix}" for fn in ("sin", "cos") if any(f"{fn}{sc.suffix}(" in line for line in inertia.model_lines)]
     libm = [*libm_names(sc, frozenset().union(*(jt.libm_used for jt in joints))), *trig]
-    members = [
-        (f"{design.name}_real xhat[{design.name.upper()}_NX];", "the joints' estimates, one block per joint (above)"),
-        (f"{design.name}_real u[{design.name.upper()}_J];", "last applied torques (0 after init)"),
-        ("unsigned long faults;", "non-finite samples seen since init"),
-        ("int fault;", "1 if the last sample was non-finite, 2 if an estimate was (restarted)"),
-    ]
+    members = []
+    for f in joints_state_layout(design):
+        ctype = f"{design.name}_real" if f.ctype == "real" else f.ctype
+        members.append((f"{ctype} {f.name}{'' if f.length is None else f'[{design.name.upper()}_{f.length}]'};", f.doc))
     width = max(len(d) for d, _ in members)
     return {
         "state_lines": [f"{d.ljust(width)} /* {doc} */" for d, doc in members],
+        "gated": gated(design),
+        "law_after_observe": scheme.law_after_observe,
         "name": design.name,
         "upper": design.name.upper(),
         "J": design.J,
