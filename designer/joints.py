@@ -286,9 +286,10 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
 
 
 def validate_joints(spec: JointsSpec) -> JointsSpec:
-    """The rules across joints (also after an override of codegen): ``spec`` unchanged."""
-    if spec.joints[0].codegen.tunable:
-        raise SpecError("codegen.tunable", "is single-joint for now: a multi-joint design's gains are compiled in", list(spec.joints[0].codegen.tunable))
+    """The rules across joints (also after an override of codegen): ``spec`` unchanged.
+
+    None is left: ``codegen`` is shared and each joint's parse checks it for that joint
+    (``codegen.tunable`` against the joint's own poles, the scheme against the tunable list)."""
     return spec
 
 

@@ -99,9 +99,9 @@ def test_input_gain_is_refused_beside_joints():
     assert e.field == "plant.input_gain"
 
 
-def test_tunable_gains_are_refused_for_now():
-    data = doc(codegen={"tunable": ["observer.bandwidth"]})
-    assert error_of(data).field == "codegen.tunable"
+def test_tunable_gains_are_every_joints():
+    spec = parse_joints_spec(doc(codegen={"tunable": ["observer.bandwidth"]}))
+    assert [j.codegen.tunable for j in spec.joints] == [("observer.bandwidth",), ("observer.bandwidth",)]
 
 
 def test_the_implicit_scheme_is_every_joints():

@@ -16,7 +16,7 @@ import numpy as np
 
 from rftc.designer.errors import CheckFailed
 from rftc.designer.joints import JointsDesign
-from rftc.designer.targets.c99_joints import joints_state_layout
+from rftc.designer.targets.c99_joints import joints_state_layout, state_sizes
 from rftc.verification.cbuild import compile_shared
 
 _SIZEOF = (
@@ -28,9 +28,10 @@ _SIZEOF = (
 class JointsLibrary:
     """One compiled multi-joint controller."""
 
-    def __init__(self, path: Path, design: JointsDesign, strict: bool = True) -> None:
-        """Load ``path``; ``strict``: a state layout other than the documented one raises (else ``layout_ok``)."""
-        self.design = design
+    def __init__(self, path: Path, design: JointsDesign, strict: bool = True, setup: tuple[tuple[str, float], ...] = ()) -> None:
+        """Load ``path``; ``strict``: a state layout other than the documented one raises (else ``layout_ok``);
+        ``setup``: (setter, value) pairs of a ``codegen.tunable`` C (``arm_set_j1_observer_bandwidth``), made after every init."""
+        self.design, self.setup = design, setup
         self.J, self.n = design.J, design.n
         self.nx = sum(d.N for d in design.joints)
         self.real = ctypes.c_float if design.joints[0].spec.codegen.scalar == "float" else ctypes.c_double
@@ -38,7 +39,7 @@ class JointsLibrary:
         self.lib = ctypes.CDLL(str(path))
         name = design.name
         kinds = {"real": self.real, "unsigned long": ctypes.c_ulong, "int": ctypes.c_int}
-        sizes = {"NX": self.nx, "J": self.J}
+        sizes = state_sizes(design)
         fields = [(f.name, kinds[f.ctype] * f.count(sizes) if f.length else kinds[f.ctype]) for f in joints_state_layout(design)]
         self.State = type("JointsState", (ctypes.Structure,), {"_fields_": fields})
         sizeof = self.lib[f"{name}_sizeof_state"]
@@ -71,6 +72,11 @@ class JointsLibrary:
     def init(self, y0: np.ndarray) -> ctypes.Structure:
         s = self.State()
         self._init(ctypes.byref(s), self._in(y0))
+        for setter, value in self.setup:
+            fn = self.lib[setter]
+            fn.restype, fn.argtypes = ctypes.c_int, [ctypes.c_void_p, self.real]
+            if fn(ctypes.byref(s), value):
+                raise CheckFailed(f"{setter}({value!r}) refused the value (code {fn(ctypes.byref(s), value)}): the gains are kept")
         return s
 
     def step(self, s: ctypes.Structure, y: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -125,8 +131,8 @@ def compile_joints_library(files: dict[str, str], design: JointsDesign, folder: 
         return compile_shared([root / f"{name}.c", extra], [root], root / f"lib{name}.so")
 
 
-def build_joints_library(files: dict[str, str], design: JointsDesign, folder: Path | None = None) -> JointsLibrary:
+def build_joints_library(files: dict[str, str], design: JointsDesign, folder: Path | None = None, setup: tuple[tuple[str, float], ...] = ()) -> JointsLibrary:
     """Write ``files``, compile, load; in ``folder`` when given (kept), else in a temporary
     folder removed once the library is loaded (a loaded library outlives its file)."""
     with controller_folder(files, design, folder, "rftc-joints-") as root:
-        return JointsLibrary(compile_joints_library(files, design, root), design)
+        return JointsLibrary(compile_joints_library(files, design, root), design, setup=setup)

@@ -29,6 +29,7 @@ from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import get_scheme
 from rftc.designer.targets import BANNER_MARK, StateField
 from rftc.designer.targets.c99 import _constants, pow_calls_per_step
+from rftc.designer.targets.c99_joints_tune import TUNABLE_STATE, joints_tunable_c
 from rftc.designer.targets.c99_print import SCALARS, C99Printer, SolveFunction, libm_names
 
 #: ``NAME_state`` of a multi-joint design, member by member: the header declares it from
@@ -44,6 +45,12 @@ REJECTS = StateField("rejects", "int", "J", "samples each joint's innovation lim
 _GATED_FAULT = StateField("fault", "int", None, "1 if the last sample was non-finite, 2 if an estimate was (restarted), 3 if a y was rejected")
 
 
+def _size(design: JointsDesign, length: str) -> str:
+    """A member's size in the header: ``NAME_NX``, ``NAME_J``, ``NAME_J * NAME_N``, ``NAME_NP``."""
+    upper = design.name.upper()
+    return f"{upper}_J * {upper}_N" if length == "JN" else f"{upper}_{length}"
+
+
 def gated(design: JointsDesign) -> bool:
     """True when some joint has ``observer.innovation_limit`` (outlier rejection, fault 3)."""
     return any(d.spec.observer.innovation_limit is not None for d in design.joints)
@@ -51,10 +58,15 @@ def gated(design: JointsDesign) -> bool:
 
 def joints_state_layout(design: JointsDesign) -> tuple[StateField, ...]:
     """The members of ``NAME_state``: the fixed ones, then those the design's features add
-    (their offsets after the fixed ones, so a plain design's layout never changes)."""
-    if not gated(design):
-        return JOINTS_STATE
-    return (*JOINTS_STATE[:3], _GATED_FAULT, REJECTS)
+    (their offsets after the fixed ones, so a plain design's layout never changes). Sizes:
+    ``NX``, ``J``, ``JN`` (J·n) and ``NP`` (J × the tunable parameters)."""
+    out = JOINTS_STATE if not gated(design) else (*JOINTS_STATE[:3], _GATED_FAULT, REJECTS)
+    return out + TUNABLE_STATE if design.joints[0].spec.codegen.tunable else out
+
+
+def state_sizes(design: JointsDesign) -> dict[str, int]:
+    """The sizes :func:`joints_state_layout` names, as numbers."""
+    return {"NX": sum(d.N for d in design.joints), "J": design.J, "JN": design.J * design.n, "NP": design.J * len(design.joints[0].spec.codegen.tunable)}
 
 
 @dataclass(frozen=True)
@@ -94,6 +106,7 @@ def joint_printer(design: JointsDesign, j: int) -> C99Printer:
 def _joint(design: JointsDesign, j: int, offset: int) -> JointContext:
     d = design.joints[j]
     pr = joint_printer(design, j)
+    pr.ell = "L"  # codegen.tunable: the joint's block of s->ell, handed to its observer
     scheme = get_scheme(d.spec.codegen.scheme)
     consts = [(pr.constant("NX"), str(d.N))]
     consts += [(k, f"(({design.name}_real){v})") for k, v in _constants(d, pr) if not k.endswith("_INV_PSI0_")]
@@ -248,12 +261,13 @@ def render_context(design: JointsDesign) -> Mapping[str, object]:
     members = []
     for f in joints_state_layout(design):
         ctype = f"{design.name}_real" if f.ctype == "real" else f.ctype
-        members.append((f"{ctype} {f.name}{'' if f.length is None else f'[{design.name.upper()}_{f.length}]'};", f.doc))
+        members.append((f"{ctype} {f.name}{'' if f.length is None else f'[{_size(design, f.length)}]'};", f.doc))
     width = max(len(d) for d, _ in members)
     return {
         "state_lines": [f"{d.ljust(width)} /* {doc} */" for d, doc in members],
         "gated": gated(design),
         "law_after_observe": scheme.law_after_observe,
+        "tune": joints_tunable_c(design),
         "name": design.name,
         "upper": design.name.upper(),
         "J": design.J,

@@ -118,6 +118,8 @@ class C99Printer:
         self.tag = design.name
         self.estimate = "s->xhat"
         self.nx_macro = f"{design.name.upper()}_NX"
+        #: the observer gains the update hands the right-hand side with ``codegen.tunable``
+        self.ell = "s->ell"
         self._used: set[str] = set()
 
     def literal(self, value: Fraction | int | float, what: str = "a constant") -> str:
@@ -256,7 +258,7 @@ class C99Printer:
         lines = [f"{name}_real {', '.join(f'{v}[{nx}]' for v in scheme.scratch)};"]
         for s in scheme.update:
             if isinstance(s, Evaluate):
-                lines.append(f"{self.tag}_rhs_({self._vector(s.at)}, y, u, {s.out}{', s->ell' if self.design.spec.codegen.tunable else ''});")
+                lines.append(f"{self.tag}_rhs_({self._vector(s.at)}, y, u, {s.out}{f', {self.ell}' if self.design.spec.codegen.tunable else ''});")
             elif isinstance(s, Solve):
                 lines.append(f"{self.solve_name(s.step)}({self._vector(s.at)}, y, u, {s.out});")
             elif isinstance(s, Assign):
