@@ -19,6 +19,7 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsDesign, derive_joints, load_any_spec, validate_joints
+from rftc.designer.joints_at import joints_at_values
 from rftc.designer.spec import Spec, load_spec
 from rftc.designer.spec_at import at_values
 from rftc.designer.targets.cortex_m4f import Board
@@ -171,15 +172,14 @@ def verify(
     that uses no CPU is stopped at ``c_child.wall_backstop`` of it in wall-clock time).
     ``board``: run the C on this Cortex-M board too (processor-in-the-loop, ``pil_checks``).
     A multi-joint design (J > 1) gets the same checks that have a meaning for J joints
-    (``checks.verify_joints_design``) on the rig's arm; ``pool`` and ``settings`` do not
-    apply to it (its C has no setters).
+    (``checks.verify_joints_design``) on the rig's arm; ``pool`` does not apply to it, and
+    its ``settings`` keys name the joint (``joint.1.observer.bandwidth``; without
+    ``joint.<j>.``, every joint's: ``rftc.designer.joints_at``).
     """
     from rftc.verification.pool import call, shared
 
     if isinstance(design, JointsDesign):
-        if settings:
-            raise SpecError("--set", "must name a parameter of codegen.tunable (none: a multi-joint design's gains are compiled in)", next(iter(settings)))
-        return verify_joints(design, c_files, c_dir, experiment, time_limit)
+        return verify_joints(design, c_files, c_dir, experiment, time_limit, settings)
 
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp:
         tasks = verify_tasks(design, Path(tmp), c_files, c_dir, experiment, settings, time_limit, board)
@@ -188,7 +188,12 @@ def verify(
 
 
 def verify_joints(
-    design: JointsDesign, c_files: CFiles | None = None, c_dir: Path | None = None, experiment: int = 1, time_limit: float | None = None
+    design: JointsDesign,
+    c_files: CFiles | None = None,
+    c_dir: Path | None = None,
+    experiment: int = 1,
+    time_limit: float | None = None,
+    settings: dict[str, Fraction] | None = None,
 ) -> list[VerificationReport]:
     """:func:`verify` of a multi-joint design: the design's and the baseline's C (from
     ``c_dir`` where ``NAME.h``/``NAME.c`` are there, else ``c_files``, else generated) against
@@ -201,13 +206,15 @@ def verify_joints(
     if getattr(design.spec.rig, "kind", None) != "arm":
         raise SpecError("rig.kind", 'a multi-joint verify runs on [rig] kind = "arm"', getattr(design.spec.rig, "kind", None))
     check_run(design)
+    # the design and its baseline at the settings (before anything is compiled: a bad key is exit 2)
+    chosen = [(d, *joints_at_values(d.spec, settings or {})) for d in (design, design.baseline())]
     ts = float(design.spec.ts)
     samples = 2 * int(round(CLOSED_LOOP_S / ts))
     r = rig_references(design, samples)
     loads = rig_loads(design, samples) if experiment == 2 else None
     plant = ideal_plant(design)
     reports = []
-    for d in (design, design.baseline()):
+    for d, at, setup in chosen:
         source = "generated"
         if c_dir is not None and (Path(c_dir) / f"{d.name}.h").is_file() and (Path(c_dir) / f"{d.name}.c").is_file():
             files = {f"{d.name}.{ext}": (Path(c_dir) / f"{d.name}.{ext}").read_text() for ext in ("h", "c")}
@@ -216,7 +223,8 @@ def verify_joints(
             files = dict(c_files[d.name])
         else:
             files = {k: v for k, v in generate_files(d).items() if isinstance(v, str)}
-        report = verify_joints_design(d, files, r, loads, plant, time_limit)
+        reference = derive_joints(at).require_certified("--set") if setup else d
+        report = verify_joints_design(reference, files, r, loads, plant, time_limit, setup)
         report.source = source
         reports.append(report)
     return reports

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 from rftc.designer.errors import EXIT_CHECK_FAILED, EXIT_OK, SpecError
 from rftc.designer.joints import JointsDesign
+from rftc.designer.joints_at import joints_at_values
 from rftc.designer.numbers import parse_number
 from rftc.designer.spec_at import at_values
 from rftc.designer.targets.cortex_m4f import BOARDS, Board
@@ -51,7 +52,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         help="a codegen.tunable build: set PARAMETER (e.g. observer.bandwidth) to VALUE in the C after every init, "
-        "and check it against the reference of the spec regenerated at VALUE (repeatable)",
+        "and check it against the reference of the spec regenerated at VALUE (repeatable); for a multi-joint design "
+        "joint.J.PARAMETER sets joint J's (e.g. joint.1.observer.bandwidth), PARAMETER alone every joint's",
     )
     p.add_argument(
         "--target",
@@ -215,18 +217,14 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: f
     a crash, abort or hang of the C is one line and exit 1), as one table."""
     from rftc.verification.joints_experiments import CLOSED_LOOP_S
 
-    if args.target is not None:
-        raise SpecError("--target", "runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)
-    if args.set:
-        # a malformed pair gets its own message first; a well-formed one has nothing to set
-        key = next(iter(parse_settings(args.set)))
-        raise SpecError("--set", "must name a parameter of codegen.tunable (none: a multi-joint design's gains are compiled in)", key)
+    settings = parse_settings(args.set)
+    joints_at_values(design.spec, settings)  # bad keys or values: exit 2 before anything runs
     if args.target is not None:
         raise SpecError("--target", "runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)
     c_dir = None
     if args.c_dir is not None:
         c_dir = readable_c_dir(Path(args.c_dir), design.name)
-    reports = verify(design, c_dir=c_dir, experiment=args.experiment, time_limit=time_limit)
+    reports = verify(design, c_dir=c_dir, experiment=args.experiment, time_limit=time_limit, settings=settings)
     ts = float(design.spec.ts)
     samples = 2 * int(round(CLOSED_LOOP_S / ts))
     loads = ", loads on" if args.experiment == 2 else ""

@@ -12,6 +12,7 @@ import dataclasses
 import math
 import shutil
 from fractions import Fraction as F
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,10 +20,12 @@ from c_harness import STRICT, run
 from joint_docs import BASE, design
 from test_joints_c import REPLAY_TOL, recorded
 
+from rftc.cli import main
 from rftc.designer.codegen import generate_files
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import derive_joints, parse_joints_spec
 from rftc.designer.joints_at import joints_at_values, per_joint_settings
+from rftc.pipeline import certified_any, verify
 from rftc.verification.files import write_tree
 from rftc.verification.joints_c import build_joints_library
 from rftc.verification.joints_loop import replay
@@ -160,3 +163,44 @@ def test_strict_gcc_and_clang_with_setters(tmp_path, scalar):
         run([cc, *STRICT, "example_main.c", "arm.c", "-o", f"example-{cc}", "-lm"], cwd=tmp_path)
         run([cc, *STRICT, "probe.c", "arm.c", "-o", f"probe-{cc}", "-lm"], cwd=tmp_path)
         run([f"./probe-{cc}"], cwd=tmp_path)
+
+
+ARM_SPEC = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
+
+
+def _arm_tunable(tmp_path) -> Path:
+    text = ARM_SPEC.read_text().replace('scheme = "euler"', 'scheme = "euler"\ntunable = ["observer.bandwidth", "controller.bandwidth"]')
+    path = tmp_path / "arm.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.slow
+def test_verify_set_checks_the_setters_against_the_regenerated_design(tmp_path):
+    spec = _arm_tunable(tmp_path)
+    design_ = certified_any(str(spec))
+    settings = {"joint.0.controller.bandwidth": F(50)}
+    reports = verify(design_, settings=settings, time_limit=120)
+    assert all(r.passed for r in reports), [c for r in reports for c in r.checks if not c.passed]
+    # planted: joint 0's controller setter stores nothing, so the C keeps omega_c = 60
+    files = {d.name: {k: v for k, v in generate_files(d).items() if isinstance(v, str)} for d in (design_, design_.baseline())}
+    for d in files:
+        before = files[d][f"{d}.c"]
+        files[d][f"{d}.c"] = before.replace("s->c[0 + j] = g[j];", "(void)g;")
+        assert files[d][f"{d}.c"] != before
+    reports = verify(design_, c_files=files, settings=settings, time_limit=120)
+    assert not any(r.passed for r in reports)
+
+
+@pytest.mark.parametrize(
+    ("key", "message"),
+    [
+        ("joint.2.observer.bandwidth=1", "--set: must name a joint 0..1"),
+        ("joint.1.observer.damping=1", "--set: joint 1: must name a parameter of codegen.tunable"),
+        ("joint.1.observer.bandwidth=0", "--set: joint 1: observer.bandwidth must be > 0"),
+    ],
+)
+def test_verify_set_of_a_bad_key_is_exit_2_naming_the_rule(tmp_path, capsys, key, message):
+    assert main(["verify", str(_arm_tunable(tmp_path)), "--set", key]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err

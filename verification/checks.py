@@ -445,7 +445,7 @@ FLOAT_OUTLIER_TOL = 1e-5
 
 
 def _arm_files(c: JointsCompiled, design: JointsDesign) -> tuple[JointsLibrary, JointsCLoop]:
-    return JointsLibrary(c.library, design, strict=False), JointsCLoop.load(c.loop, design, c.plant)
+    return JointsLibrary(c.library, design, strict=False, setup=c.setup), JointsCLoop.load(c.loop, design, c.plant)
 
 
 @dataclass(frozen=True)
@@ -456,6 +456,7 @@ class JointsCompiled:
     loop: Path
     plant: Plant
     seconds: float  # time limit of one child
+    setup: tuple[tuple[str, float], ...] = ()  # codegen.tunable setters made after every init (rftc verify --set)
 
     def call(self, design: JointsDesign, check: str, fn: Callable[[JointsLibrary, JointsCLoop], T]) -> T:
         """``fn(library, loop)`` in a child that loads both (``c_child``); ``check`` names it in an error."""
@@ -463,12 +464,20 @@ class JointsCompiled:
 
 
 def verify_joints_design(
-    design: JointsDesign, files: dict[str, str], r: np.ndarray, loads: np.ndarray | None, plant: Plant, time_limit: float | None = None
+    design: JointsDesign,
+    files: dict[str, str],
+    r: np.ndarray,
+    loads: np.ndarray | None,
+    plant: Plant,
+    time_limit: float | None = None,
+    setup: tuple[tuple[str, float], ...] = (),
 ) -> VerificationReport:
     """Every check of ``verify_design`` that has a meaning for J joints, on the C in ``files``
     against the reference of eq. 20 (``reference.ChannelsReference``), on ``plant`` (the rig's arm with
     an ideal sensor) over the references ``r`` (K×J×(n+1)) and ``loads``. Each check that
-    calls the C runs in its own child (``c_child``)."""
+    calls the C runs in its own child (``c_child``). ``setup``: the setter calls
+    (``designer.joints_at``) made after every init of a ``codegen.tunable`` C, ``design``
+    then being the design at those values (``rftc verify --set``)."""
     from rftc.verification.joints_experiments import CLOSED_LOOP_TOL
 
     name, ts = design.name, float(design.spec.ts)
@@ -487,7 +496,7 @@ def verify_joints_design(
     with tempfile.TemporaryDirectory(prefix="rftc-jc-") as tmp:
         start = time.perf_counter()
         compiled = JointsCompiled(
-            compile_joints_library(files, design, Path(tmp) / "lib"), compile_loop(files, design, plant, Path(tmp) / "loop"), plant, seconds
+            compile_joints_library(files, design, Path(tmp) / "lib"), compile_loop(files, design, plant, Path(tmp) / "loop", setup), plant, seconds, setup
         )
         report.timings["C build"] = time.perf_counter() - start
         layout, orders = compiled.call(design, "load", lambda lib, loop: (lib.layout_ok, lib.c_orders))
@@ -518,7 +527,14 @@ def verify_joints_design(
         report.checks += [
             _row(name, "replay tau, one sample", rep.tau, JOINTS_REPLAY_TOL, "rel. to max|tau_j|"),
             _row(name, "replay x^, one sample", rep.xhat, JOINTS_REPLAY_TOL, "rel. to max per component"),
-            _row(name, "replay free-running tau, x^", free_dev, DOUBLE.free if _real_of(design) == "double" else None, "rel. to max"),
+            _within_spread(
+                name,
+                "replay free-running tau, x^",
+                free_dev,
+                DOUBLE.free if _real_of(design) == "double" else None,
+                "rel. to max",
+                lambda: _joints_free_spread(ref, y_c, r_c, ref_free),
+            ),
             _row(name, "closed loop max|q_C - q_ref|", float(np.abs(run.q - ref_run.q).max()), CLOSED_LOOP_TOL * amplitude, "rad; ideal sensor"),
             _row(name, "closed loop error band", max(band_deviation(a, b) for a, b in zip(ref_bands, bands)), DOUBLE.band, "rel.; worst joint; second half"),
         ]
@@ -543,7 +559,7 @@ def _sensed_row(design: JointsDesign, files: dict[str, str], r: np.ndarray, load
     sensed = arm_plant(design.spec.rig, float(design.spec.ts), SUBSTEPS)
     noise = noise_sequence(design.spec.rig.sensor, r.shape[0], design.J)
     with tempfile.TemporaryDirectory(prefix="rftc-jcs-") as tmp:
-        loop_path = compile_loop(files, design, sensed, Path(tmp))
+        loop_path = compile_loop(files, design, sensed, Path(tmp), compiled.setup)
         run = run_in_child(
             f"{design.name}: check 'closed loop with the sensor'",
             compiled.seconds,
@@ -552,6 +568,19 @@ def _sensed_row(design: JointsDesign, files: dict[str, str], r: np.ndarray, load
     half = slice(r.shape[0] // 2, None)
     dev = max(band_deviation(b, (float(e.min()), float(e.max()))) for b, e in zip(ref_bands, run.error[half].T))
     return _row(design.name, f"band with the {design.spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands")
+
+
+def _joints_free_spread(ref: ChannelsReference, y: np.ndarray, r: np.ndarray, base: tuple[np.ndarray, np.ndarray]) -> float:
+    """The reference's own round-off spread of a free run (the single joint's ``Spread``
+    for J joints): its free runs on y moved by one unit in the last place either way,
+    the largest pairwise deviation in the measure of the free-running row. A design whose
+    observer amplifies the last bit of y this much cannot be held to a fixed bound."""
+    runs = [base] + [_reference_free_run(ref, y * (1 + sign * np.finfo(float).eps), r) for sign in (1, -1)]
+    worst = 0.0
+    for i, a in enumerate(runs):
+        for b in runs[i + 1 :]:
+            worst = max(worst, float(max_rel(a[0], b[0], np.abs(b[0]).max(axis=0)).max()), float(max_rel(a[1], b[1], np.abs(b[1]).max(axis=0)).max()))
+    return worst
 
 
 def _reference_free_run(ref: ChannelsReference, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -44,12 +44,13 @@ class ArmRun:
         return self.q - self.r[:, :, 0]
 
 
-def compile_loop(files: dict[str, str], design: JointsDesign, plant: Plant, folder: Path) -> Path:
-    """The controller's C (``files``) and the plant's in one shared object in ``folder``, not loaded."""
+def compile_loop(files: dict[str, str], design: JointsDesign, plant: Plant, folder: Path, setup: tuple[tuple[str, float], ...] = ()) -> Path:
+    """The controller's C (``files``) and the plant's in one shared object in ``folder``, not loaded;
+    ``setup``: (setter, value) calls of a ``codegen.tunable`` C made after init (``rftc verify --set``)."""
     with controller_folder(files, design, folder, "rftc-jloop-") as root:
         name = design.name
         obj, plant_dir = plant_object(plant.model)  # the plant's C, compiled once per model and process
-        driver = render("harness/joints_driver.c.jinja", p=name, u=name.upper(), channels=design.J, delay=plant.model.sensor.delay)
+        driver = render("harness/joints_driver.c.jinja", p=name, u=name.upper(), channels=design.J, delay=plant.model.sensor.delay, setup=setup)
         (root / "rftc_jdriver.c").write_text(driver)
         return compile_shared([root / f"{name}.c", obj, root / "rftc_jdriver.c"], [root, plant_dir], root / f"libloop_{name}.so")
 
