@@ -7,21 +7,17 @@ module only looks one up and renders its templates with its context.
 from __future__ import annotations
 
 from rftc.designer.design import Design
-from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsDesign
-from rftc.designer.targets import get_target
+from rftc.designer.targets import get_joint_target, get_target
 from rftc.designer.templating import render
 
 
 def generate_joint_files(design: JointsDesign, target: str = "c99") -> dict[str, str]:
-    """The C99 of a multi-joint design (``rftc.designer.targets.c99_joints``); the other
-    targets wrap a single-joint API and refuse it."""
-    from rftc.designer.targets import c99_joints
-
-    if target != "c99":
-        raise SpecError("target", "multi-joint designs (plant.joints) are generated for c99 only", target)
-    context = c99_joints.render_context(design)
-    return {out.format(name=design.name): render(f"c99/{tpl}", template=tpl, **context) for tpl, out in c99_joints.ARTIFACTS}
+    """The files of a multi-joint design for ``target`` (its ``JointTarget``: c99's is
+    ``rftc.designer.targets.c99_joints``); a target without one is a SpecError (exit 2)."""
+    chosen = get_joint_target(target)
+    context = chosen.context(design)
+    return {out.format(name=design.name): render(f"{chosen.templates}/{tpl}", template=tpl, **context) for tpl, out in chosen.artifacts}
 
 
 def generate_files(design: Design | JointsDesign, target: str = "c99") -> dict[str, str]:

@@ -99,7 +99,7 @@ def test_design_json_and_refusals(capsys):
     assert data["joints"] == 2 and data["inertia"]["kind"] == "model" and len(data["per_joint"]) == 2
     assert data["per_joint"][0]["controller"]["gains"] == ["3600", "120"]
     assert main(["generate", str(EXAMPLE), "-o", "/nonexistent/never", "--target", "python"]) == 2
-    assert "c99 only" in capsys.readouterr().err
+    assert "not yet for python" in capsys.readouterr().err
     assert main(["sweep", str(EXAMPLE), "-o", "/nonexistent/never", "--vary", "sensor.bits=8"]) == 2
     assert "plant.joints" in capsys.readouterr().err
 

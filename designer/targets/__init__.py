@@ -14,7 +14,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import lru_cache
-from typing import Protocol
+from typing import Any, Protocol
 
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
@@ -79,6 +79,19 @@ class Target:
     state_layout: tuple[StateField, ...] = ()
 
 
+@dataclass(frozen=True)
+class JointTarget:
+    """A target's form for a multi-joint design (``rftc.designer.joints.JointsDesign``):
+    a module lists them in ``JOINT_TARGETS``, by the name of the target they extend.
+
+    ``context`` maps a JointsDesign to the mapping its templates are rendered with."""
+
+    name: str
+    templates: str
+    artifacts: tuple[tuple[str, str], ...]
+    context: Callable[[Any], Mapping[str, object]]
+
+
 #: The installed name of this package. Target modules are imported under it even when this
 #: file is loaded by path (``pytest --doctest-modules designer/``), so that no target
 #: module runs twice under two names.
@@ -94,6 +107,36 @@ def _registry() -> dict[str, Target]:
         for target in getattr(module, "TARGETS", (single,) if single is not None else ()):
             found[target.name] = target
     return dict(sorted(found.items()))
+
+
+@lru_cache(maxsize=1)
+def _joint_registry() -> dict[str, JointTarget]:
+    _registry()  # imports every target module
+    found: dict[str, JointTarget] = {}
+    for info in pkgutil.iter_modules(__path__):
+        module = importlib.import_module(f"{_PACKAGE}.{info.name}")
+        for target in getattr(module, "JOINT_TARGETS", ()):
+            found[target.name] = target
+    return dict(sorted(found.items()))
+
+
+def get_joint_target(name: str) -> JointTarget:
+    """The multi-joint form of target ``name``; a SpecError (exit 2) naming those there are.
+
+    Examples
+    --------
+    >>> get_joint_target("c99").artifacts[0]
+    ('joints.h.jinja', '{name}.h')
+    >>> get_joint_target("fortran")
+    Traceback (most recent call last):
+    ...
+    rftc.designer.errors.SpecError: target: must be one of c99, cortex-m4f, cortex-m7, fmu, python, got fortran
+    """
+    get_target(name)  # an unknown name: the choices of every design
+    joints = _joint_registry()
+    if name not in joints:
+        raise SpecError("target", f"multi-joint designs (plant.joints) are generated for {', '.join(joints)} (not yet for {name})", name)
+    return joints[name]
 
 
 def target_names() -> tuple[str, ...]:

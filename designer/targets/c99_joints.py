@@ -27,7 +27,7 @@ from fractions import Fraction
 from rftc.designer.joints import JointsDesign
 from rftc.designer.numbers import format_fraction as ff
 from rftc.designer.schemes import get_scheme
-from rftc.designer.targets import BANNER_MARK, StateField
+from rftc.designer.targets import BANNER_MARK, JointTarget, StateField
 from rftc.designer.targets.c99 import _constants, pow_calls_per_step
 from rftc.designer.targets.c99_joints_tune import TUNABLE_STATE, joints_tunable_c
 from rftc.designer.targets.c99_print import SCALARS, C99Printer, SolveFunction, libm_names
@@ -299,3 +299,6 @@ ARTIFACTS = (
     ("makefile.mk.jinja", "Makefile"),
     ("cmakelists.txt.jinja", "CMakeLists.txt"),
 )
+
+#: the c99 target's form for J joints (``rftc.designer.targets.get_joint_target``)
+JOINT_TARGETS = (JointTarget("c99", "c99", ARTIFACTS, render_context),)

@@ -16,7 +16,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 
 from rftc.designer.design import Design
-from rftc.designer.targets import Target
+from rftc.designer.joints import JointsDesign
+from rftc.designer.targets import JointTarget, Target, c99_joints
 from rftc.designer.targets.c99 import EXTRA_WARNINGS, STATE_LAYOUT, render_context
 from rftc.designer.targets.c99_print import C99Printer
 
@@ -88,21 +89,49 @@ BOARDS: dict[str, Board] = {
 
 def _context(board: Board) -> Callable[[Design], Mapping[str, object]]:
     def context(design: Design) -> Mapping[str, object]:
-        return {
-            **asdict(render_context(design)),
-            "cc": board.cc,
-            "size": board.size,
-            "cpu_flags": " ".join(board.cpu_flags),
-            "cflags": " ".join(board.cflags),
-            "ldflags": " ".join(board.ldflags),
-            "linker_script": board.linker_script,
-            "qemu": " ".join(board.qemu_run),
-            "machine": board.machine,
-            "image": board.image,
-            "core_short": board.short,
-        }
+        return {**asdict(render_context(design)), **_board_words(board)}
 
     return context
+
+
+def _board_words(board: Board) -> dict[str, str]:
+    return {
+        "cc": board.cc,
+        "size": board.size,
+        "cpu_flags": " ".join(board.cpu_flags),
+        "cflags": " ".join(board.cflags),
+        "ldflags": " ".join(board.ldflags),
+        "linker_script": board.linker_script,
+        "qemu": " ".join(board.qemu_run),
+        "machine": board.machine,
+        "image": board.image,
+        "core_short": board.short,
+    }
+
+
+def _joints_context(board: Board) -> Callable[[JointsDesign], Mapping[str, object]]:
+    def context(design: JointsDesign) -> Mapping[str, object]:
+        return {**c99_joints.render_context(design), **_board_words(board)}
+
+    return context
+
+
+def board_joint_target(board: Board) -> JointTarget:
+    """The multi-joint form of a board's target: the multi-joint C99 (``c99_joints``), its
+    example, the cross build and the QEMU board, as for one joint."""
+    return JointTarget(
+        name=board.target,
+        templates="cortex_m4f",
+        artifacts=(
+            ("joints.h.jinja", "{name}.h"),
+            ("joints.c.jinja", "{name}.c"),
+            ("joints_example.c.jinja", "example_main.c"),
+            ("startup.c.jinja", "startup.c"),
+            ("linker_script.ld.jinja", board.linker_script),
+            ("makefile.mk.jinja", "Makefile"),
+        ),
+        context=_joints_context(board),
+    )
 
 
 def board_target(board: Board) -> Target:
@@ -128,3 +157,5 @@ def board_target(board: Board) -> Target:
 #: every board's target (the registry reads TARGETS); TARGET is the Cortex-M4F's
 TARGETS = tuple(board_target(b) for b in BOARDS.values())
 TARGET = TARGETS[0]
+#: every board's multi-joint form (``rftc.designer.targets.get_joint_target``)
+JOINT_TARGETS = tuple(board_joint_target(b) for b in BOARDS.values())
