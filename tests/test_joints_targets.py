@@ -1,25 +1,41 @@
 """The other targets for J joints (issue 22 item 3): the Cortex-M boards take the
 multi-joint C99 (cross-compiled warning-free, the example run on QEMU's board tracks as
-the host build does); a target without a multi-joint form is exit 2 naming those there are.
+the host build does); the python target wraps it in a module with J-vector I/O (its
+results the bits of the C the reference checks); a target without a multi-joint form is
+exit 2 naming those there are.
 Before, every target but c99 was exit 2 for a multi-joint spec."""
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+import importlib
+import math
 import re
 import shutil
 import subprocess
+import sys
+from fractions import Fraction as F
 from pathlib import Path
 
+import numpy as np
 import pytest
 from c_harness import STRICT, run
+from joint_docs import BASE, design
+from test_joints_c import REPLAY_TOL, recorded
 
 from rftc.cli import main
 from rftc.designer.codegen import generate_files
+from rftc.designer.joints import derive_joints, parse_joints_spec
+from rftc.designer.joints_at import joints_at_values
 from rftc.designer.targets import get_joint_target
 from rftc.designer.targets.c99 import EXTRA_WARNINGS
 from rftc.designer.targets.cortex_m4f import BOARDS, CFLAGS
 from rftc.pipeline import certified_any
 from rftc.verification.files import write_tree
+from rftc.verification.joints_c import build_joints_library
+from rftc.verification.joints_loop import replay
+from rftc.verification.reference import ChannelsReference
 
 ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
 HAVE_ARM = all(shutil.which(t) for t in ("arm-none-eabi-gcc", "qemu-system-arm"))
@@ -65,10 +81,77 @@ def test_the_example_on_the_cortex_m4f_board_tracks_as_on_the_host(tmp_path):
     assert "faults 0" in out
 
 
-@pytest.mark.parametrize("target", ["fmu"])
+@pytest.mark.parametrize("target", ["fmu"])  # the FMU is single-joint still
 def test_a_target_without_a_multi_joint_form_is_exit_2(tmp_path, capsys, target):
     assert main(["generate", str(ARM), "-o", str(tmp_path / "out"), "--target", target]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "multi-joint designs (plant.joints) are generated for c99, cortex-m4f, cortex-m7" in err
+    assert err.count("\n") == 1 and "multi-joint designs (plant.joints) are generated for c99, cortex-m4f, cortex-m7, python" in err
     assert not (tmp_path / "out").exists()
     assert get_joint_target("c99").templates == "c99"
+
+
+def _module(tmp_path, design, tag):
+    folder = tmp_path / tag
+    write_tree(folder, generate_files(design, "python"))
+    sys.path.insert(0, str(folder))
+    try:
+        sys.modules.pop(design.name, None)
+        return importlib.import_module(design.name)
+    finally:
+        sys.path.remove(str(folder))
+        sys.modules.pop(design.name, None)
+
+
+@pytest.mark.parametrize("kind", ["model", "matrix"])
+def test_the_python_module_runs_the_c_the_reference_checks(tmp_path, kind):
+    d = design(kind)
+    mod = _module(tmp_path, d, "py")
+    assert (mod.J, mod.N, mod.NX) == (2, 2, 10)
+    y, r = recorded()
+    ctrl = mod.Controller(y[0])
+    taus = ctrl.run(y, r)
+    # the same C through the verified ctypes harness, and the reference's replay of it
+    lib = build_joints_library(dict(generate_files(d)), d, tmp_path / "c")
+    s = lib.init(y[0])
+    assert np.array_equal(taus, np.array([lib.step(s, y[k], r[k]) for k in range(len(y))]))
+    assert np.array_equal(ctrl.xhat, lib.xhat(s)) and np.array_equal(ctrl.u, np.array(s.u[:]))
+    assert replay(lib, ChannelsReference(d), y, r).passes(REPLAY_TOL)
+    # step = run, sample by sample; inertia is the C's
+    again = mod.Controller(y[0])
+    assert np.array_equal(np.array([again.step(y[k], r[k]) for k in range(50)]), taus[:50])
+    assert np.array_equal(again.inertia(y[3]), lib.inertia(y[3]))
+    with pytest.raises(ValueError, match=r"y must have shape \(2,\)"):
+        again.step([0.0], r[0])
+    again.step([math.nan, 0.0], r[0])
+    assert again.fault == 1 and again.faults == 1
+
+
+def test_the_python_module_sets_each_joint(tmp_path):
+    d = _tunable_design()
+    mod = _module(tmp_path, d, "pyt")
+    y, r = recorded()
+    ctrl = mod.Controller(y[0])
+    ctrl.set("joint.1.observer.bandwidth", 150.0)
+    with pytest.raises(ValueError, match="refused"):
+        ctrl.set("joint.0.observer.bandwidth", -1.0)
+    with pytest.raises(ValueError, match="must be one of joint.0.observer.bandwidth"):
+        ctrl.set("observer.bandwidth", 1.0)
+    spec, calls = joints_at_values(d.spec, {"joint.1.observer.bandwidth": F(150)})
+    lib = build_joints_library(dict(generate_files(d)), d, tmp_path / "c", setup=calls)
+    s = lib.init(y[0])
+    taus = ctrl.run(y, r)
+    assert np.array_equal(taus, np.array([lib.step(s, y[k], r[k]) for k in range(len(y))]))
+    assert replay(lib, ChannelsReference(derive_joints(spec)), y, r).passes(REPLAY_TOL)
+
+
+def _tunable_design():
+    plain = design("model")
+    data = copy.deepcopy(BASE)
+    data["codegen"] = {"tunable": ["observer.bandwidth"]}
+    return derive_joints(dataclasses.replace(plain.spec, joints=parse_joints_spec(data).joints))
+
+
+@pytest.mark.parametrize("scalar", ["double", "float"])
+def test_the_python_target_c_builds_strict(tmp_path, scalar):
+    write_tree(tmp_path, generate_files(design("model", scalar=scalar), "python"))
+    run(["gcc", *STRICT, "-c", "arm.c", "-o", "arm.o"], cwd=tmp_path)

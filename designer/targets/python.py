@@ -17,7 +17,8 @@ from dataclasses import asdict
 
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
-from rftc.designer.targets import StateField, Target
+from rftc.designer.joints import JointsDesign
+from rftc.designer.targets import JointTarget, StateField, Target, c99_joints
 from rftc.designer.targets.c99 import STATE_LAYOUT, STRICT_CFLAGS, render_context, state_layout
 from rftc.designer.targets.c99_print import C99Printer
 
@@ -78,4 +79,36 @@ TARGET = Target(
     printer=C99Printer,
     strict_flags=STRICT_CFLAGS,
     state_layout=STATE_LAYOUT,
+)
+
+
+def _joints_context(design: JointsDesign) -> Mapping[str, object]:
+    check_module_name(design.name)
+    first = design.joints[0].spec
+    single = first.codegen.scalar == "float"
+    sizes = c99_joints.state_sizes(design)
+    fields = [(f.name, _CTYPES[f.ctype] + ("" if f.length is None else f" * {sizes[f.length]}")) for f in c99_joints.joints_state_layout(design)]
+    blocks, at = [], 0
+    for j, d in enumerate(design.joints):
+        blocks.append(f"joint {j} at {at}..{at + d.N - 1}")
+        at += d.N
+    return {
+        **c99_joints.render_context(design),
+        "state_fields": fields,
+        "real_ctype": "ctypes.c_float" if single else "ctypes.c_double",
+        "dtype": "np.float32" if single else "np.float64",
+        "ts_python": repr(float(first.ts)),
+        "blocks": ", ".join(blocks),
+        "tunable": repr(first.codegen.tunable) if first.codegen.tunable else "",
+    }
+
+
+#: the python target's form for J joints: the multi-joint C99 and a module around it
+JOINT_TARGETS = (
+    JointTarget(
+        "python",
+        "python",
+        (("joints.h.jinja", "{name}.h"), ("joints.c.jinja", "{name}.c"), ("joints_module.py.jinja", "{name}.py")),
+        _joints_context,
+    ),
 )
