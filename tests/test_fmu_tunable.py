@@ -75,3 +75,36 @@ def test_the_bandwidth_is_tunable_with_a_unit_and_refuses_a_negative_value(tmp_p
         fmu.setReal([vr], [-1.0])
     assert fmu.getReal([vr]) == [40.0]
     fmu.freeInstance()
+
+
+def test_the_gains_follow_a_tuned_bandwidth(tmp_path):
+    # issue 25's leftover: l_k were fixed parameters holding the generated values, stale
+    # once observer_bandwidth was set. Now calculated parameters read from the state: after
+    # fmi2SetReal(observer_bandwidth = 50) they are the gains the FMU generated at 50 states
+    tuned, direct = _fmu(tmp_path, "tunable", 40, True), _fmu(tmp_path, "direct", 50, False)
+    md = read_model_description(tuned, validate=True)
+    v = {x.name: x for x in md.modelVariables}
+    ells = [name for name in v if name.startswith("l_")]
+    assert ells and all(v[name].causality == "calculatedParameter" and v[name].variability == "tunable" for name in ells)
+    assert all(v[name].causality == "parameter" and v[name].variability == "fixed" for name in v if name.startswith("c_"))
+    fixed_md = read_model_description(direct, validate=True)
+    want = {x.name: float(x.start) for x in fixed_md.modelVariables if x.name.startswith("l_")}
+    start = {x.name: float(x.start) for x in read_model_description(_fmu(tmp_path, "direct40", 40, False)).modelVariables if x.name.startswith("l_")}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(tuned), modelIdentifier=md.coSimulation.modelIdentifier, instanceName="g")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    refs = [v[name].valueReference for name in ells]
+    assert fmu.getReal(refs) == pytest.approx([start[name] for name in ells], rel=1e-15)
+    fmu.setReal([v["observer_bandwidth"].valueReference], [50.0])
+    assert fmu.getReal(refs) == pytest.approx([want[name] for name in ells], rel=1e-15)
+    with pytest.raises(FMICallException):
+        fmu.setReal([refs[0]], [1.0])  # a calculated parameter is not set
+    fmu.terminate()
+    fmu.freeInstance()
+    # the InitialUnknowns list the calculated gains, depending on the bandwidth alone
+    index = {x.name: i for i, x in enumerate(md.modelVariables, 1)}
+    unknowns = {u.variable.name: u for u in md.initialUnknowns}
+    assert all(name in unknowns and [d.name for d in unknowns[name].dependencies] == ["observer_bandwidth"] for name in ells)
+    assert index["observer_bandwidth"] > index[ells[-1]]

@@ -102,10 +102,16 @@ def variables(design: Design) -> list[Variable]:
     for j, name in enumerate(names):
         what = f"estimate of y^({j})" if j < n else f"estimate of the lumped disturbance's derivative {j - n}"
         add(name, "Real", "output", "discrete", "calculated", "", f"{what} after the last sample", f"(fmi2Real)c->d.s.xhat[{j}]")
+    tuned = {p.split(".")[0] for p in spec.codegen.tunable}
     fixed: list[tuple[str, Fraction, str]] = [("Ts", spec.ts, "sampling period, s"), ("psi0", spec.psi0, "nominal input gain")]
-    fixed += [(f"c_{i}", v, f"controller gain c_{i}") for i, v in enumerate(design.c, 1)]
+    # a gain a tunable parameter recomputes is a calculated parameter read from the state (it
+    # follows fmi2SetReal of the parameter); the others are fixed, compiled in
+    gains = [("controller", f"c_{i}", v, f"controller gain c_{i}", f"c->d.s.c[{i - 1}]") for i, v in enumerate(design.c, 1)]
+    fixed += [(name, v, what) for section, name, v, what, _ in gains if section not in tuned]
     fixed += [(f"rho_{i}", v, f"controller power rho_{i}") for i, v in enumerate(design.rho, 1)]
-    fixed += [(f"l_{k}", v, f"observer gain l_{k}") for k, v in enumerate(design.ell, 1)]
+    observer_gains = [("observer", f"l_{k}", v, f"observer gain l_{k}", f"c->d.s.ell[{k - 1}]") for k, v in enumerate(design.ell, 1)]
+    gains += observer_gains
+    fixed += [(name, v, what) for section, name, v, what, _ in observer_gains if section not in tuned]
     fixed.append(("iota", spec.observer.iota, "observer power step iota: equation k has power k*iota + 1"))
     for key in ("u_min", "u_max"):
         bound = getattr(spec.controller, key)
@@ -117,6 +123,10 @@ def variables(design: Design) -> list[Variable]:
         doc = f"{what} = {ff(value)} exactly; compiled into the controller (regenerate to change it)"
         unit = "s" if name == "Ts" else ""
         add(name, "Real", "parameter", "fixed", "exact", _double(float(literal.rstrip("f"))), doc, f"(fmi2Real)RFTC_FIXED_[{j}]", f"fixed {j}", literal, unit)
+    for section, name, v, what, state in gains:
+        if section in tuned:
+            doc = f"{what} in use: {ff(v)} at start; recomputed from the {section}'s tunable parameters"
+            add(name, "Real", "calculatedParameter", "tunable", "calculated", "", doc, f"(fmi2Real){state}")
     chars = {"observer": spec.observer.poles, "controller": spec.controller.poles}
     for j, parameter in enumerate(spec.codegen.tunable):
         # codegen.tunable: an FMI tunable parameter, set through the C's own setter (which refuses
@@ -149,8 +159,18 @@ def variables(design: Design) -> list[Variable]:
         "(fmi2Integer)c->d.s.fault",
     )
     add("faults", "Integer", "output", "discrete", "calculated", "", "faulty samples since initialization (saturates at 2^31 - 1)", "rftc_faults_(c)")
-    # after initialization x̂_0 = y and fault flags a non-finite y; nothing else depends on an input
-    return [replace(v, depends=y_index) if v.name in ("x_hat_0", "fault") else v for v in out]
+    # after initialization x̂_0 = y and fault flags a non-finite y; nothing else depends on an
+    # input; a calculated gain depends on its section's tunable parameters (1-based indices)
+    by_section = {s: " ".join(str(i) for i, v in enumerate(out, 1) if v.set.startswith(f"tunable {s}_")) for s in tuned}
+    section_of = {name: section for section, name, *_ in gains}
+    return [
+        replace(v, depends=y_index)
+        if v.name in ("x_hat_0", "fault")
+        else replace(v, depends=by_section[section_of[v.name]])
+        if v.causality == "calculatedParameter"
+        else v
+        for v in out
+    ]
 
 
 def _guid(design: Design, context: Mapping[str, object]) -> str:
@@ -176,6 +196,7 @@ def _context(design: Design) -> Mapping[str, object]:
         "reals": [v for v in found if v.kind == "Real"],
         "integers": [v for v in found if v.kind == "Integer"],
         "outputs": [(i, v) for i, v in enumerate(found, 1) if v.causality == "output"],
+        "initial_unknowns": [(i, v) for i, v in enumerate(found, 1) if v.causality in ("output", "calculatedParameter")],
         "fixed": [v for v in found if v.causality == "parameter" and v.variability == "fixed"],
         "units": [(unit, " ".join(f'{k}="{e}"' for k, e in UNITS[unit].items())) for unit in UNITS if any(v.unit == unit for v in found)],
         "inputs": design.n + 2,
