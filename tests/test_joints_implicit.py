@@ -9,7 +9,9 @@ y_k and a_{k−1} = M0(y_k)⁻¹·τ_{k−1}, then τ_k = law(x̂_k)."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
+import sys
 
 import numpy as np
 import pytest
@@ -136,3 +138,41 @@ def test_a_planted_fault_fails_the_replay(tmp_path, fault):
 
     result = replay(library(d, tmp_path, changed, kind), ChannelsReference(d), *recorded())
     assert not result.passes(REPLAY_TOL), result
+
+
+@pytest.fixture(scope="module")
+def implicit_libs(tmp_path_factory):
+    d = design("model", "implicit", limit=1000)
+    return {
+        "design": library(d, tmp_path_factory.mktemp("impl"), kind="model"),
+        "linear": library(d.baseline(), tmp_path_factory.mktemp("impl_lin"), kind="model"),
+    }
+
+
+@pytest.mark.parametrize("kind", ["design", "linear"])
+@pytest.mark.parametrize("case", [{"hit": (300, 0, 1e300)}, {"hit": (300, 1, 1e300)}, {"r_hit": set(range(300, 306))}, {"corrupt": 300}])
+def test_the_implicit_step_flags_the_sample_that_overflowed_and_recovers(implicit_libs, kind, case):
+    """Issue 27 item 3 for the current order: fault = 0 only with every estimate finite (the
+    flag on the sample that overflowed), and fault 0 again once the inputs are clean."""
+    lib = implicit_libs[kind]
+    y, r = recorded()
+    state = lib.init(y[0])
+    flagged = []
+    for k in range(350):
+        yy, rr = y[k].copy(), r[k]
+        if "hit" in case and k == case["hit"][0]:
+            yy[case["hit"][1]] = case["hit"][2]
+        if "r_hit" in case and k in case["r_hit"]:
+            rr = np.full_like(rr, sys.float_info.max)
+        if "corrupt" in case and k == case["corrupt"]:
+            state.xhat[0] = math.nan
+        lib.step(state, yy, rr)
+        assert state.fault != 0 or np.all(np.isfinite(lib.xhat(state))), (k, state.fault)
+        if state.fault:
+            flagged.append(k)
+    # backward Euler may take a 1e300 without overflowing (then nothing is flagged); what is
+    # flagged comes from the fault on, and ends
+    assert not flagged or (300 <= flagged[0] and flagged[-1] <= 320), flagged
+    if "corrupt" in case:
+        assert flagged == [300]
+    assert state.fault == 0 and np.all(np.isfinite(lib.xhat(state)))
