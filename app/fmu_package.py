@@ -23,6 +23,7 @@ from pathlib import Path
 
 from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed
+from rftc.designer.joints import JointsDesign
 from rftc.designer.targets.fmu import LIBRARY_SUFFIX, PLATFORM
 
 #: How the binary is built: C99, optimised, position independent, libm linked in.
@@ -40,7 +41,7 @@ def _compiler() -> list[str]:
     raise CheckFailed("the FMU needs a C compiler to build its binary (looked for $CC, cc, gcc, clang); install one")
 
 
-def compile_binary(design: Design, files: Mapping[str, str | bytes], folder: Path) -> Path:
+def compile_binary(design: Design | JointsDesign, files: Mapping[str, str | bytes], folder: Path) -> Path:
     """Write ``files`` into ``folder`` and compile the FMU's shared library there."""
     if (platform.system(), platform.machine()) != ("Linux", "x86_64"):
         raise CheckFailed(
@@ -61,7 +62,7 @@ def compile_binary(design: Design, files: Mapping[str, str | bytes], folder: Pat
     return out
 
 
-def package_fmu(design: Design, files: Mapping[str, str | bytes]) -> dict[str, str | bytes]:
+def package_fmu(design: Design | JointsDesign, files: Mapping[str, str | bytes]) -> dict[str, str | bytes]:
     """{``NAME.fmu``: the zip} from the FMU target's rendered files."""
     with tempfile.TemporaryDirectory(prefix="rftc-fmu-") as tmp:
         binary = compile_binary(design, files, Path(tmp)).read_bytes()

@@ -120,7 +120,7 @@ def generate(design: Design | JointsDesign, target: str = "c99") -> dict[str, st
     ['paper.c', 'paper.h', 'paper.py']
     """
     files: dict[str, str | bytes] = dict(generate_files(design, target))
-    if target == "fmu" and isinstance(design, Design):
+    if target == "fmu":
         from rftc.fmu_package import package_fmu
 
         return package_fmu(design, files)

@@ -98,8 +98,8 @@ def test_design_json_and_refusals(capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["joints"] == 2 and data["inertia"]["kind"] == "model" and len(data["per_joint"]) == 2
     assert data["per_joint"][0]["controller"]["gains"] == ["3600", "120"]
-    assert main(["generate", str(EXAMPLE), "-o", "/nonexistent/never", "--target", "fmu"]) == 2
-    assert "not yet for fmu" in capsys.readouterr().err
+    assert main(["generate", str(EXAMPLE), "-o", "/nonexistent/never", "--target", "fortran"]) == 2
+    assert "target: must be one of" in capsys.readouterr().err
     assert main(["sweep", str(EXAMPLE), "-o", "/nonexistent/never", "--vary", "sensor.bits=8"]) == 2
     assert "plant.joints" in capsys.readouterr().err
 

@@ -1,8 +1,8 @@
 """The other targets for J joints (issue 22 item 3): the Cortex-M boards take the
 multi-joint C99 (cross-compiled warning-free, the example run on QEMU's board tracks as
-the host build does); the python target wraps it in a module with J-vector I/O (its
-results the bits of the C the reference checks); a target without a multi-joint form is
-exit 2 naming those there are.
+the host build does); the python target wraps it in a module with J-vector I/O, and the
+FMU in an FMI 2.0 slave with J inputs and outputs (each giving the bits of the C the
+reference checks).
 Before, every target but c99 was exit 2 for a multi-joint spec."""
 
 from __future__ import annotations
@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from c_harness import STRICT, run
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
 from joint_docs import BASE, design
 from test_joints_c import REPLAY_TOL, recorded
 
@@ -28,7 +30,7 @@ from rftc.cli import main
 from rftc.designer.codegen import generate_files
 from rftc.designer.joints import derive_joints, parse_joints_spec
 from rftc.designer.joints_at import joints_at_values
-from rftc.designer.targets import get_joint_target
+from rftc.designer.targets import get_joint_target, target_names
 from rftc.designer.targets.c99 import EXTRA_WARNINGS
 from rftc.designer.targets.cortex_m4f import BOARDS, CFLAGS
 from rftc.pipeline import certified_any
@@ -81,13 +83,9 @@ def test_the_example_on_the_cortex_m4f_board_tracks_as_on_the_host(tmp_path):
     assert "faults 0" in out
 
 
-@pytest.mark.parametrize("target", ["fmu"])  # the FMU is single-joint still
-def test_a_target_without_a_multi_joint_form_is_exit_2(tmp_path, capsys, target):
-    assert main(["generate", str(ARM), "-o", str(tmp_path / "out"), "--target", target]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "multi-joint designs (plant.joints) are generated for c99, cortex-m4f, cortex-m7, python" in err
-    assert not (tmp_path / "out").exists()
-    assert get_joint_target("c99").templates == "c99"
+def test_every_target_takes_a_multi_joint_design():
+    # before: every target but c99 was exit 2 for plant.joints
+    assert all(get_joint_target(t).name == t for t in target_names())
 
 
 def _module(tmp_path, design, tag):
@@ -155,3 +153,63 @@ def _tunable_design():
 def test_the_python_target_c_builds_strict(tmp_path, scalar):
     write_tree(tmp_path, generate_files(design("model", scalar=scalar), "python"))
     run(["gcc", *STRICT, "-c", "arm.c", "-o", "arm.o"], cwd=tmp_path)
+
+
+def _fmu_taus(path: str, y: np.ndarray, r: np.ndarray, settings: dict[str, float] | None = None) -> tuple[np.ndarray, dict[str, float]]:
+    md = read_model_description(path, validate=True)
+    v = {x.name: x for x in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier, instanceName="j")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([v["y_0"].valueReference, v["y_1"].valueReference], list(y[0]))
+    fmu.exitInitializationMode()
+    for name, value in (settings or {}).items():
+        fmu.setReal([v[name].valueReference], [value])
+    ins = [v[f"y_{j}"].valueReference for j in range(2)] + [v[f"r_{j}" if i == 0 else f"r_{j}_d{i}"].valueReference for j in range(2) for i in range(3)]
+    outs = [v["tau_0"].valueReference, v["tau_1"].valueReference]
+    ts = float(v["Ts"].start)
+    taus = []
+    for k in range(len(y)):
+        fmu.setReal(ins, [*y[k], *r[k].ravel()])
+        fmu.doStep(k * ts, ts)
+        taus.append(fmu.getReal(outs))
+    gains = {name: fmu.getReal([v[name].valueReference])[0] for name in v if name.startswith(("j0_l_", "j1_l_"))}
+    fmu.terminate()
+    fmu.freeInstance()
+    return np.array(taus), gains
+
+
+def _arm_fmu(tmp_path, text: str, tag: str) -> tuple[str, object]:
+    spec = tmp_path / f"{tag}.toml"
+    spec.write_text(text)
+    assert main(["generate", str(spec), "--target", "fmu", "-o", str(tmp_path / tag)]) == 0
+    path = str(tmp_path / tag / "arm.fmu")
+    assert subprocess.run([sys.executable, "-m", "fmpy", "validate", path], capture_output=True, text=True).stdout.strip() == "No problems found."
+    return path, certified_any(str(spec))
+
+
+def test_the_fmu_steps_the_c_the_reference_checks(tmp_path):
+    path, d = _arm_fmu(tmp_path, ARM.read_text(), "plain")
+    y, r = recorded()
+    y, r = y[:400], r[:400]
+    taus, _ = _fmu_taus(path, y, r)
+    lib = build_joints_library(dict(generate_files(d)), d, tmp_path / "c")
+    s = lib.init(y[0])
+    assert np.array_equal(taus, np.array([lib.step(s, y[k], r[k]) for k in range(len(y))]))
+
+
+def test_the_fmu_tunes_each_joint_and_its_gains_follow(tmp_path):
+    text = ARM.read_text().replace('scheme = "euler"', 'scheme = "euler"\ntunable = ["observer.bandwidth"]')
+    path, d = _arm_fmu(tmp_path, text, "tunable")
+    y, r = recorded()
+    y, r = y[:400], r[:400]
+    taus, gains = _fmu_taus(path, y, r, {"j1_observer_bandwidth": 150.0})
+    at, calls = joints_at_values(d.spec, {"joint.1.observer.bandwidth": F(150)})
+    at_design = derive_joints(at)
+    lib = build_joints_library(dict(generate_files(d)), d, tmp_path / "c", setup=calls)
+    s = lib.init(y[0])
+    assert np.array_equal(taus, np.array([lib.step(s, y[k], r[k]) for k in range(len(y))]))
+    # joint 1's gains are the regenerated design's, joint 0's the spec's (K + 1/2 ulp)
+    assert [gains[f"j1_l_{k}"] for k in range(1, 6)] == pytest.approx([float(v) for v in at_design.joints[1].ell], rel=1e-15)
+    assert [gains[f"j0_l_{k}"] for k in range(1, 6)] == pytest.approx([float(v) for v in d.joints[0].ell], rel=1e-15)
