@@ -179,7 +179,7 @@ def verify(
     from rftc.verification.pool import call, shared
 
     if isinstance(design, JointsDesign):
-        return verify_joints(design, c_files, c_dir, experiment, time_limit, settings)
+        return verify_joints(design, c_files, c_dir, experiment, time_limit, settings, board)
 
     with tempfile.TemporaryDirectory(prefix="rftc-verify-") as tmp:
         tasks = verify_tasks(design, Path(tmp), c_files, c_dir, experiment, settings, time_limit, board)
@@ -194,6 +194,7 @@ def verify_joints(
     experiment: int = 1,
     time_limit: float | None = None,
     settings: dict[str, Fraction] | None = None,
+    board: Board | None = None,
 ) -> list[VerificationReport]:
     """:func:`verify` of a multi-joint design: the design's and the baseline's C (from
     ``c_dir`` where ``NAME.h``/``NAME.c`` are there, else ``c_files``, else generated) against
@@ -224,7 +225,7 @@ def verify_joints(
         else:
             files = {k: v for k, v in generate_files(d).items() if isinstance(v, str)}
         reference = derive_joints(at).require_certified("--set") if setup else d
-        report = verify_joints_design(reference, files, r, loads, plant, time_limit, setup)
+        report = verify_joints_design(reference, files, r, loads, plant, time_limit, setup, board)
         report.source = source
         reports.append(report)
     return reports

@@ -219,12 +219,11 @@ def _verify_joints(args: argparse.Namespace, design: JointsDesign, time_limit: f
 
     settings = parse_settings(args.set)
     joints_at_values(design.spec, settings)  # bad keys or values: exit 2 before anything runs
-    if args.target is not None:
-        raise SpecError("--target", "runs a single-joint design on the board (J = 1); a multi-joint design is not supported yet", args.target)
+    board = target_board(args.target, settings)
     c_dir = None
     if args.c_dir is not None:
         c_dir = readable_c_dir(Path(args.c_dir), design.name)
-    reports = verify(design, c_dir=c_dir, experiment=args.experiment, time_limit=time_limit, settings=settings)
+    reports = verify(design, c_dir=c_dir, experiment=args.experiment, time_limit=time_limit, settings=settings, board=board)
     ts = float(design.spec.ts)
     samples = 2 * int(round(CLOSED_LOOP_S / ts))
     loads = ", loads on" if args.experiment == 2 else ""

@@ -55,8 +55,9 @@ from rftc.verification.experiments import SUBSTEPS, Experiment, error_band, expe
 from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
 from rftc.verification.joints_c import JointsLibrary, compile_joints_library
 from rftc.verification.joints_cloop import JointsCLoop, compile_loop, reference_arm_loop
-from rftc.verification.joints_loop import c_run, reference_stepper
+from rftc.verification.joints_loop import CRun, c_run, reference_stepper
 from rftc.verification.joints_loop import compare as joints_compare
+from rftc.verification.pil_joints import board_joints_replay, build_joints_firmware
 from rftc.verification.plants import Plant
 from rftc.verification.reference import SCHEMES as REFERENCE_SCHEMES
 from rftc.verification.reference import ChannelsReference, ReferenceScheme
@@ -471,13 +472,16 @@ def verify_joints_design(
     plant: Plant,
     time_limit: float | None = None,
     setup: tuple[tuple[str, float], ...] = (),
+    board: Board | None = None,
 ) -> VerificationReport:
     """Every check of ``verify_design`` that has a meaning for J joints, on the C in ``files``
     against the reference of eq. 20 (``reference.ChannelsReference``), on ``plant`` (the rig's arm with
     an ideal sensor) over the references ``r`` (K×J×(n+1)) and ``loads``. Each check that
     calls the C runs in its own child (``c_child``). ``setup``: the setter calls
     (``designer.joints_at``) made after every init of a ``codegen.tunable`` C, ``design``
-    then being the design at those values (``rftc verify --set``)."""
+    then being the design at those values (``rftc verify --set``). ``board``: the same C
+    on that Cortex-M board too (QEMU, ``pil_joints``): its one-sample and free-running
+    replays against the reference, and its instructions per step."""
     from rftc.verification.joints_experiments import CLOSED_LOOP_TOL
 
     name, ts = design.name, float(design.spec.ts)
@@ -541,6 +545,8 @@ def verify_joints_design(
         if design.spec.rig is not None and design.spec.rig.sensor != IDEAL:
             report.checks.append(_sensed_row(design, files, r, loads, ref_bands, compiled))
         report.checks += compiled.call(design, "C API", lambda lib, loop: joints_api_checks(design, lib, ref, run.y, r))
+        if board is not None:
+            report.checks += _joints_board_rows(design, files, board, ref, c, y_c, r_c, ref_free, seconds, report)
         tol = JOINTS_REPLAY_TOL if _real_of(design) == "double" else FLOAT_OUTLIER_TOL
         if any(d.spec.observer.innovation_limit is not None for d in design.joints):
             report.checks += compiled.call(design, "outliers", lambda lib, loop: joints_outlier_checks(design, lib, ref, run.y, r, min(200, samples - 3), tol))
@@ -568,6 +574,53 @@ def _sensed_row(design: JointsDesign, files: dict[str, str], r: np.ndarray, load
     half = slice(r.shape[0] // 2, None)
     dev = max(band_deviation(b, (float(e.min()), float(e.max()))) for b, e in zip(ref_bands, run.error[half].T))
     return _row(design.name, f"band with the {design.spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands")
+
+
+def _joints_board_rows(
+    design: JointsDesign,
+    files: dict[str, str],
+    board: Board,
+    ref: ChannelsReference,
+    host: CRun,
+    y: np.ndarray,
+    r: np.ndarray,
+    ref_free: tuple[np.ndarray, np.ndarray],
+    seconds: float,
+    report: VerificationReport,
+) -> list[Check]:
+    """The multi-joint C on ``board`` (``pil_joints``), each run in a child: the one-sample
+    replay from the host C's states and the free-running replay, against the reference."""
+    name, prefix = design.name, f"{board.target}: "
+    with tempfile.TemporaryDirectory(prefix="rftc-jpil-") as tmp:
+        c_dir = Path(tmp) / "c"
+        c_dir.mkdir()
+        for fname in (f"{name}.h", f"{name}.c"):
+            (c_dir / fname).write_text(files[fname])
+        start = time.perf_counter()
+        firmware = run_in_child(f"{name}: {prefix}cross build", seconds, lambda: build_joints_firmware(design, board, Path(tmp) / "fw", c_dir))
+        report.timings[f"{board.target} build"] = time.perf_counter() - start
+        sync = run_in_child(f"{name}: check '{prefix}replay'", seconds, lambda: board_joints_replay(firmware, y, r, (host.xhat_before, host.u_before)))
+        free = run_in_child(f"{name}: check '{prefix}replay'", seconds, lambda: board_joints_replay(firmware, y, r))
+    report.timings[f"{board.target} replay"] = free.seconds
+    rep = joints_compare(ref, CRun(host.xhat_before, host.u_before, sync.tau, sync.xhat), y, r)
+    free_dev = max(
+        float(max_rel(free.tau, ref_free[0], np.abs(ref_free[0]).max(axis=0)).max()),
+        float(max_rel(free.xhat, ref_free[1], np.abs(ref_free[1]).max(axis=0)).max()),
+    )
+    ins = free.instructions
+    return [
+        _row(name, f"{prefix}replay tau, one sample", rep.tau, JOINTS_REPLAY_TOL, "rel. to max|tau_j|; from the host C's states"),
+        _row(name, f"{prefix}replay x^, one sample", rep.xhat, JOINTS_REPLAY_TOL, "rel. to max per component"),
+        _within_spread(
+            name,
+            f"{prefix}replay free-running tau, x^",
+            free_dev,
+            DOUBLE.free if _real_of(design) == "double" else None,
+            "rel. to max",
+            lambda: _joints_free_spread(ref, y, r, ref_free),
+        ),
+        _row(name, f"{prefix}instructions per step", float(ins.mean()), None, f"mean {ins.mean():.0f}, max {ins.max():.0f} (+-40) over {ins.size} steps"),
+    ]
 
 
 def _joints_free_spread(ref: ChannelsReference, y: np.ndarray, r: np.ndarray, base: tuple[np.ndarray, np.ndarray]) -> float:
