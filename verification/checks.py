@@ -55,8 +55,9 @@ from rftc.verification.experiments import CLOSED_LOOP_TOL, SUBSTEPS, Experiment,
 from rftc.verification.implicit_checks import residual_ratio, solve_deviation, sweep_points
 from rftc.verification.joints_c import JointsLibrary, compile_joints_library
 from rftc.verification.joints_cloop import JointsCLoop, compile_loop, reference_arm_loop
-from rftc.verification.joints_loop import c_run, reference_stepper
+from rftc.verification.joints_loop import CRun, c_run, reference_stepper
 from rftc.verification.joints_loop import compare as joints_compare
+from rftc.verification.pil_joints import board_joints_replay, build_joints_firmware
 from rftc.verification.plants import Plant
 from rftc.verification.reference import SCHEMES as REFERENCE_SCHEMES
 from rftc.verification.reference import ChannelsReference, ReferenceScheme
@@ -439,10 +440,13 @@ def _c_checks(
 #: the one-sample replay of the multi-joint C (relative to each signal's range): measured
 #: ≤ 5e-16 (tests/test_joints_c.py); a 1e-6 fault in one M0 entry shows as ≥ 1e-9
 JOINTS_REPLAY_TOL = 1e-12
+#: a float build's planted outlier against the (double) reference, one sample: float's
+#: rounding of one step, relative to each signal's range
+FLOAT_OUTLIER_TOL = 1e-5
 
 
 def _arm_files(c: JointsCompiled, design: JointsDesign) -> tuple[JointsLibrary, JointsCLoop]:
-    return JointsLibrary(c.library, design, strict=False), JointsCLoop.load(c.loop, design, c.plant)
+    return JointsLibrary(c.library, design, strict=False, setup=c.setup), JointsCLoop.load(c.loop, design, c.plant)
 
 
 @dataclass(frozen=True)
@@ -453,6 +457,7 @@ class JointsCompiled:
     loop: Path
     plant: Plant
     seconds: float  # time limit of one child
+    setup: tuple[tuple[str, float], ...] = ()  # codegen.tunable setters made after every init (rftc verify --set)
 
     def call(self, design: JointsDesign, check: str, fn: Callable[[JointsLibrary, JointsCLoop], T]) -> T:
         """``fn(library, loop)`` in a child that loads both (``c_child``); ``check`` names it in an error."""
@@ -460,12 +465,23 @@ class JointsCompiled:
 
 
 def verify_joints_design(
-    design: JointsDesign, files: dict[str, str], r: np.ndarray, loads: np.ndarray | None, plant: Plant, time_limit: float | None = None
+    design: JointsDesign,
+    files: dict[str, str],
+    r: np.ndarray,
+    loads: np.ndarray | None,
+    plant: Plant,
+    time_limit: float | None = None,
+    setup: tuple[tuple[str, float], ...] = (),
+    board: Board | None = None,
 ) -> VerificationReport:
     """Every check of ``verify_design`` that has a meaning for J joints, on the C in ``files``
     against the reference of eq. 20 (``reference.ChannelsReference``), on ``plant`` (the rig's arm with
     an ideal sensor) over the references ``r`` (K×J×(n+1)) and ``loads``. Each check that
-    calls the C runs in its own child (``c_child``)."""
+    calls the C runs in its own child (``c_child``). ``setup``: the setter calls
+    (``designer.joints_at``) made after every init of a ``codegen.tunable`` C, ``design``
+    then being the design at those values (``rftc verify --set``). ``board``: the same C
+    on that Cortex-M board too (QEMU, ``pil_joints``): its one-sample and free-running
+    replays against the reference, and its instructions per step."""
     name, ts = design.name, float(design.spec.ts)
     report = VerificationReport(name, "generated")
     samples = r.shape[0]
@@ -482,7 +498,7 @@ def verify_joints_design(
     with tempfile.TemporaryDirectory(prefix="rftc-jc-") as tmp:
         start = time.perf_counter()
         compiled = JointsCompiled(
-            compile_joints_library(files, design, Path(tmp) / "lib"), compile_loop(files, design, plant, Path(tmp) / "loop"), plant, seconds
+            compile_joints_library(files, design, Path(tmp) / "lib"), compile_loop(files, design, plant, Path(tmp) / "loop", setup), plant, seconds, setup
         )
         report.timings["C build"] = time.perf_counter() - start
         layout, orders = compiled.call(design, "load", lambda lib, loop: (lib.layout_ok, lib.c_orders))
@@ -501,6 +517,7 @@ def verify_joints_design(
         c = compiled.call(design, "replay", lambda lib, loop: c_run(lib, y_c, r_c))
         rep = joints_compare(ref, c, run.y, r, dtype)
         ref_free = _reference_free_run(ref, y_c, r_c)
+        report.checks += joints_innovation_rows(design, y_c, ref_free[1], y_c[0])
         free_dev = max(
             float(max_rel(c.tau, ref_free[0], np.abs(ref_free[0]).max(axis=0)).max()),
             float(max_rel(c.xhat, ref_free[1], np.abs(ref_free[1]).max(axis=0)).max()),
@@ -512,13 +529,25 @@ def verify_joints_design(
         report.checks += [
             _row(name, "replay tau, one sample", rep.tau, JOINTS_REPLAY_TOL, "rel. to max|tau_j|"),
             _row(name, "replay x^, one sample", rep.xhat, JOINTS_REPLAY_TOL, "rel. to max per component"),
-            _row(name, "replay free-running tau, x^", free_dev, DOUBLE.free if _real_of(design) == "double" else None, "rel. to max"),
+            _within_spread(
+                name,
+                "replay free-running tau, x^",
+                free_dev,
+                DOUBLE.free if _real_of(design) == "double" else None,
+                "rel. to max",
+                lambda: _joints_free_spread(ref, y_c, r_c, ref_free),
+            ),
             _row(name, "closed loop max|q_C - q_ref|", float(np.abs(run.q - ref_run.q).max()), CLOSED_LOOP_TOL * amplitude, "rad; ideal sensor"),
             _row(name, "closed loop error band", max(band_deviation(a, b) for a, b in zip(ref_bands, bands)), DOUBLE.band, "rel.; worst joint; second half"),
         ]
         if design.spec.rig is not None and design.spec.rig.sensor != IDEAL:
             report.checks.append(_sensed_row(design, files, r, loads, ref_bands, compiled))
         report.checks += compiled.call(design, "C API", lambda lib, loop: joints_api_checks(design, lib, ref, run.y, r))
+        if board is not None:
+            report.checks += _joints_board_rows(design, files, board, ref, c, y_c, r_c, ref_free, seconds, report)
+        tol = JOINTS_REPLAY_TOL if _real_of(design) == "double" else FLOAT_OUTLIER_TOL
+        if any(d.spec.observer.innovation_limit is not None for d in design.joints):
+            report.checks += compiled.call(design, "outliers", lambda lib, loop: joints_outlier_checks(design, lib, ref, run.y, r, min(200, samples - 3), tol))
     return report
 
 
@@ -533,7 +562,7 @@ def _sensed_row(design: JointsDesign, files: dict[str, str], r: np.ndarray, load
     sensed = arm_plant(design.spec.rig, float(design.spec.ts), SUBSTEPS)
     noise = noise_sequence(design.spec.rig.sensor, r.shape[0], design.J)
     with tempfile.TemporaryDirectory(prefix="rftc-jcs-") as tmp:
-        loop_path = compile_loop(files, design, sensed, Path(tmp))
+        loop_path = compile_loop(files, design, sensed, Path(tmp), compiled.setup)
         run = run_in_child(
             f"{design.name}: check 'closed loop with the sensor'",
             compiled.seconds,
@@ -542,6 +571,66 @@ def _sensed_row(design: JointsDesign, files: dict[str, str], r: np.ndarray, load
     half = slice(r.shape[0] // 2, None)
     dev = max(band_deviation(b, (float(e.min()), float(e.max()))) for b, e in zip(ref_bands, run.error[half].T))
     return _row(design.name, f"band with the {design.spec.rig.sensor.describe()}", dev, None, "not checked: the sensor; see the bands")
+
+
+def _joints_board_rows(
+    design: JointsDesign,
+    files: dict[str, str],
+    board: Board,
+    ref: ChannelsReference,
+    host: CRun,
+    y: np.ndarray,
+    r: np.ndarray,
+    ref_free: tuple[np.ndarray, np.ndarray],
+    seconds: float,
+    report: VerificationReport,
+) -> list[Check]:
+    """The multi-joint C on ``board`` (``pil_joints``), each run in a child: the one-sample
+    replay from the host C's states and the free-running replay, against the reference."""
+    name, prefix = design.name, f"{board.target}: "
+    with tempfile.TemporaryDirectory(prefix="rftc-jpil-") as tmp:
+        c_dir = Path(tmp) / "c"
+        c_dir.mkdir()
+        for fname in (f"{name}.h", f"{name}.c"):
+            (c_dir / fname).write_text(files[fname])
+        start = time.perf_counter()
+        firmware = run_in_child(f"{name}: {prefix}cross build", seconds, lambda: build_joints_firmware(design, board, Path(tmp) / "fw", c_dir))
+        report.timings[f"{board.target} build"] = time.perf_counter() - start
+        sync = run_in_child(f"{name}: check '{prefix}replay'", seconds, lambda: board_joints_replay(firmware, y, r, (host.xhat_before, host.u_before)))
+        free = run_in_child(f"{name}: check '{prefix}replay'", seconds, lambda: board_joints_replay(firmware, y, r))
+    report.timings[f"{board.target} replay"] = free.seconds
+    rep = joints_compare(ref, CRun(host.xhat_before, host.u_before, sync.tau, sync.xhat), y, r)
+    free_dev = max(
+        float(max_rel(free.tau, ref_free[0], np.abs(ref_free[0]).max(axis=0)).max()),
+        float(max_rel(free.xhat, ref_free[1], np.abs(ref_free[1]).max(axis=0)).max()),
+    )
+    ins = free.instructions
+    return [
+        _row(name, f"{prefix}replay tau, one sample", rep.tau, JOINTS_REPLAY_TOL, "rel. to max|tau_j|; from the host C's states"),
+        _row(name, f"{prefix}replay x^, one sample", rep.xhat, JOINTS_REPLAY_TOL, "rel. to max per component"),
+        _within_spread(
+            name,
+            f"{prefix}replay free-running tau, x^",
+            free_dev,
+            DOUBLE.free if _real_of(design) == "double" else None,
+            "rel. to max",
+            lambda: _joints_free_spread(ref, y, r, ref_free),
+        ),
+        _row(name, f"{prefix}instructions per step", float(ins.mean()), None, f"mean {ins.mean():.0f}, max {ins.max():.0f} (+-40) over {ins.size} steps"),
+    ]
+
+
+def _joints_free_spread(ref: ChannelsReference, y: np.ndarray, r: np.ndarray, base: tuple[np.ndarray, np.ndarray]) -> float:
+    """The reference's own round-off spread of a free run (the single joint's ``Spread``
+    for J joints): its free runs on y moved by one unit in the last place either way,
+    the largest pairwise deviation in the measure of the free-running row. A design whose
+    observer amplifies the last bit of y this much cannot be held to a fixed bound."""
+    runs = [base] + [_reference_free_run(ref, y * (1 + sign * np.finfo(float).eps), r) for sign in (1, -1)]
+    worst = 0.0
+    for i, a in enumerate(runs):
+        for b in runs[i + 1 :]:
+            worst = max(worst, float(max_rel(a[0], b[0], np.abs(b[0]).max(axis=0)).max()), float(max_rel(a[1], b[1], np.abs(b[1]).max(axis=0)).max()))
+    return worst
 
 
 def _reference_free_run(ref: ChannelsReference, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -574,8 +663,13 @@ def joints_api_checks(design: JointsDesign, lib: JointsLibrary, ref: ChannelsRef
     worst, taus = 0.0, []
     tau_max = max(float(np.abs(r[:, :, 0]).max()), np.finfo(float).tiny)
     for k in range(k_max):
-        t_law = lib.law(a, y[k], r[k])
-        lib.observe(a, y[k], t_law)
+        if ref.law_after_observe:  # current order: observe with the torques applied since the last sample, then the law
+            lib.observe(a, y[k], np.array(a.u[:]))
+            t_law = lib.law(a, y[k], r[k])
+            a.u[:] = [float(v) for v in t_law]  # what the step stores; law and observe change no u
+        else:
+            t_law = lib.law(a, y[k], r[k])
+            lib.observe(a, y[k], t_law)
         t_step = lib.step(b, y[k], r[k])
         taus.append(t_step)
         worst = max(
@@ -620,4 +714,106 @@ def joints_api_checks(design: JointsDesign, lib: JointsLibrary, ref: ChannelsRef
         tau = lib.step(c, y[k_max + 1], r[k_max + 1])
         ok = bool(ok and np.all(np.isfinite(tau)) and c.fault == 0)
         rows.append(Check(name, label, None, None, ok, "on that sample fault = 2, then good"))
+    return rows
+
+
+# ---- observer.innovation_limit for J joints (outlier rejection, fault 3) -----------------
+#
+# As for one joint (innovation_check), the reference has no model of the limit: verify
+# compares C and reference on clean runs, and a row fails a limit the clean run reaches.
+# The fault path is planted on the C and its result checked against the documented one,
+# computed by the reference: an outlier y_j (|y_j - x^_j0| beyond joint j's limit, x^ held
+# before the step) is replaced by x^_j0 for joint j's observer and for M0(q), the laws run
+# as usual, fault = 3; after observer.max_rejects rejections of joint j in a row, the next
+# restarts every estimate from y (fault = 2).
+
+
+def _offsets(design: JointsDesign) -> list[int]:
+    out, at = [], 0
+    for d in design.joints:
+        out.append(at)
+        at += d.N
+    return out
+
+
+def joints_innovation_rows(design: JointsDesign, y: np.ndarray, xhat_after: np.ndarray, y0: np.ndarray) -> list[Check]:
+    """Per joint with a limit: the largest |y_j − x̂_j0| of a clean reference run (``y``
+    K×J its readings, ``xhat_after`` K×NX the estimate after each sample, from init at
+    ``y0``) against the limit, x̂ as held before each step."""
+    rows = []
+    for j, (d, at) in enumerate(zip(design.joints, _offsets(design))):
+        limit = d.spec.observer.innovation_limit
+        if limit is None:
+            continue
+        before = np.concatenate([[y0[j]], xhat_after[:-1, at]])
+        worst = float(np.abs(y[:, j] - before).max())
+        rows.append(
+            Check(
+                design.name,
+                f"innovation limit of joint {j} never fires on the clean run",
+                worst,
+                float(limit),
+                worst <= float(limit),
+                "max |y_j - x^_j0|, ideal sensor",
+            )
+        )
+    return rows
+
+
+def _copy(s: ctypes.Structure) -> ctypes.Structure:
+    return type(s).from_buffer_copy(s)
+
+
+def joints_outlier_checks(
+    design: JointsDesign, lib: JointsLibrary, ref: ChannelsReference, y: np.ndarray, r: np.ndarray, k_max: int, tol: float
+) -> list[Check]:
+    """The planted outlier on each joint with a limit, after ``k_max`` clean samples of the
+    recorded ``y`` (K×J), ``r`` (K×J×(n+1)): fault 3 with the reference's τ and x̂ for the
+    substituted y (within ``tol`` relative to the clean run's range), rejects counted, a
+    clean sample then good; ``max_rejects`` outliers in a row, then the restart (fault 2)."""
+    name, rows = design.name, []
+    clean = lib.init(y[0])
+    taus, xs = [], []
+    for k in range(k_max):
+        taus.append(lib.step(clean, y[k], r[k]))
+        xs.append(lib.xhat(clean))
+    tau_scale = np.maximum(np.abs(np.array(taus)).max(axis=0), 1e-300)
+    x_scale = np.maximum(np.abs(np.array(xs)).max(axis=0), 1e-300)
+    as_c = lambda v: np.asarray(v, dtype=lib.dtype).astype(float)  # noqa: E731 - the inputs as the C reads them
+    for j, (d, at) in enumerate(zip(design.joints, _offsets(design))):
+        limit = d.spec.observer.innovation_limit
+        if limit is None:
+            continue
+        bad = as_c(y[k_max]).copy()
+        bad[j] = float(as_c(bad[j] + 4 * float(limit) + 1.0))  # beyond the limit whatever x^_j0 is near y_j
+        # one outlier: the reference's step with y_j replaced by x^_j0, from the C's state
+        c = _copy(clean)
+        held, last = lib.xhat(c), np.array(c.u[:], dtype=float)
+        seen = bad.copy()
+        seen[j] = held[at]
+        want = ref.state_from(held, last)
+        tau_want = ref.step(want, seen, as_c(r[k_max]))
+        tau = lib.step(c, bad, r[k_max])
+        dev = max(float((np.abs(tau - tau_want) / tau_scale).max()), float((np.abs(lib.xhat(c) - want.flat()) / x_scale).max()))
+        ok = c.fault == 3 and c.faults == 1 and c.rejects[j] == 1 and dev <= tol and np.array_equal(np.array(c.u[:]), tau)
+        lib.step(c, y[k_max + 1], r[k_max + 1])
+        ok = bool(ok and c.fault == 0 and c.rejects[j] == 0 and c.faults == 1)
+        rows.append(Check(name, f"outlier on joint {j}: y_{j} := x^_0, fault 3", dev, tol, ok, "the reference's tau, x^; rejects counted, then good"))
+        # max_rejects outliers in a row are rejected, the next restarts from y
+        c = _copy(clean)
+        ok = True
+        for _ in range(d.spec.observer.max_rejects):
+            lib.step(c, bad, r[k_max])
+            ok = ok and c.fault == 3
+        last = np.array(c.u[:])
+        tau = lib.step(c, bad, r[k_max])
+        want_x = np.zeros(lib.nx)
+        for i, a in enumerate(_offsets(design)):
+            want_x[a] = float(as_c(bad[i]))
+        ok = ok and np.array_equal(tau, last) and c.fault == 2 and np.array_equal(lib.xhat(c), want_x) and c.rejects[j] == 0
+        lib.step(c, bad, r[k_max])
+        ok = bool(ok and c.fault == 0 and c.rejects[j] == 0)
+        rows.append(
+            Check(name, f"{d.spec.observer.max_rejects} outliers in a row on joint {j}: restart", None, None, ok, "then y_j is taken: fault 2, then good")
+        )
     return rows
