@@ -11,12 +11,14 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
 import pytest
 from joint_mutants import CRASHES, FAULTS, SINGLE_JOINT_FAULTS
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.errors import CheckFailed
 from rftc.pipeline import certified_any, verify
+from rftc.verification import checks
 from rftc.verification.checks import verify_joints_design
 from rftc.verification.joints_experiments import CLOSED_LOOP_S, ideal_plant, rig_references
 
@@ -38,6 +40,35 @@ CHECKS = {
     "NaN in x^: restart from y, flag",
     "x^ overflowing in the step: restart, flag",
 }
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_reference_closed_loop_per_design():
+    """Every test here verifies C against the same reference closed loop: the reference's
+    controller on the rig's arm over the same references (``checks.reference_arm_loop``,
+    about 4.6 s of CPU, 40 % of one verify), which never sees the C under test. It runs
+    once per design and process here, and every verify compares its C's runs (closed loop,
+    replays, API) with that one, unchanged; what reads the C is not cached. Keyed by the
+    design, the initial estimate, the plant, the references, Ts and the loads, so a run
+    the cache has not seen is computed."""
+    runs: dict[tuple, object] = {}
+    real_stepper, real_loop = checks.reference_stepper, checks.reference_arm_loop
+
+    def stepper(ref, q0):
+        step = real_stepper(ref, q0)
+        step.rftc_key = (ref.design, np.asarray(q0).tobytes())  # what the fresh stepper starts from
+        return step
+
+    def loop(step, plant, r, ts, loads=None):
+        key = (step.rftc_key, plant, r.shape, r.tobytes(), ts, None if loads is None else loads.tobytes())
+        if key not in runs:
+            runs[key] = real_loop(step, plant, r, ts, loads)
+        return runs[key]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(checks, "reference_stepper", stepper)
+        mp.setattr(checks, "reference_arm_loop", loop)
+        yield
 
 
 @lru_cache(maxsize=1)

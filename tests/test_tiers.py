@@ -2,12 +2,15 @@
 tests/mutants.py (J = 1: wrong C, implicit-step faults, C that takes its process down) and
 of tests/joint_mutants.py (J = 2) is the parameter of a test the tier collects.
 
-Read from pytest's own collection of the files that plant them, in a child pytest, so a
-``slow`` mark on a fault test (or a parameter of it) fails this test.
+Read from pytest's own collection of the files that plant them, in one child pytest
+(tests/tier_probe.py prints each test's tier), so a ``slow`` mark on a fault test (or a
+parameter of it) fails this test.
 """
 
 from __future__ import annotations
 
+import functools
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -19,15 +22,29 @@ ROOT = Path(__file__).resolve().parents[1]
 PLANTING = ["tests/test_verify_command.py", "tests/test_verify_orders.py", "tests/test_verify_isolation.py", "tests/test_joints_c.py"]
 
 
-def _collected(marker: str) -> list[str]:
+@functools.cache
+def _tiers() -> dict[str, list[str]]:
+    """{"fast": node ids, "slow": node ids} of PLANTING, from one child collection."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")])}
     done = subprocess.run(
-        [sys.executable, "-m", "pytest", "--collect-only", "-q", "-n", "0", "-p", "no:cacheprovider", "-m", marker, *PLANTING],
+        [sys.executable, "-m", "pytest", "--collect-only", "-q", "-n", "0", "-p", "no:cacheprovider", "-p", "tier_probe", *PLANTING],
         cwd=ROOT,
+        env=env,
         capture_output=True,
         text=True,
     )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
-    return [line for line in done.stdout.splitlines() if "::" in line]
+    tiers: dict[str, list[str]] = {"fast": [], "slow": []}
+    for line in done.stdout.splitlines():
+        if line.startswith("TIER "):
+            _, tier, node = line.split(" ", 2)
+            tiers[tier].append(node)
+    return tiers
+
+
+def _collected(marker: str) -> list[str]:
+    """The node ids ``-m marker`` selects, for the two markers these tests ask for."""
+    return _tiers()[{"not slow": "fast", "slow": "slow"}[marker]]
 
 
 def _faults_met(ids: list[str]) -> dict[str, set[str]]:
@@ -44,11 +61,11 @@ def _faults_met(ids: list[str]) -> dict[str, set[str]]:
 
 
 def test_the_fast_tier_plants_every_fault_for_one_and_two_joints():
+    """One test, so that the one child collection serves both checks on whichever xdist
+    worker runs it; the second check shows the first can fail: the slow tier alone holds
+    none of the paper design's faults."""
     missing = {what: names for what, names in _faults_met(_collected("not slow")).items() if names}
     assert not missing, f"the fast tier leaves these planted faults out: {missing}"
-
-
-def test_the_check_sees_a_fault_left_out():
-    """The check can fail: the slow tier alone holds none of the paper design's faults."""
+    # the check can fail: it sees a fault left out
     missing = _faults_met(_collected("slow"))
     assert missing["mutants.MUTATIONS (paper design)"] == set(MUTATIONS)
