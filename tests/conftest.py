@@ -60,3 +60,16 @@ def shared_folder(tmp_path_factory: pytest.TempPathFactory, name: str, make: Cal
             make(folder)
             done.touch()
     return folder
+
+
+def _build_example(folder: Path) -> None:
+    from rftc.cli import main
+
+    assert main(["build", str(EXAMPLE), "-o", str(folder / "out")]) == 0
+
+
+@pytest.fixture(scope="session")
+def example_build(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One ``rftc build`` of the bundled example (its default options) per session,
+    whichever worker asks first; read by tests/test_report.py and tests/test_build_options.py."""
+    return shared_folder(tmp_path_factory, "example-build", _build_example) / "out"

@@ -59,8 +59,9 @@ def _check(out: Path, done: subprocess.CompletedProcess[str]) -> dict:
     return results
 
 
+#: euler is the bundled example's own scheme: that build is the session's shared one
+#: (conftest.example_build), checked the same way below, not a second build of the same spec
 PAPER_OPTIONS = {
-    "euler": {"codegen": {"scheme": "euler"}},
     "rk4": {"codegen": {"scheme": "rk4"}},
     "implicit": {"codegen": {"scheme": "implicit"}},
     "float": {"codegen": {"scalar": "float"}},
@@ -87,6 +88,17 @@ def test_the_bundled_example_builds_with_every_option(tmp_path, option, paper_ga
     spec = _spec(tmp_path, PAPER, **PAPER_OPTIONS[option])
     out = tmp_path / "out"
     results = _check(out, _build(spec, out, "--sensor-realisations", "0"))
+    assert results["design"]["controller"]["gains"] == paper_gains["controller"]
+    assert results["design"]["observer"]["gains"] == paper_gains["observer"]
+
+
+@pytest.mark.slow
+def test_the_bundled_example_builds_with_its_own_options(example_build, paper_gains):
+    """The option ``codegen.scheme = "euler"`` is the example as it is: its one build (with
+    the sensor-robustness runs, which change none of what is checked here), exit 0 asserted
+    where it is made."""
+    assert tomllib.loads(PAPER.read_text())["codegen"]["scheme"] == "euler"
+    results = _check(example_build, subprocess.CompletedProcess([], 0, "", ""))
     assert results["design"]["controller"]["gains"] == paper_gains["controller"]
     assert results["design"]["observer"]["gains"] == paper_gains["observer"]
 

@@ -11,7 +11,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
-from conftest import EXAMPLE, shared_folder
+from conftest import EXAMPLE
 
 from rftc.cli import main
 from rftc.report_sections import comparison_sentence
@@ -34,14 +34,10 @@ METRIC_KEYS = {
 EXPERIMENTS = {"offload", "offload_encoder16", "onload", "gain_f0.85", "gain_f0.9", "gain_f1", "gain_f5"}
 
 
-def _build(folder: Path) -> None:
-    assert main(["build", str(EXAMPLE), "-o", str(folder / "out")]) == 0
-
-
 @pytest.fixture(scope="session")
-def built(tmp_path_factory) -> Path:
+def built(example_build) -> Path:
     """One build of the bundled example per session, whichever worker runs these tests."""
-    return shared_folder(tmp_path_factory, "example-build", _build) / "out"
+    return example_build
 
 
 class _Refs(HTMLParser):
