@@ -99,10 +99,9 @@ def test_the_generated_arm_c_passes_every_check_through_the_python_api():
 
 # The fast tier keeps the single joint's faults planted in the arm's C (verify's rows for
 # J = 2); the arm's own five (FAULTS) are slow here because the fast tier meets each of
-# them in tests/test_joints_c.py::test_planted_faults_fail_the_replay (the same mutation
-# of the same C, M0 = matrix and model, failing the one-sample replay against the
-# reference, as verify's
-# "replay tau/x^, one sample" rows compare alike), which tests/test_tiers.py keeps fast.
+# them in tests/test_joints_c.py::test_planted_faults_fail_the_replay: the same mutation
+# of the same C (M0 = matrix and model) fails the one-sample replay against the reference,
+# the comparison of verify's "replay tau / x^, one sample" rows; test_tiers keeps it fast.
 @pytest.mark.parametrize("fault", [pytest.param(f, marks=pytest.mark.slow if f in FAULTS else ()) for f in sorted(FAULTS | SINGLE_JOINT_FAULTS)])
 def test_a_planted_fault_fails_a_check(fault):
     report = _verify((FAULTS | SINGLE_JOINT_FAULTS)[fault])
