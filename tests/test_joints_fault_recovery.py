@@ -61,10 +61,16 @@ def _runs_of_fault_2(faults):
     return flagged
 
 
+@pytest.fixture(scope="module")
+def clean_linear_error(arm_lib):
+    """q − r of the linear baseline's C with no fault: the same run for either joint's hit."""
+    return _run(arm_lib["linear"])[0]
+
+
 @pytest.mark.parametrize("joint", [0, 1])
-def test_one_huge_y_into_the_linear_observer_restarts_and_returns_to_fault_0(arm_lib, joint):
+def test_one_huge_y_into_the_linear_observer_restarts_and_returns_to_fault_0(arm_lib, clean_linear_error, joint):
     lib = arm_lib["linear"]
-    clean, _, _ = _run(lib)
+    clean = clean_linear_error
     err, faults, state = _run(lib, hit=(HIT, joint, 1e300))
     # the observers take y = 1e300 and overflow a few samples later: flagged there, restarted
     # from y, then good for good (before the fix: fault 2 on every sample from there on)
