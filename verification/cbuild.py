@@ -22,7 +22,6 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
-import shutil
 import signal
 import subprocess
 import tempfile
@@ -33,12 +32,11 @@ from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.targets.c99 import state_layout
 from rftc.designer.tunable import UNREPRESENTABLE
 from rftc.verification.background_cc import BackgroundCompile, process_folder
+from rftc.verification.cc import CC_FLAGS, find_compiler
 from rftc.verification.cdriver import DRIVER_BASENAME, Setup, driver_source, write_driver, write_plant_c
 from rftc.verification.files import write_tree
 from rftc.verification.plants import PlantModel
 from rftc.verification.reference import SCHEMES
-
-CC_FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC")
 
 
 def c_sources(c_dir: Path, prefix: str) -> Path:
@@ -47,11 +45,6 @@ def c_sources(c_dir: Path, prefix: str) -> Path:
         if not (c_dir / name).is_file():
             raise SpecError("--c-dir", f"must contain {prefix}.h and {prefix}.c", f"{c_dir} has no {name}")
     return c_dir / f"{prefix}.c"
-
-
-def find_compiler() -> str | None:
-    """The C compiler on PATH (cc, else gcc), or None."""
-    return shutil.which("cc") or shutil.which("gcc")
 
 
 def _compiler() -> str:

@@ -28,7 +28,7 @@ import numpy as np
 
 from rftc.designer.errors import CheckFailed
 from rftc.verification.background_cc import BackgroundCompile, process_folder
-from rftc.verification.cbuild import CC_FLAGS, find_compiler
+from rftc.verification.cc import CC_FLAGS, find_compiler
 from rftc.verification.loop_step import loop_step
 from rftc.verification.plants import PlantModel
 from rftc.verification.reference import ControllerStructure
