@@ -21,6 +21,7 @@ from rftc.designer.design import Design
 from rftc.designer.sensor_check import count_level, sensor_resolution
 from rftc.document import Section
 from rftc.figures import _png, fixed_margins, plt
+from rftc.report_defaults import REALISATIONS
 from rftc.sweep import SweepProgress, Work, batch_size, dask_client, run_work, run_work_on_pool
 from rftc.sweep_plan import PointSpec, build_point
 from rftc.sweep_stats import by_point, point_stats
@@ -30,7 +31,6 @@ if TYPE_CHECKING:
     from rftc.verification.pool import Pool
 
 BITS = tuple(range(12, 21))
-REALISATIONS = 8
 SEED = 0
 FIGURE = "figures/sensor_robustness.png"
 
