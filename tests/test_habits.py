@@ -29,3 +29,17 @@ def test_a_back_edge_breaks_the_layer_contract(module, back_edge, tmp_path):
     done = subprocess.run(["bash", str(tree / ".ci" / "lint"), sys.executable], capture_output=True, text=True, cwd=tree)
     assert done.returncode != 0
     assert "BROKEN" in done.stdout or "broken" in done.stdout, done.stdout[-2000:]
+
+
+@pytest.mark.slow  # a copy of the tree and one .ci/lint run each
+@pytest.mark.parametrize("package", ["designer", "verification"])
+def test_a_cycle_inside_a_lower_package_breaks_the_acyclic_contract(package, tmp_path):
+    """acyclic_siblings names only ``rftc``: it must still see a cycle between two modules of
+    rftc.designer or rftc.verification (and so of any room below them)."""
+    tree = tmp_path
+    subprocess.run(["cp", "-r", "app", "designer", "verification", "templates", "pyproject.toml", ".ci", str(tree)], cwd=ROOT, check=True)
+    for me, other in (("_probe_a", "_probe_b"), ("_probe_b", "_probe_a")):
+        (tree / package / f"{me}.py").write_text(f'"""probe"""\n\nfrom rftc.{package} import {other}  # noqa: F401\n')
+    done = subprocess.run(["bash", str(tree / ".ci" / "lint"), sys.executable], capture_output=True, text=True, cwd=tree)
+    assert done.returncode != 0
+    assert "2 kept, 1 broken" in done.stdout and f"No cycles are allowed in rftc.{package}." in done.stdout, done.stdout[-2000:]
