@@ -23,7 +23,7 @@ from rftc.designer.targets import BANNER_MARK
 from rftc.designer.targets.cortex_m4f import BOARDS, Board
 from rftc.designer.templating import render
 from rftc.pipeline import certified_any, generate, prepare_verify, verify_tasks
-from rftc.report_defaults import REALISATIONS
+from rftc.report_defaults import REALISATIONS as SENSOR_REALISATIONS
 from rftc.verify_command import target_board
 
 if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
@@ -103,7 +103,7 @@ def produce(
     design: Design,
     spec_text: str,
     progress: Progress,
-    sensor_realisations: int = REALISATIONS,
+    sensor_realisations: int = SENSOR_REALISATIONS,
     period_study: bool = False,
     c_files: dict[str, dict[str, str]] | None = None,
     board: Board | None = None,
@@ -355,7 +355,7 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     from rftc.traces import FILE as TRACES
 
     precheck(args.output, [*figure_paths(design.spec), ROBUSTNESS_FIGURE, TRACES], c_files if with_c else None, args.force)
-    realisations = REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
+    realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
     if realisations < 0:
         raise SpecError("--sensor-realisations", "must be >= 0", realisations)
     board = target_board(getattr(args, "target", None), {})
@@ -393,9 +393,9 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument(
             "--sensor-realisations",
             type=int,
-            default=None,  # None: the section's default (report_defaults.REALISATIONS, per joint for a multi-joint spec)
+            default=None,  # None: the section's default (SENSOR_REALISATIONS; joints_robustness.REALISATIONS for a multi-joint spec)
             metavar="K",
-            help=f"encoder zero offsets per row of the sensor-robustness section (default {REALISATIONS}; 0 leaves the section out; a multi-joint spec: per joint, its own draws)",
+            help=f"encoder zero offsets per row of the sensor-robustness section (default {SENSOR_REALISATIONS}; 0 leaves the section out; a multi-joint spec: per joint, its own draws)",
         )
         p.add_argument(
             "--target",
