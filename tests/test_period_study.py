@@ -11,7 +11,7 @@ from conftest import EXAMPLE
 from rftc.designer.design import derive
 from rftc.designer.spec import load_spec
 from rftc.period_section import period_section
-from rftc.verification.c_loop import run_c_experiment
+from rftc.verification.c_experiment import run_c_experiment
 from rftc.verification.experiments import paper_experiment
 from rftc.verification.metrics import run_metrics
 from rftc.verification.period_study import VARIANTS, PeriodRun, PeriodStudy, run_period_study, variant_design

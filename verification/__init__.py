@@ -40,7 +40,7 @@ _EXPORTS = {
     "c_closed_loop": "c_loop",
     "replay": "c_loop",
     "replay_sync": "c_loop",
-    "run_c_experiment": "c_loop",
+    "run_c_experiment": "c_experiment",
     "verify_design": "checks",
     "VerificationReport": "checks",
 }

@@ -9,14 +9,11 @@ from __future__ import annotations
 import ctypes
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from rftc.designer.design import Design
 from rftc.designer.errors import CheckFailed
-from rftc.verification.cbuild import CLibrary, build_library, law_after_observe
-from rftc.verification.experiments import SUBSTEPS, Experiment, experiment_signals, rig_plant
+from rftc.verification.cbuild import CLibrary
 from rftc.verification.plants import Plant
 from rftc.verification.reference_loop import Signals, Trajectory
 
@@ -131,16 +128,3 @@ def c_measure(lib: CLibrary, plant: Plant, x: np.ndarray, noise: np.ndarray) -> 
     if fn(ctypes.c_long(samples), _ptr(_c_array(x)), _ptr(_c_array(noise)), _ptr(_c_array(np.asarray(plant.params))), _ptr(y)) != 0:
         raise CheckFailed("C sensor: the CasADi sensor failed or memory ran out")
     return y
-
-
-def run_c_experiment(design: Design, c_dir: Path, exp: Experiment, substeps: int = SUBSTEPS) -> Trajectory:
-    """Compile ``c_dir/<name>.c`` and run it in the loop of experiment ``exp``.
-
-    The C carries the spec's ψ0, so experiment 3's gain factor must be baked into the
-    C itself (generate it from the detuned spec) and ``exp.gain_factor`` must be 1.
-    """
-    if exp.gain_factor != 1:
-        raise ValueError("run_c_experiment: generate the C from the detuned spec and pass gain_factor 1")
-    plant = rig_plant(design.spec, substeps)
-    lib = build_library(c_dir, design.name, plant.model, law_after_observe=law_after_observe(design))
-    return c_closed_loop(lib, plant, experiment_signals(design.spec, exp))
