@@ -23,7 +23,6 @@ from rftc.designer.targets import BANNER_MARK
 from rftc.designer.targets.cortex_m4f import BOARDS, Board
 from rftc.designer.templating import render
 from rftc.pipeline import certified_any, generate, prepare_verify, verify_tasks
-from rftc.report_defaults import REALISATIONS as SENSOR_REALISATIONS
 from rftc.verify_command import target_board
 
 if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
@@ -32,6 +31,9 @@ if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
     from rftc.verification.checks import VerificationReport
     from rftc.verification.finite_time import FiniteTimeStudy
     from rftc.verification.suite import Suite
+
+#: encoder zero offsets per row of the sensor-robustness section, unless --sensor-realisations
+SENSOR_REALISATIONS = 8
 
 
 class Progress:
