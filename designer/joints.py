@@ -269,7 +269,8 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
     specs = []
     for j in range(joints):
         try:
-            specs.append(parse_spec(_joint_document(data, per_joint.get(j, {}), n), source_sha256))
+            # no default innovation limit: the multi-joint C has no outlier rejection yet
+            specs.append(parse_spec(_joint_document(data, per_joint.get(j, {}), n), source_sha256, derive_innovation_limit=False))
         except SpecError as error:
             raise _prefixed(error, j) from None
     for key in ("name", "disturbance", "controller", "observer", "sampling", "codegen", "rig"):

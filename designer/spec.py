@@ -173,20 +173,42 @@ def _saturation(table: Table) -> tuple[Fraction | None, Fraction | None]:
     return u_min, u_max
 
 
-def _innovation(table: Table) -> tuple[Fraction | None, int]:
-    """``observer.innovation_limit`` (> 0, optional) and ``observer.max_rejects`` (needs the limit)."""
-    limit = table.number("innovation_limit", required=False)
-    if limit is not None and limit <= 0:
-        raise SpecError(table.field("innovation_limit"), "must be > 0 (in the output's unit)", format_fraction(limit))
+def _innovation(table: Table, derive: bool) -> tuple[Fraction | None, int, bool]:
+    """``observer.innovation_limit`` (> 0, or ``false`` for none) and ``observer.max_rejects``
+    (needs a limit); the last item is True when the key is absent and ``derive``: the caller
+    then puts :func:`default_innovation_limit` in its place."""
+    raw = table.raw("innovation_limit", required=False)
+    limit: Fraction | None = None
+    if raw is True:
+        raise SpecError(table.field("innovation_limit"), "must be a number > 0 (in the output's unit) or false (no limit)", raw)
+    if raw is not None and raw is not False:
+        limit = table.number("innovation_limit")
+        if limit <= 0:
+            raise SpecError(table.field("innovation_limit"), "must be > 0 (in the output's unit) or false (no limit)", format_fraction(limit))
+    derived = raw is None and derive
     if not table.has("max_rejects"):
-        return limit, MAX_REJECTS
-    if limit is None:
-        raise SpecError(table.field("max_rejects"), "needs observer.innovation_limit (it counts the samples the limit rejects)", table.raw("max_rejects"))
-    return limit, table.integer("max_rejects", minimum=1, maximum=1_000_000)
+        return limit, MAX_REJECTS, derived
+    if limit is None and not derived:
+        raise SpecError(table.field("max_rejects"), "needs an observer.innovation_limit (it counts the samples the limit rejects)", table.raw("max_rejects"))
+    return limit, table.integer("max_rejects", minimum=1, maximum=1_000_000), derived
 
 
-def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
-    """Validate a parsed TOML document; raise SpecError on the first broken rule."""
+def default_innovation_limit(rig: Rig) -> Fraction:
+    """The limit a spec without ``observer.innovation_limit`` gets: one span of the rig's
+    sensor (``encoder_span``: a revolution, 2π rad, for an angle; 1 for the chain), to 4
+    digits. A y that differs from the observer's one-sample prediction by more than the
+    whole span its sensor covers is no measurement (issue 27: one y = 1e15 taken by the
+    finite-time observer ran the loop off to 1e12 rad with fault 0); clean runs stay below
+    it by orders of magnitude, and verify fails a limit the clean run reaches."""
+    return Fraction(format(rig.encoder_span, ".4g"))
+
+
+def parse_spec(data: dict[str, Any], source_sha256: str = "", *, derive_innovation_limit: bool = True) -> Spec:
+    """Validate a parsed TOML document; raise SpecError on the first broken rule.
+
+    ``derive_innovation_limit``: a spec without ``observer.innovation_limit`` gets
+    :func:`default_innovation_limit` (False: no limit, for a joint of a multi-joint spec,
+    whose C has no outlier rejection yet)."""
     top = Table(data, "")
     name = check_name(top.raw("name"))
     plant = top.table("plant")
@@ -214,7 +236,7 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
     relax = obs.boolean("relax_parity", False)
     require(iota_conditions(iota, n + m, relax))
     obs_poles = _characteristic(obs, n + m)
-    limit, max_rejects = _innovation(obs)
+    limit, max_rejects, derived = _innovation(obs, derive_innovation_limit)
     obs.finish()
     sampling = top.table("sampling")
     ts = sampling.number("period")
@@ -229,6 +251,8 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "") -> Spec:
         codegen = CodegenSpec(gen.string("scalar", "double", choices=SCALARS), scheme, gen.string("pow", "libm", choices=POWS), tunable)
         gen.finish()
     rig = parse_rig(top.table("rig", required=False), n, m)
+    if derived:
+        limit = default_innovation_limit(rig)
     comparison = _comparison(top.table("comparison", required=False), n)
     top.finish()
     return Spec(

@@ -35,8 +35,9 @@ def flip_observer_sign(text: str, prefix: str, k: int) -> str:
 
 def observe_before_law(text: str, prefix: str) -> str:
     """In the step: advance the observer (with the last u) before computing u_k."""
-    pattern = rf"u = ({prefix}_law_?\([^;]*\));(\n\s*)(.*?)({prefix}_observe_?)\(s, y, u\);"
-    return _sub_once(pattern, lambda m: f"{m.group(4)}(s, y, s->u);{m.group(2)}u = {m.group(1)};{m.group(2)}{m.group(3)}", text, flags=re.S)
+    # the observer's y is ``seen`` where an innovation limit may replace it
+    pattern = rf"u = ({prefix}_law_?\([^;]*\));(\n\s*)(.*?)({prefix}_observe_?)\(s, (y|seen), u\);"
+    return _sub_once(pattern, lambda m: f"{m.group(4)}(s, {m.group(5)}, s->u);{m.group(2)}u = {m.group(1)};{m.group(2)}{m.group(3)}", text, flags=re.S)
 
 
 def drop_power_factor(text: str) -> str:
@@ -52,8 +53,8 @@ def fewer_newton_iterations(text: str) -> str:
 def law_before_observe(text: str, prefix: str) -> str:
     """In a current-order step: compute u_k from the estimate before correcting it with y_k
     (the predictor order), then advance the observer with u_k."""
-    pattern = rf"({prefix}_observe_)\(s, y, s->u\);(\n\s*)u = ({prefix}_law_\(s->xhat, r\));"
-    text = _sub_once(pattern, lambda m: f"u = {m.group(3)};{m.group(2)}{m.group(1)}(s, y, u);", text)
+    pattern = rf"({prefix}_observe_)\(s, (y|seen), s->u\);(\n\s*)u = ({prefix}_law_\(s->xhat, r\));"
+    text = _sub_once(pattern, lambda m: f"u = {m.group(4)};{m.group(3)}{m.group(1)}(s, {m.group(2)}, u);", text)
     return text
 
 

@@ -40,6 +40,8 @@ def _design(n, m, scheme, scalar, linear=False, saturation=False):
     doc["codegen"] = {"scalar": scalar, "scheme": scheme}
     doc["controller"]["rho"] = 1 if linear else "7/10"
     doc["observer"]["iota"] = 0 if linear else f"-2/{2 * (n + m) + 1}"
+    # the random samples' innovations reach 100: the equations, not the default limit (1)
+    doc["observer"]["innovation_limit"] = False
     if saturation:
         doc["controller"]["u_min"] = "-3/2"
         doc["controller"]["u_max"] = 2

@@ -9,7 +9,11 @@ a single 1e6 rad sample drives the finite-time design thousands of radians off.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import tomllib
+from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +22,7 @@ from spec_docs import example_doc
 
 from rftc.designer.design import derive
 from rftc.designer.errors import SpecError
+from rftc.designer.joints import parse_any
 from rftc.designer.spec import parse_spec
 
 A, W, TS = math.radians(5), 2 * math.pi, 1e-4
@@ -30,11 +35,13 @@ K, HIT = 20000, 10000  # 2 s, the fault at 1 s
 RECOVERED_WITHIN, WORST = 2500, 1e-2
 
 
-def _design(scalar="double", linear=False, scheme="euler", **observer):
+def _design(scalar="double", linear=False, scheme="euler", rig=False, **observer):
     doc = example_doc()
-    doc["name"] = f"fr_{scalar}_{scheme}{'_lin' if linear else ''}{'_gate' if observer else ''}"
+    tag = hashlib.sha256(repr(sorted(observer.items())).encode()).hexdigest()[:8] if observer else ""
+    doc["name"] = f"fr_{scalar}_{scheme}{'_lin' if linear else ''}{'_rig' if rig else ''}{'_g' + tag if tag else ''}"
     doc["codegen"] = {"scalar": scalar, "scheme": scheme}
-    doc.pop("rig")
+    if not rig:
+        doc.pop("rig")
     doc["observer"].update(observer)
     spec = parse_spec(doc)
     return derive(spec.linear_baseline() if linear else spec)
@@ -96,7 +103,8 @@ def test_a_nan_in_the_estimate_restarts_it_from_y(built, scalar, scheme, j):
 
 @pytest.mark.parametrize(("scalar", "huge"), [("double", 1e300), ("float", 1e30)])
 def test_one_huge_finite_sample_opens_the_loop_for_one_sample(built, scalar, huge):
-    ctrl, psi0 = built(scalar=scalar, linear=True)
+    # without the innovation limit (on by default since issue 27), which would reject it
+    ctrl, psi0 = built(scalar=scalar, linear=True, innovation_limit=False)
     clean, _ = _loop(ctrl, psi0)
     err, faults = _loop(ctrl, psi0, hit={HIT: huge})
     # the linear observer takes it and overflows: flagged and restarted from y on that very
@@ -109,11 +117,11 @@ def test_one_huge_finite_sample_opens_the_loop_for_one_sample(built, scalar, hug
 
 
 def test_the_innovation_limit_rejects_a_1e6_outlier(built):
-    bare, psi0 = built()
+    bare, psi0 = built(innovation_limit=False)
     clean, _ = _loop(bare, psi0)
     off, faults = _loop(bare, psi0, hit={HIT: 1e6})
-    # without a limit the outlier is a finite sample like any other: never flagged, and
-    # the finite-time loop is driven far off
+    # without a limit (innovation_limit = false) the outlier is a finite sample like any
+    # other: never flagged, and the finite-time loop is driven far off
     assert not faults.any() and np.abs(off).max() > 1.0
     gated, _ = built(innovation_limit="0.01")
     assert np.array_equal(_loop(gated, psi0)[0], clean)  # a limit that never fires changes no bit
@@ -140,7 +148,8 @@ def test_a_jump_of_y_beyond_the_limit_is_followed_after_max_rejects(built):
         ({"innovation_limit": 0}, "observer.innovation_limit", "must be > 0"),
         ({"innovation_limit": "-1e-3"}, "observer.innovation_limit", "must be > 0"),
         ({"innovation_limit": "abc"}, "observer.innovation_limit", ""),
-        ({"max_rejects": 3}, "observer.max_rejects", "needs observer.innovation_limit"),
+        ({"innovation_limit": False, "max_rejects": 3}, "observer.max_rejects", "needs an observer.innovation_limit"),
+        ({"innovation_limit": True}, "observer.innovation_limit", "or false (no limit)"),
         ({"innovation_limit": 1, "max_rejects": 0}, "observer.max_rejects", "must be an integer"),
         ({"innovation_limit": 1, "max_rejects": 2.5}, "observer.max_rejects", "must be an integer"),
         ({"innovation_limit": 1, "max_rejects": True}, "observer.max_rejects", "must be an integer"),
@@ -152,3 +161,35 @@ def test_bad_innovation_keys_name_the_field_and_rule(observer, field, rule):
     with pytest.raises(SpecError) as info:
         parse_spec(doc)
     assert str(info.value).startswith(f"{field}:") and rule in str(info.value)
+
+
+@pytest.mark.parametrize("outlier", [1e15, 1e220, 7.0, -1e300])
+def test_the_default_limit_rejects_one_finite_outlier(built, outlier):
+    """Issue 27: the paper's design as bundled (no innovation_limit key) took one finite
+    y = 1e15 and ran the loop off (|q| 1e12 rad here, x̂ to 1e188 for y = 1e220) with
+    fault 0 on every sample. The default limit, one revolution of the manipulator's sensor
+    (6.283 rad), rejects it: fault 3 on that sample only, the loop as without the outlier."""
+    ctrl, psi0 = built(rig=True)
+    clean, clean_faults = _loop(ctrl, psi0)
+    err, faults = _loop(ctrl, psi0, hit={HIT: outlier})
+    assert not clean_faults.any()  # the clean run never reaches the limit
+    assert list(np.flatnonzero(faults)) == [HIT] and faults[HIT] == 3
+    assert np.abs(err - clean).max() < 1e-4
+
+
+def test_the_default_limit_is_the_rig_sensor_span():
+    """One span of what the rig's encoder counts cover, in the output's unit (2π rad for
+    the manipulator, 1 for the chain a spec without [rig] runs on), to 4 digits; ``false``
+    turns it off; a multi-joint spec gets none (its C has no outlier rejection yet)."""
+    doc = example_doc()
+    assert parse_spec(doc).observer.innovation_limit == Fraction("6.283")
+    assert parse_spec(doc).linear_baseline().observer.innovation_limit == Fraction("6.283")
+    doc["observer"]["max_rejects"] = 4  # applies to the default limit
+    assert parse_spec(doc).observer.max_rejects == 4
+    doc.pop("rig")
+    assert parse_spec(doc).observer.innovation_limit == 1
+    doc["observer"].pop("max_rejects")
+    doc["observer"]["innovation_limit"] = False
+    assert parse_spec(doc).observer.innovation_limit is None
+    arm = tomllib.loads((Path(__file__).parents[1] / "examples" / "two-link-arm.toml").read_text())
+    assert all(joint.observer.innovation_limit is None for joint in parse_any(arm).joints)

@@ -35,7 +35,7 @@ def _trajectory(y, x0):
 
 
 def test_no_limit_no_row():
-    assert innovation_check(_design(None), _trajectory([0.0], [0.0])) is None
+    assert innovation_check(_design(False), _trajectory([0.0], [0.0])) is None
 
 
 @pytest.mark.parametrize(("scheme", "worst"), [("euler", 0.3), ("implicit", 0.5)])

@@ -19,6 +19,7 @@
 #define PAPER_C2_ ((paper_real)120.0)
 #define PAPER_RHO1_ ((paper_real)0.53846153846153844)
 #define PAPER_RHO2_ ((paper_real)0.69999999999999996)
+#define PAPER_INNOVATION_LIMIT_ ((paper_real)6.2830000000000004)
 
 /* libm at the precision this file was generated for; PAPER_REAL changes the storage type only */
 static inline paper_real paper_pow_(paper_real x, paper_real a) { return (paper_real)pow((double)x, (double)a); }
@@ -112,6 +113,8 @@ void paper_observe(paper_state *s, paper_real y, paper_real u)
 paper_real paper_step(paper_state *s, paper_real y, const paper_real r[PAPER_N + 1])
 {
     paper_real u;
+    paper_real seen = y; /* the y the observer is given */
+    int fault = 0;
     /* z*0 is NaN exactly when z is NaN or infinite (and never overflows, unlike a sum of
      * the inputs), so one isfinite() classifies y and every r[i] at once. */
     if (!isfinite(y * 0 + r[0] * 0 + r[1] * 0 + r[2] * 0)) {
@@ -120,8 +123,23 @@ paper_real paper_step(paper_state *s, paper_real y, const paper_real r[PAPER_N +
         s->faults += 1;
         return s->u;
     }
+    if (paper_fabs_(y - s->xhat[0]) > PAPER_INNOVATION_LIMIT_) {
+        if (s->rejects >= 10) {
+            /* 10 rejected in a row: y has moved for good (a step, a re-homed sensor) */
+            paper_restart_(s, y);
+            s->fault = 2;
+            s->faults += 1;
+            return s->u;
+        }
+        /* an outlier: the observer predicts over this sample without it (innovation 0) */
+        s->rejects += 1;
+        seen = s->xhat[0];
+        fault = 3;
+    } else {
+        s->rejects = 0;
+    }
     u = paper_law_(s->xhat, r);
-    paper_observe_(s, y, u);
+    paper_observe_(s, seen, u);
     /* u or an estimate NaN or infinite (an overflow, e.g. after a huge finite y, or a
      * corrupted state) would stay so for good: restart from this finite y instead, keep
      * the last u, flag it. Tested after the update, so that the sample whose update
@@ -133,7 +151,8 @@ paper_real paper_step(paper_state *s, paper_real y, const paper_real r[PAPER_N +
         return s->u;
     }
     s->u = u;
-    s->fault = 0;
+    s->fault = fault;
+    if (fault) s->faults += 1;
     return u;
 }
 

@@ -16,6 +16,10 @@
 #define PAPER_GPIC_L5_ ((paper_gpic_real)24883200000.0)
 #define PAPER_GPIC_C1_ ((paper_gpic_real)3600.0)
 #define PAPER_GPIC_C2_ ((paper_gpic_real)120.0)
+#define PAPER_GPIC_INNOVATION_LIMIT_ ((paper_gpic_real)6.2830000000000004)
+
+/* libm at the precision this file was generated for; PAPER_GPIC_REAL changes the storage type only */
+static inline paper_gpic_real paper_gpic_fabs_(paper_gpic_real x) { return (paper_gpic_real)fabs((double)x); }
 
 /*
  * dx = f(x, y, u), eq. (11) with iota = 0 (the linear GPIO, eq. 21):
@@ -97,6 +101,8 @@ void paper_gpic_observe(paper_gpic_state *s, paper_gpic_real y, paper_gpic_real 
 paper_gpic_real paper_gpic_step(paper_gpic_state *s, paper_gpic_real y, const paper_gpic_real r[PAPER_GPIC_N + 1])
 {
     paper_gpic_real u;
+    paper_gpic_real seen = y; /* the y the observer is given */
+    int fault = 0;
     /* z*0 is NaN exactly when z is NaN or infinite (and never overflows, unlike a sum of
      * the inputs), so one isfinite() classifies y and every r[i] at once. */
     if (!isfinite(y * 0 + r[0] * 0 + r[1] * 0 + r[2] * 0)) {
@@ -105,8 +111,23 @@ paper_gpic_real paper_gpic_step(paper_gpic_state *s, paper_gpic_real y, const pa
         s->faults += 1;
         return s->u;
     }
+    if (paper_gpic_fabs_(y - s->xhat[0]) > PAPER_GPIC_INNOVATION_LIMIT_) {
+        if (s->rejects >= 10) {
+            /* 10 rejected in a row: y has moved for good (a step, a re-homed sensor) */
+            paper_gpic_restart_(s, y);
+            s->fault = 2;
+            s->faults += 1;
+            return s->u;
+        }
+        /* an outlier: the observer predicts over this sample without it (innovation 0) */
+        s->rejects += 1;
+        seen = s->xhat[0];
+        fault = 3;
+    } else {
+        s->rejects = 0;
+    }
     u = paper_gpic_law_(s->xhat, r);
-    paper_gpic_observe_(s, y, u);
+    paper_gpic_observe_(s, seen, u);
     /* u or an estimate NaN or infinite (an overflow, e.g. after a huge finite y, or a
      * corrupted state) would stay so for good: restart from this finite y instead, keep
      * the last u, flag it. Tested after the update, so that the sample whose update
@@ -118,7 +139,8 @@ paper_gpic_real paper_gpic_step(paper_gpic_state *s, paper_gpic_real y, const pa
         return s->u;
     }
     s->u = u;
-    s->fault = 0;
+    s->fault = fault;
+    if (fault) s->faults += 1;
     return u;
 }
 

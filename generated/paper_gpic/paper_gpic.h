@@ -23,13 +23,16 @@
  *   2  restart: u or some estimate came out NaN or infinite (an overflow, e.g. after a
  *      huge finite y, or a corrupted state): the step returns the last u and restarts
  *      the estimate from this y, x^ = (y, 0, ..., 0); the next good sample runs from there.
- *   (no observer.innovation_limit: every finite y is taken, fault 3 never occurs)
+ *      Also when the innovation limit has rejected 10 samples in a row.
+ *   3  |y - x^_0| > 6283/1000 (observer.innovation_limit): y is taken for an
+ *      outlier; the law runs as usual and the observer predicts over the sample with
+ *      innovation 0 (y replaced by x^_0). s.rejects counts such samples in a row.
  * A good sample sets s.fault = 0. paper_gpic_init with a non-finite y0 starts from x^_0 = 0
  * and flags fault = 1. The tests rely on IEEE semantics: do not compile with
  * -ffast-math (or -ffinite-math-only).
  *
  * Scalar type: PAPER_GPIC_REAL (default double) sets the storage type only; the maths
- * functions (none) and literal suffixes were fixed when this file was
+ * functions (fabs) and literal suffixes were fixed when this file was
  * generated. For the other precision, regenerate with codegen.scalar.
  *
  * Cost: 0 pow calls per step; no heap, no globals, only <math.h>.
