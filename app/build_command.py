@@ -409,7 +409,7 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument(
             "--no-traces",
             action="store_true",
-            help="leave out traces.parquet, the time series of every run the report shows (69 MB for the paper's example at Ts = 0.1 ms)",
+            help="leave out traces.parquet, the time series of every run the report shows (29 MB for the paper's example at Ts = 0.1 ms)",
         )
         p.add_argument(
             "--period-study",

@@ -18,6 +18,15 @@ One row per sample of one run (long format), the columns:
 
 A diverged run is kept as it ran (its samples may be inf or NaN). The file's metadata
 (``rftc``) names the generator and the units.
+
+Size (issue 25): ``t``, ``r``, ``output``, ``y`` and ``u``, from which every number of the
+report is recomputed (band, peak error, roughness, max |u|), are float64 as the run
+computed them; the plant's state and the estimate (``x*``, ``xhat*``) are float32, 7
+significant digits, far below any plot's resolution (a value beyond float32's range, a
+diverged run past 3.4e38, is ±inf there; ``output`` and ``u`` keep it). Every float
+column is written byte-stream-split (Parquet's encoding for floats: the bytes of equal
+significance together) and zstd-compressed; labels are dictionary-encoded. The paper's
+main job: 69.0 MB before, 28.6 MB after (bench/traces_size.py).
 """
 
 from __future__ import annotations
@@ -37,6 +46,12 @@ def _columns(a: np.ndarray, k: int) -> np.ndarray:
     return np.asarray(a, dtype=float).reshape(k, -1)
 
 
+def _single(a: np.ndarray) -> np.ndarray:
+    """float32 of ``a``; beyond float32's range ±inf (a diverged run), without a warning."""
+    with np.errstate(over="ignore"):
+        return a.astype(np.float32)
+
+
 def run_columns(experiment: str, role: str, name: str, traj, joint: int = 0) -> dict[str, np.ndarray]:
     """The columns of one run (``verification.reference_loop.Trajectory``)."""
     k = traj.t.size
@@ -51,9 +66,9 @@ def run_columns(experiment: str, role: str, name: str, traj, joint: int = 0) -> 
         "y": _columns(traj.y, k)[:, 0],
     }
     for i, col in enumerate(_columns(traj.x, k).T):
-        cols[f"x{i}"] = col
+        cols[f"x{i}"] = _single(col)
     for i, col in enumerate(_columns(traj.xhat, k).T):
-        cols[f"xhat{i}"] = col
+        cols[f"xhat{i}"] = _single(col)
     cols["u"] = _columns(traj.u, k)[:, 0]
     return cols
 
@@ -79,7 +94,7 @@ def table(runs: Iterable[tuple[str, str, str, object]], metadata: dict[str, obje
         chunks = []
         for part in parts:
             k = part["t"].size
-            chunks.append(part[name] if name in part else np.full(k, np.nan))
+            chunks.append(part[name] if name in part else np.full(k, np.nan, dtype=np.float32 if name.startswith("x") else float))
         values = np.concatenate(chunks) if chunks else np.array([])
         if values.dtype == object:
             arrays.append(pa.array(values.tolist(), type=pa.string()).dictionary_encode())
@@ -90,10 +105,14 @@ def table(runs: Iterable[tuple[str, str, str, object]], metadata: dict[str, obje
 
 
 def parquet_bytes(tab) -> bytes:
+    """``tab`` as Parquet: zstd; floats byte-stream-split, the rest dictionary-encoded."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
+    floats = [f.name for f in tab.schema if pa.types.is_floating(f.type)]
+    others = [f.name for f in tab.schema if f.name not in floats]
     buf = io.BytesIO()
-    pq.write_table(tab, buf, compression="zstd")
+    pq.write_table(tab, buf, compression="zstd", use_dictionary=others, column_encoding=dict.fromkeys(floats, "BYTE_STREAM_SPLIT"))
     return buf.getvalue()
 
 
