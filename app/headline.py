@@ -235,7 +235,7 @@ def headline_section(suite: Suite, rows: list[HeadlineRow], *more: str | None) -
     lo, hi = suite.comparisons[0].experiment.band_window
     sec.table(
         [
-            "experiment (joint 0)",
+            "experiment",
             out.label(f"peak |error| {names[0]} / {names[1]}"),
             out.label("error band width"),
             "band ratio (comparison / design)",

@@ -4,17 +4,21 @@ and errors about a value out of range that name a value that works (checked by u
 from __future__ import annotations
 
 import argparse
+import subprocess
 from fractions import Fraction
 
 import pytest
 
 from rftc.cli import STARTER_MAX_ORDER, _dispatch, main, starter_text
+from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
 from rftc.designer.errors import SpecError
 from rftc.designer.powers import iota_conditions, valid_iota
 from rftc.designer.spec import parse_spec_text
 from rftc.designer.symbolic import display
+from rftc.designer.targets.c99 import STRICT_CFLAGS
 from rftc.output import count_files
+from rftc.verification.files import write_tree
 
 ORDERS = [(n, m) for n in range(1, STARTER_MAX_ORDER + 1) for m in range(1, STARTER_MAX_ORDER + 1)]
 
@@ -99,3 +103,21 @@ def test_ctrl_c_is_exit_130_and_names_resume_where_the_command_has_it(capsys):
     assert _dispatch(_interrupted(), "rftc build") == 130
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--resume" not in err[0]
+
+
+@pytest.mark.parametrize(("n", "m"), ORDERS)
+def test_the_starter_of_every_order_generates_c_that_compiles_strictly(tmp_path, n, m):
+    # rftc design is covered above; this is rftc generate's half, the C under the strict
+    # flags the verification compiles with
+    design = derive(parse_spec_text(starter_text(f"s{n}{m}", "s.toml", n, m), "starter"))
+    write_tree(tmp_path, generate_files(design))
+    done = subprocess.run(["gcc", *STRICT_CFLAGS, "-c", f"s{n}{m}.c", "-o", "x.o"], cwd=tmp_path, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+@pytest.mark.slow  # one whole verify (two compiles, the reference, every check)
+def test_the_largest_starter_verifies(tmp_path):
+    # n = m = 4, the representative furthest from the bundled example: every check passes
+    path = tmp_path / "s44.toml"
+    path.write_text(starter_text("s44", "s44.toml", 4, 4))
+    assert main(["verify", str(path)]) == 0
