@@ -1,6 +1,13 @@
-"""Second attack round on issue 27's fixes: process-level cases against the rftc CLI.
+"""Attack rounds on issue 27's fixes: process-level cases against the rftc CLI and API.
 
-Run: python bench/attack_round.py [--jobs J] [--quick]
+Run: python bench/attack_round.py [--jobs J] [--quick] [--round 1|2|all]
+
+Round 1 (141 cases, the first session's): names, numbers, FIFOs, sweep options, resume,
+builds. Round 2 (generated, this session's): ``rftc new`` for every order pair, every
+spec key of the three bundled examples set to garbage and to boundary values, every
+target and override of ``generate``, ``-o`` paths, the ``--vary``/``tune`` option
+grammar, ``verify --c-dir`` with broken C, the Python API and the Python target with bad
+arguments, short builds and reports of every bundled example.
 
 Each case runs ``rftc`` as a separate process (a fresh interpreter, as a user would) in a
 temporary folder, with a time limit, and is classed by what came back against what the
@@ -40,7 +47,23 @@ import tomli_w
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "examples" / "paper-manipulator.toml"
 CHAIN = ROOT / "examples" / "chain-n3m2.toml"
+ARM = ROOT / "examples" / "two-link-arm.toml"
 RFTC = [sys.executable, "-c", "from rftc.cli import run; run()"]
+#: a case whose argv starts with this runs ``python -c CODE`` instead of rftc
+PYTHON = "<python>"
+#: the driver of the API cases: exit 0 when the call returns, 2 when it raises one of the
+#: documented errors (SpecError, CheckFailed, TypeError, ValueError: a message for the
+#: user), 3 (printed as the exception) for anything else: an internal error
+API_DRIVER = """
+import sys, traceback
+import rftc
+try:
+    exec(sys.argv[1])
+except (rftc.SpecError, rftc.CheckFailed, TypeError, ValueError) as exc:
+    print(type(exc).__name__, exc, file=sys.stderr); sys.exit(2)
+except BaseException as exc:
+    print("internal error:", type(exc).__name__, exc, file=sys.stderr); sys.exit(3)
+"""
 
 
 @dataclasses.dataclass
@@ -73,9 +96,10 @@ def run_case(case: Case, base: Path) -> tuple[str, str]:
     argv = [a.replace("{tmp}", str(folder)) for a in case.argv]
     env = {**os.environ, "RFTC_WORKERS": "1"}
     start = time.monotonic()
+    command = [sys.executable, "-c", API_DRIVER, *argv[1:]] if argv and argv[0] == PYTHON else [*RFTC, *argv]
     try:
         done = subprocess.run(
-            [*RFTC, *argv],
+            command,
             cwd=folder,
             capture_output=not case.close_stdout,
             stderr=subprocess.PIPE if case.close_stdout else None,
@@ -93,7 +117,7 @@ def run_case(case: Case, base: Path) -> tuple[str, str]:
     if "Traceback" in err:
         return "crash", err.splitlines()[-1]
     if done.returncode == 3:
-        return "exit 3", err.splitlines()[-1] if err else ""
+        return "exit 3", err.splitlines()[-1][:300] if err else ""
     if case.check:
         wrong = case.check(folder, done)
         if wrong:
@@ -425,23 +449,548 @@ def compile_limit_case() -> Case:
     return Case("verify --c-dir with #include FIFO", ["verify", str(PAPER), "--c-dir", "c"], (1,), setup=setup, timeout=400)
 
 
+# ---- round 2: generated cases ------------------------------------------------------------
+
+
+def spec_set(folder: Path, source: Path, changes: dict[str, object], name: str = "s.toml") -> Path:
+    """``source`` with each dotted key of ``changes`` set (a missing table is created; a
+    number part indexes an array; the value ``DELETE`` removes the key)."""
+    doc = tomllib.loads(source.read_text())
+    for dotted, value in changes.items():
+        parts = dotted.split(".")
+        node: object = doc
+        for part in parts[:-1]:
+            if isinstance(node, list):
+                node = node[int(part)]
+            else:
+                assert isinstance(node, dict)
+                node = node.setdefault(part, {})
+        last = parts[-1]
+        if isinstance(node, list):
+            node[int(last)] = value
+        elif value is DELETE:
+            assert isinstance(node, dict)
+            node.pop(last, None)
+        else:
+            assert isinstance(node, dict)
+            node[last] = value
+    path = folder / name
+    path.write_text(tomli_w.dumps(doc))
+    return path
+
+
+DELETE = object()
+
+
+def rftc_ok(argv: list[str], cwd: Path, timeout: float = 300) -> str | None:
+    """None when ``rftc ARGV`` exits 0, else why not (for a check of a follow-up)."""
+    try:
+        done = subprocess.run([*RFTC, *argv], cwd=cwd, capture_output=True, text=True, timeout=timeout, env={**os.environ, "RFTC_WORKERS": "1"})
+    except subprocess.TimeoutExpired:
+        return f"rftc {argv[0]} hung"
+    if done.returncode != 0:
+        return f"rftc {' '.join(argv[:1])} exit {done.returncode}: {(done.stderr.strip().splitlines() or [''])[-1][:200]}"
+    return None
+
+
+def new_cases() -> list[Case]:
+    """``rftc new --order N --disturbance-order M``: 1..4 each must write a spec that
+    designs and generates (issue 25 item 5); anything else is exit 2 naming a valid value."""
+
+    def designs(f: Path, done: subprocess.CompletedProcess[str]) -> str | None:
+        if done.returncode != 0:
+            return (
+                None
+                if "1..4" in done.stderr or "1 to 4" in done.stderr or "between 1 and 4" in done.stderr
+                else f"the error names no valid value: {done.stderr.strip()[:200]}"
+            )
+        return rftc_ok(["design", "x.toml"], f) or rftc_ok(["generate", "x.toml", "-o", "c"], f)
+
+    values = ["0", "1", "2", "3", "4", "5", "-1", "x", ""]
+    cases = []
+    for n in values:
+        for m in values:
+            valid = n in "1234" and m in "1234" and n and m
+            cases.append(
+                Case(
+                    f"new --order {n!r} --disturbance-order {m!r}",
+                    ["new", "x.toml", "--order", n, "--disturbance-order", m],
+                    (0,) if valid else (2,),
+                    check=designs,
+                )
+            )
+    return cases
+
+
+#: values no numeric spec key may take (exit 2), and values at its edges (0, 1 or 2: any
+#: answer but an internal error, a hang or a crash)
+GARBAGE = ["abc", "1/0", "nan", "inf", "-inf", True, [], {}, "", "1e400", "1e-400", "0x10", "1_0", "½", "1e", "--1", 10**301]
+EDGES = [0, -1, "1e-300", "1e300", "-1e300", 10**30, "1/3", "-0", 1e-320, 2**63, 3]
+
+
+def spec_key_cases() -> list[Case]:
+    keys = {
+        PAPER: [
+            "plant.order",
+            "plant.input_gain",
+            "disturbance.order",
+            "controller.rho",
+            "controller.poles.bandwidth",
+            "controller.poles.damping",
+            "controller.u_min",
+            "controller.u_max",
+            "observer.iota",
+            "observer.poles.bandwidth",
+            "observer.poles.kappa",
+            "observer.innovation_limit",
+            "observer.max_rejects",
+            "sampling.period",
+            "rig.duration",
+            "rig.inertia_ratio",
+            "rig.reference.amplitude_deg",
+            "rig.reference.frequency",
+            "rig.load.torque",
+            "rig.load.start",
+            "rig.sensor.bits",
+            "rig.disturbance.0.frequency",
+        ],
+        CHAIN: ["plant.order", "controller.rho", "observer.iota", "sampling.period", "rig.duration"],
+        ARM: ["plant.joints", "plant.inertia", "observer.iota", "rig.gravity", "rig.joints.0.mass", "rig.joints.1.length", "rig.duration"],
+    }
+    cases = []
+    i = 0
+    for source, names in keys.items():
+        for key in names:
+            # 7 garbage values and 4 edges per key, rotating through the lists (every value
+            # is tried on several keys; all of them on none, to keep the round cheap)
+            i += 1
+            for value in [GARBAGE[(5 * i + j) % len(GARBAGE)] for j in range(7)]:
+                if key == "rig.sensor.bits":  # needs an encoder
+                    changes = {"rig.sensor": {"kind": "encoder", "bits": value}}
+                else:
+                    changes = {key: value}
+                cases.append(Case(f"{source.stem}: {key} = {value!r:.40}", ["design", "s.toml"], (2,), setup=lambda f, s=source, c=changes: spec_set(f, s, c)))
+            for value in [EDGES[(3 * i + j) % len(EDGES)] for j in range(4)]:
+                changes = {"rig.sensor": {"kind": "encoder", "bits": value}} if key == "rig.sensor.bits" else {key: value}
+                cases.append(
+                    Case(
+                        f"{source.stem}: {key} = {value!r:.40} (edge)", ["design", "s.toml"], (0, 1, 2), setup=lambda f, s=source, c=changes: spec_set(f, s, c)
+                    )
+                )
+    # unknown keys and tables anywhere, and a missing required key
+    for source in (PAPER, ARM):
+        for key in ["plant.orderr", "observer.poles.bandwith", "rig.sensor.bitz", "codegen.targett", "zzz", "rig.reference.phase", "joint.5.observer.iota"]:
+            cases.append(Case(f"{source.stem}: unknown {key}", ["design", "s.toml"], (2,), setup=lambda f, s=source, k=key: spec_set(f, s, {k: 1})))
+        for key in ["name", "plant.order", "observer.iota", "sampling.period", "controller.poles", "observer"]:
+            cases.append(Case(f"{source.stem}: no {key}", ["design", "s.toml"], (2,), setup=lambda f, s=source, k=key: spec_set(f, s, {k: DELETE})))
+    return cases
+
+
+def verify_edge_cases() -> list[Case]:
+    """Spec values design takes that only the rig's run can judge: verify must answer 0, 1
+    or 2 within its bounds, never 3."""
+    edges = [
+        (PAPER, {"rig.inertia_ratio": "3"}, (1,)),
+        (PAPER, {"rig.inertia_ratio": "1e-3"}, (0, 1)),
+        (PAPER, {"rig.duration": "0.01"}, (0, 1, 2)),
+        (PAPER, {"rig.reference.amplitude_deg": 0}, (0, 1)),
+        (PAPER, {"rig.reference.frequency": 0}, (0, 1)),
+        (PAPER, {"rig.reference.amplitude_deg": "1e6"}, (0, 1)),
+        (PAPER, {"plant.order": 3}, (2,)),
+        (PAPER, {"controller.u_max": "1e-9", "controller.u_min": "-1e-9"}, (0, 1)),
+        (PAPER, {"observer.innovation_limit": "1e-9"}, (1,)),
+        (PAPER, {"observer.innovation_limit": False}, (0,)),
+        (PAPER, {"sampling.period": "1e-2"}, (0, 1)),
+        (PAPER, {"rig.sensor": {"kind": "encoder", "bits": 2}}, (0, 1)),
+        (PAPER, {"codegen.scheme": "implicit", "codegen.scalar": "float"}, (0,)),
+        (CHAIN, {"rig.duration": 1}, (0,)),
+        (ARM, {"rig.duration": 1, "rig.inertia_ratio": "3"}, (0, 1)),
+    ]
+    return [
+        Case(f"verify {src.stem} {ch}", ["verify", "s.toml"], expect, setup=lambda f, s=src, c=ch: spec_set(f, s, c), timeout=600) for src, ch, expect in edges
+    ]
+
+
+def generate_cases() -> list[Case]:
+    def compiles(f: Path, done: subprocess.CompletedProcess[str]) -> str | None:
+        if done.returncode != 0:
+            return None
+        sources = sorted((f / "out").rglob("*.c"))
+        if not sources:
+            return "exit 0 and no C written"
+        c = [p for p in sources if p.name not in ("example_main.c",) and "startup" not in p.name]
+        if (f / "out" / "modelDescription.xml").exists() or any("arm-none" in p.read_text(errors="ignore")[:0] for p in c):
+            return None
+        cc = subprocess.run(["gcc", "-std=c99", "-fsyntax-only", f"-I{f / 'out'}", *map(str, c[:1])], capture_output=True, text=True)
+        return None if cc.returncode == 0 else f"generated C does not compile: {cc.stderr.strip().splitlines()[0][:200]}"
+
+    cases = []
+    for source in (PAPER, CHAIN, ARM):
+        for target in ["c99", "python", "fmu", "cortex-m4f", "cortex-m7", "x", "", "C99", "c99 "]:
+            for extra in [[], ["--linear"], ["--scalar", "float"], ["--scheme", "rk4"], ["--scheme", "implicit"]][
+                : 5 if target in ("c99", "python", "fmu", "cortex-m4f", "cortex-m7") else 1
+            ]:
+                valid_target = target in ("c99", "python", "fmu", "cortex-m4f", "cortex-m7")
+                expect: tuple[int, ...] = (0, 2) if source == ARM else (0,)  # the arm: some targets and the implicit scheme are single-joint
+                if not valid_target:
+                    expect = (2,)
+                cases.append(
+                    Case(
+                        f"generate {source.stem} --target {target!r} {' '.join(extra)}",
+                        ["generate", str(source), "-o", "out", "--target", target, *extra],
+                        expect,
+                        check=compiles,
+                    )
+                )
+        for bad in [["--scalar", "half"], ["--scheme", "rk5"], ["--linear", "--linear"], ["-o"], []]:
+            cases.append(Case(f"generate {source.stem} {bad}", ["generate", str(source), *([] if bad == ["-o"] or bad == [] else ["-o", "out"]), *bad], (2,)))
+    return cases
+
+
+def output_cases() -> list[Case]:
+    def ro(f: Path) -> None:
+        (f / "ro").mkdir()
+        (f / "ro").chmod(0o500)
+
+    def foreign(f: Path) -> None:
+        (f / "out").mkdir()
+        (f / "out" / "Makefile").write_text("all:\n")
+
+    def loop(f: Path) -> None:
+        (f / "a").symlink_to(f / "b")
+        (f / "b").symlink_to(f / "a")
+
+    def afile(f: Path) -> None:
+        (f / "out").write_text("x")
+
+    places: list[tuple[str, Callable[[Path], None] | None, str]] = [
+        ("a file", afile, "out"),
+        ("/dev/null", None, "/dev/null"),
+        ("/proc/version/x", None, "/proc/version/x"),
+        ("empty", None, ""),
+        ("read-only folder", ro, "ro/out"),
+        ("symlink loop", loop, "a/out"),
+        ("foreign Makefile", foreign, "out"),
+        ("newline in name", None, "o\nut"),
+        ("4096-char path", None, "d/" * 2100),
+    ]
+    commands = {
+        "generate": lambda o: ["generate", str(PAPER), "-o", o],
+        "build": lambda o: ["build", str(PAPER), "-o", o, "--sensor-realisations", "0", "--no-traces"],
+        "report": lambda o: ["report", str(PAPER), "-o", o, "--sensor-realisations", "0", "--no-traces"],
+        "sweep": lambda o: ["sweep", str(PAPER), "--vary", "rig.duration=1", "-o", o],
+        "tune": lambda o: ["tune", str(PAPER), "--sensor", "ideal", "--budget", "1", "-o", o],
+    }
+    cases = []
+    for label, setup, where in places:
+        for command, argv in commands.items():
+            # "newline in name" is a legal folder: generate writes it (0); the long builds would run, so they are not tried there
+            if label == "newline in name" and command != "generate":
+                continue
+            expect = (0,) if label == "newline in name" else (2,)
+            cases.append(Case(f"{command} -o {label}", argv(where), expect, setup=setup, timeout=120))
+    for label, setup, path in [
+        ("a folder", lambda f: (f / "x.toml").mkdir(), "x.toml"),
+        ("/dev/full", None, "/dev/full"),
+        ("read-only folder", ro, "ro/x.toml"),
+        ("existing", lambda f: (f / "x.toml").write_text("a"), "x.toml"),
+    ]:
+        cases.append(Case(f"new {label}", ["new", path], (2,), setup=setup))
+    return cases
+
+
+def option_grammar_cases() -> list[Case]:
+    base = ["sweep", str(PAPER), "-o", "out"]
+    bad_vary = [
+        "x",
+        "observer.iota",
+        "observer.iota=",
+        "=1,2",
+        "observer.iota=lin:1:2",
+        "rig.duration=lin:1:2:1",
+        "rig.duration=lin:1:2:0",
+        "rig.duration=lin:1:2:-3",
+        "rig.duration=lin:1:2:1e3",
+        "rig.duration=log:-1:1:3",
+        "rig.duration=log:0:1:3",
+        "rig.duration=uniform:2:1",
+        "rig.duration=uniform:1:nan",
+        "rig.sensor.bits=int:1.5:3",
+        "rig.sensor.bits=int:3:1",
+        "nope.key=1,2",
+        "variant=xxx",
+        "gain_factor=-1",
+        "gain_factor=nan",
+        "gain_factor=inf",
+        "rig.duration=1,,2",
+        "rig.duration=lin:1:2:3:4",
+        "observer.iota+nope=1,2",
+        "observer.iota+observer.iota=1,2",
+        "rig.duration=" + ",".join(["1"] * 200_000),
+        "rig.duration=1\x002",
+        "plant.order=1,2",
+    ]
+    cases = [Case(f"sweep --vary {v[:50]!r}", [*base, "--vary", v], (2,), timeout=120) for v in bad_vary]
+    cases += [
+        Case(f"sweep --set {v!r}", [*base, "--vary", "rig.duration=1", "--set", v], (2,), timeout=120)
+        for v in ["x", "rig.duration", "rig.duration=abc", "nope=1", "rig.duration=1,2", "rig.duration=lin:1:2:3"]
+    ]
+    cases.append(Case("sweep with no axis", base, (0, 2), timeout=300))
+    cases.append(Case("sweep --experiment 4", [*base, "--vary", "rig.duration=1", "--experiment", "4"], (2,)))
+    cases.append(Case("sweep --samples 5 without a draw axis", [*base, "--vary", "rig.duration=1", "--samples", "5"], (0, 2), timeout=300))
+    tune = ["tune", str(PAPER), "-o", "out"]
+    bad_sensor = [
+        "encoder:0",
+        "encoder:65",
+        "encoder:-3",
+        "encoder:x",
+        "encoder:",
+        "noise:-1",
+        "noise:nan",
+        "noise:inf",
+        "noise:0",
+        "ideal:3",
+        "",
+        "laser:3",
+        "encoder:14+",
+        "encoder:14+noise:",
+        "encoder:14+encoder:12",
+        "noise:1e400",
+        "encoder:1" + "0" * 5000,
+    ]
+    cases += [Case(f"tune --sensor {v[:40]!r}", [*tune, "--sensor", v], (2,), timeout=120) for v in bad_sensor]
+    for option, value in [
+        ("--budget", "0"),
+        ("--budget", "-1"),
+        ("--budget", "1e9"),
+        ("--budget", "100000000"),
+        ("--max-roughness", "nan"),
+        ("--max-roughness", "-1"),
+        ("--max-roughness", "inf"),
+        ("--realisations", "0"),
+        ("--fresh-realisations", "-1"),
+        ("--gain-interval", "2:1"),
+        ("--gain-interval", "nan:1"),
+        ("--gain-interval", "0:1"),
+        ("--gain-interval", "1"),
+        ("--inertia-ratio", "0:1"),
+        ("--inertia-ratio", "-1:2"),
+        ("--inertia-ratio", "2:1"),
+        ("--friction", "-1:1"),
+        ("--friction", "a:b"),
+        ("--seed", "-1"),
+        ("--seed", "x"),
+        ("--workers", "0"),
+    ]:
+        cases.append(Case(f"tune {option} {value}", [*tune, "--sensor", "ideal", option, value], (2,), timeout=120))
+    for option, value in [
+        ("--time-limit", "0"),
+        ("--time-limit", "inf"),
+        ("--time-limit", "1e300"),
+        ("--experiment", "3"),
+        ("--set", "observer.bandwidth=200"),
+        ("--set", "x"),
+        ("--target", "cortex-m0"),
+    ]:
+        cases.append(Case(f"verify {option} {value}", ["verify", str(PAPER), option, value], (2,), timeout=120))
+    for option, value in [
+        ("--sensor-realisations", "-1"),
+        ("--sensor-realisations", "x"),
+        ("--sensor-realisations", "1e9"),
+        ("--sensor-realisations", "10000000"),
+        ("--target", "x"),
+    ]:
+        cases.append(Case(f"build {option} {value}", ["build", str(PAPER), "-o", "out", option, value], (2,), timeout=120))
+    return cases
+
+
+def c_dir_cases() -> list[Case]:
+    """``verify --c-dir`` with C that is broken in a way a user could hand in: exit 1 (it
+    fails a check) or 2 (it is not the design's C), never 3 or a hang."""
+
+    def c_with(edit: Callable[[str], str], header: Callable[[str], str] = lambda t: t) -> Callable[[Path], None]:
+        def setup(f: Path) -> None:
+            subprocess.run([*RFTC, "generate", str(PAPER), "-o", str(f / "c")], check=True, capture_output=True)
+            src, hdr = f / "c" / "paper.c", f / "c" / "paper.h"
+            src.write_text(edit(src.read_text()))
+            hdr.write_text(header(hdr.read_text()))
+
+        return setup
+
+    edits: list[tuple[str, Callable[[Path], None]]] = [
+        ("empty paper.c", c_with(lambda t: "")),
+        ("empty paper.h", c_with(lambda t: t, lambda h: "")),
+        ("syntax error", c_with(lambda t: t + "\n}}}\n")),
+        ("no paper_step", c_with(lambda t: t.replace("paper_real paper_step(", "paper_real paper_stepx("))),
+        ("step returns NaN", c_with(lambda t: t.replace("    s->u = u;\n", "    s->u = u = (paper_real)NAN;\n"))),
+        ("step exits", c_with(lambda t: "#include <stdlib.h>\n" + t.replace("    paper_real u;\n", "    paper_real u;\n    exit(0);\n", 1))),
+        ("step aborts", c_with(lambda t: "#include <stdlib.h>\n" + t.replace("    paper_real u;\n", "    paper_real u;\n    abort();\n", 1))),
+        ("endless loop in init", c_with(lambda t: t.replace("    int j;\n", "    int j;\n    for (;;) {}\n", 1))),
+        ("NX changed in header", c_with(lambda t: t, lambda h: h.replace("#define PAPER_NX 5", "#define PAPER_NX 4"))),
+        ("state without rejects", c_with(lambda t: t.replace("s->rejects", "s->faults"), lambda h: h.replace("    int rejects;", ""))),
+        ("no innovation test", c_with(lambda t: t.replace("> PAPER_INNOVATION_LIMIT_", "> 1e300"))),
+        ("binary paper.c", lambda f: (c_with(lambda t: t)(f), (f / "c" / "paper.c").write_bytes(os.urandom(4000)))),
+        ("a 20 MB comment", c_with(lambda t: "/*" + "x" * 20_000_000 + "*/\n" + t)),
+        ("#include </dev/zero>", c_with(lambda t: "#include </dev/zero>\n" + t)),
+    ]
+    return [Case(f"verify --c-dir: {label}", ["verify", str(PAPER), "--c-dir", "c"], (1, 2), setup=setup, timeout=400) for label, setup in edits]
+
+
+def api_cases() -> list[Case]:
+    paper = str(PAPER)
+    calls = {
+        "certified_design(None)": (2,),
+        "certified_design(5)": (2,),
+        "certified_design(b'x')": (2,),
+        "certified_design({})": (2,),
+        "certified_design({'name': 'x'})": (2,),
+        "certified_design('no such file')": (2,),
+        "certified_design('name = 1')": (2,),
+        "certified_design('[[[')": (2,),
+        f"certified_design({paper!r}, scalar='half')": (2,),
+        f"certified_design({paper!r}, scheme=5)": (2,),
+        f"certified_design({paper!r}, linear='yes')": (0, 2),
+        f"certified_design({paper!r})": (0,),
+        f"certified_design(open({paper!r}).read())": (0,),
+        f"import tomllib; certified_design(tomllib.load(open({paper!r}, 'rb')))": (0,),
+        f"certified_design({{**__import__('tomllib').load(open({paper!r}, 'rb')), 'x': object()}})": (2,),
+        f"certified_design({str(ARM)!r})": (0, 2),
+        "derive(None)": (2,),
+        "parse_spec(None)": (2,),
+        "parse_spec([])": (2,),
+        "load_spec('/dev/zero')": (2,),
+        "load_spec('/')": (2,),
+        f"simulate({paper!r}, experiment=0)": (2,),
+        f"simulate({paper!r}, experiment='1')": (2,),
+        f"simulate({paper!r}, gain_factor=float('nan'))": (2,),
+        f"simulate({paper!r}, gain_factor=-1)": (2,),
+        f"simulate({paper!r}, encoder_bits=0)": (2,),
+        f"simulate({paper!r}, encoder_bits=-5)": (2,),
+        f"simulate({paper!r}, encoder_bits=10**6)": (2,),
+        f"simulate({paper!r}, as_xarray=5)": (0, 2),
+        f"linear_baseline({paper!r}, gain_factor=float('nan'))": (2,),
+        f"linear_baseline({paper!r}, gain_factor=0)": (0, 2),
+        f"linear_plant({paper!r}, sampled='x')": (0, 2),
+        f"linearised_loop({paper!r}, gain_factor=-1)": (0, 2),
+        f"linearised_loop({str(ARM)!r})": (2,),
+        "read_traces('no such folder')": (2,),
+        "read_traces(5)": (2,),
+        f"build({paper!r}, output=None)": (2,),
+        f"build({paper!r}, output='/dev/null')": (2,),
+        f"report({paper!r}, output='/proc/x')": (2,),
+        f"sweep({paper!r}, output='out', vary=5)": (2,),
+        f"sweep({paper!r}, output='out', vary=['x'])": (2,),
+        f"tune({paper!r}, output='out', sensor='laser:1')": (2,),
+        f"tune({paper!r}, output='out', sensor=None)": (2,),
+        "generate(None, 'out')": (2,),
+        "verify(None)": (2,),
+        "write_files(None, None)": (2,),
+    }
+    code = "from rftc import *\n"
+    return [Case(f"api: {call[:70]}", [PYTHON, code + call], expect, timeout=300) for call, expect in calls.items()]
+
+
+def python_target_cases() -> list[Case]:
+    """The Python target's module called with bad arguments: an exception with a message
+    (exit 2 from the driver), never a crash of the interpreter."""
+
+    def setup(f: Path) -> None:
+        subprocess.run([*RFTC, "generate", str(PAPER), "-o", str(f / "py"), "--target", "python"], check=True, capture_output=True)
+
+    calls = [
+        "c.step(float('nan'), [0, 0, 0])",
+        "c.step(0.0, [0, 0])",
+        "c.step(0.0, [0, 0, 0, 0])",
+        "c.step('x', [0, 0, 0])",
+        "c.step(0.0, None)",
+        "c.step(1e308, [1e308, -1e308, 1e308])",
+        "c.run([0.0] * 3, [[0, 0, 0]] * 2)",
+        "c.run([], [])",
+        "c.run([0.0] * 10, [[0, 0]] * 10)",
+        "c.init('x')",
+        "c.init(float('inf'))",
+        "[c.step(10.0 ** k, [0, 0, 0]) for k in range(-300, 300, 7)]",
+    ]
+    prelude = "import sys, glob, importlib\nsys.path.insert(0, 'py')\nmod = importlib.import_module('paper')\nc = getattr(mod, 'Controller', None)\nc = c() if c else mod\n"
+    return [Case(f"python target: {call[:60]}", [PYTHON, prelude + call], (0, 2), setup=setup, timeout=120) for call in calls]
+
+
+def short_build_cases() -> list[Case]:
+    def results_ok(f: Path, done: subprocess.CompletedProcess[str]) -> str | None:
+        if done.returncode not in (0, 1):
+            return None
+        if not (f / "out" / "report.html").is_file() or not (f / "out" / "results.json").is_file():
+            return "no report written"
+        return None
+
+    out = []
+    for source, extra in [
+        (PAPER, {"rig.duration": "2"}),
+        (CHAIN, {"rig.duration": "2"}),
+        (PAPER, {"rig.duration": "2", "observer.innovation_limit": False}),
+        (ARM, {"rig.duration": "1"}),
+    ]:
+        for command in ("build", "report"):
+            out.append(
+                Case(
+                    f"{command} {source.stem} {extra}",
+                    [command, "s.toml", "-o", "out", "--sensor-realisations", "1"],
+                    (0,),
+                    setup=lambda f, s=source, e=extra: spec_set(f, s, e),
+                    timeout=900,
+                    check=results_ok,
+                )
+            )
+    return out
+
+
+def round_two() -> list[Case]:
+    # cheap first, so that a long round shows its findings early
+    return (
+        spec_key_cases()
+        + option_grammar_cases()
+        + output_cases()
+        + api_cases()
+        + python_target_cases()
+        + generate_cases()
+        + new_cases()
+        + c_dir_cases()
+        + verify_edge_cases()
+    )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--round", choices=("1", "2", "all"), default="all")
+    parser.add_argument("--only", default="", help="run only the cases whose label holds this text")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="rftc-attack-") as tmp:
         base = Path(tmp)
-        cases = name_cases() + number_cases() + fifo_cases() + misc_cases() + sweep_option_cases()
-        cases += resume_cases(make_finished_sweep(base))
-        if not args.quick:
-            cases += build_cases() + [compile_limit_case()]
+        cases: list[Case] = []
+        if args.round in ("1", "all"):
+            cases += name_cases() + number_cases() + fifo_cases() + misc_cases() + sweep_option_cases()
+            cases += resume_cases(make_finished_sweep(base))
+            if not args.quick:
+                cases += build_cases() + [compile_limit_case()]
+        if args.round in ("2", "all"):
+            cases += round_two()
+            if not args.quick:
+                cases += short_build_cases()
+        cases = [c for c in cases if args.only in c.label]
+        lock = threading.Lock()
+
+        def one(case: Case) -> tuple[str, str]:
+            outcome = run_case(case, base)
+            if outcome[0] != "ok":  # as it happens: a long round shows its findings early
+                with lock:
+                    print(f"{outcome[0]:8} {case.label}: {outcome[1]}", flush=True)
+            return outcome
+
         with ThreadPoolExecutor(args.jobs) as pool:
-            outcomes = list(pool.map(lambda c: run_case(c, base), cases))
+            outcomes = list(pool.map(one, cases))
     counts = Counter(kind for kind, _ in outcomes)
-    for case, (kind, detail) in zip(cases, outcomes):
-        if kind != "ok":
-            print(f"{kind:8} {case.label}: {detail}")
     print("\n| cases | ok | exit 3 | hang | crash | wrong 0 | other |\n|---|---|---|---|---|---|---|")
     print(f"| {len(cases)} | {counts['ok']} | {counts['exit 3']} | {counts['hang']} | {counts['crash']} | {counts['wrong 0']} | {counts['other']} |")
     return 0 if counts["ok"] == len(cases) else 1
