@@ -145,6 +145,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if len(set(keys)) != len(keys):
         raise SpecError("--vary", "names a key twice", ",".join(keys))
     sets = [parse_set(s) for s in args.set]
+    set_keys = [k for k, _ in sets]
+    for key in set_keys:
+        # the point's value would silently win over the fixed one (which was then never
+        # even checked: --set rig.duration=abc beside --vary rig.duration=1 ran, exit 0)
+        if set_keys.count(key) > 1:
+            raise SpecError("--set", "names a key twice: give each key one value", key)
+        if key in keys:
+            raise SpecError("--set", "names a key --vary sweeps: give it one way (--vary KEY=VALUE for one value)", key)
     points = plan_points(base, axes, sets, args.samples, args.seed)
     if len(points) * args.realisations > MAX_RUNS:
         raise SpecError(

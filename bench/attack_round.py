@@ -110,6 +110,8 @@ def run_case(case: Case, base: Path) -> tuple[str, str]:
         )
     except subprocess.TimeoutExpired:
         return "hang", f"no answer within {case.timeout:g} s"
+    except (OSError, ValueError) as exc:  # the case cannot be run (an argument over the kernel's limit, a NUL)
+        return "other", f"not run: {exc}"
     seconds = time.monotonic() - start
     err = (done.stderr or "").strip()
     if done.returncode < 0:
@@ -726,11 +728,14 @@ def option_grammar_cases() -> list[Case]:
         "rig.duration=lin:1:2:3:4",
         "observer.iota+nope=1,2",
         "observer.iota+observer.iota=1,2",
-        "rig.duration=" + ",".join(["1"] * 200_000),
-        "rig.duration=1\x002",
         "plant.order=1,2",
     ]
     cases = [Case(f"sweep --vary {v[:50]!r}", [*base, "--vary", v], (2,), timeout=120) for v in bad_vary]
+    # 60,000 points (120 KB, under Linux's 128 KiB for one argument) × 17 realisations: over
+    # the 1,000,000 runs bound (60,000 points alone is a legal sweep, hours of work)
+    cases.append(
+        Case("sweep 60000 listed points × 17", [*base, "--vary", "rig.duration=" + ",".join(["1"] * 60_000), "--realisations", "17"], (2,), timeout=120)
+    )
     cases += [
         Case(f"sweep --set {v!r}", [*base, "--vary", "rig.duration=1", "--set", v], (2,), timeout=120)
         for v in ["x", "rig.duration", "rig.duration=abc", "nope=1", "rig.duration=1,2", "rig.duration=lin:1:2:3"]
@@ -944,19 +949,13 @@ def short_build_cases() -> list[Case]:
     return out
 
 
-def round_two() -> list[Case]:
-    # cheap first, so that a long round shows its findings early
-    return (
-        spec_key_cases()
-        + option_grammar_cases()
-        + output_cases()
-        + api_cases()
-        + python_target_cases()
-        + generate_cases()
-        + new_cases()
-        + c_dir_cases()
-        + verify_edge_cases()
-    )
+ROUND_TWO = ("spec_key", "option_grammar", "output", "api", "python_target", "generate", "new", "c_dir", "verify_edge")
+
+
+def round_two(families: tuple[str, ...] = ROUND_TWO) -> list[Case]:
+    """The cases of ``families`` (each ``<family>_cases``), cheap first, so that a long round
+    shows its findings early."""
+    return [case for family in families for case in globals()[f"{family}_cases"]()]
 
 
 def main() -> int:
@@ -965,6 +964,7 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--round", choices=("1", "2", "all"), default="all")
     parser.add_argument("--only", default="", help="run only the cases whose label holds this text")
+    parser.add_argument("--families", default=",".join(ROUND_TWO), help="round 2's families to run (default all): " + ", ".join(ROUND_TWO))
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="rftc-attack-") as tmp:
         base = Path(tmp)
@@ -975,7 +975,8 @@ def main() -> int:
             if not args.quick:
                 cases += build_cases() + [compile_limit_case()]
         if args.round in ("2", "all"):
-            cases += round_two()
+            families = tuple(f for f in args.families.split(",") if f)
+            cases += round_two(families)
             if not args.quick:
                 cases += short_build_cases()
         cases = [c for c in cases if args.only in c.label]
