@@ -34,6 +34,8 @@ if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
 
 #: encoder zero offsets per row of the sensor-robustness section, unless --sensor-realisations
 SENSOR_REALISATIONS = 8
+#: the most --sensor-realisations: 125 times the default, minutes of runs (docs/limits.md)
+MAX_SENSOR_REALISATIONS = 1000
 
 
 class Progress:
@@ -358,8 +360,9 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
 
     precheck(args.output, [*figure_paths(design.spec), ROBUSTNESS_FIGURE, TRACES], c_files if with_c else None, args.force)
     realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
-    if realisations < 0:
-        raise SpecError("--sensor-realisations", "must be >= 0", realisations)
+    if realisations < 0 or realisations > MAX_SENSOR_REALISATIONS:
+        # unbounded, 10,000,000 planned for minutes before anything ran (attack round 2)
+        raise SpecError("--sensor-realisations", f"must be an integer in 0..{MAX_SENSOR_REALISATIONS} (e.g. {SENSOR_REALISATIONS})", realisations)
     board = target_board(getattr(args, "target", None), {})
     progress = Progress(command, 5 + bool(realisations) + bool(args.period_study) + bool(board))
     files, passed, _ = produce(design, spec_text, progress, realisations, args.period_study, c_files, board)

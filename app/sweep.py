@@ -42,6 +42,10 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+def _quiet_worker() -> None:
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+
+
 @contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[object]:
     """A ``distributed.Client``: on ``scheduler`` when given, else on a fresh LocalCluster.
@@ -72,6 +76,11 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         )
         try:
             with Client(cluster) as client:
+                # each worker process logs CRITICAL only: a worker whose heartbeat meets the
+                # scheduler closing at the end logs a CommClosedError traceback at ERROR
+                # (attack round 2: on a busy machine a finished sweep, exit 0, ended on 30
+                # lines of it). A task's own error reaches the client as an exception.
+                client.run(_quiet_worker)
                 yield client
         finally:
             cluster.close()

@@ -107,10 +107,18 @@ def read_spec_data(path: str) -> tuple[str, dict[str, Any]]:
     return text, parse_toml(text, str(path))
 
 
-def plan_points(base: dict[str, Any], axes: list[Axis], sets: list[tuple[str, object]], samples: int, seed: int) -> list[PointSpec]:
-    """Every design point of the sweep, each parsed and validated."""
+def plan_points(base: dict[str, Any], axes: list[Axis], sets: list[tuple[str, object]], samples: int, seed: int, realisations: int = 1) -> list[PointSpec]:
+    """Every design point of the sweep, each parsed and validated; SpecError before any is
+    parsed when the points × ``realisations`` exceed ``MAX_RUNS`` (parsing 60,000 listed
+    points took minutes before the bound was checked: attack round 2)."""
     fixed = dict(sets)
-    return [build_point(i, base, {**fixed, **o}) for i, o in enumerate(point_overrides(axes, samples, seed))]
+    plan = list(point_overrides(axes, samples, seed))
+    if len(plan) * realisations > MAX_RUNS:
+        raise SpecError(
+            "--realisations",
+            f"the sweep would make {len(plan)} points × {realisations} realisations = {len(plan) * realisations} runs; at most {MAX_RUNS}",
+        )
+    return [build_point(i, base, {**fixed, **o}) for i, o in enumerate(plan)]
 
 
 def columns(axes: list[Axis]) -> tuple[str, ...]:
@@ -139,6 +147,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     check_budget(args)
     check_cluster_options(args)
+    if not args.output:
+        raise SpecError("--output", "must name a folder (it was empty)", "")
     text, base = read_spec_data(args.spec)
     axes = [parse_vary(v) for v in args.vary]
     keys = [k for a in axes for k in a.keys]
@@ -153,12 +163,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise SpecError("--set", "names a key twice: give each key one value", key)
         if key in keys:
             raise SpecError("--set", "names a key --vary sweeps: give it one way (--vary KEY=VALUE for one value)", key)
-    points = plan_points(base, axes, sets, args.samples, args.seed)
-    if len(points) * args.realisations > MAX_RUNS:
-        raise SpecError(
-            "--realisations",
-            f"the sweep would make {len(points)} points × {args.realisations} realisations = {len(points) * args.realisations} runs; at most {MAX_RUNS}",
-        )
+    points = plan_points(base, axes, sets, args.samples, args.seed, args.realisations)
     for p in points:
         paper_experiment(p.spec, args.experiment)  # every point must have a rig the experiment runs on
     plan = {

@@ -210,5 +210,8 @@ def prepare_folder(folder: Path, plan: dict[str, Any], resume: bool, force: bool
         if path.exists() and not force:
             what = "a sweep" if is_generated(plan_path) else "files rftc did not write"
             raise SpecError("--output", f"holds {what}; pass --resume to continue it or --force to start again", str(path))
-    folder.mkdir(parents=True, exist_ok=True)
-    plan_path.write_text(json.dumps({"rftc": BANNER_MARK, "plan": plan}, indent=2) + "\n", encoding="utf-8")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        plan_path.write_text(json.dumps({"rftc": BANNER_MARK, "plan": plan}, indent=2) + "\n", encoding="utf-8")
+    except OSError as exc:  # /proc/version/x: NotADirectoryError was exit 3 (attack round 2)
+        raise SpecError("--output", f"cannot be written ({exc.strerror or exc})", str(folder)) from None

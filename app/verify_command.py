@@ -136,6 +136,10 @@ def _summary(reports: list[VerificationReport]) -> str:
     )
 
 
+#: the largest --time-limit: a week of CPU, far beyond any check (docs/limits.md)
+MAX_TIME_LIMIT = 604800.0
+
+
 def _seconds(text: str | None) -> float | None:
     """``--time-limit``: a positive, finite number of seconds (None: the default)."""
     if text is None:
@@ -146,6 +150,10 @@ def _seconds(text: str | None) -> float | None:
         value = math.nan
     if not (math.isfinite(value) and value > 0):
         raise SpecError("--time-limit", "must be a positive number of seconds", text)
+    if value > MAX_TIME_LIMIT:
+        # the child's CPU limit (setrlimit) takes whole seconds in a C long: 1e300 overflowed
+        # it and the check failed as 'results could not be sent back' (attack round 2)
+        raise SpecError("--time-limit", f"must be at most {MAX_TIME_LIMIT:g} seconds (e.g. 600)", text)
     return value
 
 

@@ -1,0 +1,46 @@
+"""Defects attack round 2 (bench/attack_round.py --round 2) found, each exit 2 with one line
+naming the option, within seconds, nothing written; each failed on main as stated."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from conftest import ROOT
+
+from rftc.cli import main
+
+PAPER = str(ROOT / "examples" / "paper-manipulator.toml")
+
+
+def _bad(argv, capsys, option):
+    start = time.process_time()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert option in err and "internal error" not in err
+    return time.process_time() - start
+
+
+def test_a_sweep_over_the_runs_bound_is_refused_before_its_points_are_parsed(tmp_path, capsys):
+    # main: 60,000 listed points were each parsed as a spec (minutes) before the bound
+    values = ",".join(["1"] * 60_000)
+    cpu = _bad(["sweep", PAPER, "--vary", f"rig.duration={values}", "--realisations", "17", "-o", str(tmp_path / "o")], capsys, "--realisations")
+    assert cpu < 30 and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("where", ["/proc/version/x", ""])
+def test_a_sweep_output_that_cannot_be_a_folder_is_exit_2(tmp_path, capsys, where):
+    # main: /proc/version/x was exit 3 (NotADirectoryError); "" ran in the working folder, exit 0
+    _bad(["sweep", PAPER, "--vary", "rig.duration=1", "-o", where], capsys, "--output")
+
+
+def test_a_huge_time_limit_is_exit_2(capsys):
+    # main: 1e300 overflowed the child's CPU limit and verify failed, exit 1
+    _bad(["verify", PAPER, "--time-limit", "1e300"], capsys, "--time-limit")
+
+
+@pytest.mark.parametrize("command", ["build", "report"])
+def test_sensor_realisations_are_bounded(tmp_path, capsys, command):
+    # main: 10,000,000 planned for minutes
+    _bad([command, PAPER, "-o", str(tmp_path / "o"), "--sensor-realisations", "10000000"], capsys, "--sensor-realisations")
+    assert not (tmp_path / "o").exists()
