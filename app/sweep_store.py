@@ -189,8 +189,11 @@ def prepare_folder(folder: Path, plan: dict[str, Any], resume: bool, force: bool
     Raises SpecError (nothing written) when the folder holds another sweep or files rftc
     did not write.
     """
-    if folder.exists() and not folder.is_dir():
-        raise SpecError("--output", "must be a folder, not a file", str(folder))
+    try:
+        if folder.exists() and not folder.is_dir():
+            raise SpecError("--output", "must be a folder, not a file", str(folder))
+    except OSError as exc:  # a name too long was exit 3 (attack round 2)
+        raise SpecError("--output", f"cannot be written ({exc.strerror or exc})", str(folder)) from None
     plan_path, runs_path = folder / PLAN_FILE, folder / RUNS_FILE
     if resume:
         if not regular_file_or_missing(plan_path, "--resume"):

@@ -186,6 +186,12 @@ def readable_c_dir(folder: Path, name: str) -> Path:
                 raise SpecError("--c-dir", f"must contain {name}.h and {name}.c (regular files)", str(folder))
             if not os.access(file, os.R_OK):
                 raise SpecError("--c-dir", f"cannot read {file.name} (permission denied)", str(folder))
+            try:
+                # C source is text: random bytes were exit 3 (UnicodeDecodeError) where the
+                # checks read it (attack round 2)
+                file.read_bytes().decode("utf-8")
+            except UnicodeDecodeError:
+                raise SpecError("--c-dir", f"{file.name} is not UTF-8 text", str(folder)) from None
     except OSError as exc:
         raise SpecError("--c-dir", f"cannot be read ({exc.strerror or exc})", str(folder)) from None
     return folder

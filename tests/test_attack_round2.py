@@ -28,9 +28,10 @@ def test_a_sweep_over_the_runs_bound_is_refused_before_its_points_are_parsed(tmp
     assert cpu < 30 and not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("where", ["/proc/version/x", ""])
+@pytest.mark.parametrize("where", ["/proc/version/x", "", "d/" * 2100])
 def test_a_sweep_output_that_cannot_be_a_folder_is_exit_2(tmp_path, capsys, where):
-    # main: /proc/version/x was exit 3 (NotADirectoryError); "" ran in the working folder, exit 0
+    # main: /proc/version/x was exit 3 (NotADirectoryError), so was a 4200-character path
+    # (File name too long); "" ran in the working folder, exit 0
     _bad(["sweep", PAPER, "--vary", "rig.duration=1", "-o", where], capsys, "--output")
 
 
@@ -44,3 +45,10 @@ def test_sensor_realisations_are_bounded(tmp_path, capsys, command):
     # main: 10,000,000 planned for minutes
     _bad([command, PAPER, "-o", str(tmp_path / "o"), "--sensor-realisations", "10000000"], capsys, "--sensor-realisations")
     assert not (tmp_path / "o").exists()
+
+
+def test_a_c_dir_with_binary_c_is_exit_2(tmp_path, capsys):
+    # main: exit 3, UnicodeDecodeError
+    assert main(["generate", PAPER, "-o", str(tmp_path / "c")]) == 0
+    (tmp_path / "c" / "paper.c").write_bytes(bytes(range(256)) * 20)
+    _bad(["verify", PAPER, "--c-dir", str(tmp_path / "c")], capsys, "--c-dir")
