@@ -52,3 +52,12 @@ def test_a_c_dir_with_binary_c_is_exit_2(tmp_path, capsys):
     assert main(["generate", PAPER, "-o", str(tmp_path / "c")]) == 0
     (tmp_path / "c" / "paper.c").write_bytes(bytes(range(256)) * 20)
     _bad(["verify", PAPER, "--c-dir", str(tmp_path / "c")], capsys, "--c-dir")
+
+
+def test_a_c_dir_whose_nx_disagrees_fails_verify(tmp_path, capsys):
+    # main: exit 3 (replay_sync: ... must cover the same samples); now the orders row fails
+    assert main(["generate", PAPER, "-o", str(tmp_path / "c")]) == 0
+    header = tmp_path / "c" / "paper.h"
+    header.write_text(header.read_text().replace("#define PAPER_NX 5", "#define PAPER_NX 4"))
+    assert main(["verify", PAPER, "--c-dir", str(tmp_path / "c")]) == 1
+    assert "C orders n, m match the design" in capsys.readouterr().out

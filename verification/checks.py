@@ -364,8 +364,10 @@ def verify_design(
     start = time.perf_counter()
     with isolated_library(c_dir, name, plant.model, law_after_observe(design), seconds, setup) as lib:
         report.timings["C build"] = time.perf_counter() - start
-        orders = (lib.n, lib.m) == (design.n, design.m)
-        report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}"))
+        # NX too: a header whose NX disagrees with n + m sized the replay's buffers wrongly
+        # and verify stopped on exit 3 (attack round 2)
+        orders = (lib.n, lib.m, lib.nx) == (design.n, design.m, design.N)
+        report.checks.append(Check(name, "C orders n, m match the design", None, None, orders, f"C has n = {lib.n}, m = {lib.m}, NX = {lib.nx}"))
         if orders:  # the buffers below are sized from the design; stop before misusing them
             _c_checks(design, c_dir, exp, substeps, lib, plant, ref, tol, report, board)
     return report
