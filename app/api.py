@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
@@ -210,6 +211,8 @@ def tune(
 ) -> Folder:
     """``rftc tune`` through its command entry point (whatever its internals): ``sensor`` as
     the CLI's ``encoder:BITS`` / ``noise:SIGMA``; ``extra``: further CLI options."""
+    if not isinstance(sensor, str):
+        raise TypeError(f"sensor must be a string such as 'encoder:14', not {type(sensor).__name__}")
     argv = ["--sensor", sensor, "--seed", str(seed)]
     argv += [*(["--budget", str(budget)] if budget is not None else []), *(["--max-roughness", str(max_roughness)] if max_roughness is not None else [])]
     argv += [*(["--realisations", str(realisations)] if realisations is not None else []), *extra, *_common(output, force)]
@@ -242,6 +245,9 @@ def simulate(
     from rftc.verification.experiments import paper_experiment, run_experiment
     from rftc.verification.suite import with_encoder
 
+    _gain_factor(gain_factor)
+    if encoder_bits is not None and (isinstance(encoder_bits, bool) or not isinstance(encoder_bits, int) or not 2 <= encoder_bits <= 40):
+        raise ValueError(f"encoder_bits must be an integer in 2..40 (as rig.sensor.bits), e.g. 16, not {encoder_bits!r}")
     design = spec if isinstance(spec, Design) else certified_design(spec)
     exp = paper_experiment(design.spec, experiment, Fraction(gain_factor).limit_denominator(10**9))
     key = f"experiment{experiment}" + (f"_f{float(gain_factor):g}" if experiment == 3 else "")
@@ -257,11 +263,18 @@ def simulate(
     return frame.drop(columns=["experiment", "design", "joint"]).set_index(["role", "t"]).to_xarray()
 
 
+def _gain_factor(value: object) -> None:
+    """A gain factor f must be a finite number > 0 (0 divided by zero: attack round 2)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, Fraction)) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"gain_factor must be a finite number > 0, e.g. 1, not {value!r}")
+
+
 def linear_baseline(spec: SpecLike | Design, gain_factor: float = 1.0) -> control.StateSpace:
     """The linear GPIO/GPI baseline (eq. 21) as a discrete python-control StateSpace from the
     measurement y to −u (negative feedback), sample time Ts, built with ψ0/``gain_factor``."""
     from rftc.verification.linear_check import controller
 
+    _gain_factor(gain_factor)
     design = spec if isinstance(spec, Design) else certified_design(spec)
     return controller(design.baseline() if not design.is_linear else design, gain_factor)
 

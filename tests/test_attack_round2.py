@@ -8,6 +8,7 @@ import time
 import pytest
 from conftest import ROOT
 
+import rftc
 from rftc.cli import main
 
 PAPER = str(ROOT / "examples" / "paper-manipulator.toml")
@@ -61,3 +62,20 @@ def test_a_c_dir_whose_nx_disagrees_fails_verify(tmp_path, capsys):
     header.write_text(header.read_text().replace("#define PAPER_NX 5", "#define PAPER_NX 4"))
     assert main(["verify", PAPER, "--c-dir", str(tmp_path / "c")]) == 1
     assert "C orders n, m match the design" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: rftc.linear_baseline(PAPER, gain_factor=0),  # main: ZeroDivisionError
+        lambda: rftc.linear_baseline(PAPER, gain_factor=float("nan")),
+        lambda: rftc.simulate(PAPER, gain_factor=-1),  # main: ran, returned a frame
+        lambda: rftc.simulate(PAPER, encoder_bits=0),  # main: ran
+        lambda: rftc.simulate(PAPER, encoder_bits=10**6),  # main: OverflowError
+        lambda: rftc.tune(PAPER, "out", sensor=None),  # main: AttributeError
+    ],
+)
+def test_the_api_refuses_bad_arguments_with_a_message(call):
+    with pytest.raises((ValueError, TypeError)) as info:
+        call()
+    assert "must be" in str(info.value)
