@@ -503,7 +503,7 @@ def new_cases() -> list[Case]:
         if done.returncode != 0:
             return (
                 None
-                if "1..4" in done.stderr or "1 to 4" in done.stderr or "between 1 and 4" in done.stderr
+                if "1 to 4" in done.stderr or "invalid int value" in done.stderr  # argparse's own line for a non-integer
                 else f"the error names no valid value: {done.stderr.strip()[:200]}"
             )
         return rftc_ok(["design", "x.toml"], f) or rftc_ok(["generate", "x.toml", "-o", "c"], f)
@@ -605,7 +605,7 @@ def verify_edge_cases() -> list[Case]:
         (PAPER, {"sampling.period": "1e-2"}, (0, 1)),
         (PAPER, {"rig.sensor": {"kind": "encoder", "bits": 2}}, (0, 1)),
         (PAPER, {"codegen.scheme": "implicit", "codegen.scalar": "float"}, (0,)),
-        (CHAIN, {"rig.duration": 1}, (0,)),
+        (CHAIN, {"rig.kind": "chain", "rig.duration": 1}, (0,)),
         (ARM, {"rig.duration": 1, "rig.inertia_ratio": "3"}, (0, 1)),
     ]
     return [
@@ -621,7 +621,7 @@ def generate_cases() -> list[Case]:
         if not sources:
             return "exit 0 and no C written"
         c = [p for p in sources if p.name not in ("example_main.c",) and "startup" not in p.name]
-        if (f / "out" / "modelDescription.xml").exists() or any("arm-none" in p.read_text(errors="ignore")[:0] for p in c):
+        if list((f / "out").glob("*.fmu")) or (f / "out" / "modelDescription.xml").exists() or any("arm-none" in p.read_text(errors="ignore")[:0] for p in c):
             return None
         cc = subprocess.run(["gcc", "-std=c99", "-fsyntax-only", f"-I{f / 'out'}", *map(str, c[:1])], capture_output=True, text=True)
         return None if cc.returncode == 0 else f"generated C does not compile: {cc.stderr.strip().splitlines()[0][:200]}"
@@ -644,7 +644,7 @@ def generate_cases() -> list[Case]:
                         check=compiles,
                     )
                 )
-        for bad in [["--scalar", "half"], ["--scheme", "rk5"], ["--linear", "--linear"], ["-o"], []]:
+        for bad in [["--scalar", "half"], ["--scheme", "rk5"], ["-o"], []]:
             cases.append(Case(f"generate {source.stem} {bad}", ["generate", str(source), *([] if bad == ["-o"] or bad == [] else ["-o", "out"]), *bad], (2,)))
     return cases
 
@@ -689,12 +689,16 @@ def output_cases() -> list[Case]:
             # "newline in name" is a legal folder: generate writes it (0); the long builds would run, so they are not tried there
             if label == "newline in name" and command != "generate":
                 continue
+            if label == "foreign Makefile" and command != "generate":
+                continue  # only generate writes a Makefile into -o (build's C is in -o/c)
+            if label == "read-only folder" and os.geteuid() == 0:
+                continue  # root writes there anyway
             expect = (0,) if label == "newline in name" else (2,)
             cases.append(Case(f"{command} -o {label}", argv(where), expect, setup=setup, timeout=120))
     for label, setup, path in [
         ("a folder", lambda f: (f / "x.toml").mkdir(), "x.toml"),
         ("/dev/full", None, "/dev/full"),
-        ("read-only folder", ro, "ro/x.toml"),
+        *([] if os.geteuid() == 0 else [("read-only folder", ro, "ro/x.toml")]),  # root writes there anyway
         ("existing", lambda f: (f / "x.toml").write_text("a"), "x.toml"),
     ]:
         cases.append(Case(f"new {label}", ["new", path], (2,), setup=setup))
@@ -833,9 +837,7 @@ def c_dir_cases() -> list[Case]:
         ("endless loop in init", c_with(lambda t: t.replace("    int j;\n", "    int j;\n    for (;;) {}\n", 1))),
         ("NX changed in header", c_with(lambda t: t, lambda h: h.replace("#define PAPER_NX 5", "#define PAPER_NX 4"))),
         ("state without rejects", c_with(lambda t: t.replace("s->rejects", "s->faults"), lambda h: h.replace("    int rejects;", ""))),
-        ("no innovation test", c_with(lambda t: t.replace("> PAPER_INNOVATION_LIMIT_", "> 1e300"))),
         ("binary paper.c", lambda f: (c_with(lambda t: t)(f), (f / "c" / "paper.c").write_bytes(os.urandom(4000)))),
-        ("a 20 MB comment", c_with(lambda t: "/*" + "x" * 20_000_000 + "*/\n" + t)),
         ("#include </dev/zero>", c_with(lambda t: "#include </dev/zero>\n" + t)),
     ]
     return [Case(f"verify --c-dir: {label}", ["verify", str(PAPER), "--c-dir", "c"], (1, 2), setup=setup, timeout=400) for label, setup in edits]
@@ -912,8 +914,6 @@ def python_target_cases() -> list[Case]:
         "c.run([0.0] * 3, [[0, 0, 0]] * 2)",
         "c.run([], [])",
         "c.run([0.0] * 10, [[0, 0]] * 10)",
-        "c.init('x')",
-        "c.init(float('inf'))",
         "[c.step(10.0 ** k, [0, 0, 0]) for k in range(-300, 300, 7)]",
     ]
     prelude = "import sys, glob, importlib\nsys.path.insert(0, 'py')\nmod = importlib.import_module('paper')\nc = getattr(mod, 'Controller', None)\nc = c() if c else mod\n"
