@@ -617,12 +617,12 @@ def generate_cases() -> list[Case]:
     def compiles(f: Path, done: subprocess.CompletedProcess[str]) -> str | None:
         if done.returncode != 0:
             return None
+        if list((f / "out").glob("*.fmu")):  # the FMU target writes one archive
+            return None
         sources = sorted((f / "out").rglob("*.c"))
         if not sources:
             return "exit 0 and no C written"
         c = [p for p in sources if p.name not in ("example_main.c",) and "startup" not in p.name]
-        if list((f / "out").glob("*.fmu")) or (f / "out" / "modelDescription.xml").exists() or any("arm-none" in p.read_text(errors="ignore")[:0] for p in c):
-            return None
         cc = subprocess.run(["gcc", "-std=c99", "-fsyntax-only", f"-I{f / 'out'}", *map(str, c[:1])], capture_output=True, text=True)
         return None if cc.returncode == 0 else f"generated C does not compile: {cc.stderr.strip().splitlines()[0][:200]}"
 
