@@ -35,6 +35,8 @@ if TYPE_CHECKING:  # CasADi and matplotlib load only when a report is built
 
 #: encoder zero offsets per row of the sensor-robustness section, unless --sensor-realisations
 SENSOR_REALISATIONS = 8
+#: the most --sensor-realisations: 125 times the default, minutes of runs (docs/limits.md)
+MAX_SENSOR_REALISATIONS = 1000
 
 
 class Progress:
@@ -496,8 +498,9 @@ def _run(args: argparse.Namespace, command: str, with_c: bool) -> int:
     c_files = generate_both(design)
     spec_text = read_spec_text(args.spec)
     realisations = SENSOR_REALISATIONS if args.sensor_realisations is None else args.sensor_realisations
-    if realisations < 0:
-        raise SpecError("--sensor-realisations", "must be >= 0", realisations)
+    if realisations < 0 or realisations > MAX_SENSOR_REALISATIONS:
+        # unbounded, 10,000,000 planned for minutes before anything ran (attack round 2)
+        raise SpecError("--sensor-realisations", f"must be an integer in 0..{MAX_SENSOR_REALISATIONS} (e.g. {SENSOR_REALISATIONS})", realisations)
     from rftc.report_sections import figure_paths
     from rftc.robustness import FIGURE as ROBUSTNESS_FIGURE
     from rftc.traces import FILE as TRACES
@@ -577,7 +580,7 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument(
             "--no-traces",
             action="store_true",
-            help="leave out traces.parquet, the time series of every run the report shows (69 MB for the paper's example at Ts = 0.1 ms)",
+            help="leave out traces.parquet, the time series of every run the report shows (29 MB for the paper's example at Ts = 0.1 ms)",
         )
         p.add_argument(
             "--period-study",

@@ -309,7 +309,7 @@ def result_section(
     lo, hi = window
     sec.table(
         [
-            *(["experiment", "joint"] if per_joint else ["experiment (joint 0)"]),
+            *(["experiment", "joint"] if per_joint else ["experiment"]),
             out.label(f"peak |error| {names[0]} / {names[1]}"),
             out.label("error band width"),
             "band ratio (comparison / design)",

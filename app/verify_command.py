@@ -138,6 +138,10 @@ def _summary(reports: list[VerificationReport]) -> str:
     )
 
 
+#: the largest --time-limit: a week of CPU, far beyond any check (docs/limits.md)
+MAX_TIME_LIMIT = 604800.0
+
+
 def _seconds(text: str | None) -> float | None:
     """``--time-limit``: a positive, finite number of seconds (None: the default)."""
     if text is None:
@@ -148,6 +152,10 @@ def _seconds(text: str | None) -> float | None:
         value = math.nan
     if not (math.isfinite(value) and value > 0):
         raise SpecError("--time-limit", "must be a positive number of seconds", text)
+    if value > MAX_TIME_LIMIT:
+        # the child's CPU limit (setrlimit) takes whole seconds in a C long: 1e300 overflowed
+        # it and the check failed as 'results could not be sent back' (attack round 2)
+        raise SpecError("--time-limit", f"must be at most {MAX_TIME_LIMIT:g} seconds (e.g. 600)", text)
     return value
 
 
@@ -180,6 +188,12 @@ def readable_c_dir(folder: Path, name: str) -> Path:
                 raise SpecError("--c-dir", f"must contain {name}.h and {name}.c (regular files)", str(folder))
             if not os.access(file, os.R_OK):
                 raise SpecError("--c-dir", f"cannot read {file.name} (permission denied)", str(folder))
+            try:
+                # C source is text: random bytes were exit 3 (UnicodeDecodeError) where the
+                # checks read it (attack round 2)
+                file.read_bytes().decode("utf-8")
+            except UnicodeDecodeError:
+                raise SpecError("--c-dir", f"{file.name} is not UTF-8 text", str(folder)) from None
     except OSError as exc:
         raise SpecError("--c-dir", f"cannot be read ({exc.strerror or exc})", str(folder)) from None
     return folder
