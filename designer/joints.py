@@ -29,7 +29,7 @@ from rftc.designer.errors import CheckFailed, SpecError
 from rftc.designer.names import BASELINE_SUFFIX
 from rftc.designer.numbers import decimal_exponent, format_fraction, in_double_range, parse_number
 from rftc.designer.rig import Rig, parse_rig
-from rftc.designer.spec import Spec, parse_spec
+from rftc.designer.spec import Spec, default_innovation_limit, parse_spec
 from rftc.designer.spec_text import parse_toml, read_spec_text
 from rftc.designer.table import Table
 
@@ -267,10 +267,13 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
                 per_joint[int(key)] = data["joint"][key]
         overrides.finish()
     specs = []
+    derived = []
     for j in range(joints):
+        doc = _joint_document(data, per_joint.get(j, {}), n)
+        observer = doc.get("observer")
+        derived.append(not (isinstance(observer, dict) and "innovation_limit" in observer))
         try:
-            # no default innovation limit: the multi-joint C has no outlier rejection yet
-            specs.append(parse_spec(_joint_document(data, per_joint.get(j, {}), n), source_sha256, derive_innovation_limit=False))
+            specs.append(parse_spec(doc, source_sha256))
         except SpecError as error:
             raise _prefixed(error, j) from None
     for key in ("name", "disturbance", "controller", "observer", "sampling", "codegen", "rig"):
@@ -283,6 +286,13 @@ def parse_joints_spec(data: dict[str, Any], source_sha256: str = "") -> JointsSp
         raise SpecError("rig.joints", f"must describe plant.joints = {joints} joints", channels)
     if inertia.kind == "model" and getattr(rig, "kind", None) != "arm":
         raise SpecError("plant.inertia", '"model" takes M0(q) from the arm model: it needs [rig] kind = "arm"', MODEL)
+    if rig is not None:
+        # the default limit is one span of the rig's sensor, as for one joint (issue 27): a
+        # joint's own parse saw no [rig], so it took the rig-less default
+        specs = [
+            dataclasses.replace(s, observer=dataclasses.replace(s.observer, innovation_limit=default_innovation_limit(rig))) if d else s
+            for s, d in zip(specs, derived, strict=True)
+        ]
     return validate_joints(JointsSpec(name=specs[0].name, joints=tuple(specs), inertia=inertia, rig=rig, source_sha256=source_sha256, model=nominal_arm(rig)))
 
 

@@ -207,8 +207,8 @@ def parse_spec(data: dict[str, Any], source_sha256: str = "", *, derive_innovati
     """Validate a parsed TOML document; raise SpecError on the first broken rule.
 
     ``derive_innovation_limit``: a spec without ``observer.innovation_limit`` gets
-    :func:`default_innovation_limit` (False: no limit, for a joint of a multi-joint spec,
-    whose C has no outlier rejection yet)."""
+    :func:`default_innovation_limit` (False: no limit; ``parse_joints_spec`` puts the
+    arm rig's default in afterwards, a joint's document having no ``[rig]``)."""
     top = Table(data, "")
     name = check_name(top.raw("name"))
     plant = top.table("plant")

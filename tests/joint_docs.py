@@ -20,7 +20,9 @@ BASE = {
     "plant": {"order": 2, "joints": 2, "inertia": [["1/4", "1/20"], ["1/20", "3/100"]]},
     "disturbance": {"order": 3},
     "controller": {"rho": "7/10", "poles": {"bandwidth": 60}, "u_min": -50, "u_max": 50},
-    "observer": {"iota": "-2/15", "poles": {"bandwidth": 120}},
+    # no innovation limit (the default would be 1 without a [rig]): these tests plant faults
+    # and outliers into the plain multi-joint step; test_joints_outliers sets limits itself
+    "observer": {"iota": "-2/15", "poles": {"bandwidth": 120}, "innovation_limit": False},
     "sampling": {"period": "1e-4"},
     "joint": {"1": {"controller": {"poles": {"bandwidth": 40}}}},
 }

@@ -180,7 +180,7 @@ def test_the_default_limit_rejects_one_finite_outlier(built, outlier):
 def test_the_default_limit_is_the_rig_sensor_span():
     """One span of what the rig's encoder counts cover, in the output's unit (2π rad for
     the manipulator, 1 for the chain a spec without [rig] runs on), to 4 digits; ``false``
-    turns it off; a multi-joint spec gets none (its C has no outlier rejection yet)."""
+    turns it off; every joint of a multi-joint spec gets its rig's."""
     doc = example_doc()
     assert parse_spec(doc).observer.innovation_limit == Fraction("6.283")
     assert parse_spec(doc).linear_baseline().observer.innovation_limit == Fraction("6.283")
@@ -192,4 +192,7 @@ def test_the_default_limit_is_the_rig_sensor_span():
     doc["observer"]["innovation_limit"] = False
     assert parse_spec(doc).observer.innovation_limit is None
     arm = tomllib.loads((Path(__file__).parents[1] / "examples" / "two-link-arm.toml").read_text())
+    # every joint of the arm gets its rig's span too (issue 27 item 3: the same for every J)
+    assert [joint.observer.innovation_limit for joint in parse_any(arm).joints] == [Fraction("6.283")] * 2
+    arm["observer"]["innovation_limit"] = False
     assert all(joint.observer.innovation_limit is None for joint in parse_any(arm).joints)

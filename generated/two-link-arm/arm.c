@@ -26,6 +26,7 @@ static inline arm_real arm_copysign_(arm_real x, arm_real a) { return (arm_real)
 #define ARM_J0_C2_ ((arm_real)120.0)
 #define ARM_J0_RHO1_ ((arm_real)0.53846153846153844)
 #define ARM_J0_RHO2_ ((arm_real)0.69999999999999996)
+#define ARM_J0_INNOVATION_LIMIT_ ((arm_real)6.2830000000000004)
 
 /* dx = f(x, y, u) of eq. (11) for joint 0; u is its applied acceleration a_0. */
 static void arm_j0_rhs_(const arm_real x[ARM_J0_NX_], arm_real y, arm_real u, arm_real dx[ARM_J0_NX_])
@@ -82,6 +83,7 @@ static inline void arm_j0_observe_(arm_real x[ARM_J0_NX_], arm_real y, arm_real 
 #define ARM_J1_C2_ ((arm_real)120.0)
 #define ARM_J1_RHO1_ ((arm_real)0.53846153846153844)
 #define ARM_J1_RHO2_ ((arm_real)0.69999999999999996)
+#define ARM_J1_INNOVATION_LIMIT_ ((arm_real)6.2830000000000004)
 
 /* dx = f(x, y, u) of eq. (11) for joint 1; u is its applied acceleration a_1. */
 static void arm_j1_rhs_(const arm_real x[ARM_J1_NX_], arm_real y, arm_real u, arm_real dx[ARM_J1_NX_])
@@ -167,6 +169,7 @@ static void arm_restart_(arm_state *s, const arm_real y[ARM_J])
     for (j = 0; j < ARM_NX; ++j) s->xhat[j] = (arm_real)0;
     s->xhat[0] = y[0];
     s->xhat[5] = y[1];
+    for (j = 0; j < ARM_J; ++j) s->rejects[j] = 0;
 }
 
 /* 1 when every estimate is finite: z*0 is NaN exactly when z is NaN or infinite, and a sum of them never overflows. */
@@ -185,6 +188,7 @@ void arm_init(arm_state *s, const arm_real y0[ARM_J])
     for (j = 0; j < ARM_J; ++j) s->u[j] = (arm_real)0;
     s->faults = 0;
     s->fault = 0;
+    for (j = 0; j < ARM_J; ++j) s->rejects[j] = 0;
     if (isfinite(y0[0])) s->xhat[0] = y0[0]; else s->fault = 1;
     if (isfinite(y0[1])) s->xhat[5] = y0[1]; else s->fault = 1;
     if (s->fault) s->faults = 1;
@@ -213,6 +217,8 @@ void arm_step(arm_state *s, const arm_real y[ARM_J], const arm_real r[ARM_J * (A
 {
     arm_real t[ARM_J];
     arm_real m[ARM_J * ARM_J];
+    arm_real seen[ARM_J]; /* the y the observers (and M0) are given */
+    int fault = 0;
     int j;
     /* z*0 is NaN exactly when z is NaN or infinite, so one isfinite() classifies every input. */
     if (!isfinite(y[0] * 0 + y[1] * 0 + r[0] * 0 + r[1] * 0 + r[2] * 0 + r[3] * 0 + r[4] * 0 + r[5] * 0)) {
@@ -221,7 +227,40 @@ void arm_step(arm_state *s, const arm_real y[ARM_J], const arm_real r[ARM_J * (A
         for (j = 0; j < ARM_J; ++j) tau[j] = s->u[j];
         return;
     }
-    arm_inertia_(y, m); /* once per sample: the law and the observers share it */
+    for (j = 0; j < ARM_J; ++j) seen[j] = y[j];
+    if (arm_fabs_(y[0] - s->xhat[0]) > ARM_J0_INNOVATION_LIMIT_) {
+        if (s->rejects[0] >= 10) {
+            /* 10 rejected in a row: y_0 has moved for good (a step, a re-homed sensor) */
+            arm_restart_(s, y);
+            s->fault = 2;
+            s->faults += 1;
+            for (j = 0; j < ARM_J; ++j) tau[j] = s->u[j];
+            return;
+        }
+        /* an outlier: joint 0's observer predicts over this sample without it (innovation 0) */
+        s->rejects[0] += 1;
+        seen[0] = s->xhat[0];
+        fault = 3;
+    } else {
+        s->rejects[0] = 0;
+    }
+    if (arm_fabs_(y[1] - s->xhat[5]) > ARM_J1_INNOVATION_LIMIT_) {
+        if (s->rejects[1] >= 10) {
+            /* 10 rejected in a row: y_1 has moved for good (a step, a re-homed sensor) */
+            arm_restart_(s, y);
+            s->fault = 2;
+            s->faults += 1;
+            for (j = 0; j < ARM_J; ++j) tau[j] = s->u[j];
+            return;
+        }
+        /* an outlier: joint 1's observer predicts over this sample without it (innovation 0) */
+        s->rejects[1] += 1;
+        seen[1] = s->xhat[5];
+        fault = 3;
+    } else {
+        s->rejects[1] = 0;
+    }
+    arm_inertia_(seen, m); /* once per sample: the law and the observers share it */
     arm_law_(s->xhat, m, r, t);
     if (!isfinite(t[0] * 0 + t[1] * 0)) {
         /* A NaN or infinite estimate (a corrupted state) would stay so for good: restart
@@ -232,7 +271,7 @@ void arm_step(arm_state *s, const arm_real y[ARM_J], const arm_real r[ARM_J * (A
         for (j = 0; j < ARM_J; ++j) tau[j] = s->u[j];
         return;
     }
-    arm_observe_(s, m, y, t);
+    arm_observe_(s, m, seen, t);
     if (!arm_finite_(s->xhat)) {
         /* The observers overflowed on this sample (a huge finite y, a diverging loop):
          * the same restart, flagged on this sample rather than the next. */
@@ -243,7 +282,8 @@ void arm_step(arm_state *s, const arm_real y[ARM_J], const arm_real r[ARM_J * (A
         return;
     }
     for (j = 0; j < ARM_J; ++j) tau[j] = s->u[j] = t[j];
-    s->fault = 0;
+    s->fault = fault;
+    if (fault) s->faults += 1;
 }
 
 void arm_run(arm_state *s, long K, const arm_real *y, const arm_real *r, arm_real *tau)

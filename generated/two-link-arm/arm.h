@@ -31,6 +31,13 @@
  * estimate from its y (x^ = (y_j, 0, ..., 0)), writes the last applied torques and sets
  * fault = 2, on that sample. A good sample sets fault = 0. Do not compile with -ffast-math.
  *
+ * Outliers (observer.innovation_limit): a finite y[j] with |y[j] - x^_0 of joint j| beyond
+ * joint j's limit (x^ as held before the step) is rejected: joint j's observer and M0(q)
+ * get y[j] = x^_0 instead (innovation 0, the model's prediction over the sample), the laws
+ * run as usual, fault = 3 and the sample is counted in s.faults. s.rejects[j] counts joint
+ * j's rejections in a row; when it has reached joint j's max_rejects, the next outlier of
+ * joint j restarts every estimate from y (fault = 2). Joints without a limit take every finite y.
+ *
  * Scalar type: ARM_REAL (default double) sets the storage type; the maths functions
  * (pow, fabs, copysign, cos) and literal suffixes were fixed when this file was generated.
  * Cost: 6 pow calls per step; no heap, no globals, only <math.h>.
@@ -39,9 +46,11 @@
  *   joint 0: c_1..c_2 = 3600, 120; rho_1..rho_2 = 7/13, 7/10
  *            l_1..l_5 = 600, 144000, 17280000, 1036800000, 24883200000
  *            powers of eqs. 1..5 = 13/15, 11/15, 3/5, 7/15, 1/3
+ *            |y_0 - x^_0| > 6283/1000 rejects y_0 (fault 3); 10 in a row restart
  *   joint 1: c_1..c_2 = 3600, 120; rho_1..rho_2 = 7/13, 7/10
  *            l_1..l_5 = 600, 144000, 17280000, 1036800000, 24883200000
  *            powers of eqs. 1..5 = 13/15, 11/15, 3/5, 7/15, 1/3
+ *            |y_1 - x^_0| > 6283/1000 rejects y_1 (fault 3); 10 in a row restart
  */
 #ifndef ARM_H
 #define ARM_H
@@ -64,7 +73,8 @@ typedef struct arm_state {
     arm_real xhat[ARM_NX]; /* the joints' estimates, one block per joint (above) */
     arm_real u[ARM_J];     /* last applied torques (0 after init) */
     unsigned long faults;  /* non-finite samples seen since init */
-    int fault;             /* 1 if the last sample was non-finite, 2 if an estimate was (restarted) */
+    int fault;             /* 1 if the last sample was non-finite, 2 if an estimate was (restarted), 3 if a y was rejected */
+    int rejects[ARM_J];    /* samples each joint's innovation limit rejected in a row */
 } arm_state;
 
 /* Each joint's x^_0 = y0[j], every other estimate 0, torques 0, no faults. */
