@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 from rftc.designer.design import Design
 from rftc.designer.errors import SpecError
-from rftc.designer.spec import Spec, parse_spec_text
+from rftc.designer.spec.model import Spec, parse_spec_text
 
 if TYPE_CHECKING:
     import control
@@ -52,7 +52,7 @@ def spec_text(spec: str | os.PathLike | Mapping[str, Any]) -> str:
         return spec
     if not isinstance(spec, (str, os.PathLike)):
         raise TypeError(f"spec must be a path, a TOML string or a dict, not {type(spec).__name__}")
-    from rftc.designer.spec_text import read_spec_text
+    from rftc.designer.spec.text import read_spec_text
 
     return read_spec_text(spec)
 
@@ -222,7 +222,7 @@ def tune(
 
 
 def read_traces(folder: str | os.PathLike) -> pandas.DataFrame:
-    """``FOLDER/traces.parquet`` as a DataFrame (columns in ``rftc.traces``)."""
+    """``FOLDER/traces.parquet`` as a DataFrame (columns in ``rftc.reporting.traces``)."""
     import pandas as pd
 
     return pd.read_parquet(Path(folder) / "traces.parquet")
@@ -241,9 +241,9 @@ def simulate(
     ``comparison``) the design it is compared with, in memory. Returns the traces as a
     pandas DataFrame (the columns of ``traces.parquet``), or as an xarray Dataset indexed by
     (role, t) when ``as_xarray``."""
-    from rftc.traces import table
+    from rftc.reporting.traces import table
     from rftc.verification.experiments import paper_experiment, run_experiment
-    from rftc.verification.suite import with_encoder
+    from rftc.verification.studies.suite import with_encoder
 
     _gain_factor(gain_factor)
     if encoder_bits is not None and (isinstance(encoder_bits, bool) or not isinstance(encoder_bits, int) or not 2 <= encoder_bits <= 40):
@@ -272,7 +272,7 @@ def _gain_factor(value: object) -> None:
 def linear_baseline(spec: SpecLike | Design, gain_factor: float = 1.0) -> control.StateSpace:
     """The linear GPIO/GPI baseline (eq. 21) as a discrete python-control StateSpace from the
     measurement y to −u (negative feedback), sample time Ts, built with ψ0/``gain_factor``."""
-    from rftc.verification.linear_check import controller
+    from rftc.verification.studies.linear_check import controller
 
     _gain_factor(gain_factor)
     design = spec if isinstance(spec, Design) else certified_design(spec)
@@ -282,8 +282,8 @@ def linear_baseline(spec: SpecLike | Design, gain_factor: float = 1.0) -> contro
 def linear_plant(spec: SpecLike | Design, sampled: bool = True) -> control.StateSpace:
     """The spec's rig linearised about its operating point (``verification.linear_check``);
     ZOH-sampled at Ts unless ``sampled`` is False."""
-    from rftc.verification.linear_check import linear_plant as continuous
-    from rftc.verification.linear_check import sampled_plant
+    from rftc.verification.studies.linear_check import linear_plant as continuous
+    from rftc.verification.studies.linear_check import sampled_plant
 
     design = spec if isinstance(spec, Design) else certified_design(spec)
     return sampled_plant(design.spec) if sampled else continuous(design.spec)

@@ -15,24 +15,24 @@ import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from rftc.build_command import add_parsers as add_report_parsers
+from rftc.commands.build import add_parsers as add_report_parsers
+from rftc.commands.joints_design import joints_design_command
+from rftc.commands.sweep import add_parser as add_sweep_parser
+from rftc.commands.tune import add_parser as add_tune_parser
+from rftc.commands.verify import add_parser as add_verify_parser
 from rftc.designer.design import derive
 from rftc.designer.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, RftcError
 from rftc.designer.joints import JointsSpec, derive_joints, load_any_spec
-from rftc.designer.names import check_name, name_from
 from rftc.designer.sensor_check import sensor_warning
 from rftc.designer.serialize import design_to_dict
-from rftc.designer.spec import SCALARS, SCHEMES, parse_spec_text
+from rftc.designer.spec.model import SCALARS, SCHEMES, parse_spec_text
+from rftc.designer.spec.names import check_name, name_from
 from rftc.designer.summary import format_summary
 from rftc.designer.targets import target_names
 from rftc.designer.templating import render
-from rftc.joints_command import joints_design_command
-from rftc.output import count_files, write_files, write_new
+from rftc.output.streams import GuardedStdout, reserve_standard_descriptors
+from rftc.output.writer import count_files, write_files, write_new
 from rftc.pipeline import certified_any, generate
-from rftc.streams import GuardedStdout, reserve_standard_descriptors
-from rftc.sweep_command import add_parser as add_sweep_parser
-from rftc.tune_command import add_parser as add_tune_parser
-from rftc.verify_command import add_parser as add_verify_parser
 
 Command = Callable[[argparse.Namespace], int]
 #: the shell's code for a run ended by SIGINT (128 + 2): Ctrl-C is the user's choice, not an internal error

@@ -20,14 +20,14 @@ from rftc.designer.design import Design, derive
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsDesign, derive_joints, load_any_spec, validate_joints
 from rftc.designer.joints_at import joints_at_values
-from rftc.designer.spec import Spec, load_spec
-from rftc.designer.spec_at import at_values
-from rftc.designer.targets.cortex_m4f import Board
+from rftc.designer.spec.at import at_values
+from rftc.designer.spec.model import Spec, load_spec
+from rftc.designer.targets.cortex_m4f.target import Board
 from rftc.designer.tunable import value_in_c
 
 if TYPE_CHECKING:  # CasADi loads only when a verification runs
-    from rftc.verification.checks import VerificationReport
-    from rftc.verification.plants import PlantModel
+    from rftc.verification.checks.verify import VerificationReport
+    from rftc.verification.plants.model import PlantModel
     from rftc.verification.pool import Pool
 
 #: C sources per design name: {design name: {file name: text}}
@@ -121,7 +121,7 @@ def generate(design: Design | JointsDesign, target: str = "c99") -> dict[str, st
     """
     files: dict[str, str | bytes] = dict(generate_files(design, target))
     if target == "fmu":
-        from rftc.fmu_package import package_fmu
+        from rftc.output.fmu_package import package_fmu
 
         return package_fmu(design, files)
     return files
@@ -136,7 +136,7 @@ def verified_plant(design: Design) -> PlantModel:
 
 def prepare_verify(design: Design) -> None:
     """Start compiling the plant's C that ``verify`` will link, in the background."""
-    from rftc.verification.cbuild import start_plant_object
+    from rftc.verification.harness.build import start_plant_object
 
     for d in designs_to_verify(design):
         start_plant_object(verified_plant(d))
@@ -168,7 +168,7 @@ def verify(
     ``checks`` (``passed``, ``value``, ``tolerance``), ``bands`` and ``timings``. The
     designs are verified side by side on ``pool`` (a fresh default one when None).
     The C runs in child processes, each check's run at most ``time_limit`` seconds of CPU
-    time (default: scaled to the experiment's samples, ``rftc.verification.c_child``; a run
+    time (default: scaled to the experiment's samples, ``rftc.verification.harness.child``; a run
     that uses no CPU is stopped at ``c_child.wall_backstop`` of it in wall-clock time).
     ``board``: run the C on this Cortex-M board too (processor-in-the-loop, ``pil_checks``).
     A multi-joint design (J > 1) gets the same checks that have a meaning for J joints
@@ -191,8 +191,8 @@ def prepare_verify_joints(design: JointsDesign) -> None:
     """Start compiling the arm's plant C that :func:`verify_joints` links, in this process:
     a pool's workers forked after it wait for it instead of compiling their own (and leaving
     their folder behind: a forked worker leaves by os._exit)."""
-    from rftc.verification.cbuild import start_plant_object
     from rftc.verification.experiments import ideal_plant
+    from rftc.verification.harness.build import start_plant_object
 
     start_plant_object(ideal_plant(design).model)
 
@@ -211,7 +211,7 @@ def verify_joints(
     the reference of eq. 20 on the rig's arm, experiment 1 (2: with the loads), over twice
     the verification horizon (DESIGN.md §9). SpecError for a rig but the arm or a run of
     too few or too many samples, before anything is compiled."""
-    from rftc.verification.checks import verify_joints_design
+    from rftc.verification.checks.verify import verify_joints_design
     from rftc.verification.experiments import CLOSED_LOOP_S, check_run, ideal_plant, rig_loads, rig_references
 
     if getattr(design.spec.rig, "kind", None) != "arm":
@@ -263,14 +263,14 @@ def verify_tasks(
     """``verify``'s tasks, one per design, with the C written under ``folder`` (which must
     outlive them). The plant's C starts compiling here, before a pool's workers fork (they
     wait for it): once, not once per worker."""
-    from rftc.verification.cbuild import start_plant_object
-    from rftc.verification.checks import verify_design
+    from rftc.verification.checks.verify import verify_design
     from rftc.verification.experiments import paper_experiment
-    from rftc.verification.files import write_tree
+    from rftc.verification.harness.build import start_plant_object
+    from rftc.verification.harness.files import write_tree
 
     on_board = None
     if board is not None:  # the board's rows (processor-in-the-loop), only when asked: QEMU and the toolchain
-        from rftc.verification.pil_checks import board_checks
+        from rftc.verification.checks.pil import board_checks
 
         on_board = (board, board_checks)
 

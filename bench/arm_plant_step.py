@@ -2,7 +2,7 @@
 
 Run: python bench/arm_plant_step.py [--spec SPEC] [--samples K] [--repeat R] [--substeps 1,2,4] [--smoke]
 For each number of RK4 substeps per sample, generates ``rftc_plant`` (the rig's true arm)
-with ``verification/cdriver.write_plant_c``, compiles it with a timing loop at -O2 and
+with ``verification/harness/driver.write_plant_c``, compiles it with a timing loop at -O2 and
 prints, per sample: the CasADi instruction count and transcendental calls of the step,
 machine instructions counted by valgrind's callgrind (when installed), the median CPU
 time over R runs of K samples (``clock()``: other processes' load counts less than in
@@ -25,13 +25,13 @@ from pathlib import Path
 import casadi as ca
 
 from rftc.designer.numbers import parse_number
-from rftc.designer.rig import parse_rig
-from rftc.designer.rig_arm import ArmRig
+from rftc.designer.rigs.arm import ArmRig
+from rftc.designer.rigs.registry import parse_rig
 from rftc.designer.table import Table
-from rftc.verification.cdriver import write_plant_c
 from rftc.verification.experiments import SUBSTEPS
-from rftc.verification.plant_arm import arm_plant
-from rftc.verification.plants import plant_functions
+from rftc.verification.harness.driver import write_plant_c
+from rftc.verification.plants.arm import arm_plant
+from rftc.verification.plants.model import plant_functions
 
 ROOT = Path(__file__).resolve().parents[1]
 _TRANSCENDENTAL = (ca.OP_SIN, ca.OP_COS, ca.OP_TANH, ca.OP_EXP, ca.OP_LOG, ca.OP_POW)
@@ -76,7 +76,7 @@ def _accuracy(plant, samples: int = 2000) -> float:
     import numpy as np
     from scipy.integrate import solve_ivp
 
-    from rftc.verification.plants import rhs_function
+    from rftc.verification.plants.model import rhs_function
 
     model, p = plant.model, np.asarray(plant.params)
     step, rhs, ts = plant_functions(model)[0], rhs_function(model), plant.params[0]

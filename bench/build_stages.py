@@ -57,8 +57,8 @@ LABELS = {
     "total, --sensor-realisations 0": "total without the sensor-robustness section",
 }
 IMPORTS = (
-    "import rftc.cli, rftc.build_command, rftc.report_sections, rftc.results, rftc.symbolic_section, rftc.robustness, "
-    "rftc.verification.suite, rftc.verification.checks"
+    "import rftc.cli, rftc.commands.build, rftc.reporting.sections, rftc.reporting.results, rftc.reporting.symbolic, rftc.reporting.robustness, "
+    "rftc.verification.studies.suite, rftc.verification.checks.verify"
 )
 
 
@@ -80,21 +80,21 @@ def _fresh(cmd: list[str]) -> float:
 
 
 LINEAR = (
-    "import time; from rftc.pipeline import certified_design; from rftc.verification.suite import linear_prediction; "
+    "import time; from rftc.pipeline import certified_design; from rftc.verification.studies.suite import linear_prediction; "
     "b = certified_design({spec!r}).baseline(); t = time.perf_counter(); linear_prediction(b); print(time.perf_counter() - t)"
 )
 
 
 def measure(spec_path: str, repeat: int, workers: int | None) -> dict[str, tuple[float, float | None]]:
     """{stage: (median wall s, median CPU s or None)}."""
-    from rftc.build_command import documents
-    from rftc.finite_time_section import claim_figures
+    from rftc.commands.build import documents
     from rftc.pipeline import certified_design, generate, verify
-    from rftc.report_sections import experiment_sections
-    from rftc.robustness import sensor_robustness
-    from rftc.verification.finite_time import finite_time_study
+    from rftc.reporting.finite_time import claim_figures
+    from rftc.reporting.robustness import sensor_robustness
+    from rftc.reporting.sections import experiment_sections
     from rftc.verification.pool import Pool, call
-    from rftc.verification.suite import run_suite, suite_tasks
+    from rftc.verification.studies.finite_time import finite_time_study
+    from rftc.verification.studies.suite import run_suite, suite_tasks
 
     design = certified_design(spec_path)
     baseline = design.baseline()

@@ -1,4 +1,4 @@
-"""What running the C under test in a child process costs (verification/c_child.py).
+"""What running the C under test in a child process costs (verification/harness/child.py).
 
 Run: python bench/c_child_cost.py [--spec SPEC] [--repeat R]
 For each call ``rftc verify`` makes into the C (the load, the two replays, the closed
@@ -21,13 +21,13 @@ from pathlib import Path
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
-from rftc.verification.c_child import default_time_limit, isolated_library
-from rftc.verification.c_loop import c_closed_loop, replay, replay_sync
-from rftc.verification.cbuild import CLibrary, build_library, compile_library
-from rftc.verification.checks import api_checks
+from rftc.designer.spec.model import load_spec
+from rftc.verification.checks.verify import api_checks
 from rftc.verification.experiments import experiment_signals, ideal_sensor, paper_experiment, rig_plant, run_experiment
-from rftc.verification.files import write_tree
+from rftc.verification.harness.build import CLibrary, build_library, compile_library
+from rftc.verification.harness.child import default_time_limit, isolated_library
+from rftc.verification.harness.files import write_tree
+from rftc.verification.harness.loop import c_closed_loop, replay, replay_sync
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from report import goal, machine_lines, table
 
-from rftc.designer.spec import load_spec
+from rftc.designer.spec.model import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL_S = 8.0

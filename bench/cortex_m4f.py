@@ -6,7 +6,7 @@ Run: python bench/cortex_m4f.py [--smoke]      (needs gcc-arm-none-eabi, libnewl
 For the paper's design and its GPI baseline, float and double, three implementations of
 the same step (bench/step_cost.py's: (a) rftc's ``NAME_step``, (b) CasADi's
 ``CodeGenerator`` C of eqs. (11)-(12), (c) a naive C with one pow per power term) are
-compiled with the cortex-m4f target's flags (``rftc.designer.targets.cortex_m4f``:
+compiled with the cortex-m4f target's flags (``rftc.designer.targets.cortex_m4f.target``:
 -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2 -std=c99).
 
 1. Size: ``arm-none-eabi-size`` of each object (text = flash; data and bss must be 0),
@@ -46,8 +46,8 @@ import sources
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
-from rftc.designer.spec import load_spec
-from rftc.designer.targets import cortex_m4f as m4f
+from rftc.designer.spec.model import load_spec
+from rftc.designer.targets.cortex_m4f import target as m4f
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper-manipulator.toml"
 VARIANTS = ("rftc", "casadi", "naive")

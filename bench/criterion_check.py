@@ -20,8 +20,8 @@ from pathlib import Path
 
 from rftc.designer.design import derive
 from rftc.designer.sensor_check import count_level, sensor_resolution
-from rftc.sweep_plan import build_point
-from rftc.verification.plant_kinds import plant_kind
+from rftc.sweeps.plan import build_point
+from rftc.verification.plants.kinds import plant_kind
 
 
 def main() -> None:

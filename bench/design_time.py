@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
-from rftc.designer.spec import parse_spec
+from rftc.designer.spec.model import parse_spec
 
 
 def spec_doc(N: int, n: int = 2) -> dict:

@@ -29,10 +29,10 @@ def _data(spec_path: str, path: str | None) -> dict[str, object]:
         with open(path, "rb") as f:
             return pickle.load(f)
     from rftc.pipeline import certified_design
-    from rftc.robustness import sensor_robustness
-    from rftc.verification.finite_time import finite_time_study
+    from rftc.reporting.robustness import sensor_robustness
     from rftc.verification.pool import Pool
-    from rftc.verification.suite import run_suite
+    from rftc.verification.studies.finite_time import finite_time_study
+    from rftc.verification.studies.suite import run_suite
 
     design = certified_design(spec_path)
     with Pool() as pool:
@@ -53,9 +53,9 @@ def main() -> None:
     args = parser.parse_args()
     for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
-    from rftc.finite_time_section import claim_figures
-    from rftc.report_sections import experiment_sections
-    from rftc.robustness import robustness_figures
+    from rftc.reporting.finite_time import claim_figures
+    from rftc.reporting.robustness import robustness_figures
+    from rftc.reporting.sections import experiment_sections
 
     data = _data(args.spec, args.data)
     _, jobs = experiment_sections(data["suite"])  # type: ignore[arg-type]

@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from fmu_fuzz import build, run  # noqa: E402
 
 from rftc.designer.design import derive  # noqa: E402
-from rftc.designer.spec import load_spec  # noqa: E402
+from rftc.designer.spec.model import load_spec  # noqa: E402
 
 
 def designs():

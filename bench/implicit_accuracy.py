@@ -29,8 +29,8 @@ from step_cost import EXAMPLE, order_spec
 
 from rftc.designer.design import Design, derive
 from rftc.designer.implicit import chain_solve, crossings
-from rftc.designer.spec import Spec, load_spec
-from rftc.verification.cbuild import build_library
+from rftc.designer.spec.model import Spec, load_spec
+from rftc.verification.harness.build import build_library
 
 mp.mp.dps = 60
 

@@ -7,7 +7,7 @@ Run: python bench/joints_robustness_cost.py [--reps R] [--builds B] [--smoke]
    of R runs (process time, so the machine's load does not enter), and the one-off compile
    of the two loops (this process and the compiler, wall).
 2. ``rftc build`` of the example with ``--sensor-realisations 0`` and with the default
-   (``app/robustness.py`` JOINTS_BITS, ``app/robustness.py`` REALISATIONS), B builds each: wall and CPU
+   (``app/reporting/robustness.py`` JOINTS_BITS, ``app/reporting/robustness.py`` REALISATIONS), B builds each: wall and CPU
    (user + sys of the build and its workers and compilers), medians.
 The load average is printed: on a shared machine the walls are pessimistic, the CPU not.
 """
@@ -26,13 +26,13 @@ import time
 from pathlib import Path
 
 from rftc.designer.joints import derive_joints, parse_any_text
-from rftc.robustness import JOINTS_BITS as BITS
-from rftc.robustness import REALISATIONS
+from rftc.reporting.robustness import JOINTS_BITS as BITS
+from rftc.reporting.robustness import REALISATIONS
 from rftc.verification.experiments import rig_references, run_samples
-from rftc.verification.sweep_runs import ARM_VARIANTS as VARIANTS
-from rftc.verification.sweep_runs import arm_encoder_loop as robustness_loop
-from rftc.verification.sweep_runs import joint_offsets
-from rftc.verification.sweep_runs import run_arm_realisation as run_realisation
+from rftc.verification.studies.sweep_runs import ARM_VARIANTS as VARIANTS
+from rftc.verification.studies.sweep_runs import arm_encoder_loop as robustness_loop
+from rftc.verification.studies.sweep_runs import joint_offsets
+from rftc.verification.studies.sweep_runs import run_arm_realisation as run_realisation
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "two-link-arm.toml"

@@ -10,7 +10,7 @@ diagonal) and the linear baseline:
   (clock_gettime in the driver), i.e. the controller alone in a C loop;
 - samples/s of C in the loop: the generated step and the arm plant's CasADi-generated
   RK4 step (4, 2 and 1 substeps) in one C loop
-  (``verification/joints_cloop.py``), median of R runs.
+  (``verification/harness/joints_cloop.py``), median of R runs.
 Timings depend on the machine and its load (the load average is printed); instruction
 counts do not.
 """
@@ -29,9 +29,9 @@ import numpy as np
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.joints import Inertia, derive_joints, load_any_spec
-from rftc.verification.joints_cloop import JointsCLoop
-from rftc.verification.joints_loop import sinusoids
-from rftc.verification.plant_arm import arm_plant
+from rftc.verification.harness.joints_cloop import JointsCLoop
+from rftc.verification.harness.joints_loop import sinusoids
+from rftc.verification.plants.arm import arm_plant
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "two-link-arm.toml"

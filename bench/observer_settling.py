@@ -2,9 +2,9 @@
 
 Run: python bench/observer_settling.py [--ts 1e-4] [--orders 1,2,3]
 
-For every (n, m) of the chain designs of ``verification/chain.py`` (law poles −10,
+For every (n, m) of the chain designs of ``verification/studies/chain.py`` (law poles −10,
 observer poles −40, ι = −2/(2N+1), ρ = 9/10) and for the paper's own design (n = 2,
-m = 3, examples/paper-manipulator.toml) on the chain, ``verification/finite_time.py``
+m = 3, examples/paper-manipulator.toml) on the chain, ``verification/studies/finite_time.py``
 gives each estimate's settling time to a common threshold (2× the larger of the two
 floors) and its floor at Ts and Ts/2. Printed per design: the settling times of the
 estimates the law uses and of all estimates, FTSO and GPIO, how many times sooner the
@@ -25,10 +25,10 @@ from pathlib import Path
 from report import goal, table
 
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
-from rftc.finite_time_section import ROUND_OFF, SLACK, within_bounds
-from rftc.verification.chain import chain_spec
-from rftc.verification.finite_time import FiniteTimeStudy, at_period, finite_time_study
+from rftc.designer.spec.model import load_spec
+from rftc.reporting.finite_time import ROUND_OFF, SLACK, within_bounds
+from rftc.verification.studies.chain import chain_spec
+from rftc.verification.studies.finite_time import FiniteTimeStudy, at_period, finite_time_study
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL_SPEEDUP = 5.0

@@ -25,12 +25,12 @@ import numpy as np
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
-from rftc.designer.targets.cortex_m4f import BOARDS
-from rftc.verification.c_loop import replay
-from rftc.verification.cbuild import build_library, law_after_observe
+from rftc.designer.spec.model import load_spec
+from rftc.designer.targets.cortex_m4f.target import BOARDS
 from rftc.verification.experiments import ideal_sensor, paper_experiment, run_experiment
-from rftc.verification.pil_board import compile_unit, run_tool, write_target_files
+from rftc.verification.harness.build import build_library, law_after_observe
+from rftc.verification.harness.loop import replay
+from rftc.verification.pil.board import compile_unit, run_tool, write_target_files
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper-manipulator.toml"
 

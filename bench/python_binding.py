@@ -39,8 +39,8 @@ import report
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
-from rftc.designer.spec import load_spec
-from rftc.designer.targets.python import state_fields
+from rftc.designer.spec.model import load_spec
+from rftc.designer.targets.python.target import state_fields
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper-manipulator.toml"
 GOAL_RUN = 1e7  # steps/s through Controller.run at 1e6 samples

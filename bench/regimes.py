@@ -4,7 +4,7 @@ Run: python bench/regimes.py [--regimes 18,20,23,ideal,load,m0.5,m2,slow] [--bud
                              [--realisations 3] [--fresh-realisations 8] [--workers 2] [--smoke]
 
 Issue 24, item 5. Per regime (the bundled spec with one thing changed), one tune of both
-families (``rftc.tune.Tuner``, what ``rftc tune`` runs: the same bounds, budget, warm start and
+families (``rftc.tuning.search.Tuner``, what ``rftc tune`` runs: the same bounds, budget, warm start and
 fresh re-runs; the budget is per family), roughness cap 0.35. The regimes:
 
 - ``18``, ``20``, ``23``: a 2^b-count encoder (fine encoders, typical of servo drives);
@@ -39,10 +39,10 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from rftc.sweep import batch_size, dask_client, run_work
-from rftc.sweep_command import read_spec_data
-from rftc.sweep_plan import build_point
-from rftc.tune import Design, Tuner, TuneSettings
+from rftc.commands.sweep import read_spec_data
+from rftc.sweeps.engine import batch_size, dask_client, run_work
+from rftc.sweeps.plan import build_point
+from rftc.tuning.search import Design, Tuner, TuneSettings
 from rftc.verification.experiments import paper_experiment, sample_count
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""Where verification/roundoff.py's SAFETY comes from: C and extra reference runs against the spread.
+"""Where verification/reference/roundoff.py's SAFETY comes from: C and extra reference runs against the spread.
 
 Run: python bench/roundoff_spread.py [--ts 1e-3,2e-3] [--scalars double,float] [--extra 8]
 
@@ -28,13 +28,13 @@ from spec_docs import minimal_doc  # noqa: E402
 
 from rftc.designer.codegen import generate_files  # noqa: E402
 from rftc.designer.design import derive  # noqa: E402
-from rftc.designer.spec import parse_spec  # noqa: E402
-from rftc.verification.c_loop import c_closed_loop, replay  # noqa: E402
-from rftc.verification.cbuild import build_library  # noqa: E402
+from rftc.designer.spec.model import parse_spec  # noqa: E402
 from rftc.verification.experiments import error_band, experiment_signals, paper_experiment, rig_plant, run_experiment  # noqa: E402
-from rftc.verification.files import write_tree  # noqa: E402
-from rftc.verification.reference_loop import simulate  # noqa: E402
-from rftc.verification.roundoff import SAFETY, Spread, band_deviation, free_deviation, max_rel, playback, rounded, with_rounded_sensor  # noqa: E402
+from rftc.verification.harness.build import build_library  # noqa: E402
+from rftc.verification.harness.files import write_tree  # noqa: E402
+from rftc.verification.harness.loop import c_closed_loop, replay  # noqa: E402
+from rftc.verification.reference.loop import simulate  # noqa: E402
+from rftc.verification.reference.roundoff import SAFETY, Spread, band_deviation, free_deviation, max_rel, playback, rounded, with_rounded_sensor  # noqa: E402
 
 ORDERS = [(n, m) for n in range(1, 5) for m in range(1, 5)] + [(2, 8)]
 

@@ -28,7 +28,7 @@ import sources
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
-from rftc.verification.files import write_tree
+from rftc.verification.harness.files import write_tree
 
 CC = "gcc"
 #: the same flags for all three implementations (CasADi's C needs nothing more)

@@ -5,7 +5,7 @@ For 1e4, 1e5 and 1e6 samples of experiment 1's loop (the paper's design and its 
 baseline on the simulated manipulator, the horizon stretched to K samples), prints
 samples/s of the reference on CasADi's VM (``RFTC_REFERENCE=vm``: one call per 100-sample
 chunk on numpy memory), of the reference compiled (CasADi's C of the same step,
-``verification/reference_c.py``; the same values bit for bit) and of the generated C with
+``verification/reference/compiled.py``; the same values bit for bit) and of the generated C with
 the CasADi-generated plant in one C loop. Timings are the median of R runs of the
 simulation proper; building the CasADi functions (first VM call minus its evaluation: paid
 once per structure, whatever the horizon), compiling the reference's step and compiling
@@ -26,14 +26,14 @@ from pathlib import Path
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
-from rftc.verification.c_loop import c_closed_loop
-from rftc.verification.cbuild import build_library
+from rftc.designer.spec.model import load_spec
 from rftc.verification.experiments import experiment_signals, paper_experiment, rig_plant
-from rftc.verification.files import write_tree
-from rftc.verification.reference import ReferenceController
-from rftc.verification.reference_c import ENGINE_ENV, compiled_loop
-from rftc.verification.reference_loop import simulate
+from rftc.verification.harness.build import build_library
+from rftc.verification.harness.files import write_tree
+from rftc.verification.harness.loop import c_closed_loop
+from rftc.verification.reference.compiled import ENGINE_ENV, compiled_loop
+from rftc.verification.reference.law import ReferenceController
+from rftc.verification.reference.loop import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 

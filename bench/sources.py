@@ -3,7 +3,7 @@
 The naive step is what a careful engineer would type from eqs. (11) and (12) without
 thinking about cost: one ``pow`` per power term (N observer terms + n law terms), each
 as copysign(pow(|z|, a), z), then a forward-Euler update. It shares nothing with
-the generated C but the C99 literal printer (``rftc.designer.targets.c99_print``) so that both see the
+the generated C but the C99 literal printer (``rftc.designer.targets.c99.printer``) so that both see the
 same constants. For the implicit scheme it is the same algorithm as the generated C (the
 start as the least of N + 1 bounds, each a ``pow``; the fixed Newton count on
 P(s) = s^q + Σ a_k s^(q−kp) with a ``pow`` per term of P and of P'; then the powers of e
@@ -19,7 +19,7 @@ from fractions import Fraction
 
 from rftc.designer.design import Design
 from rftc.designer.implicit import chain_solve
-from rftc.designer.targets.c99_print import SCALARS, Scalar
+from rftc.designer.targets.c99.printer import SCALARS, Scalar
 
 NAIVE_FUNCTION = "naive_step"
 #: inputs are tabulated once: P samples are one period of the reference, and the

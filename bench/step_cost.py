@@ -46,7 +46,7 @@ import runner
 import sim_throughput
 
 from rftc.designer.design import Design, derive
-from rftc.designer.spec import Spec, load_spec, parse_spec
+from rftc.designer.spec.model import Spec, load_spec, parse_spec
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper-manipulator.toml"
 GOAL_RATIO = 0.5  # generated finite-time step ≤ 0.5× CasADi's instructions

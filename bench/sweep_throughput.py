@@ -29,9 +29,9 @@ import tomllib
 from pathlib import Path
 
 from rftc.cli import main as rftc_main
-from rftc.sweep import default_workers
-from rftc.sweep_plan import build_point
-from rftc.verification.sweep_runs import Point, compile_point, run_batch
+from rftc.sweeps.engine import default_workers
+from rftc.sweeps.plan import build_point
+from rftc.verification.studies.sweep_runs import Point, compile_point, run_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "examples" / "paper-manipulator.toml"

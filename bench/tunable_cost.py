@@ -9,7 +9,7 @@ Run: python bench/tunable_cost.py [--smoke]
    values inside the certified set, so every call recomputes and stores the gains.
 2. Rounding: for R log-uniform values per tunable parameter of the row (seed 16), each gain as ``NAME_set_…`` computes it against the exact gain rounded
    once (what a regeneration at that value prints): the share that is bit-identical and
-   the worst difference in ulp, beside the bound K + 1/2 (rftc.designer.targets.c99_tune).
+   the worst difference in ulp, beside the bound K + 1/2 (rftc.designer.targets.c99.tune).
 
 Everything compiled goes to a temporary folder that is removed at the end.
 """
@@ -36,14 +36,14 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from rftc.designer.codegen import generate_files  # noqa: E402
 from rftc.designer.design import Design, derive  # noqa: E402
-from rftc.designer.spec import parse_spec  # noqa: E402
-from rftc.designer.spec_at import at_values  # noqa: E402
-from rftc.designer.targets.c99 import STRICT_CFLAGS  # noqa: E402
-from rftc.designer.targets.c99_print import C99Printer  # noqa: E402
-from rftc.designer.targets.c99_tune import sections  # noqa: E402
+from rftc.designer.spec.at import at_values  # noqa: E402
+from rftc.designer.spec.model import parse_spec  # noqa: E402
+from rftc.designer.targets.c99.printer import C99Printer  # noqa: E402
+from rftc.designer.targets.c99.target import STRICT_CFLAGS  # noqa: E402
+from rftc.designer.targets.c99.tune import sections  # noqa: E402
 from rftc.designer.tunable import c_name, value_in_c  # noqa: E402
-from rftc.verification.cbuild import build_library  # noqa: E402
-from rftc.verification.files import write_tree  # noqa: E402
+from rftc.verification.harness.build import build_library  # noqa: E402
+from rftc.verification.harness.files import write_tree  # noqa: E402
 
 EXAMPLES = ROOT / "examples"
 CC = os.environ.get("CC", "gcc")

@@ -34,7 +34,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from rftc.cli import main as rftc_main
-from rftc.tune import fresh_seed
+from rftc.tuning.search import fresh_seed
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "examples" / "paper-manipulator.toml"

@@ -14,7 +14,7 @@ from rftc.designer.templating import render
 
 def generate_joint_files(design: JointsDesign, target: str = "c99") -> dict[str, str]:
     """The files of a multi-joint design for ``target`` (its ``JointTarget``: c99's is
-    ``rftc.designer.targets.c99_joints``); a target without one is a SpecError (exit 2)."""
+    ``rftc.designer.targets.c99.joints``); a target without one is a SpecError (exit 2)."""
     chosen = get_joint_target(target)
     context = chosen.context(design)
     return {out.format(name=design.name): render(f"{chosen.templates}/{tpl}", template=tpl, **context) for tpl, out in chosen.artifacts}
@@ -38,7 +38,7 @@ def generate_files(design: Design | JointsDesign, target: str = "c99") -> dict[s
     Examples
     --------
     >>> from rftc.designer.design import derive
-    >>> from rftc.designer.spec import load_spec
+    >>> from rftc.designer.spec.model import load_spec
     >>> files = generate_files(derive(load_spec("examples/paper-manipulator.toml")))
     >>> list(files)
     ['paper.h', 'paper.c', 'example_main.c', 'Makefile', 'CMakeLists.txt']

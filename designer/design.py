@@ -18,7 +18,7 @@ from rftc.designer.powers import (
     recursion_conditions,
     rho_conditions,
 )
-from rftc.designer.spec import Spec
+from rftc.designer.spec.model import Spec
 
 
 @dataclass(frozen=True)

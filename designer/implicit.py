@@ -172,7 +172,7 @@ def chain_solve(design: Design, h: Fraction, scalar: str) -> ChainSolve:
 
     Examples
     --------
-    >>> from rftc.designer.spec import load_spec
+    >>> from rftc.designer.spec.model import load_spec
     >>> from rftc.designer.design import derive
     >>> d = derive(load_spec("examples/paper-manipulator.toml"))
     >>> solve = chain_solve(d, d.spec.ts, "double")

@@ -8,7 +8,7 @@ observer is fed the applied acceleration a = M0(q)⁻¹·τ_sat (eq. 20).
 A spec states ``plant.joints = J`` and ``plant.inertia`` (M0) instead of
 ``plant.input_gain``; the sections ``[disturbance]``, ``[controller]``, ``[observer]``
 hold for every joint, and ``[joint.<j>.<section>]`` (j = 0..J−1, as ``[[rig.joints]]``) overrides their keys for
-joint j. Each joint is then parsed by today's :func:`~rftc.designer.spec.parse_spec`, so
+joint j. Each joint is then parsed by today's :func:`~rftc.designer.spec.model.parse_spec`, so
 every rule of a single-joint spec holds per joint; its errors name the joint
 (``joint[1].observer.poles``). A spec without ``plant.joints`` is a single-joint spec and
 parses exactly as before.
@@ -23,14 +23,14 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from rftc.designer.arm_model import ArmParams
 from rftc.designer.design import Design, derive
 from rftc.designer.errors import CheckFailed, SpecError
-from rftc.designer.names import BASELINE_SUFFIX
 from rftc.designer.numbers import decimal_exponent, format_fraction, in_double_range, parse_number
-from rftc.designer.rig import Rig, parse_rig
-from rftc.designer.spec import Spec, default_innovation_limit, parse_spec
-from rftc.designer.spec_text import parse_toml, read_spec_text
+from rftc.designer.rigs.arm_model import ArmParams
+from rftc.designer.rigs.registry import Rig, parse_rig
+from rftc.designer.spec.model import Spec, default_innovation_limit, parse_spec
+from rftc.designer.spec.names import BASELINE_SUFFIX
+from rftc.designer.spec.text import parse_toml, read_spec_text
 from rftc.designer.table import Table
 
 MAX_JOINTS = 8  # far beyond a planar arm; it bounds the J×J work of a malformed spec

@@ -16,8 +16,8 @@ from fractions import Fraction
 
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsSpec
-from rftc.designer.spec_at import at_values
-from rftc.designer.targets.c99_joints_tune import setter_name
+from rftc.designer.spec.at import at_values
+from rftc.designer.targets.c99.joints_tune import setter_name
 from rftc.designer.tunable import value_in_c
 
 _KEY = re.compile(r"joint\.(0|[1-9][0-9]?)\.(.+)")
@@ -47,7 +47,7 @@ def per_joint_settings(spec: JointsSpec, settings: dict[str, Fraction]) -> list[
 def joints_at_values(spec: JointsSpec, settings: dict[str, Fraction]) -> tuple[JointsSpec, tuple[tuple[str, float], ...]]:
     """(``spec`` with each joint's tunable parameters at ``settings``, the setter calls
     that give the generated C those values): each value as the C receives it, the nearest
-    double (float), on both sides. SpecError as :func:`~rftc.designer.spec_at.at_values`."""
+    double (float), on both sides. SpecError as :func:`~rftc.designer.spec.at.at_values`."""
     scalar = spec.joints[0].codegen.scalar
     joints, calls = [], []
     for j, (joint, mine) in enumerate(zip(spec.joints, per_joint_settings(spec, settings))):

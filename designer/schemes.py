@@ -5,7 +5,7 @@ Its update is written once, here, as a short program over state-sized vectors
 (:class:`Evaluate`, :class:`Solve`, :class:`Assign`, :class:`Advance`) whose expressions
 are sums and products of vector components, small integers and multiples of Ts. Every
 target prints that program with its own expression printer, so a new scheme is one entry
-in :data:`SCHEMES` here plus its independent twin in ``rftc.verification.reference``;
+in :data:`SCHEMES` here plus its independent twin in ``rftc.verification.reference.law``;
 a test fails when the two sets of names differ. An implicit stage is a :class:`Solve`:
 the target solves it for eq. (11)'s chain structure (``rftc.designer.implicit``).
 

@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 from rftc.designer.design import Design
-from rftc.designer.spec import Spec
+from rftc.designer.spec.model import Spec
 
 GAIN = 1.5
 RATIO = 0.9

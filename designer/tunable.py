@@ -4,7 +4,7 @@ A polynomial stated in bandwidth form is a family in (ω, ζ[, κ]) whose Routh 
 holds for every positive value (``rftc.designer.symbolic``). ``codegen.tunable`` lists the
 parameters of those families that the generated C may change at run time; the gains then
 live in the state and ``NAME_set_<section>_<parameter>`` recomputes them
-(``rftc.designer.targets.c99_tune``). This module holds only the names and the rules, so
+(``rftc.designer.targets.c99.tune``). This module holds only the names and the rules, so
 that parsing a spec never imports sympy.
 """
 

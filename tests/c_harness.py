@@ -9,9 +9,9 @@ from pathlib import Path
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
-from rftc.designer.targets.c99 import STRICT_CFLAGS
-from rftc.verification.cbuild import state_type
-from rftc.verification.files import write_tree
+from rftc.designer.targets.c99.target import STRICT_CFLAGS
+from rftc.verification.harness.build import state_type
+from rftc.verification.harness.files import write_tree
 
 STRICT = list(STRICT_CFLAGS)
 

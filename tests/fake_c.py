@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rftc.designer.design import Design
-from rftc.verification.files import write_tree
+from rftc.verification.harness.files import write_tree
 
 _H = """#ifndef @U@_H
 #define @U@_H

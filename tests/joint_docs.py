@@ -6,8 +6,8 @@ import copy
 import dataclasses
 from fractions import Fraction as F
 
-from rftc.designer.arm_model import ArmParams, Link
 from rftc.designer.joints import Inertia, JointsDesign, derive_joints, parse_joints_spec
+from rftc.designer.rigs.arm_model import ArmParams, Link
 
 #: a two-link arm of round numbers (m, kg, kg·m²), arm hanging under gravity along −y
 ARM = ArmParams(

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design
-from rftc.verification.files import write_tree
+from rftc.verification.harness.files import write_tree
 
 
 def _sub_once(pattern: str, repl, text: str, flags: int = 0) -> str:
@@ -88,7 +88,7 @@ def constructor(text: str, body: str) -> str:
 
 
 #: C that takes down the process running it, rather than computing a wrong u: what
-#: ``rftc verify`` must survive (it runs the C in a child process, ``verification/c_child.py``).
+#: ``rftc verify`` must survive (it runs the C in a child process, ``verification/harness/child.py``).
 CRASHES = {
     "null_write": lambda t, p: at_step_entry(t, p, "*(volatile int *)0 = 0;"),
     "abort": lambda t, p: at_step_entry(t, p, "abort();"),

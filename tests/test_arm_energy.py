@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from rftc.designer.arm_model import kinetic_energy, potential_energy
-from rftc.designer.rig import parse_rig
-from rftc.designer.rig_arm import ArmRig
+from rftc.designer.rigs.arm import ArmRig
+from rftc.designer.rigs.arm_model import kinetic_energy, potential_energy
+from rftc.designer.rigs.registry import parse_rig
 from rftc.designer.table import Table
-from rftc.verification.plant_arm import arm_plant, open_loop
+from rftc.verification.plants.arm import arm_plant, open_loop
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
 

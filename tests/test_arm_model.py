@@ -1,4 +1,4 @@
-"""designer/arm_model.py on its own: hand-derived one- and two-link formulas, SPD inertia,
+"""designer/rigs/arm_model.py on its own: hand-derived one- and two-link formulas, SPD inertia,
 the passivity property (Ṁ − 2C skew, Ṁ by CasADi's own differentiation, not the module's
 derivative) and the power balance dE/dt = q̇·τ, and every backend giving the same numbers."""
 
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import sympy
 
-from rftc.designer.arm_model import (
+from rftc.designer.rigs.arm_model import (
     ArmParams,
     Link,
     coriolis,

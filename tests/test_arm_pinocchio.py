@@ -15,12 +15,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rftc.designer.arm_model import ArmParams, Link
-from rftc.designer.rig_arm import MAX_JOINTS, ArmJoint, ArmRig
-from rftc.designer.rig_fields import Load, Reference, Sinusoid
-from rftc.designer.sensors import IdealSensor
-from rftc.verification.plant_arm import arm_functions, arm_plant, arm_values
-from rftc.verification.plants import rhs_function
+from rftc.designer.rigs.arm import MAX_JOINTS, ArmJoint, ArmRig
+from rftc.designer.rigs.arm_model import ArmParams, Link
+from rftc.designer.rigs.fields import Load, Reference, Sinusoid
+from rftc.designer.rigs.sensors import IdealSensor
+from rftc.verification.plants.arm import arm_functions, arm_plant, arm_values
+from rftc.verification.plants.model import rhs_function
 
 TOLERANCE = 1e-10
 STATES = 60

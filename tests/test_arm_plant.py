@@ -16,13 +16,13 @@ from scipy.integrate import solve_ivp
 from spec_docs import example_doc, minimal_doc
 
 from rftc import SpecError, parse_spec
-from rftc.designer.arm_model import inertia
 from rftc.designer.joints import parse_any
-from rftc.designer.rig_arm import MAX_JOINTS, ArmRig
-from rftc.verification.plant_arm import arm_plant
-from rftc.verification.plant_kinds import plant_kind, rig_plant
-from rftc.verification.plants import plant_functions, rhs_function
-from rftc.verification.sensors import noise_sequence
+from rftc.designer.rigs.arm import MAX_JOINTS, ArmRig
+from rftc.designer.rigs.arm_model import inertia
+from rftc.verification.plants.arm import arm_plant
+from rftc.verification.plants.kinds import plant_kind, rig_plant
+from rftc.verification.plants.model import plant_functions, rhs_function
+from rftc.verification.plants.sensors import noise_sequence
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
 JOINT = {"length": "0.45", "mass": "0.2", "reference": {"amplitude_deg": 5, "frequency": 1}}

@@ -11,7 +11,7 @@ from recorded import nominal_loop, with_faults
 from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec, parse_spec
+from rftc.designer.spec.model import load_spec, parse_spec
 
 SAMPLES = 1500
 

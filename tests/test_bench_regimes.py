@@ -20,8 +20,8 @@ from pathlib import Path
 import pytest
 from hang_guard import HANG_S
 
-from rftc.sweep_command import read_spec_data
-from rftc.sweep_plan import build_point
+from rftc.commands.sweep import read_spec_data
+from rftc.sweeps.plan import build_point
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "bench" / "regimes.py"

@@ -38,7 +38,7 @@ def test_a_fifo_named_like_a_generated_file_is_never_read(tmp_path, capsys, name
 
 
 def test_c_that_includes_a_fifo_fails_its_compile_within_the_limit(tmp_path, monkeypatch, capsys):
-    import rftc.verification.cbuild as cbuild
+    import rftc.verification.harness.build as cbuild
 
     c_dir = tmp_path / "c"
     assert main(["generate", str(EXAMPLE), "-o", str(c_dir)]) == 0

@@ -76,7 +76,7 @@ PAPER_OPTIONS = {
 def paper_gains() -> dict:
     from rftc.designer.design import derive
     from rftc.designer.serialize import design_to_dict
-    from rftc.designer.spec import load_spec
+    from rftc.designer.spec.model import load_spec
 
     d = design_to_dict(derive(load_spec(PAPER)))
     return {"controller": d["controller"]["gains"], "observer": d["observer"]["gains"]}

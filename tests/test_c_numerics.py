@@ -18,7 +18,7 @@ from c_harness import build_shared, run
 from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
-from rftc.designer.spec import parse_spec
+from rftc.designer.spec.model import parse_spec
 
 CASES = [
     (1, 1, "euler"),

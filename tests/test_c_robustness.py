@@ -9,7 +9,7 @@ from c_harness import STRICT, build_shared, run, write
 from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
-from rftc.designer.spec import parse_spec
+from rftc.designer.spec.model import parse_spec
 
 DRIVER = r"""
 #include <math.h>

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from rftc.designer.design import derive
-from rftc.verification.chain import chain_run, chain_spec, common_settling, finite_time_and_linear
+from rftc.verification.studies.chain import chain_run, chain_spec, common_settling, finite_time_and_linear
 
 TS = (Fraction(1, 2000), Fraction(1, 4000))
 SHRINK = 0.6

@@ -63,8 +63,8 @@ def test_the_step_in_the_disturbance_is_what_the_loop_compensates(built):
     """Experiment 2 adds 1 to x^(3) on [2.5, 3.5) s. Once the loop has compensated it, x^(3)
     is as before, so psi_true*du = -1 and the lumped xi = (psi_true - psi0)*u + xi_poly + load
     rises by 1 - 0.25*0.8 = 0.8 (by hand, psi_true = 1.25*psi0, psi0 = 1)."""
-    from rftc.verification.disturbance import lumped_disturbance
     from rftc.verification.experiments import experiment_signals, paper_experiment, rig_plant, run_experiment
+    from rftc.verification.studies.disturbance import lumped_disturbance
 
     design = derive(load_spec(CHAIN_EXAMPLE)).baseline()
     xi = {}

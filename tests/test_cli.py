@@ -5,7 +5,7 @@ import json
 from spec_docs import minimal_doc, write
 
 from rftc.cli import main
-from rftc.designer.spec import load_spec
+from rftc.designer.spec.model import load_spec
 
 
 def test_design_prints_the_certificate(example_path, capsys):

@@ -37,9 +37,9 @@ from conftest import shared_folder
 from spec_docs import example_doc, minimal_doc
 
 from rftc.designer.design import derive
-from rftc.designer.spec import parse_spec
-from rftc.designer.targets.c99 import libm_calls_per_step, pow_calls_per_step
-from rftc.designer.targets.c99_print import call_sites
+from rftc.designer.spec.model import parse_spec
+from rftc.designer.targets.c99.printer import call_sites
+from rftc.designer.targets.c99.target import libm_calls_per_step, pow_calls_per_step
 
 pytestmark = pytest.mark.slow  # the compile matrix: tens of seconds of gcc, clang and g++
 
@@ -249,7 +249,7 @@ def test_strict_flags_include_the_embedded_warning_set():
 @pytest.mark.parametrize("target", ["fmu", "python", "cortex-m4f"])
 def test_every_target_that_carries_c_compiles_with_the_strict_flags(tmp_path, target):
     from rftc.designer.codegen import generate_files
-    from rftc.verification.files import write_tree
+    from rftc.verification.harness.files import write_tree
 
     def one(v):
         design = variant_design(*v)
@@ -306,7 +306,7 @@ def test_tunable_c_builds_with_the_strict_flags_and_any_real(tmp_path, scalar):
     # codegen.tunable adds set functions and gains in the state: the same flags, the same
     # NAME_REAL promise, for the controller and the FMU wrapper around it
     from rftc.designer.codegen import generate_files
-    from rftc.verification.files import write_tree
+    from rftc.verification.harness.files import write_tree
 
     doc = example_doc()
     doc["name"] = f"tu_{scalar}"

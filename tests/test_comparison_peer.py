@@ -9,13 +9,13 @@ from pathlib import Path
 
 import pytest
 
-from rftc.build_command import comparison_intro
+from rftc.commands.build import comparison_intro
 from rftc.designer.design import derive
 from rftc.designer.errors import SpecError
 from rftc.designer.polynomials import coefficients
-from rftc.designer.spec import parse_spec
-from rftc.robustness import peer_words, plan
-from rftc.toml_out import dumps
+from rftc.designer.spec.model import parse_spec
+from rftc.output.toml_out import dumps
+from rftc.reporting.robustness import peer_words, plan
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper-manipulator.toml"
 PEER = {

@@ -25,7 +25,7 @@ from spec_docs import example_doc, minimal_doc
 
 from rftc.designer import table as table_module
 from rftc.designer.joints import load_any_spec, parse_joints_spec
-from rftc.designer.spec import parse_spec
+from rftc.designer.spec.model import parse_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC_PAGE = ROOT / "docs" / "spec.md"

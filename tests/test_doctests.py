@@ -15,8 +15,8 @@ MODULES = [
     "rftc.designer.codegen",
     "rftc.designer.schemes",
     "rftc.designer.targets",
-    "rftc.designer.targets.c99",
-    "rftc.designer.targets.c99_print",
+    "rftc.designer.targets.c99.target",
+    "rftc.designer.targets.c99.printer",
 ]
 
 

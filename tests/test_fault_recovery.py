@@ -23,7 +23,7 @@ from spec_docs import example_doc
 from rftc.designer.design import derive
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import parse_any
-from rftc.designer.spec import parse_spec
+from rftc.designer.spec.model import parse_spec
 
 A, W, TS = math.radians(5), 2 * math.pi, 1e-4
 K, HIT = 20000, 10000  # 2 s, the fault at 1 s

@@ -25,11 +25,11 @@ import numpy as np
 import pytest
 from matplotlib.transforms import Bbox
 
-from rftc import figures
-from rftc.compare_figures import experiment_figure, sweep_figure, sweep_limits
-from rftc.figures import curves, fixed_margins
-from rftc.verification.finite_time import Estimate
-from rftc.verification.plant_kinds import PLANT_KINDS
+from rftc.output import figures
+from rftc.output.figures import curves, fixed_margins
+from rftc.reporting.compare_figures import experiment_figure, sweep_figure, sweep_limits
+from rftc.verification.plants.kinds import PLANT_KINDS
+from rftc.verification.studies.finite_time import Estimate
 
 pytestmark = pytest.mark.slow  # every figure drawn on its widest labels: seconds of matplotlib
 
@@ -149,7 +149,7 @@ def test_sweep_figure_fits(drawn, rows):
 
 
 def _rob(bits, peak, rough, kind):
-    from rftc.robustness import BitsRow, Robustness
+    from rftc.reporting.robustness import BitsRow, Robustness
 
     def stats(v):
         return {"peak_error": {"median": v[0], "q1": 0.9 * v[0], "q3": 1.1 * v[0]}, "roughness": {"median": v[1], "q1": 0.9 * v[1], "q3": 1.1 * v[1]}}
@@ -160,7 +160,7 @@ def _rob(bits, peak, rough, kind):
 
 @pytest.mark.parametrize("span", ["decades", "within a decade"])
 def test_robustness_figure_fits(drawn, span):
-    from rftc.robustness import robustness_figure
+    from rftc.reporting.robustness import robustness_figure
 
     bits = list(range(12, 21))
     peak = [0.3 * 2.0 ** -(b - 12) for b in bits] if span == "decades" else [0.21 + 0.01 * (b - 12) for b in bits]
@@ -171,7 +171,7 @@ def test_robustness_figure_fits(drawn, span):
 
 @pytest.mark.parametrize("joints", [1, 3])
 def test_joints_robustness_figure_fits(drawn, joints):
-    from rftc.robustness import JointsRobustness, joints_robustness_figure
+    from rftc.reporting.robustness import JointsRobustness, joints_robustness_figure
 
     bits = list(range(12, 17))
     tables = tuple(_rob(bits, [0.3 * 2.0 ** -(b - 12) for b in bits], [0.2 + 0.04 * (b - 12) for b in bits], PLANT_KINDS["arm"]) for _ in range(joints))
@@ -181,8 +181,8 @@ def test_joints_robustness_figure_fits(drawn, joints):
 
 @pytest.mark.parametrize("n, m", [(1, 1), (3, 3)])
 def test_claim_figure_fits(drawn, n, m):
-    from rftc.finite_time_section import claim_figure
-    from rftc.verification.finite_time import estimate_labels
+    from rftc.reporting.finite_time import claim_figure
+    from rftc.verification.studies.finite_time import estimate_labels
 
     count = n + m
     t = np.linspace(0.0, 4.0, 8000)
@@ -197,7 +197,7 @@ def test_claim_figure_fits(drawn, n, m):
 
 @pytest.mark.parametrize("experiments", [1, 2])
 def test_joint_figure_fits(drawn, experiments):
-    from rftc.compare_figures import joint_figure as _figure
+    from rftc.reporting.compare_figures import joint_figure as _figure
 
     t = np.arange(6000) * 1e-3
 
@@ -218,7 +218,7 @@ def test_the_check_sees_a_clipped_label(drawn, monkeypatch):
     """A left margin too small for the y labels, and a gap too small between the columns."""
     kind = KINDS[0]
     run = curves(*_run(1.5e-4 / kind.output.scale, 1.5e-4))
-    from rftc import compare_figures
+    from rftc.reporting import compare_figures
 
     real = figures.fixed_margins
     monkeypatch.setattr(compare_figures, "fixed_margins", lambda fig, **kw: real(fig, **{**kw, "left": 0.5, "wgap": 0.5}))
@@ -251,8 +251,8 @@ def _sweep_rows(axis_a, axis_b):
 
 @pytest.mark.parametrize("values", [("-1/5", "-1/4", "-1/3"), ("0.00015", "0.00025", "0.0005")], ids=["fractions", "8-char values"])
 def test_sweep_metric_figure_fits(drawn, values):
-    from rftc.sweep_figures import metric_figure
-    from rftc.sweep_plan import Axis
+    from rftc.sweeps.figures import metric_figure
+    from rftc.sweeps.plan import Axis
 
     a, b = Axis(("observer.iota",), values), Axis(("rig.sensor.bits",), (12, 14, 16, 18))
     rows, overrides = _sweep_rows(a, b)
@@ -263,8 +263,8 @@ def test_sweep_metric_figure_fits(drawn, values):
 def test_sweep_scatter_figure_fits(drawn):
     from fractions import Fraction
 
-    from rftc.sweep_figures import scatter_figure
-    from rftc.sweep_plan import Axis
+    from rftc.sweeps.figures import scatter_figure
+    from rftc.sweeps.plan import Axis
 
     a = Axis(("observer.bandwidth",), law="uniform", low=Fraction(20), high=Fraction(60))
     b = Axis(("rig.sensor.bits",), (12, 14))
@@ -274,8 +274,8 @@ def test_sweep_scatter_figure_fits(drawn):
 
 
 def test_tune_pareto_figure_fits(drawn):
-    from rftc.tune import Design
-    from rftc.tune_report import pareto_figure
+    from rftc.tuning.report import pareto_figure
+    from rftc.tuning.search import Design
 
     rng = np.random.default_rng(1)
 

@@ -1,4 +1,4 @@
-"""The finite-time claim's study (verification/finite_time.py) and its report section.
+"""The finite-time claim's study (verification/studies/finite_time.py) and its report section.
 
 Why these assertions:
 - The weights r_k = 1 + (k − 1)·ι make the observer's error field homogeneous of degree ι:
@@ -28,9 +28,9 @@ import numpy as np
 import pytest
 
 from rftc.designer.design import derive
-from rftc.finite_time_section import LINEAR_ROUND_OFF, ROUND_OFF, SLACK, _polynomial, claim_figures, finite_time_section, sooner
-from rftc.verification.chain import chain_run, chain_spec, floors
-from rftc.verification.finite_time import FLOOR_WINDOW, at_period, finite_time_study, homogeneity_factor
+from rftc.reporting.finite_time import LINEAR_ROUND_OFF, ROUND_OFF, SLACK, _polynomial, claim_figures, finite_time_section, sooner
+from rftc.verification.studies.chain import chain_run, chain_spec, floors
+from rftc.verification.studies.finite_time import FLOOR_WINDOW, at_period, finite_time_study, homogeneity_factor
 
 TS = Fraction(1, 2000)
 ORDERS = [(n, m) for n in (1, 2, 3) for m in (1, 2, 3)]

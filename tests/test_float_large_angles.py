@@ -20,7 +20,7 @@ from c_harness import build_shared
 from spec_docs import example_doc
 
 from rftc.designer.design import derive
-from rftc.designer.spec import parse_spec
+from rftc.designer.spec.model import parse_spec
 
 A, W, TS, K = math.radians(5), 2 * math.pi, 1e-4, 20000
 

@@ -20,7 +20,7 @@ from fmu_fuzz import build, run
 
 from rftc.cli import main
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
+from rftc.designer.spec.model import load_spec
 
 FUZZ_CALLS, FUZZ_SEED = 50_000, 27
 

@@ -11,7 +11,7 @@ import pytest
 from spec_docs import minimal_doc, write
 
 from rftc.cli import main
-from rftc.designer.targets.c99_print import call_sites
+from rftc.designer.targets.c99.printer import call_sites
 
 ROOT = Path(__file__).resolve().parents[1]
 # Each bundled example, the folder of generated/ that holds its output, and the flags.

@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rftc.headline import CHATTER_FACTOR, RunFigures, _at_bound, _judge, run_figures
+from rftc.reporting.headline import CHATTER_FACTOR, RunFigures, _at_bound, _judge, run_figures
 
 NAMES = ("chain", "chain_gpic")
 

@@ -15,7 +15,7 @@ from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
 from rftc.designer.implicit import SETTLED, chain_solve, crossings, newton_model
-from rftc.designer.spec import load_spec, parse_spec
+from rftc.designer.spec.model import load_spec, parse_spec
 
 mp.mp.dps = 40
 EPS = {"double": float(np.finfo(np.float64).eps), "float": float(np.finfo(np.float32).eps)}

@@ -7,9 +7,9 @@ import pytest
 from spec_docs import example_doc
 
 from rftc.designer.design import derive
-from rftc.designer.spec import parse_spec
-from rftc.verification.checks import innovation_check
-from rftc.verification.reference_loop import Trajectory
+from rftc.designer.spec.model import parse_spec
+from rftc.verification.checks.verify import innovation_check
+from rftc.verification.reference.loop import Trajectory
 
 
 def _design(limit, scheme="euler"):

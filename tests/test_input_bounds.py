@@ -65,7 +65,7 @@ def test_deep_or_long_toml_is_exit_2(tmp_path, capsys, tail, rule):
 
 def test_nesting_and_key_bounds_are_exact():
     from rftc.designer.errors import SpecError
-    from rftc.designer.spec_text import parse_toml
+    from rftc.designer.spec.text import parse_toml
 
     assert parse_toml("x = " + "[" * 32 + "]" * 32, "t")["x"] is not None
     assert parse_toml("x" + ".x" * 31 + " = 1", "t")
@@ -112,7 +112,7 @@ def test_the_nesting_scanner_counts_what_tomllib_nests(doc, multiline):
     """Strings full of brackets, dots, quotes and # must not count; containers must."""
     from tomli_w._writer import Context
 
-    from rftc.designer.spec_text import structure
+    from rftc.designer.spec.text import structure
 
     text = tomli_w.dumps(doc, multiline_strings=multiline)
     deepest, _ = structure(text)
@@ -132,7 +132,7 @@ def test_the_nesting_scanner_counts_what_tomllib_nests(doc, multiline):
 def test_scanner_skips_every_kind_of_string_and_comment(text):
     import tomllib
 
-    from rftc.designer.spec_text import structure
+    from rftc.designer.spec.text import structure
 
     tomllib.loads(text)  # each text is valid TOML
     assert structure(text)[0] <= 1 and structure(text)[1] == 1

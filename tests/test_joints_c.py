@@ -19,15 +19,15 @@ from c_harness import STRICT, run
 from joint_docs import ARM, BASE, design
 from joint_mutants import FAULTS, transpose_m0
 
-from rftc.designer.arm_model import forward_dynamics, inertia
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
-from rftc.designer.spec import parse_spec
-from rftc.verification.cbuild import build_library
-from rftc.verification.files import write_tree
-from rftc.verification.joints_c import build_joints_library
-from rftc.verification.joints_loop import c_stepper, closed_loop, reference_stepper, replay, sinusoids
-from rftc.verification.reference import ChannelsReference
+from rftc.designer.rigs.arm_model import forward_dynamics, inertia
+from rftc.designer.spec.model import parse_spec
+from rftc.verification.harness.build import build_library
+from rftc.verification.harness.files import write_tree
+from rftc.verification.harness.joints import build_joints_library
+from rftc.verification.harness.joints_loop import c_stepper, closed_loop, reference_stepper, replay, sinusoids
+from rftc.verification.reference.law import ChannelsReference
 
 KINDS = ("diagonal", "matrix", "model")
 #: the replay's bound on |C − reference| relative to each signal's largest value (double):

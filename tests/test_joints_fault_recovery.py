@@ -16,7 +16,7 @@ import pytest
 from joint_docs import design
 from test_joints_c import TS, accel, library, references
 
-from rftc.verification.joints_loop import closed_loop
+from rftc.verification.harness.joints_loop import closed_loop
 
 K, HIT = 3000, 1500  # 0.3 s, the fault at 0.15 s
 DBL_MAX = sys.float_info.max

@@ -21,11 +21,11 @@ from test_joints_c import REPLAY_TOL, library, recorded
 
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
-from rftc.designer.spec import parse_spec
-from rftc.verification.cbuild import build_library
-from rftc.verification.files import write_tree
-from rftc.verification.joints_loop import replay
-from rftc.verification.reference import ChannelsReference, ReferenceController, controller_functions
+from rftc.designer.spec.model import parse_spec
+from rftc.verification.harness.build import build_library
+from rftc.verification.harness.files import write_tree
+from rftc.verification.harness.joints_loop import replay
+from rftc.verification.reference.law import ChannelsReference, ReferenceController, controller_functions
 
 KINDS = ("diagonal", "matrix", "model")
 

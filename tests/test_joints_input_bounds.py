@@ -80,7 +80,7 @@ def test_bad_build_options_on_a_multi_joint_spec_are_exit_2(tmp_path, capsys):
 def test_a_literal_past_a_double_is_a_spec_error_not_an_overflow():
     # the message used to print float(value), which raises for a Fraction past 1.8e308
     from rftc.designer.errors import SpecError
-    from rftc.designer.targets.c99_print import SCALARS
+    from rftc.designer.targets.c99.printer import SCALARS
 
     with pytest.raises(SpecError, match=r"got about 1e(399|400)$"):
         SCALARS["double"].literal(Fraction(10) ** 400)

@@ -19,10 +19,10 @@ from test_joints_c import recorded
 from rftc.designer.codegen import generate_files
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import parse_joints_spec
-from rftc.verification.checks import JOINTS_REPLAY_TOL, joints_innovation_rows, joints_outlier_checks
-from rftc.verification.files import write_tree
-from rftc.verification.joints_c import build_joints_library
-from rftc.verification.reference import ChannelsReference
+from rftc.verification.checks.verify import JOINTS_REPLAY_TOL, joints_innovation_rows, joints_outlier_checks
+from rftc.verification.harness.files import write_tree
+from rftc.verification.harness.joints import build_joints_library
+from rftc.verification.reference.law import ChannelsReference
 
 #: joint 1 rejects beyond 0.05 rad, three in a row at most; joint 0 takes every finite y
 LIMITED = {**copy.deepcopy(BASE), "joint": {"1": {"controller": {"poles": {"bandwidth": 40}}, "observer": {"innovation_limit": "0.05", "max_rejects": 3}}}}

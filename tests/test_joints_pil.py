@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 from rftc.designer.codegen import generate_files
-from rftc.designer.targets.cortex_m4f import BOARDS
+from rftc.designer.targets.cortex_m4f.target import BOARDS
 from rftc.pipeline import certified_any
-from rftc.verification.checks import verify_joints_design
+from rftc.verification.checks.verify import verify_joints_design
 from rftc.verification.experiments import ideal_plant, rig_references
 
 ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import tomli_w
 
-from rftc.build_command import claim_figures_of, joint_groups
+from rftc.commands.build import claim_figures_of, joint_groups
 from rftc.pipeline import certified_any
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -17,14 +17,14 @@ import numpy as np
 import pytest
 
 from rftc.designer.joints import derive_joints, parse_any_text
-from rftc.robustness import joints_robustness_section
-from rftc.robustness import joints_table as table
+from rftc.reporting.robustness import joints_robustness_section
+from rftc.reporting.robustness import joints_table as table
 from rftc.verification.experiments import rig_references
-from rftc.verification.sweep_runs import ARM_VARIANTS as VARIANTS
-from rftc.verification.sweep_runs import arm_encoder_loop as robustness_loop
-from rftc.verification.sweep_runs import arm_variant_rows as variant_rows
-from rftc.verification.sweep_runs import joint_offsets
-from rftc.verification.sweep_runs import run_arm_realisation as run_realisation
+from rftc.verification.studies.sweep_runs import ARM_VARIANTS as VARIANTS
+from rftc.verification.studies.sweep_runs import arm_encoder_loop as robustness_loop
+from rftc.verification.studies.sweep_runs import arm_variant_rows as variant_rows
+from rftc.verification.studies.sweep_runs import joint_offsets
+from rftc.verification.studies.sweep_runs import run_arm_realisation as run_realisation
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = (ROOT / "examples" / "two-link-arm.toml").read_text()

@@ -19,9 +19,9 @@ from rftc.cli import main
 from rftc.designer.codegen import generate_files
 from rftc.designer.joints import derive_joints, parse_any_text
 from rftc.verification.experiments import SUBSTEPS, rig_references
-from rftc.verification.joints_cloop import JointsCLoop
-from rftc.verification.plant_arm import arm_plant
-from rftc.verification.sensors import noise_sequence
+from rftc.verification.harness.joints_cloop import JointsCLoop
+from rftc.verification.plants.arm import arm_plant
+from rftc.verification.plants.sensors import noise_sequence
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = (ROOT / "examples" / "two-link-arm.toml").read_text()

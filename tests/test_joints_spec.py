@@ -12,7 +12,7 @@ from joint_docs import BASE, doc
 
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import JointsSpec, derive_joints, is_joints_document, load_any_spec, parse_joints_spec
-from rftc.designer.spec import parse_spec
+from rftc.designer.spec.model import parse_spec
 
 
 def error_of(data: dict) -> SpecError:

@@ -31,13 +31,13 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.joints import derive_joints, parse_joints_spec
 from rftc.designer.joints_at import joints_at_values
 from rftc.designer.targets import get_joint_target, target_names
-from rftc.designer.targets.c99 import EXTRA_WARNINGS
-from rftc.designer.targets.cortex_m4f import BOARDS, CFLAGS
+from rftc.designer.targets.c99.target import EXTRA_WARNINGS
+from rftc.designer.targets.cortex_m4f.target import BOARDS, CFLAGS
 from rftc.pipeline import certified_any
-from rftc.verification.files import write_tree
-from rftc.verification.joints_c import build_joints_library
-from rftc.verification.joints_loop import replay
-from rftc.verification.reference import ChannelsReference
+from rftc.verification.harness.files import write_tree
+from rftc.verification.harness.joints import build_joints_library
+from rftc.verification.harness.joints_loop import replay
+from rftc.verification.reference.law import ChannelsReference
 
 ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"
 HAVE_ARM = all(shutil.which(t) for t in ("arm-none-eabi-gcc", "qemu-system-arm"))

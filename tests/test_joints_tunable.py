@@ -26,10 +26,10 @@ from rftc.designer.errors import SpecError
 from rftc.designer.joints import derive_joints, parse_joints_spec
 from rftc.designer.joints_at import joints_at_values, per_joint_settings
 from rftc.pipeline import certified_any, verify
-from rftc.verification.files import write_tree
-from rftc.verification.joints_c import build_joints_library
-from rftc.verification.joints_loop import replay
-from rftc.verification.reference import ChannelsReference
+from rftc.verification.harness.files import write_tree
+from rftc.verification.harness.joints import build_joints_library
+from rftc.verification.harness.joints_loop import replay
+from rftc.verification.reference.law import ChannelsReference
 
 TUNABLE = ["observer.bandwidth", "controller.bandwidth"]
 

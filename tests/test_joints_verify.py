@@ -18,8 +18,8 @@ from joint_mutants import CRASHES, FAULTS, SINGLE_JOINT_FAULTS
 from rftc.designer.codegen import generate_files
 from rftc.designer.errors import CheckFailed
 from rftc.pipeline import certified_any, verify
-from rftc.verification import checks
-from rftc.verification.checks import verify_joints_design
+from rftc.verification.checks import verify as checks
+from rftc.verification.checks.verify import verify_joints_design
 from rftc.verification.experiments import CLOSED_LOOP_S, ideal_plant, rig_references
 
 ARM = Path(__file__).resolve().parents[1] / "examples" / "two-link-arm.toml"

@@ -14,7 +14,7 @@ from conftest import EXAMPLE
 
 from rftc import derive, load_spec
 from rftc.verification.experiments import rig_plant
-from rftc.verification.linear_check import linear_plant, margins, predicted_interval
+from rftc.verification.studies.linear_check import linear_plant, margins, predicted_interval
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +85,7 @@ def test_the_readme_prediction_for_the_bundled_baseline(baseline):
 
 def test_manipulator_jacobian_matches_a_finite_difference(baseline):
     """∂f/∂(x, u) of the CasADi model at a state off the operating point, by central differences."""
-    from rftc.verification.plants import linearise, rhs_function
+    from rftc.verification.plants.model import linearise, rhs_function
 
     plant = rig_plant(baseline.spec)
     x0, u0, t0 = np.array([0.3, 0.02]), 1e-4, 0.37
@@ -108,7 +108,7 @@ def test_only_the_linear_baseline_is_modelled(baseline):
 
 
 def test_batched_frequency_response_is_python_controls_bit_for_bit(baseline):
-    from rftc.verification.linear_check import _loop, frequency_response
+    from rftc.verification.studies.linear_check import _loop, frequency_response
 
     plant, ctrl = _loop(baseline, 1.0)
     loop = ctrl * plant

@@ -8,9 +8,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rftc.verification.metrics import run_metrics
-from rftc.verification.plant_chain import CHAIN
-from rftc.verification.plant_manipulator import MANIPULATOR
+from rftc.verification.plants.chain import CHAIN
+from rftc.verification.plants.manipulator import MANIPULATOR
+from rftc.verification.studies.metrics import run_metrics
 
 ANGLE = MANIPULATOR.output
 

@@ -60,7 +60,7 @@ def test_names_that_break_the_output_exit_2_and_write_nothing(tmp_path, capsys, 
 
 
 def test_every_listed_reserved_name_is_refused():
-    from rftc.designer.names import CMAKE_RESERVED, SYSTEM_HEADERS, check_name
+    from rftc.designer.spec.names import CMAKE_RESERVED, SYSTEM_HEADERS, check_name
 
     for name in sorted(CMAKE_RESERVED | SYSTEM_HEADERS):
         with pytest.raises(SpecError, match=r"^name: "):
@@ -88,7 +88,7 @@ def test_names_next_to_the_rules_build_with_make_and_cmake(tmp_path, name):
 @settings(max_examples=300, deadline=None)
 @given(st.text(max_size=80))
 def test_a_name_made_from_any_file_name_is_valid(text):
-    from rftc.designer.names import check_name, name_from
+    from rftc.designer.spec.names import check_name, name_from
 
     name = name_from(text)
     assert check_name(name) == name
@@ -120,8 +120,8 @@ def test_a_reserved_name_really_breaks_the_header_beside_the_c_library(tmp_path,
     """The rule is not a guess: each refused name's header, generated anyway (under another
     name, then renamed), fails to compile beside one of the C library's headers."""
     from rftc.designer.design import derive
-    from rftc.designer.names import _RESERVED_PREFIX
-    from rftc.designer.spec import parse_spec
+    from rftc.designer.spec.model import parse_spec
+    from rftc.designer.spec.names import _RESERVED_PREFIX
     from rftc.pipeline import generate
 
     doc = minimal_doc()
@@ -141,7 +141,7 @@ def test_a_reserved_name_really_breaks_the_header_beside_the_c_library(tmp_path,
 
 def test_no_target_writes_a_file_a_valid_name_could_collide_with():
     """OTHER_FILES must hold the stem of every fixed file a target writes beside NAME.*."""
-    from rftc.designer.names import OTHER_FILES
+    from rftc.designer.spec.names import OTHER_FILES
     from rftc.designer.targets import get_target, target_names
 
     for target in map(get_target, target_names()):

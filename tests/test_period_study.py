@@ -1,4 +1,4 @@
-"""The sample-period study (verification/period_study.py) and its report section."""
+"""The sample-period study (verification/studies/period.py) and its report section."""
 
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ import pytest
 from conftest import EXAMPLE
 
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
-from rftc.period_section import period_section
-from rftc.verification.c_experiment import run_c_experiment
+from rftc.designer.spec.model import load_spec
+from rftc.reporting.period import period_section
 from rftc.verification.experiments import paper_experiment
-from rftc.verification.metrics import run_metrics
-from rftc.verification.period_study import VARIANTS, PeriodRun, PeriodStudy, run_period_study, variant_design
+from rftc.verification.studies.c_experiment import run_c_experiment
+from rftc.verification.studies.metrics import run_metrics
+from rftc.verification.studies.period import VARIANTS, PeriodRun, PeriodStudy, run_period_study, variant_design
 
 MS = Fraction(1, 1000)
 
@@ -73,7 +73,7 @@ def test_the_section_states_the_measured_numbers(study, design):
 
 
 def test_a_variant_that_cannot_be_generated_is_reported_not_raised(design, monkeypatch):
-    import rftc.verification.period_study as ps
+    import rftc.verification.studies.period as ps
     from rftc.designer.errors import SpecError
 
     def refuse(*args, **kwargs):

@@ -28,15 +28,15 @@ from test_target_cortex import _SHARED_POW
 from rftc.cli import main
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
-from rftc.designer.targets.cortex_m4f import BOARDS
-from rftc.verification.c_loop import c_closed_loop
-from rftc.verification.cbuild import build_library, law_after_observe
-from rftc.verification.checks import verify_design
+from rftc.designer.spec.model import load_spec
+from rftc.designer.targets.cortex_m4f.target import BOARDS
+from rftc.verification.checks.pil import board_checks, host_agreement
+from rftc.verification.checks.verify import verify_design
 from rftc.verification.experiments import experiment_signals, ideal_sensor, paper_experiment, rig_plant
-from rftc.verification.pil import board_closed_loop
-from rftc.verification.pil_board import build_firmware, missing_tools
-from rftc.verification.pil_checks import board_checks, host_agreement
+from rftc.verification.harness.build import build_library, law_after_observe
+from rftc.verification.harness.loop import c_closed_loop
+from rftc.verification.pil.board import build_firmware, missing_tools
+from rftc.verification.pil.loop import board_closed_loop
 
 BOARD = BOARDS["cortex-m4f"]
 MISSING = missing_tools(BOARD)
@@ -147,7 +147,7 @@ def test_planted_faults_fail_the_same_rows_on_the_board(tmp_path):
 
 
 def test_verify_target_without_the_toolchain_is_one_line_and_exit_2(monkeypatch, capsys):
-    import rftc.verification.pil_board as pil_board
+    import rftc.verification.pil.board as pil_board
 
     monkeypatch.setattr(pil_board, "missing_tools", lambda board: ["qemu-system-arm"])
     assert main(["verify", str(EXAMPLE), "--target", "cortex-m4f"]) == 2

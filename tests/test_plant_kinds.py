@@ -14,15 +14,15 @@ from spec_docs import example_doc, minimal_doc, write
 
 from rftc import SpecError, derive, parse_spec
 from rftc.cli import main
-from rftc.designer.rig import DEFAULT_KIND, RIG_KINDS
-from rftc.designer.rig_chain import ChainRig
-from rftc.designer.rig_fields import Load, Sinusoid
-from rftc.designer.sensors import SENSOR_KINDS, EncoderSensor
+from rftc.designer.rigs.chain import ChainRig
+from rftc.designer.rigs.fields import Load, Sinusoid
+from rftc.designer.rigs.registry import DEFAULT_KIND, RIG_KINDS
+from rftc.designer.rigs.sensors import SENSOR_KINDS, EncoderSensor
 from rftc.verification.experiments import paper_experiment, rig_plant
-from rftc.verification.plant_chain import chain_plant
-from rftc.verification.plant_kinds import PLANT_KINDS, plant_kind
-from rftc.verification.plants import linearise, plant_functions, rhs_function
-from rftc.verification.sensors import SENSOR_MODELS
+from rftc.verification.plants.chain import chain_plant
+from rftc.verification.plants.kinds import PLANT_KINDS, plant_kind
+from rftc.verification.plants.model import linearise, plant_functions, rhs_function
+from rftc.verification.plants.sensors import SENSOR_MODELS
 
 
 def test_designer_and_verification_registries_name_the_same_kinds():
@@ -153,8 +153,8 @@ def test_linear_baseline_on_a_chain_of_order_3_verifies():
     from pathlib import Path
 
     from rftc.designer.codegen import generate_files
-    from rftc.verification.checks import verify_design
-    from rftc.verification.files import write_tree
+    from rftc.verification.checks.verify import verify_design
+    from rftc.verification.harness.files import write_tree
 
     design = derive(parse_spec(_chain_doc(3, 2))).baseline()
     with tempfile.TemporaryDirectory() as tmp:
@@ -165,7 +165,7 @@ def test_linear_baseline_on_a_chain_of_order_3_verifies():
 
 
 def test_write_tree_refuses_paths_outside_the_folder(tmp_path):
-    from rftc.verification.files import write_tree
+    from rftc.verification.harness.files import write_tree
 
     assert write_tree(tmp_path / "a", {"b/c.txt": "é\n", "d.bin": b"\x00"}) == [tmp_path / "a/b/c.txt", tmp_path / "a/d.bin"]
     assert (tmp_path / "a/b/c.txt").read_bytes() == "é\n".encode()

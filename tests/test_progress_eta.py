@@ -9,8 +9,8 @@ import re
 
 import pytest
 
-import rftc.sweep as sweep_module
-from rftc.sweep import SweepProgress
+import rftc.sweeps.engine as sweep_module
+from rftc.sweeps.engine import SweepProgress
 
 
 class Clock:

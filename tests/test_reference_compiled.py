@@ -15,15 +15,16 @@ from conftest import EXAMPLE
 from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
-from rftc.designer.sensors import EncoderSensor, NoiseSensor
-from rftc.designer.spec import parse_spec
+from rftc.designer.rigs.sensors import EncoderSensor, NoiseSensor
+from rftc.designer.spec.model import parse_spec
 from rftc.pipeline import certified_design
-from rftc.verification import finite_time, reference_c, suite
-from rftc.verification.chain import chain_run
-from rftc.verification.chain import reference_key as chain_key
 from rftc.verification.experiments import paper_experiment, reference_key, run_experiment, with_sensor
-from rftc.verification.metrics import shows_instability
-from rftc.verification.reference_loop import CHUNK, STOP_CHECK
+from rftc.verification.reference import compiled as reference_c
+from rftc.verification.reference.loop import CHUNK, STOP_CHECK
+from rftc.verification.studies import finite_time, suite
+from rftc.verification.studies.chain import chain_run
+from rftc.verification.studies.chain import reference_key as chain_key
+from rftc.verification.studies.metrics import shows_instability
 
 FIELDS = ("x", "xhat", "y", "u", "output")
 

@@ -14,9 +14,9 @@ import pytest
 from conftest import EXAMPLE
 
 from rftc.cli import main
-from rftc.report_sections import comparison_sentence
-from rftc.verification.metrics import RunMetrics
-from rftc.verification.suite import Comparison
+from rftc.reporting.sections import comparison_sentence
+from rftc.verification.studies.metrics import RunMetrics
+from rftc.verification.studies.suite import Comparison
 
 METRIC_KEYS = {
     "stable",

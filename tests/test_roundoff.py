@@ -1,4 +1,4 @@
-"""The round-off yardstick of rftc verify (verification/roundoff.py): its pieces against
+"""The round-off yardstick of rftc verify (verification/reference/roundoff.py): its pieces against
 independent computations, and that it tells a loop that damps round-off from one that
 amplifies it."""
 
@@ -13,14 +13,14 @@ from spec_docs import minimal_doc
 
 from rftc import derive, parse_spec
 from rftc.designer.codegen import generate_files
-from rftc.verification.c_loop import replay
-from rftc.verification.cbuild import build_library
-from rftc.verification.checks import Check, _within_spread
+from rftc.verification.checks.verify import Check, _within_spread
 from rftc.verification.experiments import error_band, experiment_signals, paper_experiment, rig_plant, run_experiment
-from rftc.verification.files import write_tree
-from rftc.verification.plants import plant_functions
-from rftc.verification.reference import ReferenceController
-from rftc.verification.roundoff import SAFETY, Spread, band_deviation, max_rel, playback, resolution, rounded, with_rounded_sensor
+from rftc.verification.harness.build import build_library
+from rftc.verification.harness.files import write_tree
+from rftc.verification.harness.loop import replay
+from rftc.verification.plants.model import plant_functions
+from rftc.verification.reference.law import ReferenceController
+from rftc.verification.reference.roundoff import SAFETY, Spread, band_deviation, max_rel, playback, resolution, rounded, with_rounded_sensor
 
 
 def _design(n: int, m: int, linear: bool = False):

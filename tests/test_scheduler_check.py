@@ -13,7 +13,7 @@ import pytest
 from conftest import EXAMPLE
 
 from rftc.cli import main
-from rftc.scheduler_check import CONNECT_SECONDS, HANDSHAKE_SECONDS
+from rftc.sweeps.scheduler import CONNECT_SECONDS, HANDSHAKE_SECONDS
 
 
 def _sweep(tmp_path, address: str) -> list[str]:
@@ -87,7 +87,7 @@ class _Server:
 )
 def test_a_server_that_is_not_a_scheduler_is_exit_2_within_the_bounds(tmp_path, capsys, reply, words):
     from rftc.designer.errors import SpecError
-    from rftc.scheduler_check import probe_scheduler
+    from rftc.sweeps.scheduler import probe_scheduler
 
     server = _Server(reply)
     try:
@@ -107,7 +107,7 @@ def test_a_server_that_is_not_a_scheduler_is_exit_2_within_the_bounds(tmp_path, 
 def test_a_real_scheduler_passes_the_probe():
     from distributed import LocalCluster
 
-    from rftc.scheduler_check import probe_scheduler
+    from rftc.sweeps.scheduler import probe_scheduler
 
     with LocalCluster(n_workers=0, processes=True, scheduler_kwargs={"host": "127.0.0.1"}, dashboard_address=":0") as cluster:
         probe_scheduler(cluster.scheduler_address)  # raises SpecError if it did not answer as a scheduler does

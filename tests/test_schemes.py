@@ -14,10 +14,10 @@ import scipy.optimize
 from rftc.cli import build_parser, main
 from rftc.designer import schemes
 from rftc.designer.errors import EXIT_BAD_INPUT, SpecError
-from rftc.designer.spec import SCHEMES as SPEC_SCHEMES
-from rftc.designer.spec import load_spec
+from rftc.designer.spec.model import SCHEMES as SPEC_SCHEMES
+from rftc.designer.spec.model import load_spec
 from rftc.pipeline import certified_design
-from rftc.verification import reference
+from rftc.verification.reference import law as reference
 
 
 def solve_stage(f, at: list, h) -> list:

@@ -11,7 +11,7 @@ import pytest
 
 from rftc.designer.design import derive
 from rftc.designer.sensor_check import GAIN, RATIO, coarse_sensor_warning, count_level, resolution
-from rftc.designer.spec import load_spec
+from rftc.designer.spec.model import load_spec
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper-manipulator.toml"
 

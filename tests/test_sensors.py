@@ -15,15 +15,15 @@ import pytest
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
 from rftc.designer.errors import SpecError
-from rftc.designer.sensors import IDEAL, EncoderSensor, IdealSensor, NoiseSensor
-from rftc.designer.spec import parse_spec
-from rftc.verification.c_loop import c_closed_loop, c_measure
-from rftc.verification.cbuild import build_library
+from rftc.designer.rigs.sensors import IDEAL, EncoderSensor, IdealSensor, NoiseSensor
+from rftc.designer.spec.model import parse_spec
 from rftc.verification.experiments import experiment_signals, paper_experiment, rig_plant, with_sensor
-from rftc.verification.plant_manipulator import manipulator_plant
-from rftc.verification.reference import ReferenceController
-from rftc.verification.reference_loop import simulate
-from rftc.verification.sensors import noise_sequence
+from rftc.verification.harness.build import build_library
+from rftc.verification.harness.loop import c_closed_loop, c_measure
+from rftc.verification.plants.manipulator import manipulator_plant
+from rftc.verification.plants.sensors import noise_sequence
+from rftc.verification.reference.law import ReferenceController
+from rftc.verification.reference.loop import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper-manipulator.toml"

@@ -1,4 +1,4 @@
-"""The sign-off facts (verification/signoff.py): the stack walk, and one build measured on the M4F.
+"""The sign-off facts (verification/pil/signoff.py): the stack walk, and one build measured on the M4F.
 
 The walk is checked on a hand-made graph (the deepest path by hand; recursion and an
 indirect call are unbounded). On the board, the float build of the bundled example: the
@@ -19,11 +19,11 @@ import pytest
 from conftest import EXAMPLE
 
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
-from rftc.designer.targets.cortex_m4f import BOARDS
+from rftc.designer.spec.model import load_spec
+from rftc.designer.targets.cortex_m4f.target import BOARDS
 from rftc.verification.experiments import ideal_sensor
-from rftc.verification.pil_board import missing_tools
-from rftc.verification.signoff import build_facts, call_graph, stack_usage, worst_stack
+from rftc.verification.pil.board import missing_tools
+from rftc.verification.pil.signoff import build_facts, call_graph, stack_usage, worst_stack
 
 pytestmark = pytest.mark.slow  # builds and runs on the emulated board
 
@@ -58,9 +58,9 @@ def test_the_float_build_on_the_m4f(tmp_path):
 def test_the_section_and_the_results_entry_carry_every_build():
     import json
 
-    from rftc.results import dumps
-    from rftc.signoff_section import signoff_results, signoff_section
-    from rftc.verification.signoff import BuildFacts
+    from rftc.reporting.results import dumps
+    from rftc.reporting.signoff import signoff_results, signoff_section
+    from rftc.verification.pil.signoff import BuildFacts
 
     rows = [
         BuildFacts("rftc", "float", 3148, 48, 120, 0, 885.9, 920.1, 60000, ("__aeabi_dmul", "powf")),

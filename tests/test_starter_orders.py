@@ -14,11 +14,11 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
 from rftc.designer.errors import SpecError
 from rftc.designer.powers import iota_conditions, valid_iota
-from rftc.designer.spec import parse_spec_text
+from rftc.designer.spec.model import parse_spec_text
 from rftc.designer.symbolic import display
-from rftc.designer.targets.c99 import STRICT_CFLAGS
-from rftc.output import count_files
-from rftc.verification.files import write_tree
+from rftc.designer.targets.c99.target import STRICT_CFLAGS
+from rftc.output.writer import count_files
+from rftc.verification.harness.files import write_tree
 
 ORDERS = [(n, m) for n in range(1, STARTER_MAX_ORDER + 1) for m in range(1, STARTER_MAX_ORDER + 1)]
 

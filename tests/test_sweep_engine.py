@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 from hang_guard import HANG_S
 
-from rftc.sweep import Work, run_work
-from rftc.sweep_plan import build_point, parse_vary, point_overrides
-from rftc.sweep_stats import by_point, point_stats
-from rftc.verification.sweep_runs import Point, evaluate
+from rftc.sweeps.engine import Work, run_work
+from rftc.sweeps.plan import build_point, parse_vary, point_overrides
+from rftc.sweeps.stats import by_point, point_stats
+from rftc.verification.studies.sweep_runs import Point, evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED = 3
@@ -144,6 +144,6 @@ def test_the_cli_runs_on_an_existing_scheduler_and_writes_the_summary(cluster, t
 
 
 def _text(value):
-    from rftc.sweep_store import format_value
+    from rftc.sweeps.store import format_value
 
     return format_value(value)

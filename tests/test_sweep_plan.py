@@ -9,8 +9,8 @@ import pytest
 
 from rftc.cli import main
 from rftc.designer.errors import SpecError
-from rftc.designer.sensors import EncoderSensor
-from rftc.sweep_plan import build_point, parse_set, parse_vary, point_overrides
+from rftc.designer.rigs.sensors import EncoderSensor
+from rftc.sweeps.plan import build_point, parse_set, parse_vary, point_overrides
 
 
 def test_lists_grids_and_draws():

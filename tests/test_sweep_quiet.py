@@ -8,7 +8,7 @@ import logging
 
 import pytest
 
-from rftc.sweep import dask_client
+from rftc.sweeps.engine import dask_client
 
 pytestmark = pytest.mark.slow  # a LocalCluster start
 

@@ -143,7 +143,7 @@ def test_points_times_realisations_are_bounded(tmp_path, capsys):
 
 
 def test_the_documented_quoted_value_is_accepted():
-    from rftc.sweep_plan import parse_vary
+    from rftc.sweeps.plan import parse_vary
 
     assert parse_vary('observer.iota="-2/15"').values == ("-2/15",)
     assert parse_vary("observer.iota='-2/15','-2/25'").values == ("-2/15", "-2/25")

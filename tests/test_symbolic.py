@@ -14,7 +14,7 @@ from spec_docs import minimal_doc
 from rftc.designer.design import derive
 from rftc.designer.hurwitz import routh
 from rftc.designer.polynomials import Characteristic
-from rftc.designer.spec import parse_spec
+from rftc.designer.spec.model import parse_spec
 from rftc.designer.symbolic import evaluate, family, with_printed
 
 

@@ -44,9 +44,9 @@ from recorded import nominal_loop, with_faults
 from rftc.cli import main
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
-from rftc.designer.targets.c99 import EXTRA_WARNINGS
-from rftc.designer.targets.cortex_m4f import CC, CFLAGS, QEMU, SIZE
+from rftc.designer.spec.model import load_spec
+from rftc.designer.targets.c99.target import EXTRA_WARNINGS
+from rftc.designer.targets.cortex_m4f.target import CC, CFLAGS, QEMU, SIZE
 
 
 def _missing() -> list[str]:
@@ -255,7 +255,7 @@ def test_replay_with_each_platforms_libm_agrees_within_the_bound(tmp_path, recor
 def test_other_orders_cross_compile_warning_free(tmp_path, n, m, scheme):
     from spec_docs import minimal_doc
 
-    from rftc.designer.spec import parse_spec
+    from rftc.designer.spec.model import parse_spec
 
     doc = minimal_doc(n, m)
     doc["name"], doc["codegen"] = f"o{n}{m}", {"scalar": "float", "scheme": scheme}

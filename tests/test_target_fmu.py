@@ -28,7 +28,7 @@ from recorded import nominal_loop, with_faults
 from rftc.cli import main
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
+from rftc.designer.spec.model import load_spec
 from rftc.pipeline import generate
 
 SAMPLES = 1500
@@ -316,7 +316,7 @@ def test_generate_returns_the_fmu_bytes():
 def test_another_design_validates_and_simulates_exactly(tmp_path):
     from spec_docs import minimal_doc
 
-    from rftc.designer.spec import parse_spec
+    from rftc.designer.spec.model import parse_spec
 
     doc = minimal_doc(1, 2)
     doc["name"], doc["codegen"] = "other", {"scalar": "float", "scheme": "rk4"}

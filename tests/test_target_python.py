@@ -23,7 +23,7 @@ from recorded import nominal_loop, with_faults
 from rftc.cli import main
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
+from rftc.designer.spec.model import load_spec
 
 SAMPLES = 2000
 _COUNTER = itertools.count()
@@ -162,7 +162,7 @@ def test_no_compiler_is_a_clear_error(tmp_path, example_path):
 def test_other_orders_run_as_their_c(tmp_path, n, m, scalar):
     from spec_docs import minimal_doc
 
-    from rftc.designer.spec import parse_spec
+    from rftc.designer.spec.model import parse_spec
 
     doc = minimal_doc(n, m)
     doc["name"], doc["codegen"] = f"o{n}{m}", {"scalar": scalar, "scheme": "rk4"}

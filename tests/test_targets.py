@@ -15,11 +15,11 @@ from rftc.designer.codegen import generate_files
 from rftc.designer.design import derive
 from rftc.designer.errors import EXIT_BAD_INPUT, SpecError
 from rftc.designer.schemes import Num, Product, Step, Sum, Vec
-from rftc.designer.spec import load_spec, parse_spec
+from rftc.designer.spec.model import load_spec, parse_spec
 from rftc.designer.targets import get_target, target_names
-from rftc.designer.targets.c99 import STATE_LAYOUT, STRICT_CFLAGS
-from rftc.designer.targets.c99_print import C99Printer
-from rftc.verification.cbuild import state_type
+from rftc.designer.targets.c99.printer import C99Printer
+from rftc.designer.targets.c99.target import STATE_LAYOUT, STRICT_CFLAGS
+from rftc.verification.harness.build import state_type
 
 
 def test_registry_finds_the_c99_target_and_refuses_others(example_path):

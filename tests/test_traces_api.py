@@ -120,9 +120,9 @@ def test_a_design_shows_its_gains_and_formulas_in_jupyter():
 
 
 def test_a_sweep_run_keeps_its_series_and_its_row_is_the_series_band(tmp_path):
-    from rftc.designer.spec import load_spec
-    from rftc.traces import write_sweep_traces
-    from rftc.verification.sweep_runs import TRACE, Point, compile_point, run_batch
+    from rftc.designer.spec.model import load_spec
+    from rftc.reporting.traces import write_sweep_traces
+    from rftc.verification.studies.sweep_runs import TRACE, Point, compile_point, run_batch
 
     point = Point(load_spec(CHAIN), traces=True)
     rows = [{"point": 0, **row} for row in run_batch(point, compile_point(point), [0, 1], 0)]
@@ -164,9 +164,9 @@ def test_sweep_and_tune_hand_the_cli_options_it_parses(monkeypatch, tmp_path):
     assert (tune.sensor, tune.budget, tune.max_roughness, tune.gain_interval) == ("encoder:14", 12, 0.1, "0.9:1.1")
 
 
-def test_rftc_sweep_and_tune_stay_the_api_once_their_modules_are_imported(monkeypatch):
-    import rftc.sweep
-    import rftc.tune
+def test_rftc_sweep_and_tune_stay_the_api_once_the_engine_and_tuner_are_imported(monkeypatch):
+    import rftc.sweeps.engine
+    import rftc.tuning.search
     from rftc import api
 
     calls = []
@@ -174,4 +174,4 @@ def test_rftc_sweep_and_tune_stay_the_api_once_their_modules_are_imported(monkey
     monkeypatch.setattr(api, "tune", lambda *a, **k: calls.append(("tune", a)) or "folder")
     assert rftc.sweep("s.toml", "out", ["k=1"]) == "table" and rftc.tune("s.toml", "out", "encoder:12") == "folder"
     assert calls == [("sweep", ("s.toml", "out", ["k=1"])), ("tune", ("s.toml", "out", "encoder:12"))]
-    assert callable(rftc.sweep.dask_client)  # and still the engine's module
+    assert callable(rftc.sweeps.engine.dask_client)  # the engine's module, beside the API's function

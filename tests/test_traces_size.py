@@ -10,7 +10,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from rftc.traces import parquet_bytes, table
+from rftc.reporting.traces import parquet_bytes, table
 
 
 def _trajectory(k=20000, seed=3):

@@ -22,14 +22,14 @@ from spec_docs import example_doc, minimal_doc, write
 from rftc.designer.codegen import generate_files
 from rftc.designer.design import Design, derive
 from rftc.designer.errors import EXIT_BAD_INPUT, SpecError
-from rftc.designer.spec import parse_spec
-from rftc.designer.spec_at import at_values
-from rftc.designer.targets.c99 import state_layout
-from rftc.designer.targets.c99_print import C99Printer
-from rftc.designer.targets.c99_tune import sections
+from rftc.designer.spec.at import at_values
+from rftc.designer.spec.model import parse_spec
+from rftc.designer.targets.c99.printer import C99Printer
+from rftc.designer.targets.c99.target import state_layout
+from rftc.designer.targets.c99.tune import sections
 from rftc.designer.tunable import OK, OUTSIDE, UNREPRESENTABLE, value_in_c
-from rftc.verification.cbuild import CLibrary, build_library, state_type
-from rftc.verification.files import write_tree
+from rftc.verification.harness.build import CLibrary, build_library, state_type
+from rftc.verification.harness.files import write_tree
 
 
 def _doc(tunable: list, scalar: str = "double", scheme: str = "euler") -> dict:
@@ -333,7 +333,7 @@ def test_verify_at_a_value_fails_when_the_set_function_has_a_wrong_coefficient(t
 def test_verify_without_the_set_call_fails_against_the_reference_at_the_value(tuned_paper, tmp_path):
     # the check is sensitive to the run-time value at all: the C at its init gains (ω_o = 120)
     # against the reference regenerated at ω_o = 130
-    from rftc.verification.checks import verify_design
+    from rftc.verification.checks.verify import verify_design
     from rftc.verification.experiments import paper_experiment
 
     write_tree(tmp_path, generate_files(tuned_paper))
@@ -377,7 +377,7 @@ def test_the_fmu_and_cortex_targets_carry_the_tunable_c_and_build(tmp_path):
     import sys
     import zipfile
 
-    from rftc.designer.targets.cortex_m4f import CFLAGS, CPU_FLAGS
+    from rftc.designer.targets.cortex_m4f.target import CFLAGS, CPU_FLAGS
     from rftc.pipeline import generate
 
     design = _design(["observer.bandwidth"], "float")

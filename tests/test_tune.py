@@ -12,14 +12,14 @@ from pathlib import Path
 import pytest
 
 from rftc.cli import main
+from rftc.commands.tune import _design_json
 from rftc.designer.design import derive
 from rftc.designer.errors import SpecError
 from rftc.designer.powers import iota_conditions
-from rftc.designer.spec import load_spec
-from rftc.sweep_plan import build_point
-from rftc.tune import Design, Tuner, TuneSettings, pareto, verdict, worst_case
-from rftc.tune_command import _design_json
-from rftc.tune_families import IOTA_SCALE, Bounds, edges, overrides, snap_iota, warm_start
+from rftc.designer.spec.model import load_spec
+from rftc.sweeps.plan import build_point
+from rftc.tuning.families import IOTA_SCALE, Bounds, edges, overrides, snap_iota, warm_start
+from rftc.tuning.search import Design, Tuner, TuneSettings, pareto, verdict, worst_case
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper-manipulator.toml"
@@ -243,13 +243,13 @@ def test_bad_tune_input_exits_2_in_one_line_and_writes_nothing(tmp_path, capsys,
 @pytest.mark.parametrize("command", ["tune", "sweep"])
 @pytest.mark.parametrize("workers", ["0", "-3"])
 def test_workers_below_one_exit_2_before_any_cluster_starts(tmp_path, capsys, monkeypatch, command, workers):
-    import rftc.sweep
+    import rftc.sweeps.engine
 
     def no_cluster(*args, **kwargs):
         raise AssertionError("a cluster was started")
 
     # `workers or default_workers()` would take 0 for "every core": the check must come first
-    monkeypatch.setattr(rftc.sweep, "dask_client", no_cluster)
+    monkeypatch.setattr(rftc.sweeps.engine, "dask_client", no_cluster)
     out = tmp_path / "t"
     extra = ["--sensor", "encoder:12", "--budget", "4", "--realisations", "1"] if command == "tune" else []
     assert main([command, str(EXAMPLE), "--workers", workers, "-o", str(out), *extra]) == 2
@@ -297,9 +297,9 @@ def test_a_small_real_tune_writes_two_loadable_specs_and_a_second_tune_is_told_t
     for name in ("tune.md", "tune.html", "runs.csv", "figures/tune_pareto.png", "tune.db"):
         assert (out / name).is_file()
     capsys.readouterr()
-    import rftc.sweep
+    import rftc.sweeps.engine
 
-    monkeypatch.setattr(rftc.sweep, "dask_client", None)  # refused before any cluster starts
+    monkeypatch.setattr(rftc.sweeps.engine, "dask_client", None)  # refused before any cluster starts
     assert main(args) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "holds a tune (tune.db); pass --resume" in err, err
@@ -313,7 +313,7 @@ def _bowl(spec):
 
 
 def test_the_refinement_takes_its_share_of_the_budget_and_improves_on_the_tpe_stage(tmp_path):
-    from rftc.tune import split
+    from rftc.tuning.search import split
 
     assert split(40) == (24, 16) and split(19) == (19, 0)  # 40 % to the local refinement from a budget of 20 on
     stages: list[tuple[str, int, int]] = []
@@ -370,7 +370,7 @@ def test_the_choice_is_made_on_more_realisations_and_the_finite_time_one_include
 
 
 def test_to_cap_scales_the_best_trade_offs_to_the_cap_and_leaves_those_at_it():
-    from rftc.tune import to_cap
+    from rftc.tuning.search import to_cap
 
     b = Bounds.derive(1e-4, 0)
 

@@ -1,4 +1,4 @@
-"""rftc tune's progress (``rftc.tune_progress``): one counter per phase with its total fixed at
+"""rftc tune's progress (``rftc.tuning.progress``): one counter per phase with its total fixed at
 the phase's start, never going back, and an ETA within 2x of the time left once 10 % of the
 phase is done. On a fake clock: no test here depends on how fast the machine is."""
 
@@ -8,7 +8,7 @@ import io
 
 import pytest
 
-from rftc.tune_progress import PhaseProgress
+from rftc.tuning.progress import PhaseProgress
 
 
 class Clock:

@@ -13,13 +13,13 @@ from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
 from rftc.designer.errors import CheckFailed, SpecError
-from rftc.designer.spec import load_spec, parse_spec
-from rftc.verification.c_loop import c_closed_loop, replay, replay_sync
-from rftc.verification.cbuild import build_library
+from rftc.designer.spec.model import load_spec, parse_spec
 from rftc.verification.experiments import sinusoid_reference
-from rftc.verification.plant_chain import chain_plant
-from rftc.verification.reference import ReferenceController
-from rftc.verification.reference_loop import Signals, simulate
+from rftc.verification.harness.build import build_library
+from rftc.verification.harness.loop import c_closed_loop, replay, replay_sync
+from rftc.verification.plants.chain import chain_plant
+from rftc.verification.reference.law import ReferenceController
+from rftc.verification.reference.loop import Signals, simulate
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +81,7 @@ def test_layout_mismatch_is_detected(tmp_path, example_path):
 
 
 def _run_check(lib, ref):
-    from rftc.verification.checks import api_checks
+    from rftc.verification.checks.verify import api_checks
 
     return next(c for c in api_checks(lib.prefix, lib, ref) if c.name == "run = K steps")
 

@@ -12,12 +12,12 @@ import pytest
 from numpy.polynomial import polynomial as P
 from scipy.integrate import solve_ivp
 
-from rftc.designer.sensors import EncoderSensor
-from rftc.designer.spec import load_spec
+from rftc.designer.rigs.sensors import EncoderSensor
+from rftc.designer.spec.model import load_spec
 from rftc.verification.experiments import load_schedule, rig_plant
-from rftc.verification.plant_chain import chain_plant
-from rftc.verification.plant_manipulator import manipulator_plant
-from rftc.verification.plants import plant_functions
+from rftc.verification.plants.chain import chain_plant
+from rftc.verification.plants.manipulator import manipulator_plant
+from rftc.verification.plants.model import plant_functions
 
 
 def _step(plant, x, u, t, load=0.0):

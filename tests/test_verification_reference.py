@@ -10,11 +10,11 @@ from scipy.linalg import expm
 from spec_docs import minimal_doc
 
 from rftc.designer.design import derive
-from rftc.designer.spec import parse_spec
-from rftc.verification.loop_step import loop_step
-from rftc.verification.plant_chain import chain_plant
-from rftc.verification.reference import ReferenceController, controller_functions
-from rftc.verification.reference_loop import CHUNK, STOP_CHECK, Signals, simulate
+from rftc.designer.spec.model import parse_spec
+from rftc.verification.plants.chain import chain_plant
+from rftc.verification.reference.law import ReferenceController, controller_functions
+from rftc.verification.reference.loop import CHUNK, STOP_CHECK, Signals, simulate
+from rftc.verification.reference.step import loop_step
 
 
 def _design(n: int, m: int, **changes):

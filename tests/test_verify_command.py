@@ -11,7 +11,7 @@ from spec_docs import example_doc, minimal_doc, write
 
 from rftc.cli import main
 from rftc.designer.design import derive
-from rftc.designer.spec import load_spec
+from rftc.designer.spec.model import load_spec
 
 
 @pytest.fixture(scope="module")
@@ -146,7 +146,7 @@ def test_sixty_seconds_pass_on_the_generated_c_and_fail_on_a_gain_off_by_1e6(des
     assert main(["verify", spec]) == 0
     out = capsys.readouterr().out
     assert "600000 samples" in out and "FAIL" not in out
-    from rftc.verification.checks import verify_design
+    from rftc.verification.checks.verify import verify_design
     from rftc.verification.experiments import paper_experiment
 
     long_design = derive(load_spec(spec))
@@ -158,9 +158,9 @@ def test_sixty_seconds_pass_on_the_generated_c_and_fail_on_a_gain_off_by_1e6(des
 
 def test_exp2log2_powers_keep_the_one_sample_replay_within_1e_14_and_verify_passing(tmp_path):
     from rftc.designer.codegen import generate_files
-    from rftc.verification.checks import verify_design
+    from rftc.verification.checks.verify import verify_design
     from rftc.verification.experiments import paper_experiment
-    from rftc.verification.files import write_tree
+    from rftc.verification.harness.files import write_tree
 
     doc = example_doc()
     doc["codegen"]["pow"] = "exp2log2"

@@ -26,8 +26,8 @@ from mutants import CRASHES, constructor, write_mutant
 from rftc.cli import main
 from rftc.designer.design import derive
 from rftc.designer.errors import CheckFailed
-from rftc.designer.spec import load_spec
-from rftc.verification.c_child import WALL_FACTOR, WALL_MIN_SECONDS, cpu_seconds, run_in_child, wall_backstop
+from rftc.designer.spec.model import load_spec
+from rftc.verification.harness.child import WALL_FACTOR, WALL_MIN_SECONDS, cpu_seconds, run_in_child, wall_backstop
 
 #: far beyond a verify of the example (~2 s), even under load: only a hang reaches it
 HANG = HANG_S
@@ -286,7 +286,7 @@ def test_the_kernel_stops_a_spinning_child_when_the_parent_cannot_look(monkeypat
     """RLIMIT_CPU, set in the child a little above the limit (here 2 s of CPU for 0.5 s):
     with the parent's reading of the CPU time blinded, SIGXCPU still ends the spin, and it is
     reported as the CPU limit, not as a signal."""
-    import rftc.verification.c_child as c_child
+    import rftc.verification.harness.child as c_child
 
     monkeypatch.setattr(c_child, "cpu_seconds", lambda pid: 0.0)
     with pytest.raises(CheckFailed, match=r"^t failed: the C used more than its CPU time limit of 0.5 s and was stopped"):

@@ -17,7 +17,7 @@ observer poles −40, ι = −2/(2N+1), ρ = 9/10) on the default chain rig (ψ_
 ρ = 9/10 down to ρ_1 = 3/5 and the law does not track within 1 s; ρ = 19/20 (ρ_1 =
 19/25) does. Float: every order, since every gain of these designs is far inside
 float's range (the largest, ℓ_N = 40^N, is 6.6e12 for N = 8) — the spread of
-verification/roundoff.py sizes what float rounding does to the loop.
+verification/reference/roundoff.py sizes what float rounding does to the loop.
 """
 
 from __future__ import annotations

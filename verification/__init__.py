@@ -1,6 +1,6 @@
 """Verification of rftc designs: CasADi plants, an independent reference, C in the loop.
 
-Importing this package is cheap (the CLI imports ``rftc.verify_command``); the names
+Importing this package is cheap (the CLI imports ``rftc.commands.verify``); the names
 below load their modules, and CasADi, on first use.
 
 - ``run_experiment(design, exp) -> Trajectory``: the reference closed loop of a paper
@@ -12,7 +12,7 @@ below load their modules, and CasADi, on first use.
 - ``build_library(c_dir, name, plant.model)``, ``c_closed_loop(lib, plant, signals)``,
   ``replay(lib, y, r)``, ``replay_sync(...)``, ``run_c_experiment(design, c_dir, exp)``.
 - ``verify_design(design, c_dir, source, exp) -> VerificationReport``: the checks of
-  ``rftc verify`` (its table is printed by ``rftc.verify_command.format_reports``); the C
+  ``rftc verify`` (its table is printed by ``rftc.commands.verify.format_reports``); the C
   runs in child processes with a time limit (``c_child``).
 """
 
@@ -22,27 +22,27 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "Experiment": "experiments",
-    "paper_experiment": "experiments",
-    "run_experiment": "experiments",
-    "error_band": "experiments",
-    "experiment_signals": "experiments",
-    "rig_plant": "experiments",
-    "Signals": "reference_loop",
-    "Trajectory": "reference_loop",
-    "simulate": "reference_loop",
-    "ReferenceController": "reference",
-    "chain_plant": "plant_chain",
-    "manipulator_plant": "plant_manipulator",
-    "PLANT_KINDS": "plant_kinds",
-    "write_tree": "files",
-    "build_library": "cbuild",
-    "c_closed_loop": "c_loop",
-    "replay": "c_loop",
-    "replay_sync": "c_loop",
-    "run_c_experiment": "c_experiment",
-    "verify_design": "checks",
-    "VerificationReport": "checks",
+    "Experiment": "rftc.verification.experiments",
+    "paper_experiment": "rftc.verification.experiments",
+    "run_experiment": "rftc.verification.experiments",
+    "error_band": "rftc.verification.experiments",
+    "experiment_signals": "rftc.verification.experiments",
+    "rig_plant": "rftc.verification.experiments",
+    "Signals": "rftc.verification.reference.loop",
+    "Trajectory": "rftc.verification.reference.loop",
+    "simulate": "rftc.verification.reference.loop",
+    "ReferenceController": "rftc.verification.reference.law",
+    "chain_plant": "rftc.verification.plants.chain",
+    "manipulator_plant": "rftc.verification.plants.manipulator",
+    "PLANT_KINDS": "rftc.verification.plants.kinds",
+    "write_tree": "rftc.verification.harness.files",
+    "build_library": "rftc.verification.harness.build",
+    "c_closed_loop": "rftc.verification.harness.loop",
+    "replay": "rftc.verification.harness.loop",
+    "replay_sync": "rftc.verification.harness.loop",
+    "run_c_experiment": "rftc.verification.studies.c_experiment",
+    "verify_design": "rftc.verification.checks.verify",
+    "VerificationReport": "rftc.verification.checks.verify",
 }
 
 __all__ = sorted(_EXPORTS)
@@ -51,4 +51,4 @@ __all__ = sorted(_EXPORTS)
 def __getattr__(name: str) -> Any:
     if name not in _EXPORTS:
         raise AttributeError(f"module 'rftc.verification' has no attribute {name!r}")
-    return getattr(importlib.import_module(f"rftc.verification.{_EXPORTS[name]}"), name)
+    return getattr(importlib.import_module(_EXPORTS[name]), name)

@@ -25,24 +25,24 @@ from functools import lru_cache
 
 import numpy as np
 
-from rftc.designer.arm_model import ArmParams, Link, inertia
 from rftc.designer.design import Design, derive
 from rftc.designer.errors import SpecError
 from rftc.designer.joints import Inertia, JointsDesign, derive_joints
-from rftc.designer.rig import Rig
-from rftc.designer.sensors import IDEAL, Sensor
-from rftc.designer.spec import Spec
-from rftc.verification.joints_cloop import ArmRun
-from rftc.verification.joints_loop import sinusoids
+from rftc.designer.rigs.arm_model import ArmParams, Link, inertia
+from rftc.designer.rigs.registry import Rig
+from rftc.designer.rigs.sensors import IDEAL, Sensor
+from rftc.designer.spec.model import Spec
+from rftc.verification.harness.joints_cloop import ArmRun
+from rftc.verification.harness.joints_loop import sinusoids
 from rftc.verification.paper_facts import BAND_START, F_VALUES
-from rftc.verification.plant_arm import arm_plant
-from rftc.verification.plant_kinds import MAX_SAMPLES, MIN_SAMPLES, PLANT_KINDS, check_duration, plant_kind
-from rftc.verification.plant_kinds import rig_plant as _kind_plant
-from rftc.verification.plants import Channel, Plant, PlantKind
-from rftc.verification.reference import ReferenceController, nominal_inertia
-from rftc.verification.reference_c import LoopKey
-from rftc.verification.reference_loop import Signals, Trajectory, simulate
-from rftc.verification.sensors import noise_sequence
+from rftc.verification.plants.arm import arm_plant
+from rftc.verification.plants.kinds import MAX_SAMPLES, MIN_SAMPLES, PLANT_KINDS, check_duration, plant_kind
+from rftc.verification.plants.kinds import rig_plant as _kind_plant
+from rftc.verification.plants.model import Channel, Plant, PlantKind
+from rftc.verification.plants.sensors import noise_sequence
+from rftc.verification.reference.compiled import LoopKey
+from rftc.verification.reference.law import ReferenceController, nominal_inertia
+from rftc.verification.reference.loop import Signals, Trajectory, simulate
 
 SUBSTEPS = 4  # RK4 steps of the plant per sample; see README (verification) for the choice
 GAIN_FACTORS = tuple(float(f) for f in F_VALUES)  # experiment 3's f on the arm

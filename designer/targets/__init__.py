@@ -1,19 +1,21 @@
 """The code-generation targets: what a design is rendered into.
 
-A target is one module in this package that defines ``TARGET`` (a :class:`Target`; or
+A target is one folder in this package whose ``target`` module defines ``TARGET`` (a :class:`Target`; or
 ``TARGETS``, several that share templates, as the Cortex-M boards do), plus
-a folder of Jinja templates under ``rftc.templates``. Modules are found by looking, so a
+a folder of Jinja templates under ``rftc.templates``. Folders are found by looking, so a
 new target touches nothing else in ``rftc.designer``; ``c99`` is the only one today.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import pkgutil
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import lru_cache
+from types import ModuleType
 from typing import Any, Protocol
 
 from rftc.designer.design import Design
@@ -98,11 +100,25 @@ class JointTarget:
 _PACKAGE = "rftc.designer.targets"
 
 
+def _target_modules() -> list[ModuleType]:
+    """The modules that define targets: each folder's ``target`` (TARGET or TARGETS; a
+    multi-joint form, JOINT_TARGETS, there too) and ``joints`` (the multi-joint form, when
+    the folder has one), and any module beside the folders. The folders' other modules are
+    helpers, loaded when a target needs them (``c99/inertia`` loads sympy)."""
+    found = []
+    for info in pkgutil.iter_modules(__path__):
+        if not info.ispkg:
+            found.append(importlib.import_module(f"{_PACKAGE}.{info.name}"))
+            continue
+        inner = {sub.name for sub in pkgutil.iter_modules([os.path.join(folder, info.name) for folder in __path__])}
+        found += [importlib.import_module(f"{_PACKAGE}.{info.name}.{name}") for name in ("target", "joints") if name in inner]
+    return found
+
+
 @lru_cache(maxsize=1)
 def _registry() -> dict[str, Target]:
     found: dict[str, Target] = {}
-    for info in pkgutil.iter_modules(__path__):
-        module = importlib.import_module(f"{_PACKAGE}.{info.name}")
+    for module in _target_modules():
         single: Target | None = getattr(module, "TARGET", None)
         for target in getattr(module, "TARGETS", (single,) if single is not None else ()):
             found[target.name] = target
@@ -113,8 +129,7 @@ def _registry() -> dict[str, Target]:
 def _joint_registry() -> dict[str, JointTarget]:
     _registry()  # imports every target module
     found: dict[str, JointTarget] = {}
-    for info in pkgutil.iter_modules(__path__):
-        module = importlib.import_module(f"{_PACKAGE}.{info.name}")
+    for module in _target_modules():
         for target in getattr(module, "JOINT_TARGETS", ()):
             found[target.name] = target
     return dict(sorted(found.items()))

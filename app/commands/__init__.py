@@ -1,0 +1,1 @@
+"""The commands: what each ``rftc`` subcommand does once the CLI has parsed it."""

@@ -1,0 +1,1 @@
+"""The build report: its document model, sections, headline, results.json and traces."""

@@ -1,0 +1,1 @@
+"""The tuner: the families and bounds it searches, the search and its report."""

@@ -1,0 +1,1 @@
+"""The Python target: the C99 controller behind a ctypes module."""

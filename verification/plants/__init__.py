@@ -1,0 +1,1 @@
+"""The CasADi plant models, their registry by rig kind, and the sensors' models."""
