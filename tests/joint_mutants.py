@@ -76,7 +76,9 @@ FAULTS = {
 def observe_before_law(text: str, kind: str) -> str:
     """In the step: every observer advanced (with the last torques) before the law computes τ_k."""
     law = "arm_law_(s->xhat, m, r, t);" if kind == "model" else "arm_law_(s->xhat, r, t);"
-    observe = "arm_observe_(s, m, y, t);" if kind == "model" else "arm_observe_(s, y, t);"
+    # the observers' y is ``seen`` where an innovation limit may replace it
+    seen = "seen" if "seen[j] = y[j];" in text else "y"
+    observe = f"arm_observe_(s, m, {seen}, t);" if kind == "model" else f"arm_observe_(s, {seen}, t);"
     text = _once(re.escape(f"    {observe}\n"), "", text)
     return _once(re.escape(f"    {law}\n"), f"    {observe.replace(', t);', ', s->u);')}\n    {law}\n", text)
 
@@ -94,10 +96,14 @@ def fault_path_returns(text: str, value: str) -> str:
 
 def no_restart(text: str) -> str:
     """fault = 2 holds the estimate as it was (the multi-joint C before issue 27's fix), on both paths."""
-    new, count = re.subn(r"\n\s*arm_restart_\(s, y\);\n(\s*s->fault = 2;)", lambda m: f"\n{m.group(1)}", text)
-    if count != 2:
+    # the last two in the step: the non-finite paths (an innovation limit's "max_rejects in a
+    # row" restarts come first and stay)
+    found = list(re.finditer(r"\n\s*arm_restart_\(s, y\);\n(\s*s->fault = 2;)", text))
+    if len(found) < 2:
         raise AssertionError("mutation pattern not found twice in the generated C: arm_restart_ before fault = 2")
-    return new
+    for m in reversed(found[-2:]):
+        text = text[: m.start()] + "\n" + m.group(1) + text[m.end() :]
+    return text
 
 
 #: the single joint's MUTATIONS (``tests/mutants.py``) in joint 0, and faults of the C API

@@ -40,6 +40,13 @@ CHECKS = {
     "NaN in x^: restart from y, flag",
     "x^ overflowing in the step: restart, flag",
 }
+#: the rows of the default innovation limit (one span of the arm's encoders, 2π rad, per
+#: joint): verify plants an outlier on each joint and ten in a row
+OUTLIER_CHECKS = {
+    *(f"innovation limit of joint {j} never fires on the clean run" for j in (0, 1)),
+    *(f"outlier on joint {j}: y_{j} := x^_0, fault 3" for j in (0, 1)),
+    *(f"10 outliers in a row on joint {j}: restart" for j in (0, 1)),
+}
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -93,7 +100,7 @@ def test_the_generated_arm_c_passes_every_check_through_the_python_api():
     reports = verify(design, time_limit=60)
     assert [r.name for r in reports] == ["arm", "arm_gpic"]
     for report in reports:
-        assert {c.name for c in report.checks} == CHECKS
+        assert {c.name for c in report.checks} == CHECKS | OUTLIER_CHECKS
         assert report.passed, [c for c in report.checks if not c.passed]
 
 

@@ -259,6 +259,11 @@ def test_other_orders_cross_compile_warning_free(tmp_path, n, m, scheme):
 
     doc = minimal_doc(n, m)
     doc["name"], doc["codegen"] = f"o{n}{m}", {"scalar": "float", "scheme": scheme}
+    # no innovation limit, so "faults 0" means what it always meant: no non-finite state on
+    # the board. (The (4, 4) rk4 example's loop diverges, |y - r| = 9.3e3 over its last
+    # second, on the host too, where Euler tracks to 1.3e-2; with the default limit of 1 its
+    # rejections say so. A finding of the closing note of session 6, not this test's subject.)
+    doc["observer"]["innovation_limit"] = False
     for name, text in generate_files(derive(parse_spec(doc)), "cortex-m4f").items():
         (tmp_path / name).write_text(text)
     run(["make", "-C", str(tmp_path), f"CFLAGS={STRICT_ARM}", f"o{n}{m}.o", "example.elf"])
