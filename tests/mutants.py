@@ -58,6 +58,20 @@ def law_before_observe(text: str, prefix: str) -> str:
     return text
 
 
+def gate_passes_outlier(text: str, prefix: str) -> str:
+    """The innovation limit counts and flags an outlier but gives the observer the outlier."""
+    return _sub_once(r"seen = s->xhat\[0\];", "seen = y;", text)
+
+
+def gate_never_restarts(text: str, prefix: str) -> str:
+    """``max_rejects`` outliers in a row: the restart left out, the outlier rejected for good."""
+    return _sub_once(r"if \(s->rejects >= (\d+)\)", lambda m: f"if (s->rejects >= {m.group(1)} && 0)", text)
+
+
+#: Faults of the innovation limit's path (fault 3): caught by verify's planted outliers
+GATE_MUTATIONS = {"gate_passes_outlier": gate_passes_outlier, "gate_never_restarts": gate_never_restarts}
+
+
 MUTATIONS = {
     "gain_l1_1e-6": lambda t, p: scale_constant(t, f"{p.upper()}_L1_", 1 + 1e-6),
     "gain_c1_1e-6": lambda t, p: scale_constant(t, f"{p.upper()}_C1_", 1 + 1e-6),
@@ -103,7 +117,7 @@ def write_mutant(design: Design, out_dir: Path, mutation: str | None) -> Path:
     files = generate_files(design)
     source = f"{design.name}.c"
     if mutation is not None:
-        mutated = (MUTATIONS | IMPLICIT_MUTATIONS | CRASHES)[mutation](files[source], design.name)
+        mutated = (MUTATIONS | IMPLICIT_MUTATIONS | CRASHES | GATE_MUTATIONS)[mutation](files[source], design.name)
         assert mutated != files[source]
         files[source] = mutated
     write_tree(out_dir, files)

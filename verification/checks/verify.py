@@ -37,6 +37,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from fractions import Fraction
 from pathlib import Path
 from typing import Protocol, TypeVar
 
@@ -281,6 +282,41 @@ def api_checks(name: str, lib: CLibrary, ref: Trajectory, samples: int = 200) ->
     return [*_api_rows(name, lib, ok, init_ok, worst, samples, run_ok, run_note), _restart_check(name, lib, ref, k)]
 
 
+def outlier_checks(name: str, lib: CLibrary, ref: Trajectory, limit: Fraction, max_rejects: int, samples: int = 200) -> list[Check]:
+    """The planted outlier of one joint, as ``joints_outlier_checks`` plants it on J joints:
+    after ``samples`` clean samples, a y beyond the limit from x̂_0 is the step with
+    y := x̂_0 (the clean path at innovation 0, which the replays check against the
+    reference), bit for bit, with fault = 3 and one rejection counted; the next clean
+    sample is good. ``max_rejects`` outliers in a row, and the next restarts x̂ = (y, 0, …)
+    with the last u held (fault = 2); the sample after it is good."""
+    k = min(samples, ref.y.size - 2)
+    clean = lib.init(ref.y[0])
+    for j in range(k):
+        lib.step(clean, ref.y[j], list(ref.r[j]))
+    copy = lambda s: type(s).from_buffer_copy(s)  # noqa: E731
+    r = list(ref.r[k])
+    bad = float(clean.xhat[0]) + 4 * float(limit) + 1.0
+    c, oracle = copy(clean), copy(clean)
+    u = lib.step(c, bad, r)
+    u_want = lib.step(oracle, float(oracle.xhat[0]), r)
+    ok = u == u_want and list(c.xhat) == list(oracle.xhat) and c.fault == 3 and c.faults == clean.faults + 1 and c.rejects == 1
+    lib.step(c, ref.y[k + 1], list(ref.r[k + 1]))
+    ok = ok and c.fault == 0 and c.rejects == 0
+    rows = [Check(name, "outlier: y := x^_0, fault 3", None, None, bool(ok), "the clean step at innovation 0, bit for bit; then good")]
+    c = copy(clean)
+    ok = True
+    for _ in range(max_rejects):
+        lib.step(c, bad, r)
+        ok = ok and c.fault == 3
+    last = c.u
+    u = lib.step(c, bad, r)
+    ok = ok and u == last and c.fault == 2 and list(c.xhat) == [lib.real(bad).value] + [0.0] * (lib.nx - 1) and c.rejects == 0
+    lib.step(c, bad, r)
+    ok = ok and c.fault == 0
+    rows.append(Check(name, f"{max_rejects} outliers in a row: restart", None, None, bool(ok), "x^ = (y, 0, ...), last u held; then good"))
+    return rows
+
+
 def _restart_check(name: str, lib: CLibrary, ref: Trajectory, k: int) -> Check:
     """A NaN in x̂_0: the step keeps the last u, restarts x̂ = (y, 0, …), flags fault = 2;
     the next sample is good again (DESIGN.md §3). Exact: no reference needed."""
@@ -435,6 +471,7 @@ def _c_checks(
     gate = innovation_check(design, ref)
     if gate is not None:
         report.checks.append(gate)
+        report.checks += lib.call("outliers", lambda c: outlier_checks(name, c, ref, design.spec.observer.innovation_limit, design.spec.observer.max_rejects))
 
 
 # ---- J > 1 joints (DESIGN.md §9): the same rows, from the multi-joint C and the reference of eq. 20 ----
