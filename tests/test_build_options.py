@@ -133,4 +133,7 @@ def test_a_diverging_loop_is_exit_1_with_the_report_written(tmp_path):
     assert any(not c["passed"] for c in results["verification"])
     assert (out / "report.html").is_file() and (out / "figures").is_dir()
     rows = results["sensor_robustness"]["rows"]
-    assert rows and all(r["design"]["peak_error"]["median"] is None for r in rows)  # every run diverged, and the section says so
+    # no run holds: with the default innovation limit (issue 27) the diverging loop restarts
+    # from y instead of overflowing, so its runs stay finite but leave the reference's
+    # amplitude (stable: finite and peak < amplitude), and the section counts none stable
+    assert rows and all(r["design"]["stable_fraction"] == 0 for r in rows)

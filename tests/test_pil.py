@@ -155,6 +155,4 @@ def test_verify_target_without_the_toolchain_is_one_line_and_exit_2(monkeypatch,
     assert "\n" not in err and "--target" in err and "qemu-system-arm" in err
 
 
-def test_verify_target_of_a_multi_joint_spec_is_exit_2(capsys):
-    assert main(["verify", str(EXAMPLE.parent / "two-link-arm.toml"), "--target", "cortex-m4f"]) == 2
-    assert "J = 1" in capsys.readouterr().err
+# verify --target of a multi-joint spec runs on the board now: tests/test_joints_pil.py
