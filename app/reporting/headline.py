@@ -320,8 +320,14 @@ def result_section(
         table_rows,
     )
     sec.para(
-        f"Steady part t ∈ [{lo:g}, {hi:g}] s (the start-up transient is drawn apart in each experiment's figure). "
-        f"Chatter: the design's roughness above {CHATTER_FACTOR:g}× its comparison's and above {ROUGHNESS_FLOOR:g}; "
+        # the arm's per-joint figures draw the whole run, the single joint's the transient apart
+        f"Steady part t ∈ [{lo:g}, {hi:g}] s"
+        + (
+            " (each joint's figure draws the whole run, the start-up transient included). "
+            if per_joint
+            else " (the start-up transient is drawn apart in each experiment's figure). "
+        )
+        + f"Chatter: the design's roughness above {CHATTER_FACTOR:g}× its comparison's and above {ROUGHNESS_FLOOR:g}; "
         "saturation: the applied input at controller.u_min/u_max; loss: the comparison's band narrower, or the design unbounded where the comparison is not.",
     )
     for line in more:
