@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from rftc.designer.joints import JointsDesign
 from rftc.designer.targets import StateField
 from rftc.designer.targets.c99.printer import SCALARS
-from rftc.designer.targets.c99.tune import Section, sections
+from rftc.designer.targets.c99.tune import Section, gain_function, sections
 from rftc.designer.tunable import OK, OUTSIDE, UNREPRESENTABLE, c_name, check_tunable
 
 #: the members a tunable multi-joint build appends
@@ -49,21 +49,8 @@ def _gain_function(design: JointsDesign, j: int, sec: Section) -> list[str]:
     name, upper, real = design.name, design.name.upper(), f"{design.name}_real"
     size = f"{name.upper()}_J{j}_NX_" if sec.which == "observer" else f"{upper}_N"
     symbol = "l" if sec.which == "observer" else "c"
-    args = ", ".join(f"{sym} = p[{i}]" for i, _, sym in sec.parameters)
-    lines = [
-        f"/* Joint {j}: {symbol}_1..{symbol}_{len(sec.gains)} of the {sec.which}'s family at {args}"
-        + (f" ({', '.join(sec.fixed)} from the spec)" if sec.fixed else "")
-        + ".",
-        " * Every term is positive: the gain with K roundings is within K + 1/2 ulp of the exact",
-        " * gain rounded once (a regeneration's literal), and equal to it for K <= 1 (c99_tune.py). */",
-        f"static void {name}_j{j}_{sec.which}_gains_(const {real} p[{upper}_NP_JOINT], {real} g[{size}])",
-        "{",
-    ]
-    lines += [f"    const {real} {sym} = p[{i}];" for i, _, sym in sec.parameters]
-    lines += [f"    {line}" for line in sec.powers]
-    for k, gain in enumerate(sec.gains):
-        lines.append(f"    g[{k}] = {gain.expression}; /* {gain.symbol} = {gain.formula}; K = {gain.roundings} */")
-    return [*lines, "}"]
+    signature = f"static void {name}_j{j}_{sec.which}_gains_(const {real} p[{upper}_NP_JOINT], {real} g[{size}])"
+    return gain_function(sec, real, symbol, f"Joint {j}: ", signature)
 
 
 def _set_function(design: JointsDesign, j: int, offset: int, sec: Section, index: int, parameter: str, sym: str) -> list[str]:

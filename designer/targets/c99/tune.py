@@ -180,17 +180,17 @@ def sections(design: Design, literal: object) -> list[Section]:
     return out
 
 
-def _gain_function(design: Design, sec: Section) -> list[str]:
-    name, upper, real = design.name, design.name.upper(), f"{design.name}_real"
-    _, size, _, symbol = _ARRAYS[sec.which]
+def gain_function(sec: Section, real: str, symbol: str, lead: str, signature: str) -> list[str]:
+    """The C function that computes ``sec``'s gains from its parameters ``p``: ``lead``
+    opens its comment (a joint's name, or nothing), ``signature`` is its declaration."""
     args = ", ".join(f"{sym} = p[{i}]" for i, _, sym in sec.parameters)
     lines = [
-        f"/* {symbol}_1..{symbol}_{len(sec.gains)} of the {sec.which}'s family at {args}"
+        f"/* {lead}{symbol}_1..{symbol}_{len(sec.gains)} of the {sec.which}'s family at {args}"
         + (f" ({', '.join(sec.fixed)} from the spec)" if sec.fixed else "")
         + ".",
         " * Every term is positive: the gain with K roundings is within K + 1/2 ulp of the exact",
         " * gain rounded once (a regeneration's literal), and equal to it for K <= 1 (c99_tune.py). */",
-        f"static void {name}_{sec.which}_gains_(const {real} p[{upper}_NP], {real} g[{upper}_{size}])",
+        signature,
         "{",
     ]
     lines += [f"    const {real} {sym} = p[{i}];" for i, _, sym in sec.parameters]
@@ -198,6 +198,12 @@ def _gain_function(design: Design, sec: Section) -> list[str]:
     for k, gain in enumerate(sec.gains):
         lines.append(f"    g[{k}] = {gain.expression}; /* {gain.symbol} = {gain.formula}; K = {gain.roundings} */")
     return [*lines, "}"]
+
+
+def _gain_function(design: Design, sec: Section) -> list[str]:
+    name, upper, real = design.name, design.name.upper(), f"{design.name}_real"
+    _, size, _, symbol = _ARRAYS[sec.which]
+    return gain_function(sec, real, symbol, "", f"static void {name}_{sec.which}_gains_(const {real} p[{upper}_NP], {real} g[{upper}_{size}])")
 
 
 def _set_function(design: Design, sec: Section, index: int, parameter: str, sym: str) -> list[str]:
